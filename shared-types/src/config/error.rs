@@ -1,0 +1,161 @@
+//! The configuration error and the validator that produces it.
+//!
+//! serde does not keep source positions, so semantic errors (a negative mass, a NaN) find
+//! their line by looking the field path up in the source text ([`super::locate`]). Parse
+//! errors come with ron's position; the field is recovered from the text at that position.
+
+use super::locate::{field_before, locate_field};
+
+/// An error in a configuration file. Every variant names the file; all but `Read` name the
+/// line and, where one is involved, the field.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("{file}: cannot read the file")]
+    Read {
+        /// Path of the file.
+        file: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The file is not valid RON for the schema: a syntax error, a missing or unknown
+    /// field, or a value of the wrong type.
+    #[error("{file}:{line}:{column}: {}{message}", field_prefix(field))]
+    Parse {
+        /// Path of the file.
+        file: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// The field involved, when one can be named.
+        field: Option<String>,
+        /// What is wrong.
+        message: String,
+    },
+    /// The file parsed but a value breaks a rule (range, finiteness, consistency).
+    #[error("{file}:{line}: field `{field}`: {message}")]
+    Invalid {
+        /// Path of the file.
+        file: String,
+        /// 1-based line of the field (of the enclosing item if the field is absent).
+        line: usize,
+        /// Dotted path of the field, e.g. `body.sprung_mass_kg`.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+fn field_prefix(field: &Option<String>) -> String {
+    match field {
+        Some(f) => format!("field `{f}`: "),
+        None => String::new(),
+    }
+}
+
+impl ConfigError {
+    /// The field named by the error, if any.
+    pub fn field(&self) -> Option<&str> {
+        match self {
+            ConfigError::Read { .. } => None,
+            ConfigError::Parse { field, .. } => field.as_deref(),
+            ConfigError::Invalid { field, .. } => Some(field),
+        }
+    }
+
+    /// The 1-based line named by the error, if any.
+    pub fn line(&self) -> Option<usize> {
+        match self {
+            ConfigError::Read { .. } => None,
+            ConfigError::Parse { line, .. } | ConfigError::Invalid { line, .. } => Some(*line),
+        }
+    }
+
+    pub(super) fn from_ron(file: &str, source: &str, e: ron::error::SpannedError) -> Self {
+        let line = e.position.line.max(1);
+        let column = e.position.col.max(1);
+        let field = match &e.code {
+            // ron names the enclosing struct type in its message; the field is the key.
+            ron::Error::MissingStructField { field, .. } => Some((*field).to_string()),
+            ron::Error::NoSuchStructField { found, .. } => Some(found.clone()),
+            _ => field_before(source, line, column),
+        };
+        ConfigError::Parse {
+            file: file.to_string(),
+            line,
+            column,
+            field,
+            message: e.code.to_string(),
+        }
+    }
+}
+
+/// Collects the first semantic error while a config walks its rules.
+pub struct Validator<'a> {
+    file: &'a str,
+    source: &'a str,
+    first_error: Option<ConfigError>,
+}
+
+impl<'a> Validator<'a> {
+    pub(super) fn new(file: &'a str, source: &'a str) -> Self {
+        Self {
+            file,
+            source,
+            first_error: None,
+        }
+    }
+
+    pub(super) fn finish(self) -> Result<(), ConfigError> {
+        match self.first_error {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+
+    /// Records an error at `path` (dotted field path) unless one was recorded already.
+    pub fn fail(&mut self, path: &str, message: impl Into<String>) {
+        if self.first_error.is_some() {
+            return;
+        }
+        let parts: Vec<&str> = path.split('.').collect();
+        let line = locate_field(self.source, &parts).unwrap_or(1);
+        self.first_error = Some(ConfigError::Invalid {
+            file: self.file.to_string(),
+            line,
+            field: path.to_string(),
+            message: message.into(),
+        });
+    }
+
+    /// `value` must be finite.
+    pub fn finite(&mut self, path: &str, value: f64) -> bool {
+        if !value.is_finite() {
+            self.fail(path, format!("must be a finite number, got {value}"));
+            return false;
+        }
+        true
+    }
+
+    /// `value` must be finite and > 0.
+    pub fn positive(&mut self, path: &str, value: f64) {
+        if self.finite(path, value) && value <= 0.0 {
+            self.fail(path, format!("must be positive, got {value}"));
+        }
+    }
+
+    /// `value` must be finite and ≥ 0.
+    pub fn non_negative(&mut self, path: &str, value: f64) {
+        if self.finite(path, value) && value < 0.0 {
+            self.fail(path, format!("must not be negative, got {value}"));
+        }
+    }
+
+    /// `value` must be finite and within `[lo, hi]`.
+    pub fn within(&mut self, path: &str, value: f64, lo: f64, hi: f64) {
+        if self.finite(path, value) && !(lo..=hi).contains(&value) {
+            self.fail(path, format!("must be within [{lo}, {hi}], got {value}"));
+        }
+    }
+}
