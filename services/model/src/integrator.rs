@@ -1,0 +1,331 @@
+//! The plant integrator: the two-stage, second-order, L-stable Rosenbrock method ROS2
+//! (Verwer, Spee, Blom, Hundsdorfer 1999), with the exact Jacobian of the model solved in
+//! O(n) through its arrowhead structure.
+//!
+//! Why this method. The smoothed Coulomb terms make the model stiff (DESIGN.md §3): near
+//! zero relative velocity a damper at 2 A acts as a 1.5e7 N·s/m viscous element, and
+//! explicit RK4 would need steps of ≈ 24 µs. ROS2 is linearly implicit (one linear solve
+//! per stage, no Newton iteration), L-stable with γ = 1 + 1/√2, and a W-method: it keeps
+//! second order with an approximate Jacobian, so the road's time dependence can be left
+//! out of the Jacobian. Its damping of an undamped oscillation is only O((ωh)⁴) per step,
+//! so the 10.9 Hz wheel hop keeps its physical damping at h = 1 ms. Sub-steps per tick are
+//! configurable; the accuracy against a much finer solution is a test of this crate.
+//!
+//! One step, W = I − γhJ:
+//! `W k1 = f(t, y)`, `W k2 = f(t + h, y + h k1) − 2 k1`, `y' = y + h(3/2 k1 + 1/2 k2)`.
+//!
+//! Solving W. With y = (q, v), J = [[0, I], [M⁻¹K, M⁻¹C]], a stage `W (a, b) = (r1, r2)` is
+//! `S b = M r2 + γh K r1`, `a = r1 + γh b`, with `S = M − γhC − γ²h²K`. Every station
+//! element couples its wheel only to the body's three coordinates through `(1, x, y)`, so S
+//! is an arrowhead matrix: a 3×3 Schur complement and 14 scalar divisions.
+
+use crate::vehicle::{Evaluation, RoadInput, VehicleModel};
+use nalgebra::{Matrix3, Vector3};
+use skyloop_shared_types::state::{DamperCurrents, VehicleState, WHEEL0};
+use skyloop_shared_types::stations::{NUM_DOF, NUM_STATIONS};
+
+const GAMMA: f64 = 1.0 + std::f64::consts::FRAC_1_SQRT_2;
+
+/// Most extra splits of one sub-step at road breakpoints (bounds the work per tick).
+pub const MAX_BREAKPOINT_SPLITS: u32 = 16;
+
+/// A source of road inputs at any time (the scenario's road).
+pub trait RoadSource {
+    /// Road height and rate under every wheel at time `t_s`.
+    fn road_at(&self, t_s: f64, out: &mut RoadInput);
+    /// The first time strictly after `t_s` at which the road input is not smooth (a kink
+    /// of the profile under some wheel), if any before `before_s`. The integrator ends a
+    /// step there, so that every step sees a smooth input and keeps its order.
+    fn next_breakpoint_s(&self, t_s: f64, before_s: f64) -> Option<f64>;
+}
+
+/// Step-size settings of the integrator (validated from the configuration).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepControl {
+    /// Fewest steps per tick: the first trial step is `tick / min_substeps`.
+    pub min_substeps: u32,
+    /// Most steps per tick: the smallest step is `tick / max_substeps`, which bounds the
+    /// work of one tick.
+    pub max_substeps: u32,
+    /// Local error allowed per step on positions, m (angles count as m at 1 m lever).
+    pub position_tolerance_m: f64,
+    /// Local error allowed per step on velocities, m/s (rad/s at 1 m lever).
+    pub velocity_tolerance_m_s: f64,
+    /// Local velocity error allowed per step relative to the size of each velocity: the
+    /// allowed velocity error is `velocity_tolerance_m_s + relative·|v|`. (Positions are
+    /// held to the absolute tolerance: wheel travel under a sine is large, and a relative
+    /// position tolerance there would loosen the body far more than the wheels.)
+    pub relative_tolerance: f64,
+}
+
+/// The ROS2 integrator with error-controlled sub-steps inside each tick.
+///
+/// Each tick starts afresh from `tick / min_substeps` (no step size is carried from tick
+/// to tick, so a tick's result depends only on its state, time and currents). A step's
+/// local error is estimated as the difference between ROS2 and the embedded first-order
+/// solution `y + h·k1`; a step whose scaled error exceeds 1 is retried shorter, unless it
+/// is already the shortest. Steps also end at the road's breakpoints. The smooth friction
+/// terms switch between stick and slip within fractions of a millisecond; this puts short
+/// steps exactly there and long ones elsewhere.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rosenbrock2 {
+    control: StepControl,
+}
+
+impl Rosenbrock2 {
+    /// An integrator with the given step control (bounds are sanitised to ≥ 1 and ordered).
+    pub fn new(control: StepControl) -> Self {
+        let min_substeps = control.min_substeps.max(1);
+        Self {
+            control: StepControl {
+                min_substeps,
+                max_substeps: control.max_substeps.max(min_substeps),
+                ..control
+            },
+        }
+    }
+
+    /// The step control in use.
+    pub fn control(&self) -> StepControl {
+        self.control
+    }
+
+    /// Advances `state` from `t0_s` over `duration_s` with `currents` held constant
+    /// (zero-order hold of the command, DESIGN.md §2). `first` receives the evaluation at
+    /// the initial state, from which the tick's accelerations are sampled. Returns the
+    /// number of accepted steps. Bounded: at most `max_substeps` accepted steps plus
+    /// [`MAX_BREAKPOINT_SPLITS`] and a bounded number of rejections.
+    #[allow(clippy::too_many_arguments)]
+    pub fn advance(
+        &self,
+        model: &VehicleModel,
+        road: &impl RoadSource,
+        currents: &DamperCurrents,
+        t0_s: f64,
+        duration_s: f64,
+        state: &mut VehicleState,
+        first: &mut Evaluation,
+    ) -> u32 {
+        let c = &self.control;
+        let end = t0_s + duration_s;
+        let h_min = duration_s / f64::from(c.max_substeps);
+        let fixed = c.min_substeps == c.max_substeps;
+        let max_attempts = 4 * c.max_substeps + MAX_BREAKPOINT_SPLITS;
+        let mut h = duration_s / f64::from(c.min_substeps);
+        let mut t = t0_s;
+        let mut eval = Evaluation::default();
+        let mut first_done = false;
+        // The road at the start of the next step is the road at the end of the last.
+        let mut road_start = RoadInput::default();
+        let mut road_end = RoadInput::default();
+        road.road_at(t, &mut road_start);
+        let mut attempts = 0;
+        let mut accepted = 0;
+        let mut splits = 0;
+        while end - t > 1e-12 * duration_s {
+            attempts += 1;
+            let mut stop = (t + h).min(end);
+            // Do not leave a sliver shorter than half the minimum step.
+            if end - stop < 0.5 * h_min {
+                stop = end;
+            }
+            if splits < MAX_BREAKPOINT_SPLITS {
+                if let Some(b) = road.next_breakpoint_s(t, stop) {
+                    if b - t > 1e-9 && stop - b > 1e-9 {
+                        stop = b;
+                        splits += 1;
+                    }
+                }
+            }
+            let step = stop - t;
+            let mut trial = *state;
+            let out = if first_done { &mut eval } else { &mut *first };
+            road.road_at(stop, &mut road_end);
+            let error = ros2_step(
+                model,
+                &road_start,
+                &road_end,
+                currents,
+                step,
+                &mut trial,
+                out,
+                c,
+            );
+            first_done = true;
+            let shortest = step <= h_min * (1.0 + 1e-9);
+            if fixed || error <= 1.0 || shortest || attempts >= max_attempts {
+                *state = trial;
+                t = stop;
+                accepted += 1;
+                std::mem::swap(&mut road_start, &mut road_end);
+            }
+            if !fixed {
+                // First-order error estimate: error ∝ h², so scale by 1/√error.
+                let grow = if error > 0.0 {
+                    (0.9 / error.sqrt()).clamp(0.2, 2.0)
+                } else {
+                    2.0
+                };
+                h = (step * grow).max(h_min);
+            }
+        }
+        accepted
+    }
+}
+
+/// One ROS2 step of length `h`, in place, with the road at the step's start and end;
+/// `at_start` receives f(t, y). Returns the scaled local error estimate (≤ 1 is within
+/// tolerance).
+#[allow(clippy::too_many_arguments)]
+fn ros2_step(
+    model: &VehicleModel,
+    road_start: &RoadInput,
+    road_end: &RoadInput,
+    currents: &DamperCurrents,
+    h: f64,
+    state: &mut VehicleState,
+    at_start: &mut Evaluation,
+    control: &StepControl,
+) -> f64 {
+    model.evaluate(state, road_start, currents, at_start);
+    let w = factor(model, at_start, h);
+
+    // Stage 1: W k1 = f(t, y).
+    let (k1_pos, k1_vel) = w.solve(model, &state.velocity, &at_start.acceleration);
+
+    // Stage 2: W k2 = f(t + h, y + h k1) − 2 k1.
+    let mut trial = *state;
+    for i in 0..NUM_DOF {
+        trial.position[i] += h * k1_pos[i];
+        trial.velocity[i] += h * k1_vel[i];
+    }
+    let mut eval = Evaluation::default();
+    model.evaluate(&trial, road_end, currents, &mut eval);
+    let mut r_pos = trial.velocity;
+    let mut r_vel = eval.acceleration;
+    for i in 0..NUM_DOF {
+        r_pos[i] -= 2.0 * k1_pos[i];
+        r_vel[i] -= 2.0 * k1_vel[i];
+    }
+    let (k2_pos, k2_vel) = w.solve(model, &r_pos, &r_vel);
+
+    let mut error: f64 = 0.0;
+    let rel = control.relative_tolerance;
+    for i in 0..NUM_DOF {
+        let v0 = state.velocity[i];
+        state.position[i] += h * (1.5 * k1_pos[i] + 0.5 * k2_pos[i]);
+        state.velocity[i] += h * (1.5 * k1_vel[i] + 0.5 * k2_vel[i]);
+        // ROS2 minus the embedded linearly implicit Euler solution y + h k1.
+        let e_pos = 0.5 * h * (k1_pos[i] + k2_pos[i]);
+        let e_vel = 0.5 * h * (k1_vel[i] + k2_vel[i]);
+        let allowed_pos = control.position_tolerance_m;
+        let allowed_vel =
+            control.velocity_tolerance_m_s + rel * v0.abs().max(state.velocity[i].abs());
+        error = error
+            .max(e_pos.abs() / allowed_pos)
+            .max(e_vel.abs() / allowed_vel);
+    }
+    if error.is_nan() {
+        f64::INFINITY
+    } else {
+        error
+    }
+}
+
+/// The factored W matrix of one step.
+struct Factored {
+    gamma_h: f64,
+    lever: [[f64; 3]; NUM_STATIONS],
+    element_stiffness: [f64; NUM_STATIONS],
+    ground_stiffness: f64,
+    coupling: [f64; NUM_STATIONS],
+    wheel_pivot_inv: [f64; NUM_STATIONS],
+    schur_inv: Matrix3<f64>,
+}
+
+/// Builds the arrowhead factorisation of `S = M − γhC − γ²h²K` at the evaluation `e`.
+fn factor(model: &VehicleModel, e: &Evaluation, h: f64) -> Factored {
+    let gh = GAMMA * h;
+    let gh2 = gh * gh;
+    let ground = gh * model.ground_damping_n_s_m + gh2 * model.ground_stiffness_n_m;
+    let mut schur =
+        Matrix3::from_diagonal(&Vector3::new(model.mass[0], model.mass[1], model.mass[2]));
+    let mut lever = [[0.0; 3]; NUM_STATIONS];
+    let mut coupling = [0.0; NUM_STATIONS];
+    let mut wheel_pivot_inv = [0.0; NUM_STATIONS];
+    for j in 0..NUM_STATIONS {
+        let g = model.geometry.lever(j);
+        let coupling_j = gh * e.station_damping_n_s_m[j] + gh2 * e.station_stiffness_n_m[j];
+        let pivot = model.mass[WHEEL0 + j] + coupling_j + ground;
+        let keep = coupling_j - coupling_j * coupling_j / pivot;
+        for r in 0..3 {
+            for c in 0..3 {
+                schur[(r, c)] += keep * g[r] * g[c];
+            }
+        }
+        lever[j] = g;
+        coupling[j] = coupling_j;
+        wheel_pivot_inv[j] = 1.0 / pivot;
+    }
+    let schur_inv = schur.try_inverse().unwrap_or_else(Matrix3::zeros);
+    Factored {
+        gamma_h: gh,
+        lever,
+        element_stiffness: e.station_stiffness_n_m,
+        ground_stiffness: model.ground_stiffness_n_m,
+        coupling,
+        wheel_pivot_inv,
+        schur_inv,
+    }
+}
+
+impl Factored {
+    /// Solves `W (a, b) = (r_pos, r_vel)`.
+    fn solve(
+        &self,
+        model: &VehicleModel,
+        r_pos: &[f64; NUM_DOF],
+        r_vel: &[f64; NUM_DOF],
+    ) -> ([f64; NUM_DOF], [f64; NUM_DOF]) {
+        let gh = self.gamma_h;
+        // rhs = M r_vel + γh K r_pos, with K r = −Σ k_j a_j (a_j·r) − k_t r_u.
+        let mut rhs = [0.0; NUM_DOF];
+        for i in 0..NUM_DOF {
+            rhs[i] = model.mass[i] * r_vel[i];
+        }
+        for j in 0..NUM_STATIONS {
+            let g = &self.lever[j];
+            let u = WHEEL0 + j;
+            let stretch = g[0] * r_pos[0] + g[1] * r_pos[1] + g[2] * r_pos[2] - r_pos[u];
+            let f = gh * self.element_stiffness[j] * stretch;
+            rhs[0] -= f * g[0];
+            rhs[1] -= f * g[1];
+            rhs[2] -= f * g[2];
+            rhs[u] += f - gh * self.ground_stiffness * r_pos[u];
+        }
+        // Arrowhead solve: eliminate the wheels into the body's 3×3 Schur complement.
+        let mut body_rhs = Vector3::new(rhs[0], rhs[1], rhs[2]);
+        for j in 0..NUM_STATIONS {
+            let g = &self.lever[j];
+            let w = self.coupling[j] * self.wheel_pivot_inv[j] * rhs[WHEEL0 + j];
+            body_rhs[0] += w * g[0];
+            body_rhs[1] += w * g[1];
+            body_rhs[2] += w * g[2];
+        }
+        let body = self.schur_inv * body_rhs;
+        let mut b = [0.0; NUM_DOF];
+        b[0] = body[0];
+        b[1] = body[1];
+        b[2] = body[2];
+        for j in 0..NUM_STATIONS {
+            let g = &self.lever[j];
+            let point = g[0] * body[0] + g[1] * body[1] + g[2] * body[2];
+            b[WHEEL0 + j] = (rhs[WHEEL0 + j] + self.coupling[j] * point) * self.wheel_pivot_inv[j];
+        }
+        let mut a = [0.0; NUM_DOF];
+        for i in 0..NUM_DOF {
+            a[i] = r_pos[i] + gh * b[i];
+        }
+        (a, b)
+    }
+}

@@ -1,0 +1,80 @@
+//! Control laws behind one trait. A law sees only a state (estimate) and its parameters and
+//! returns four damper currents; it owns no I/O and does not allocate in [`ControlLaw::step`].
+//! That is the contract a later plugin ABI exports.
+//!
+//! - `passive`: a constant current (0 A in the paper).
+//! - `skyhook-linear`: Eq. (19), (A1)–(A3), stiffness constant at the static deflection.
+//! - `skyhook-nonlinear`: Eqs. (20)–(25), (A4)–(A6), the tangent stiffness of every package
+//!   at its present deflection — the paper's contribution.
+//!
+//! Both skyhook laws end in the corrected inverse Bingham model and the semi-active
+//! clipping of DESIGN.md §4 ([`crate::damper::BinghamDamper::current_for_force_a`]).
+
+mod params;
+mod passive;
+mod skyhook;
+
+pub use params::LawParams;
+pub use passive::Passive;
+pub use skyhook::{skyhook_forces_n, Skyhook, StiffnessModel, StiffnessSums};
+
+use skyloop_shared_types::state::{DamperCurrents, VehicleState};
+
+/// A semi-active control law.
+pub trait ControlLaw: Send {
+    /// Stable name, e.g. `skyhook-nonlinear`.
+    fn name(&self) -> &'static str;
+    /// Currents for the next control period from the state (estimate) at this tick.
+    fn step(&mut self, state: &VehicleState) -> DamperCurrents;
+}
+
+/// The laws this crate provides.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum LawKind {
+    /// Constant current.
+    Passive,
+    /// Continuous skyhook with constant stiffness (Eq. 19).
+    SkyhookLinear,
+    /// Continuous skyhook with tangent stiffness (Eq. 25).
+    SkyhookNonlinear,
+}
+
+impl LawKind {
+    /// All laws, in the order of the paper's comparisons.
+    pub const ALL: [LawKind; 3] = [
+        LawKind::Passive,
+        LawKind::SkyhookLinear,
+        LawKind::SkyhookNonlinear,
+    ];
+
+    /// The law's stable name.
+    pub fn name(self) -> &'static str {
+        match self {
+            LawKind::Passive => "passive",
+            LawKind::SkyhookLinear => "skyhook-linear",
+            LawKind::SkyhookNonlinear => "skyhook-nonlinear",
+        }
+    }
+
+    /// Parses a law name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// Creates an instance of the law.
+    pub fn instantiate(self, params: &LawParams) -> Box<dyn ControlLaw> {
+        match self {
+            LawKind::Passive => Box::new(Passive::new(params)),
+            LawKind::SkyhookLinear => {
+                Box::new(Skyhook::new(params, StiffnessModel::ConstantAtStatic))
+            }
+            LawKind::SkyhookNonlinear => Box::new(Skyhook::new(params, StiffnessModel::Tangent)),
+        }
+    }
+}
+
+impl std::fmt::Display for LawKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}

@@ -1,0 +1,31 @@
+//! The skyloop model library: the 17-DOF 2S1 vehicle with spiral-spring packages and MR
+//! dampers, the road scenarios, the control laws of the paper, the plant integrator and
+//! the paper's indicators. No IPC and no I/O: every service and the offline simulator
+//! share this code, so the same inputs give the same bits everywhere.
+//!
+//! Layers, bottom up: [`spring`], [`damper`] and [`kinematics`] (element models and the
+//! sign conventions of DESIGN.md §3) → [`vehicle`] (equations of motion, static
+//! equilibrium) → [`integrator`] (ROS2, O(n) implicit solve) → [`plant`] (tick-wise
+//! stepping with held currents) → [`sim`] (plant + law in one loop). [`laws`] sits beside
+//! the plant and sees only a state and parameters. [`metrics`] and [`modes`] evaluate.
+
+pub mod damper;
+pub mod digest;
+pub mod integrator;
+pub mod kinematics;
+pub mod laws;
+pub mod metrics;
+pub mod modes;
+pub mod plant;
+pub mod road;
+pub mod sim;
+pub mod smooth;
+pub mod spring;
+pub mod sweep;
+pub mod vehicle;
+
+pub use laws::{ControlLaw, LawKind, LawParams};
+pub use plant::Plant;
+pub use road::Road;
+pub use sim::{simulate, RunOutput, TickSample};
+pub use vehicle::{Evaluation, ModelError, RoadInput, VehicleModel};

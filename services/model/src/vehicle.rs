@@ -1,0 +1,277 @@
+//! The 17-degree-of-freedom model of the 2S1: body heave, pitch and roll and 14 road
+//! wheels; 14 spiral-spring packages, 4 MR dampers, and linear bilateral wheel-to-ground
+//! elements. Evaluates the equations of motion and, alongside, the per-station stiffness
+//! and damping slopes that the linearly implicit integrator needs.
+//!
+//! Coordinates are measured from the static equilibrium under gravity, which is solved for
+//! at construction ([`VehicleModel::new`]); gravity and the static preloads stay in the
+//! equations, so that "at rest stays at rest" is a property of the model, not of the
+//! coordinates.
+
+use crate::damper::BinghamDamper;
+use crate::kinematics::StationGeometry;
+use crate::spring::SpiralSpring;
+use nalgebra::{Matrix3, Vector3};
+use skyloop_shared_types::config::VehicleConfig;
+use skyloop_shared_types::state::{DamperCurrents, VehicleState, HEAVE, PITCH, ROLL, WHEEL0};
+use skyloop_shared_types::stations::{
+    damper_at_station, DAMPER_STATIONS, NUM_DAMPERS, NUM_DOF, NUM_STATIONS,
+};
+
+/// Road height and vertical velocity under each of the 14 wheels.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RoadInput {
+    /// Height of the road under each wheel, m (0 = the flat road of the equilibrium).
+    pub height_m: [f64; NUM_STATIONS],
+    /// Its rate of change, m/s.
+    pub rate_m_s: [f64; NUM_STATIONS],
+}
+
+/// The equations of motion at one state: accelerations, element forces and the slopes
+/// used by the integrator's Jacobian.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Evaluation {
+    /// Generalised accelerations `[z̈ m/s², φ̈ rad/s², θ̈ rad/s², z̈_u m/s² × 14]`.
+    pub acceleration: [f64; NUM_DOF],
+    /// Spring force of each package, N.
+    pub spring_force_n: [f64; NUM_STATIONS],
+    /// Spring deflection of each package, m.
+    pub spring_deflection_m: [f64; NUM_STATIONS],
+    /// Wheel-to-ground force of each wheel (compression positive), N.
+    pub ground_force_n: [f64; NUM_STATIONS],
+    /// Force of each damper, N (extension positive).
+    pub damper_force_n: [f64; NUM_DAMPERS],
+    /// Relative velocity of each damper, m/s (extension positive).
+    pub damper_velocity_m_s: [f64; NUM_DAMPERS],
+    /// ∂(station element force)/∂(deflection), N/m: spring tangent stiffness.
+    pub station_stiffness_n_m: [f64; NUM_STATIONS],
+    /// ∂(station element force)/∂(deflection rate), N·s/m: friction and damper slopes.
+    pub station_damping_n_s_m: [f64; NUM_STATIONS],
+}
+
+impl Default for Evaluation {
+    fn default() -> Self {
+        Self {
+            acceleration: [0.0; NUM_DOF],
+            spring_force_n: [0.0; NUM_STATIONS],
+            spring_deflection_m: [0.0; NUM_STATIONS],
+            ground_force_n: [0.0; NUM_STATIONS],
+            damper_force_n: [0.0; NUM_DAMPERS],
+            damper_velocity_m_s: [0.0; NUM_DAMPERS],
+            station_stiffness_n_m: [0.0; NUM_STATIONS],
+            station_damping_n_s_m: [0.0; NUM_STATIONS],
+        }
+    }
+}
+
+/// Errors building the model from a configuration.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    /// The static equilibrium could not be found (the springs cannot carry the body).
+    #[error("no static equilibrium: {0}")]
+    NoEquilibrium(String),
+}
+
+/// The vehicle model with its static equilibrium.
+#[derive(Debug, Clone)]
+pub struct VehicleModel {
+    /// The configuration it was built from.
+    pub config: VehicleConfig,
+    /// Station coordinates.
+    pub geometry: StationGeometry,
+    /// Spring package.
+    pub spring: SpiralSpring,
+    /// MR damper.
+    pub damper: BinghamDamper,
+    /// Generalised masses `[m_h, J_x, J_y, m_u × 14]`.
+    pub mass: [f64; NUM_DOF],
+    /// Static spring deflection of each package z_0,j, m.
+    pub static_deflection_m: [f64; NUM_STATIONS],
+    /// Static spring force of each package, N.
+    pub static_spring_force_n: [f64; NUM_STATIONS],
+    /// Static wheel-to-ground force (the preload), N.
+    pub ground_preload_n: [f64; NUM_STATIONS],
+    /// k_t, N/m.
+    pub ground_stiffness_n_m: f64,
+    /// c_t, N·s/m.
+    pub ground_damping_n_s_m: f64,
+    /// g, m/s².
+    pub gravity_m_s2: f64,
+}
+
+impl VehicleModel {
+    /// Builds the model and solves its static equilibrium.
+    pub fn new(config: &VehicleConfig) -> Result<Self, ModelError> {
+        let eps = config.sign_smoothing_m_s;
+        let geometry = StationGeometry::new(config);
+        let spring = SpiralSpring::new(&config.spring, eps);
+        let damper = BinghamDamper::new(&config.damper, eps);
+        let mut mass = [config.wheel.unsprung_mass_kg; NUM_DOF];
+        mass[HEAVE] = config.body.sprung_mass_kg;
+        mass[PITCH] = config.body.pitch_inertia_kg_m2;
+        mass[ROLL] = config.body.roll_inertia_kg_m2;
+        let mut model = Self {
+            config: config.clone(),
+            geometry,
+            spring,
+            damper,
+            mass,
+            static_deflection_m: [0.0; NUM_STATIONS],
+            static_spring_force_n: [0.0; NUM_STATIONS],
+            ground_preload_n: [0.0; NUM_STATIONS],
+            ground_stiffness_n_m: config.wheel.ground_stiffness_n_m,
+            ground_damping_n_s_m: config.wheel.ground_damping_n_s_m,
+            gravity_m_s2: config.gravity_m_s2,
+        };
+        model.solve_static_equilibrium()?;
+        Ok(model)
+    }
+
+    /// Static equilibrium of a rigid body on 14 series (spring + ground) elements whose
+    /// unloaded geometry is level. The load sharing depends only on the stiffnesses, so a
+    /// body pose `q = (z, φ, θ)` gives each station a series compression `−(z + xφ + yθ)`;
+    /// Newton's method on `q` balances gravity, and each station's compression is split
+    /// into spring deflection and ground compression by a 1-D Newton solve.
+    fn solve_static_equilibrium(&mut self) -> Result<(), ModelError> {
+        let g = self.gravity_m_s2;
+        let m_u = self.config.wheel.unsprung_mass_kg;
+        let k_t = self.ground_stiffness_n_m;
+        let weight = self.mass[HEAVE] * g;
+        // Series compression c(z_w) = z_w + (F_s(z_w) + m_u g)/k_t of one station.
+        let split = |spring: &SpiralSpring, compression: f64| -> (f64, f64) {
+            let mut z = spring.deflection_for_force_m(weight / NUM_STATIONS as f64);
+            for _ in 0..100 {
+                let f = spring.elastic_force_n(z);
+                let r = z + (f + m_u * g) / k_t - compression;
+                let dr = 1.0 + spring.elastic_stiffness_n_m(z) / k_t;
+                z -= r / dr;
+                if (r / dr).abs() < 1e-16 {
+                    break;
+                }
+            }
+            (
+                z,
+                spring.elastic_stiffness_n_m(z) * k_t / (spring.elastic_stiffness_n_m(z) + k_t),
+            )
+        };
+        let z_sym = self
+            .spring
+            .deflection_for_force_m(weight / NUM_STATIONS as f64);
+        let c_sym = z_sym + (self.spring.elastic_force_n(z_sym) + m_u * g) / k_t;
+        let mut q = Vector3::new(-c_sym, 0.0, 0.0);
+        let mut converged = false;
+        for _ in 0..100 {
+            let mut residual = Vector3::new(-weight, 0.0, 0.0);
+            let mut jac = Matrix3::zeros();
+            for j in 0..NUM_STATIONS {
+                let lever = Vector3::from(self.geometry.lever(j));
+                let (z, k_series) = split(&self.spring, -lever.dot(&q));
+                residual += lever * self.spring.elastic_force_n(z);
+                jac -= lever * lever.transpose() * k_series;
+            }
+            let Some(inv) = jac.try_inverse() else {
+                return Err(ModelError::NoEquilibrium(
+                    "singular support stiffness".into(),
+                ));
+            };
+            let dq = inv * residual;
+            q -= dq;
+            if residual.norm() <= 1e-9 * weight {
+                converged = true;
+                break;
+            }
+        }
+        if !converged || !q.iter().all(|v| v.is_finite()) {
+            return Err(ModelError::NoEquilibrium(
+                "Newton iteration on the body pose did not converge".into(),
+            ));
+        }
+        for j in 0..NUM_STATIONS {
+            let lever = Vector3::from(self.geometry.lever(j));
+            let (z, _) = split(&self.spring, -lever.dot(&q));
+            self.static_deflection_m[j] = z;
+            self.static_spring_force_n[j] = self.spring.elastic_force_n(z);
+            self.ground_preload_n[j] = self.static_spring_force_n[j] + m_u * g;
+        }
+        Ok(())
+    }
+
+    /// The equations of motion at `state` with `road` under the wheels and `currents` in
+    /// the dampers; fills `out` (no allocation).
+    pub fn evaluate(
+        &self,
+        state: &VehicleState,
+        road: &RoadInput,
+        currents: &DamperCurrents,
+        out: &mut Evaluation,
+    ) {
+        let geo = &self.geometry;
+        let mut body_force = [-self.mass[HEAVE] * self.gravity_m_s2, 0.0, 0.0];
+        for j in 0..NUM_STATIONS {
+            let deflection = geo.deflection_m(state, j, self.static_deflection_m[j]);
+            let deflection_rate = geo.deflection_rate_m_s(state, j);
+            let spring = self.spring.response(deflection, deflection_rate);
+            // Element force pushing body up and wheel down: spring minus damper (Eq. 1, 2).
+            let mut element_force = spring.force_n;
+            let mut damping = spring.damping_n_s_m;
+            if let Some(slot) = damper_at_station(j) {
+                let velocity = -deflection_rate;
+                let d = self.damper.response(currents.current_a[slot], velocity);
+                element_force -= d.force_n;
+                damping += d.damping_n_s_m;
+                out.damper_force_n[slot] = d.force_n;
+                out.damper_velocity_m_s[slot] = velocity;
+            }
+            let ground = self.ground_preload_n[j]
+                + self.ground_stiffness_n_m * (road.height_m[j] - state.position[WHEEL0 + j])
+                + self.ground_damping_n_s_m * (road.rate_m_s[j] - state.velocity[WHEEL0 + j]);
+            body_force[0] += element_force;
+            body_force[1] += geo.x_m[j] * element_force;
+            body_force[2] += geo.y_m[j] * element_force;
+            let m_u = self.mass[WHEEL0 + j];
+            out.acceleration[WHEEL0 + j] = (ground - element_force) / m_u - self.gravity_m_s2;
+            out.spring_force_n[j] = spring.force_n;
+            out.spring_deflection_m[j] = deflection;
+            out.ground_force_n[j] = ground;
+            out.station_stiffness_n_m[j] = spring.stiffness_n_m;
+            out.station_damping_n_s_m[j] = damping;
+        }
+        for (i, f) in body_force.iter().enumerate() {
+            out.acceleration[i] = f / self.mass[i];
+        }
+    }
+
+    /// Total mechanical energy relative to the static equilibrium, J: kinetic, elastic
+    /// (springs and ground) and gravitational. Conserved when all damping and friction
+    /// are off and the road is flat.
+    pub fn mechanical_energy_j(&self, state: &VehicleState) -> f64 {
+        let mut energy = 0.0;
+        for i in 0..NUM_DOF {
+            energy += 0.5 * self.mass[i] * state.velocity[i] * state.velocity[i];
+        }
+        energy += self.mass[HEAVE] * self.gravity_m_s2 * state.position[HEAVE];
+        for j in 0..NUM_STATIONS {
+            let z = self
+                .geometry
+                .deflection_m(state, j, self.static_deflection_m[j]);
+            energy += self.spring.elastic_energy_j(z)
+                - self.spring.elastic_energy_j(self.static_deflection_m[j]);
+            let u = state.position[WHEEL0 + j];
+            // Ground element: preload·(−u) + ½ k_t u², wheel weight m_u g u.
+            energy += -self.ground_preload_n[j] * u + 0.5 * self.ground_stiffness_n_m * u * u;
+            energy += self.mass[WHEEL0 + j] * self.gravity_m_s2 * u;
+        }
+        energy
+    }
+
+    /// Distance between the first and last axle, m.
+    pub fn wheelbase_m(&self) -> f64 {
+        let x = &self.config.geometry.axle_x_m;
+        x[x.len() - 1] - x[0]
+    }
+
+    /// Damper stations, for reports.
+    pub fn damper_stations(&self) -> [usize; NUM_DAMPERS] {
+        DAMPER_STATIONS
+    }
+}
