@@ -1,0 +1,126 @@
+//! The command line, declared with clap's derive API. Every option names its unit.
+
+use clap::{Args, Parser, Subcommand};
+use skyloop_model::LawKind;
+use std::path::PathBuf;
+
+/// Semi-active suspension control of the 2S1 tracked platform: simulator and tools.
+#[derive(Debug, Parser)]
+#[command(name = "skyloop", version, about, long_about = None)]
+pub struct Cli {
+    /// Vehicle configuration (RON). Default: the embedded configs/vehicle-2s1.ron.
+    #[arg(long, global = true, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Simulate one scenario with one law (in process).
+    Sim(SimArgs),
+    /// Reproduce the paper's experiments for all three laws: tables, figures, paper.json.
+    Paper(PaperArgs),
+    /// Benchmarks that print numbers (never pass/fail).
+    #[command(subcommand)]
+    Bench(BenchCommand),
+    /// Print an embedded configuration (the vehicle, or a scenario by name).
+    ShowConfig {
+        /// `vehicle` or a built-in scenario name.
+        #[arg(default_value = "vehicle")]
+        name: String,
+    },
+}
+
+/// `skyloop sim`.
+#[derive(Debug, Args)]
+pub struct SimArgs {
+    /// Built-in scenario name (flat, step-heave, step-pitch, step-roll, bump, sine,
+    /// iso8608) or a path to a scenario RON file.
+    #[arg(long, default_value = "bump")]
+    pub scenario: String,
+    /// Control law.
+    #[arg(long, default_value = "skyhook-nonlinear", value_parser = parse_law)]
+    pub law: LawKind,
+    /// Vehicle speed, m/s (bump and iso8608 scenarios).
+    #[arg(long, value_name = "M_PER_S")]
+    pub speed: Option<f64>,
+    /// Simulated duration, s (overrides the scenario's).
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
+    /// Excitation frequency, Hz (sine scenario).
+    #[arg(long, value_name = "HZ")]
+    pub frequency: Option<f64>,
+    /// Random-road seed (iso8608 scenario).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Write timeseries.csv, summary.json and plot.svg here.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Print the trajectory digest (SHA-256 of every tick's state and applied currents).
+    #[arg(long)]
+    pub digest: bool,
+}
+
+/// `skyloop paper`.
+#[derive(Debug, Args)]
+pub struct PaperArgs {
+    /// Output directory.
+    #[arg(long, default_value = "skyloop-out", value_name = "DIR")]
+    pub out: PathBuf,
+    /// Worker threads (default: the available cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Frequencies per transmissibility curve (default: the sine scenario's sweep count).
+    #[arg(long)]
+    pub frequencies: Option<u32>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// `skyloop bench …`.
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// Simulation speed: simulated seconds per wall second, plant + law on one core.
+    Sim(BenchSimArgs),
+    /// Integrator accuracy: step settings against a much finer solution of the bump.
+    Accuracy(BenchAccuracyArgs),
+}
+
+/// `skyloop bench accuracy`.
+#[derive(Debug, Args)]
+pub struct BenchAccuracyArgs {
+    /// Bump speed, m/s.
+    #[arg(long, default_value_t = 12.0, value_name = "M_PER_S")]
+    pub speed: f64,
+    /// Fixed sub-steps per tick of the reference solution.
+    #[arg(long, default_value_t = 256)]
+    pub reference_substeps: u32,
+}
+
+/// `skyloop bench sim`.
+#[derive(Debug, Args)]
+pub struct BenchSimArgs {
+    /// Control law.
+    #[arg(long, default_value = "skyhook-nonlinear", value_parser = parse_law)]
+    pub law: LawKind,
+    /// Simulated seconds per measured run.
+    #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
+    pub seconds: f64,
+    /// Measured repetitions per scenario (the median is reported).
+    #[arg(long, default_value_t = 3)]
+    pub repeats: u32,
+    /// Pin the benchmark thread to this CPU.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+}
+
+fn parse_law(name: &str) -> Result<LawKind, String> {
+    LawKind::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = LawKind::ALL.iter().map(|k| k.name()).collect();
+        format!("unknown law `{name}`; known laws: {}", names.join(", "))
+    })
+}

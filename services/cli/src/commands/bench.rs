@@ -1,0 +1,149 @@
+//! Benchmarks that print numbers and assert nothing (these machines are shared and noisy):
+//! `skyloop bench sim`, how fast the plant and a law simulate on one core (simulated
+//! seconds per wall second) on the bump and an ISO 8608 road; `skyloop bench accuracy`,
+//! how close the integrator settings come to a much finer solution of the same model.
+
+use crate::args::{BenchAccuracyArgs, BenchSimArgs};
+use anyhow::{bail, Context, Result};
+use skyloop_model::sim::{run_ticks, tick_count};
+use skyloop_model::{simulate, LawKind, LawParams, Plant, Road, VehicleModel};
+use skyloop_shared_types::config::{embedded, IntegratorConfig, VehicleConfig};
+use std::time::Instant;
+
+/// Runs `skyloop bench sim`.
+pub fn run_sim(model: &VehicleModel, args: &BenchSimArgs) -> Result<()> {
+    if !(args.seconds.is_finite() && args.seconds > 0.0 && args.seconds <= 3600.0) {
+        bail!("--seconds must be within (0, 3600], got {}", args.seconds);
+    }
+    if args.repeats == 0 {
+        bail!("--repeats must be at least 1");
+    }
+    if let Some(cpu) = args.cpu {
+        let ids = core_affinity::get_core_ids().unwrap_or_default();
+        match ids.into_iter().find(|c| c.id == cpu) {
+            Some(id) if core_affinity::set_for_current(id) => println!("pinned to CPU {cpu}"),
+            _ => println!("warning: could not pin to CPU {cpu}; running unpinned"),
+        }
+    }
+    let tick_s = model.config.tick_period_s;
+    println!(
+        "simulation speed, law {}, {} s simulated per run, median of {} runs, integrator steps {}–{} per tick",
+        args.law, args.seconds, args.repeats, model.config.integrator.min_substeps, model.config.integrator.max_substeps
+    );
+    println!(
+        "{:<10} {:>14} {:>14} {:>12} {:>12}",
+        "scenario", "sim s / wall s", "µs per tick", "steps/tick", "wall s"
+    );
+    for name in ["bump", "iso8608"] {
+        let mut scenario = embedded::scenario(name)?;
+        scenario.duration_s = args.seconds;
+        let ticks = tick_count(args.seconds, tick_s);
+        let mut walls = Vec::new();
+        let mut steps = 0u64;
+        for _ in 0..args.repeats {
+            let mut plant = Plant::new(model.clone(), Road::new(&scenario, model));
+            let mut law = args.law.instantiate(&LawParams::from_model(model));
+            let t = Instant::now();
+            steps = 0;
+            run_ticks(&mut plant, law.as_mut(), ticks, |s| {
+                steps += u64::from(s.integrator_steps);
+            });
+            walls.push(t.elapsed().as_secs_f64());
+        }
+        walls.sort_by(f64::total_cmp);
+        let wall = walls[walls.len() / 2];
+        println!(
+            "{:<10} {:>14.0} {:>14.3} {:>12.2} {:>12.3}",
+            name,
+            args.seconds / wall,
+            wall / ticks as f64 * 1e6,
+            steps as f64 / ticks as f64,
+            wall
+        );
+    }
+    Ok(())
+}
+
+/// Runs `skyloop bench accuracy`.
+pub fn run_accuracy(config: &VehicleConfig, args: &BenchAccuracyArgs) -> Result<()> {
+    let mut scenario = embedded::scenario("bump")?;
+    scenario
+        .set_speed_m_s(args.speed)
+        .map_err(anyhow::Error::msg)?;
+    if !(1..=4096).contains(&args.reference_substeps) {
+        bail!("--reference-substeps must be within [1, 4096]");
+    }
+    let with = |integrator: IntegratorConfig| -> Result<VehicleModel> {
+        let mut c = config.clone();
+        c.integrator = integrator;
+        VehicleModel::new(&c).context("cannot build the vehicle model")
+    };
+    let fixed = |n: u32| IntegratorConfig {
+        min_substeps: n,
+        max_substeps: n,
+        ..config.integrator.clone()
+    };
+    let tighter = IntegratorConfig {
+        position_tolerance_m: config.integrator.position_tolerance_m / 10.0,
+        velocity_tolerance_m_s: config.integrator.velocity_tolerance_m_s / 10.0,
+        ..config.integrator.clone()
+    };
+    let settings = [
+        ("fixed 1 step/tick".to_string(), fixed(1)),
+        ("fixed 2 steps/tick".to_string(), fixed(2)),
+        ("fixed 8 steps/tick".to_string(), fixed(8)),
+        (
+            "configured (adaptive)".to_string(),
+            config.integrator.clone(),
+        ),
+        ("tolerances ÷ 10".to_string(), tighter),
+    ];
+    let reference_model = with(fixed(args.reference_substeps))?;
+    println!(
+        "integrator accuracy on the bump at {} m/s against fixed {} steps/tick; relative errors",
+        args.speed, args.reference_substeps
+    );
+    for law in [LawKind::Passive, LawKind::SkyhookNonlinear] {
+        let reference = simulate(&reference_model, &scenario, law);
+        println!("\nlaw {law}");
+        println!(
+            "{:<24} {:>10} {:>10} {:>10} {:>10} {:>12} {:>11}",
+            "integrator", "heave RMS", "roll RMS", "heave max", "z(t) max", "steps/tick", "µs/tick"
+        );
+        for (name, integrator) in &settings {
+            let model = with(integrator.clone())?;
+            let t = Instant::now();
+            let run = simulate(&model, &scenario, law);
+            let us_per_tick = t.elapsed().as_secs_f64() / run.samples.len() as f64 * 1e6;
+            let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+            let (m, r) = (&run.metrics, &reference.metrics);
+            let z_max = reference
+                .samples
+                .iter()
+                .fold(0.0f64, |acc, s| acc.max(s.state.heave_m().abs()));
+            let z_err = run
+                .samples
+                .iter()
+                .zip(&reference.samples)
+                .fold(0.0f64, |acc, (a, b)| {
+                    acc.max((a.state.heave_m() - b.state.heave_m()).abs())
+                });
+            let steps: u64 = run
+                .samples
+                .iter()
+                .map(|s| u64::from(s.integrator_steps))
+                .sum();
+            println!(
+                "{:<24} {:>10.1e} {:>10.1e} {:>10.1e} {:>10.1e} {:>12.2} {:>11.2}",
+                name,
+                rel(m.heave_acc_rms, r.heave_acc_rms),
+                rel(m.roll_acc_rms, r.roll_acc_rms),
+                rel(m.heave_acc_max, r.heave_acc_max),
+                z_err / z_max,
+                steps as f64 / run.samples.len() as f64,
+                us_per_tick
+            );
+        }
+    }
+    Ok(())
+}

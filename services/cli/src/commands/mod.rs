@@ -1,0 +1,55 @@
+//! The subcommands. Each loads what it needs (the vehicle configuration, a scenario),
+//! validates the command line against it, runs the model library and writes results.
+
+mod bench;
+mod figures;
+mod paper;
+mod sim;
+
+use crate::args::{BenchCommand, Cli, Command};
+use anyhow::{Context, Result};
+use skyloop_model::VehicleModel;
+use skyloop_shared_types::config::embedded;
+use std::path::Path;
+
+/// Runs the parsed command line.
+pub fn run(cli: Cli) -> Result<()> {
+    match &cli.command {
+        Command::Sim(args) => sim::run(&load_model(cli.config.as_deref())?, args),
+        Command::Paper(args) => paper::run(&load_model(cli.config.as_deref())?, args),
+        Command::Bench(BenchCommand::Sim(args)) => {
+            bench::run_sim(&load_model(cli.config.as_deref())?, args)
+        }
+        Command::Bench(BenchCommand::Accuracy(args)) => {
+            bench::run_accuracy(&embedded::vehicle_or_file(cli.config.as_deref())?, args)
+        }
+        Command::ShowConfig { name } => show_config(name),
+    }
+}
+
+/// The vehicle model from `--config` or the embedded default.
+fn load_model(config: Option<&Path>) -> Result<VehicleModel> {
+    let vehicle = embedded::vehicle_or_file(config)?;
+    VehicleModel::new(&vehicle).context("cannot build the vehicle model")
+}
+
+fn show_config(name: &str) -> Result<()> {
+    if name == "vehicle" {
+        print!("{}", embedded::VEHICLE_2S1);
+        return Ok(());
+    }
+    match embedded::SCENARIOS.iter().find(|(n, _)| *n == name) {
+        Some((_, text)) => {
+            print!("{text}");
+            Ok(())
+        }
+        None => anyhow::bail!(
+            "no embedded configuration `{name}`; choose vehicle or one of: {}",
+            embedded::SCENARIOS
+                .iter()
+                .map(|(n, _)| *n)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}

@@ -1,0 +1,204 @@
+//! `skyloop sim`: one scenario, one law, in process. Prints a summary; with `--out` writes
+//! the time series (CSV), the summary (JSON) and a plot (SVG); with `--digest` prints the
+//! trajectory digest that process-level runs are compared against.
+
+use super::figures;
+use crate::args::SimArgs;
+use crate::output::{ensure_dir, write_atomically, write_json};
+use anyhow::{bail, Result};
+use serde_json::json;
+use skyloop_model::metrics::exposure_times_s;
+use skyloop_model::{simulate, RunOutput, VehicleModel};
+use skyloop_shared_types::config::{embedded, RoadConfig, ScenarioConfig};
+use skyloop_shared_types::stations::{DAMPER_NAMES, NUM_AXLES};
+use std::fmt::Write as _;
+
+/// Runs `skyloop sim`.
+pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
+    let scenario = scenario_from_args(args)?;
+    let out = simulate(model, &scenario, args.law);
+    let summary = summary_json(model, &scenario, args, &out);
+    println!("{}", summary_text(&scenario, args, &out));
+    if args.digest {
+        println!("digest {}", out.digest_hex);
+    }
+    if let Some(dir) = &args.out {
+        ensure_dir(dir)?;
+        write_atomically(&dir.join("timeseries.csv"), timeseries_csv(&out).as_bytes())?;
+        write_json(&dir.join("summary.json"), &summary)?;
+        figures::time_response(&dir.join("plot.svg"), &scenario, &[(args.law.name(), &out)])?;
+        println!(
+            "wrote {}/timeseries.csv, summary.json, plot.svg",
+            dir.display()
+        );
+    }
+    Ok(())
+}
+
+/// The scenario with the command line's overrides applied and checked.
+fn scenario_from_args(args: &SimArgs) -> Result<ScenarioConfig> {
+    let mut scenario = embedded::scenario(&args.scenario)?;
+    if let Some(speed) = args.speed {
+        scenario.set_speed_m_s(speed).map_err(anyhow::Error::msg)?;
+    }
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d > 0.0 && d <= 3600.0) {
+            bail!("--duration must be within (0, 3600] s, got {d}");
+        }
+        scenario.duration_s = d;
+    }
+    match (&mut scenario.road, args.frequency, args.seed) {
+        (RoadConfig::Sine(s), Some(f), _) => {
+            if !(f.is_finite() && f > 0.0 && f <= 100.0) {
+                bail!("--frequency must be within (0, 100] Hz, got {f}");
+            }
+            s.frequency_hz = f;
+        }
+        (_, Some(_), _) => bail!("--frequency applies only to the sine scenario"),
+        _ => {}
+    }
+    match (&mut scenario.road, args.seed) {
+        (RoadConfig::Iso8608(r), Some(seed)) => r.seed = seed,
+        (_, Some(_)) => bail!("--seed applies only to the iso8608 scenario"),
+        _ => {}
+    }
+    Ok(scenario)
+}
+
+fn summary_json(
+    model: &VehicleModel,
+    scenario: &ScenarioConfig,
+    args: &SimArgs,
+    out: &RunOutput,
+) -> serde_json::Value {
+    let mut summary = json!({
+        "scenario": scenario.name,
+        "description": scenario.description,
+        "law": args.law.name(),
+        "duration_s": scenario.duration_s,
+        "tick_s": model.config.tick_period_s,
+        "ticks": out.samples.len(),
+        "trajectory_digest": out.digest_hex,
+        "metrics": serde_json::to_value(&out.metrics).unwrap_or_default(),
+    });
+    if let Some(v) = scenario.speed_m_s() {
+        summary["speed_m_s"] = json!(v);
+    }
+    if let RoadConfig::Bump(b) = &scenario.road {
+        let (chassis, wheel) = exposure_times_s(model, b.speed_m_s);
+        summary["exposure_time_s"] = json!(chassis);
+        summary["wheel_exposure_time_s"] = json!(wheel);
+    }
+    summary
+}
+
+fn summary_text(scenario: &ScenarioConfig, args: &SimArgs, out: &RunOutput) -> String {
+    let m = &out.metrics;
+    let mut s = String::new();
+    let speed = scenario
+        .speed_m_s()
+        .map(|v| format!(" at {v} m/s"))
+        .unwrap_or_default();
+    let _ = writeln!(
+        s,
+        "{} ({}){speed}, law {}, {} ticks",
+        scenario.name,
+        scenario.description,
+        args.law,
+        out.samples.len()
+    );
+    let _ = writeln!(
+        s,
+        "  heave acc  RMS {:.4} m/s²   max {:.4} m/s²",
+        m.heave_acc_rms, m.heave_acc_max
+    );
+    let _ = writeln!(
+        s,
+        "  pitch acc  RMS {:.4} rad/s²  max {:.4} rad/s²",
+        m.pitch_acc_rms, m.pitch_acc_max
+    );
+    let _ = writeln!(
+        s,
+        "  roll acc   RMS {:.4} rad/s²  max {:.4} rad/s²",
+        m.roll_acc_rms, m.roll_acc_max
+    );
+    let _ = writeln!(
+        s,
+        "  ISO 2631 Wk RMS {:.4} m/s², VDV {:.4} m/s^1.75",
+        m.heave_acc_wk_rms_m_s2, m.heave_vdv_m_s1_75
+    );
+    let _ = writeln!(
+        s,
+        "  travel max {:.1} mm, dynamic wheel load max {:.1} kN, min ground force {:.1} kN{}",
+        m.suspension_travel_max_m * 1e3,
+        m.dynamic_wheel_load_max_n * 1e-3,
+        m.ground_force_min_n * 1e-3,
+        if m.ground_force_min_n < 0.0 {
+            " (tension: a real wheel would lift off)"
+        } else {
+            ""
+        }
+    );
+    let _ = write!(
+        s,
+        "  damper power mean {:.1} W, mean current {:.3} A",
+        m.damper_power_mean_w, m.current_mean_a
+    );
+    s
+}
+
+/// Column names of the time series, in order.
+fn csv_header() -> String {
+    let mut cols: Vec<String> = [
+        "tick",
+        "time_s",
+        "heave_m",
+        "pitch_rad",
+        "roll_rad",
+        "heave_rate_m_s",
+        "pitch_rate_rad_s",
+        "roll_rate_rad_s",
+        "heave_acc_m_s2",
+        "pitch_acc_rad_s2",
+        "roll_acc_rad_s2",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for prefix in ["applied_current", "commanded_current"] {
+        cols.extend(DAMPER_NAMES.iter().map(|d| format!("{prefix}_{d}_a")));
+    }
+    cols.extend(DAMPER_NAMES.iter().map(|d| format!("damper_force_{d}_n")));
+    cols.extend(
+        DAMPER_NAMES
+            .iter()
+            .map(|d| format!("damper_velocity_{d}_m_s")),
+    );
+    // Stations in their index order: right 1–7, then left 1–7.
+    for side in ["right", "left"] {
+        cols.extend((1..=NUM_AXLES).map(|a| format!("road_{side}-{a}_m")));
+    }
+    cols.join(",")
+}
+
+fn timeseries_csv(out: &RunOutput) -> String {
+    let mut csv = csv_header();
+    csv.push('\n');
+    for s in &out.samples {
+        let _ = write!(csv, "{},{}", s.tick, s.time_s);
+        let values = s.state.position[..3]
+            .iter()
+            .chain(&s.state.velocity[..3])
+            .chain(&s.body_acceleration)
+            .chain(&s.applied_current_a)
+            .chain(&s.commanded_current_a)
+            .chain(&s.damper_force_n)
+            .chain(&s.damper_velocity_m_s)
+            .chain(&s.road_height_m);
+        for v in values {
+            let _ = write!(csv, ",{v:e}");
+        }
+        csv.push('\n');
+    }
+    csv
+}

@@ -1,0 +1,24 @@
+//! `skyloop`: the command-line entry point. Offline simulation of one scenario (`sim`),
+//! reproduction of the paper's experiments (`paper`), and benchmarks (`bench`).
+//!
+//! Exit status: 0 success; 1 a run failed (bad configuration, unwritable output, …), with
+//! the reason on stderr; 2 the command line was invalid (from clap).
+
+mod args;
+mod commands;
+mod output;
+mod plot;
+
+use clap::Parser;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let cli = args::Cli::parse();
+    match commands::run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("skyloop: error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}

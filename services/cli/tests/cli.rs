@@ -1,0 +1,281 @@
+//! The `skyloop` binary as a user runs it: outputs, digests, exit codes and error messages.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn skyloop(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_skyloop"))
+        .args(args)
+        .output()
+        .expect("run skyloop")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A fresh temporary directory, removed on drop.
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new(name: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("skyloop-cli-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Self(dir)
+    }
+    fn path(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn digest_of(o: &Output) -> String {
+    let text = stdout(o);
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("digest "))
+        .expect("a digest line");
+    line["digest ".len()..].to_string()
+}
+
+#[test]
+fn sim_digest_is_stable_and_sixty_four_hex_digits() {
+    let a = skyloop(&[
+        "sim",
+        "--scenario",
+        "bump",
+        "--law",
+        "skyhook-nonlinear",
+        "--digest",
+    ]);
+    let b = skyloop(&[
+        "sim",
+        "--scenario",
+        "bump",
+        "--law",
+        "skyhook-nonlinear",
+        "--digest",
+    ]);
+    assert!(a.status.success(), "{}", stderr(&a));
+    let (da, db) = (digest_of(&a), digest_of(&b));
+    assert_eq!(da, db);
+    assert_eq!(da.len(), 64);
+    assert!(da.chars().all(|c| c.is_ascii_hexdigit()));
+    let c = skyloop(&["sim", "--scenario", "bump", "--law", "passive", "--digest"]);
+    assert_ne!(digest_of(&c), da);
+}
+
+#[test]
+fn sim_writes_csv_json_and_svg() {
+    let dir = TempDir::new("sim");
+    let out = dir.path().join("run");
+    let o = skyloop(&[
+        "sim",
+        "--scenario",
+        "step-heave",
+        "--law",
+        "skyhook-linear",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[0], "tick");
+    assert!(header.contains(&"heave_acc_m_s2") && header.contains(&"applied_current_left-7_a"));
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 5000);
+    assert!(rows.iter().all(|r| r.split(',').count() == header.len()));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["law"], "skyhook-linear");
+    assert_eq!(summary["ticks"], 5000);
+    assert!(summary["metrics"]["heave_acc_rms"].as_f64().unwrap() > 0.0);
+    let svg = std::fs::read_to_string(out.join("plot.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("skyhook-linear"));
+    // No temporary files are left behind.
+    assert!(std::fs::read_dir(&out).unwrap().all(|e| !e
+        .unwrap()
+        .file_name()
+        .to_string_lossy()
+        .ends_with(".tmp")));
+}
+
+#[test]
+fn bump_summary_reports_the_papers_exposure_time() {
+    let dir = TempDir::new("bump");
+    let o = skyloop(&[
+        "sim",
+        "--scenario",
+        "bump",
+        "--speed",
+        "13",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["speed_m_s"], 13.0);
+    assert!((summary["exposure_time_s"].as_f64().unwrap() - 0.46).abs() < 0.005);
+    assert!((summary["wheel_exposure_time_s"].as_f64().unwrap() - 0.0765).abs() < 0.0005);
+}
+
+#[test]
+fn bad_config_file_exits_1_naming_file_line_and_field() {
+    let dir = TempDir::new("badcfg");
+    let shown = skyloop(&["show-config"]);
+    assert!(shown.status.success());
+    let text = stdout(&shown).replace("half_track_right_m: 1.225", "half_track_right_m: 0.0");
+    let line = text
+        .lines()
+        .position(|l| l.contains("half_track_right_m: 0.0"))
+        .unwrap()
+        + 1;
+    let path = dir.path().join("vehicle.ron");
+    std::fs::write(&path, text).unwrap();
+    let o = skyloop(&[
+        "sim",
+        "--config",
+        path.to_str().unwrap(),
+        "--scenario",
+        "bump",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(
+        err.contains(&format!("{}:{line}:", path.display())),
+        "{err}"
+    );
+    assert!(err.contains("geometry.half_track_right_m"), "{err}");
+}
+
+#[test]
+fn unknown_law_is_a_usage_error_listing_the_laws() {
+    let o = skyloop(&["sim", "--law", "groundhook"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(
+        err.contains("passive") && err.contains("skyhook-nonlinear"),
+        "{err}"
+    );
+}
+
+#[test]
+fn options_that_do_not_fit_the_scenario_are_refused() {
+    let o = skyloop(&["sim", "--scenario", "step-roll", "--speed", "12"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("no vehicle speed"), "{}", stderr(&o));
+    let o = skyloop(&["sim", "--scenario", "bump", "--frequency", "3"]);
+    assert_eq!(o.status.code(), Some(1));
+    let o = skyloop(&["sim", "--scenario", "bump", "--duration=-1"]);
+    assert_eq!(o.status.code(), Some(1));
+    let o = skyloop(&["sim", "--scenario", "no-such-file.ron"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("not a built-in scenario"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn scenario_file_by_path_runs() {
+    let dir = TempDir::new("scen");
+    let shown = skyloop(&["show-config", "iso8608"]);
+    let path = dir.path().join("rough.ron");
+    std::fs::write(
+        &path,
+        stdout(&shown)
+            .replace("class: C", "class: E")
+            .replace("duration_s: 20.0", "duration_s: 2.0"),
+    )
+    .unwrap();
+    let o = skyloop(&[
+        "sim",
+        "--scenario",
+        path.to_str().unwrap(),
+        "--seed",
+        "7",
+        "--digest",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("2000 ticks"), "{}", stdout(&o));
+}
+
+#[test]
+fn paper_reproduces_the_experiments_with_the_required_json() {
+    let dir = TempDir::new("paper");
+    let o = skyloop(&["paper", "--out", dir.path().to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let paper: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("paper.json")).unwrap())
+            .unwrap();
+    let modes = paper["modes_hz"].as_array().unwrap();
+    assert_eq!(modes.len(), 17);
+    let bump = paper["bump"].as_array().unwrap();
+    assert_eq!(bump.len(), 15, "5 speeds × 3 laws");
+    for row in bump {
+        for key in [
+            "speed_m_s",
+            "law",
+            "heave_acc_rms",
+            "heave_acc_max",
+            "pitch_acc_rms",
+            "pitch_acc_max",
+            "roll_acc_rms",
+            "roll_acc_max",
+            "exposure_time_s",
+        ] {
+            assert!(!row[key].is_null(), "bump row lacks {key}: {row}");
+        }
+    }
+    let curves = paper["transmissibility"].as_array().unwrap();
+    assert_eq!(curves.len(), 5 * 3 * 3, "cases × laws × outputs");
+    for c in curves {
+        let f = c["freq_hz"].as_array().unwrap();
+        assert!(f.len() >= 60);
+        assert_eq!(c["db"].as_array().unwrap().len(), f.len());
+        assert!(
+            (f[0].as_f64().unwrap() - 0.25).abs() < 1e-9
+                && (f[f.len() - 1].as_f64().unwrap() - 15.0).abs() < 1e-9
+        );
+        assert!(["z", "pitch", "roll"].contains(&c["output"].as_str().unwrap()));
+    }
+    let tables = std::fs::read_to_string(dir.path().join("tables.md")).unwrap();
+    assert!(tables.contains("Table 2") && tables.contains("Table 3") && tables.contains("Table 4"));
+    for fig in [
+        "fig08-step-heave.svg",
+        "fig11-front-axle.svg",
+        "fig15-front-rear-quarter.svg",
+        "bump-12m_s.svg",
+    ] {
+        assert!(
+            std::fs::read_to_string(dir.path().join(fig))
+                .unwrap()
+                .starts_with("<svg"),
+            "{fig}"
+        );
+    }
+}
+
+#[test]
+fn bench_prints_numbers_and_refuses_bad_input() {
+    let o = skyloop(&["bench", "sim", "--seconds", "1", "--repeats", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("sim s / wall s") && stdout(&o).contains("iso8608"));
+    let o = skyloop(&["bench", "sim", "--seconds", "0"]);
+    assert_eq!(o.status.code(), Some(1));
+}
