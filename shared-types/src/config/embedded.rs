@@ -51,19 +51,13 @@ pub fn scenario(name_or_path: &str) -> Result<ScenarioConfig, ConfigError> {
     }
     let path = Path::new(name_or_path);
     if !path.exists() {
-        return Err(ConfigError::Read {
-            file: name_or_path.to_string(),
-            source: std::io::Error::new(
-                std::io::ErrorKind::NotFound,
-                format!(
-                    "not a built-in scenario ({}) and no such file",
-                    SCENARIOS
-                        .iter()
-                        .map(|(n, _)| *n)
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-            ),
+        return Err(ConfigError::UnknownScenario {
+            name: name_or_path.to_string(),
+            known: SCENARIOS
+                .iter()
+                .map(|(n, _)| *n)
+                .collect::<Vec<_>>()
+                .join(", "),
         });
     }
     from_ron_file(path)

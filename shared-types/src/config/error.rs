@@ -18,6 +18,14 @@ pub enum ConfigError {
         /// The OS error.
         source: std::io::Error,
     },
+    /// A scenario name that is neither built in nor an existing file.
+    #[error("{name}: not a built-in scenario ({known}) and no such file")]
+    UnknownScenario {
+        /// What was asked for.
+        name: String,
+        /// The built-in names, comma-separated.
+        known: String,
+    },
     /// The file is not valid RON for the schema: a syntax error, a missing or unknown
     /// field, or a value of the wrong type.
     #[error("{file}:{line}:{column}: {}{message}", field_prefix(field))]
@@ -58,7 +66,7 @@ impl ConfigError {
     /// The field named by the error, if any.
     pub fn field(&self) -> Option<&str> {
         match self {
-            ConfigError::Read { .. } => None,
+            ConfigError::Read { .. } | ConfigError::UnknownScenario { .. } => None,
             ConfigError::Parse { field, .. } => field.as_deref(),
             ConfigError::Invalid { field, .. } => Some(field),
         }
@@ -67,7 +75,7 @@ impl ConfigError {
     /// The 1-based line named by the error, if any.
     pub fn line(&self) -> Option<usize> {
         match self {
-            ConfigError::Read { .. } => None,
+            ConfigError::Read { .. } | ConfigError::UnknownScenario { .. } => None,
             ConfigError::Parse { line, .. } | ConfigError::Invalid { line, .. } => Some(*line),
         }
     }

@@ -1,0 +1,7 @@
+#!/usr/bin/env bash
+# The whole test suite: what the README calls "run all tests" and what CI runs.
+# Installs nothing today: the suite needs only the Rust toolchain. Later suites that need
+# system tools install them here, idempotently, and say so when a tool cannot be had.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo test --workspace --locked "$@"
