@@ -50,9 +50,24 @@ pub const fn station_index(side: Side, axle: usize) -> usize {
     }
 }
 
+/// The damper slot (`0..4`) at each station, if that station carries a damper.
+pub const DAMPER_SLOT_AT_STATION: [Option<usize>; NUM_STATIONS] = {
+    let mut table = [None; NUM_STATIONS];
+    let mut slot = 0;
+    while slot < NUM_DAMPERS {
+        table[DAMPER_STATIONS[slot]] = Some(slot);
+        slot += 1;
+    }
+    table
+};
+
 /// The damper slot (`0..4`) at a station, if that station carries a damper.
-pub fn damper_at_station(station: usize) -> Option<usize> {
-    DAMPER_STATIONS.iter().position(|&s| s == station)
+pub const fn damper_at_station(station: usize) -> Option<usize> {
+    if station < NUM_STATIONS {
+        DAMPER_SLOT_AT_STATION[station]
+    } else {
+        None
+    }
 }
 
 #[cfg(test)]

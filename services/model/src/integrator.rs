@@ -114,6 +114,7 @@ impl Rosenbrock2 {
         let mut h = duration_s / f64::from(c.min_substeps);
         let mut t = t0_s;
         let mut eval = Evaluation::default();
+        let mut stage2 = Evaluation::default();
         let mut first_done = false;
         // The road at the start of the next step is the road at the end of the last.
         let mut road_start = RoadInput::default();
@@ -149,6 +150,7 @@ impl Rosenbrock2 {
                 step,
                 &mut trial,
                 out,
+                &mut stage2,
                 c,
             );
             first_done = true;
@@ -185,6 +187,7 @@ fn ros2_step(
     h: f64,
     state: &mut VehicleState,
     at_start: &mut Evaluation,
+    stage2: &mut Evaluation,
     control: &StepControl,
 ) -> f64 {
     model.evaluate(state, road_start, currents, at_start);
@@ -199,10 +202,9 @@ fn ros2_step(
         trial.position[i] += h * k1_pos[i];
         trial.velocity[i] += h * k1_vel[i];
     }
-    let mut eval = Evaluation::default();
-    model.evaluate(&trial, road_end, currents, &mut eval);
+    model.evaluate(&trial, road_end, currents, stage2);
     let mut r_pos = trial.velocity;
-    let mut r_vel = eval.acceleration;
+    let mut r_vel = stage2.acceleration;
     for i in 0..NUM_DOF {
         r_pos[i] -= 2.0 * k1_pos[i];
         r_vel[i] -= 2.0 * k1_vel[i];
