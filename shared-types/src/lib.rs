@@ -6,6 +6,7 @@
 //! plant, an observer and a controller built from the same commit agree on every byte.
 
 pub mod config;
+pub mod messages;
 pub mod state;
 pub mod stations;
 

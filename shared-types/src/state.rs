@@ -6,6 +6,7 @@
 //! fixed-size so that it can later cross a process boundary or a plugin ABI unchanged.
 
 use crate::stations::{NUM_DAMPERS, NUM_DOF, NUM_STATIONS};
+use iceoryx2::prelude::ZeroCopySend;
 
 /// Index of body heave in [`VehicleState::position`].
 pub const HEAVE: usize = 0;
@@ -18,7 +19,8 @@ pub const WHEEL0: usize = 3;
 
 /// The full vehicle state: generalised positions and their rates.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("skyloop::VehicleState::v1")]
 pub struct VehicleState {
     /// `[heave_m, pitch_rad, roll_rad, wheel_heave_m × 14]`, from static equilibrium.
     pub position: [f64; NUM_DOF],

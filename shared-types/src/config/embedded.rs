@@ -1,11 +1,14 @@
 //! The reference configuration files, compiled in so that every binary runs with no files
 //! on disk. `configs/` in the repository is the single source; these are its bytes.
 
-use super::{from_ron_file, from_ron_str, ConfigError, ScenarioConfig, VehicleConfig};
+use super::{from_ron_file, from_ron_str, ConfigError, LoopConfig, ScenarioConfig, VehicleConfig};
 use std::path::Path;
 
 /// `configs/vehicle-2s1.ron`.
 pub const VEHICLE_2S1: &str = include_str!("../../../configs/vehicle-2s1.ron");
+
+/// `configs/loop.ron`.
+pub const LOOP: &str = include_str!("../../../configs/loop.ron");
 
 /// The built-in scenarios, by name, with their file contents.
 pub const SCENARIOS: &[(&str, &str)] = &[
@@ -34,6 +37,14 @@ pub const SCENARIOS: &[(&str, &str)] = &[
 pub fn vehicle() -> VehicleConfig {
     from_ron_str(VEHICLE_2S1, "embedded:configs/vehicle-2s1.ron")
         .expect("the embedded vehicle configuration is validated by the test suite")
+}
+
+/// The loop configuration from `path`, or the embedded default when `None`.
+pub fn loop_or_file(path: Option<&Path>) -> Result<LoopConfig, ConfigError> {
+    match path {
+        Some(p) => from_ron_file(p),
+        None => from_ron_str(LOOP, "embedded:configs/loop.ron"),
+    }
 }
 
 /// The vehicle configuration from `path`, or the embedded default when `None`.

@@ -10,12 +10,14 @@
 
 mod error;
 mod locate;
+mod runtime;
 mod scenario;
 mod vehicle;
 
 pub mod embedded;
 
 pub use error::ConfigError;
+pub use runtime::{LoopConfig, ServiceRealtime};
 pub use scenario::{
     BumpRoad, Iso8608Road, RoadClass, RoadConfig, ScenarioConfig, SineCase, SineRoad, StepPattern,
     StepRoad, SweepConfig,

@@ -282,6 +282,24 @@ impl ScenarioConfig {
         }
     }
 
+    /// Applies command-line overrides of the speed and the duration, checking both.
+    pub fn apply_overrides(
+        &mut self,
+        speed_m_s: Option<f64>,
+        duration_s: Option<f64>,
+    ) -> Result<(), String> {
+        if let Some(v) = speed_m_s {
+            self.set_speed_m_s(v)?;
+        }
+        if let Some(d) = duration_s {
+            if !(d.is_finite() && d > 0.0 && d <= 3600.0) {
+                return Err(format!("duration must be within (0, 3600] s, got {d}"));
+            }
+            self.duration_s = d;
+        }
+        Ok(())
+    }
+
     /// Replaces the vehicle speed; fails for a scenario that has none.
     pub fn set_speed_m_s(&mut self, speed_m_s: f64) -> Result<(), String> {
         if !(speed_m_s.is_finite() && speed_m_s > 0.0 && speed_m_s <= 50.0) {

@@ -1,0 +1,76 @@
+//! Command{k}: the four damper currents computed from Estimate{k}, applied by the plant
+//! over `[t_(k+1), t_(k+2))` if it arrives before t_(k+1).
+
+use super::MessageHeader;
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Bytes of the law name carried in a command (NUL-padded UTF-8).
+pub const LAW_NAME_BYTES: usize = 32;
+
+/// Flags of a command.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[type_name("skyloop::CommandStatus::v1")]
+pub struct CommandStatus {
+    /// Bit set of `CommandStatus::*` flags.
+    pub flags: u32,
+}
+
+impl CommandStatus {
+    /// The law returned a non-finite current; the command carries the safe current.
+    pub const LAW_FAULT: u32 = 1;
+    /// The estimate was flagged bad.
+    pub const BAD_ESTIMATE: u32 = 2;
+}
+
+/// Controller → plant, once per Estimate.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("skyloop::Command::v1")]
+pub struct Command {
+    /// Tick and stamps (the tick of the estimate it was computed from).
+    pub header: MessageHeader,
+    /// Currents right-1, right-7, left-1, left-7, A.
+    pub current_a: [f64; 4],
+    /// Name of the law that produced it, NUL-padded UTF-8.
+    pub law_name: [u8; LAW_NAME_BYTES],
+    /// Flags.
+    pub status: CommandStatus,
+}
+
+impl Command {
+    /// Encodes a law name (truncated to [`LAW_NAME_BYTES`]).
+    pub fn encode_law_name(name: &str) -> [u8; LAW_NAME_BYTES] {
+        let mut out = [0u8; LAW_NAME_BYTES];
+        let bytes = name.as_bytes();
+        let n = bytes.len().min(LAW_NAME_BYTES);
+        out[..n].copy_from_slice(&bytes[..n]);
+        out
+    }
+
+    /// The law name as text.
+    pub fn law_name_str(&self) -> &str {
+        let end = self
+            .law_name
+            .iter()
+            .position(|&b| b == 0)
+            .unwrap_or(LAW_NAME_BYTES);
+        std::str::from_utf8(&self.law_name[..end]).unwrap_or("<invalid>")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn law_name_round_trips() {
+        let c = Command {
+            header: MessageHeader::default(),
+            current_a: [0.0; 4],
+            law_name: Command::encode_law_name("skyhook-nonlinear"),
+            status: CommandStatus::default(),
+        };
+        assert_eq!(c.law_name_str(), "skyhook-nonlinear");
+    }
+}

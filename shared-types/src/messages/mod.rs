@@ -1,0 +1,21 @@
+//! The wire messages of the three-process loop (DESIGN.md §1): fixed-size, `#[repr(C)]`,
+//! zero-copy over iceoryx2 shared memory, one file per topic. Every type carries an
+//! explicit versioned type name, so that processes built from mismatched commits fail at
+//! connect time (iceoryx2 reports incompatible types) instead of misreading bytes.
+//!
+//! Every message starts with a [`MessageHeader`]: the tick, the simulated time and
+//! CLOCK_MONOTONIC stamps, so that any subscriber can read latency without extra traffic.
+
+mod command;
+mod estimate;
+mod header;
+mod measurement;
+mod service_names;
+mod truth;
+
+pub use command::{Command, CommandStatus, LAW_NAME_BYTES};
+pub use estimate::{Estimate, EstimateStatus};
+pub use header::MessageHeader;
+pub use measurement::Measurement;
+pub use service_names::{ServiceNames, Topic, DEFAULT_INSTANCE};
+pub use truth::Truth;
