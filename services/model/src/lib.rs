@@ -9,6 +9,7 @@
 //! stepping with held currents) → [`sim`] (plant + law in one loop). [`laws`] sits beside
 //! the plant and sees only a state and parameters. [`metrics`] and [`modes`] evaluate.
 
+pub mod command_policy;
 pub mod damper;
 pub mod digest;
 pub mod integrator;

@@ -3,14 +3,15 @@
 //! integrates `[t_k, t_{k+1})` with u_{k−1} and applies u_k from t_{k+1}. The three-process
 //! loop reproduces this bit for bit when no deadline is missed.
 
+use crate::command_policy::{CommandPolicy, Decision};
 use crate::digest::TrajectoryDigest;
 use crate::laws::{ControlLaw, LawKind, LawParams};
 use crate::metrics::{MetricsAccumulator, RunMetrics};
 use crate::plant::Plant;
 use crate::road::Road;
-use crate::vehicle::{Evaluation, VehicleModel};
+use crate::vehicle::{Evaluation, RoadInput, VehicleModel};
 use skyloop_shared_types::config::ScenarioConfig;
-use skyloop_shared_types::state::VehicleState;
+use skyloop_shared_types::state::{DamperCurrents, VehicleState};
 use skyloop_shared_types::stations::{NUM_DAMPERS, NUM_STATIONS};
 
 /// Everything recorded at one tick k.
@@ -43,35 +44,23 @@ pub struct TickSample {
     pub integrator_steps: u32,
 }
 
-/// Number of tick samples in `duration_s`.
-pub fn tick_count(duration_s: f64, tick_s: f64) -> u64 {
-    (duration_s / tick_s).round() as u64
-}
-
-/// Runs `ticks` ticks of `plant` under `law`, handing every sample to `on_sample`. The loop
-/// body allocates nothing.
-pub fn run_ticks(
-    plant: &mut Plant,
-    law: &mut dyn ControlLaw,
-    ticks: u64,
-    mut on_sample: impl FnMut(&TickSample),
-) {
-    let mut eval = Evaluation::default();
-    for _ in 0..ticks {
-        let state = *plant.state();
-        let tick = plant.tick();
-        let time_s = plant.time_s();
-        let applied = *plant.applied();
-        let road = plant.road_now();
-        // Controller: u_k from the estimate (here the true state) at tick k.
-        let command = law.step(&state);
-        // Plant: integrate [t_k, t_{k+1}) with u_{k−1}, then hold u_k.
-        let integrator_steps = plant.advance(&mut eval);
-        let commanded = plant.set_next_currents(&command);
-        on_sample(&TickSample {
+impl TickSample {
+    /// The sample of tick `tick` from the plant's evaluation at x_k.
+    #[allow(clippy::too_many_arguments)]
+    pub fn from_evaluation(
+        tick: u64,
+        time_s: f64,
+        state: &VehicleState,
+        applied: &DamperCurrents,
+        commanded: &DamperCurrents,
+        road: &RoadInput,
+        eval: &Evaluation,
+        integrator_steps: u32,
+    ) -> Self {
+        Self {
             tick,
             time_s,
-            state,
+            state: *state,
             body_acceleration: [
                 eval.acceleration[0],
                 eval.acceleration[1],
@@ -85,7 +74,79 @@ pub fn run_ticks(
             damper_force_n: eval.damper_force_n,
             damper_velocity_m_s: eval.damper_velocity_m_s,
             integrator_steps,
-        });
+        }
+    }
+}
+
+/// Number of tick samples in `duration_s`.
+pub fn tick_count(duration_s: f64, tick_s: f64) -> u64 {
+    (duration_s / tick_s).round() as u64
+}
+
+/// Runs `ticks` ticks of `plant` under `law`, handing every sample to `on_sample`. The loop
+/// body allocates nothing.
+pub fn run_ticks(
+    plant: &mut Plant,
+    law: &mut dyn ControlLaw,
+    ticks: u64,
+    on_sample: impl FnMut(&TickSample),
+) {
+    run_ticks_with_misses(plant, law, ticks, None, on_sample);
+}
+
+/// Ticks whose command did not arrive in time, and the policy that handles them.
+pub struct Misses<'a> {
+    /// Ticks k at which Command{k−1} was missing, ascending.
+    pub ticks: &'a [u64],
+    /// The plant's miss policy.
+    pub policy: CommandPolicy,
+}
+
+/// [`run_ticks`], except that at each tick listed in `misses` the law's command is not
+/// delivered and the miss policy decides: the in-process replay of a real-time run.
+pub fn run_ticks_with_misses(
+    plant: &mut Plant,
+    law: &mut dyn ControlLaw,
+    ticks: u64,
+    mut misses: Option<Misses<'_>>,
+    mut on_sample: impl FnMut(&TickSample),
+) {
+    let mut eval = Evaluation::default();
+    let mut next_miss = 0usize;
+    for _ in 0..ticks {
+        let state = *plant.state();
+        let tick = plant.tick();
+        let time_s = plant.time_s();
+        let applied = *plant.applied();
+        let road = plant.road_now();
+        // Controller: u_k from the estimate (here the true state) at tick k.
+        let command = law.step(&state);
+        // Plant: integrate [t_k, t_{k+1}) with u_{k−1}, then take u_k for the next tick.
+        let integrator_steps = plant.advance(&mut eval);
+        let commanded = match misses.as_mut() {
+            None => plant.set_next_currents(&command),
+            Some(m) => {
+                let next = tick + 1;
+                while next_miss < m.ticks.len() && m.ticks[next_miss] < next {
+                    next_miss += 1;
+                }
+                let missed = next_miss < m.ticks.len() && m.ticks[next_miss] == next;
+                match m.policy.on_tick(if missed { None } else { Some(command) }) {
+                    Decision::Apply(c) | Decision::Safe(c) => plant.set_next_currents(&c),
+                    Decision::Hold => *plant.applied(),
+                }
+            }
+        };
+        on_sample(&TickSample::from_evaluation(
+            tick,
+            time_s,
+            &state,
+            &applied,
+            &commanded,
+            &road,
+            &eval,
+            integrator_steps,
+        ));
     }
 }
 
@@ -102,6 +163,16 @@ pub struct RunOutput {
 
 /// Simulates `scenario` with `law` on `model` from rest at static equilibrium.
 pub fn simulate(model: &VehicleModel, scenario: &ScenarioConfig, law: LawKind) -> RunOutput {
+    simulate_with_misses(model, scenario, law, None)
+}
+
+/// [`simulate`] with the commands of some ticks missing (see [`run_ticks_with_misses`]).
+pub fn simulate_with_misses(
+    model: &VehicleModel,
+    scenario: &ScenarioConfig,
+    law: LawKind,
+    misses: Option<Misses<'_>>,
+) -> RunOutput {
     let tick_s = model.config.tick_period_s;
     let ticks = tick_count(scenario.duration_s, tick_s);
     let mut plant = Plant::new(model.clone(), Road::new(scenario, model));
@@ -109,7 +180,7 @@ pub fn simulate(model: &VehicleModel, scenario: &ScenarioConfig, law: LawKind) -
     let mut samples = Vec::with_capacity(ticks as usize);
     let mut metrics = MetricsAccumulator::new(model, tick_s);
     let mut digest = TrajectoryDigest::new();
-    run_ticks(&mut plant, law.as_mut(), ticks, |s| {
+    run_ticks_with_misses(&mut plant, law.as_mut(), ticks, misses, |s| {
         metrics.push(s);
         digest.push(
             s.tick,

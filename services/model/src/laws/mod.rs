@@ -73,6 +73,18 @@ impl LawKind {
     }
 }
 
+impl std::str::FromStr for LawKind {
+    type Err = String;
+
+    /// Parses a law name; the error lists the known laws.
+    fn from_str(name: &str) -> Result<Self, String> {
+        Self::from_name(name).ok_or_else(|| {
+            let names: Vec<&str> = Self::ALL.iter().map(|k| k.name()).collect();
+            format!("unknown law `{name}`; known laws: {}", names.join(", "))
+        })
+    }
+}
+
 impl std::fmt::Display for LawKind {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
