@@ -1,0 +1,95 @@
+//! CLOCK_MONOTONIC time and the absolute-time tick (DESIGN.md §2): tick k is released at
+//! `t_k = t_0 + k·T`, by `clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)`. A late wake-up
+//! never shifts later ticks (no relative sleep, no drift).
+
+use nix::sys::time::TimeSpec;
+use nix::time::{clock_gettime, clock_nanosleep, ClockId, ClockNanosleepFlags};
+
+/// Nanoseconds on CLOCK_MONOTONIC.
+pub fn now_ns() -> u64 {
+    match clock_gettime(ClockId::CLOCK_MONOTONIC) {
+        Ok(t) => t.tv_sec() as u64 * 1_000_000_000 + t.tv_nsec() as u64,
+        // CLOCK_MONOTONIC cannot fail on Linux; keep the loop alive rather than panic.
+        Err(_) => 0,
+    }
+}
+
+/// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns` (returns at once if it has passed).
+/// Interrupted sleeps are resumed toward the same absolute deadline.
+pub fn sleep_until_ns(deadline_ns: u64) {
+    let ts = TimeSpec::new(
+        (deadline_ns / 1_000_000_000) as i64,
+        (deadline_ns % 1_000_000_000) as i64,
+    );
+    loop {
+        match clock_nanosleep(
+            ClockId::CLOCK_MONOTONIC,
+            ClockNanosleepFlags::TIMER_ABSTIME,
+            &ts,
+        ) {
+            Err(nix::errno::Errno::EINTR) => {
+                if now_ns() >= deadline_ns {
+                    return;
+                }
+            }
+            _ => return,
+        }
+    }
+}
+
+/// The release schedule of a periodic loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TickSchedule {
+    /// t_0, ns on CLOCK_MONOTONIC.
+    pub start_ns: u64,
+    /// T, ns.
+    pub period_ns: u64,
+}
+
+impl TickSchedule {
+    /// A schedule starting at `start_ns` with period `period_ns`.
+    pub fn new(start_ns: u64, period_ns: u64) -> Self {
+        Self {
+            start_ns,
+            period_ns,
+        }
+    }
+
+    /// Scheduled release of tick k, ns.
+    pub fn release_ns(&self, tick: u64) -> u64 {
+        self.start_ns + tick * self.period_ns
+    }
+
+    /// Sleeps until tick k's release; returns the actual wake time, ns.
+    pub fn wait_for_tick(&self, tick: u64) -> u64 {
+        sleep_until_ns(self.release_ns(tick));
+        now_ns()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn releases_are_absolute_multiples_of_the_period() {
+        let s = TickSchedule::new(5_000, 1_000_000);
+        assert_eq!(s.release_ns(0), 5_000);
+        assert_eq!(s.release_ns(1000), 5_000 + 1_000_000_000);
+    }
+
+    #[test]
+    fn waking_is_never_before_the_release() {
+        let s = TickSchedule::new(now_ns() + 2_000_000, 1_000_000);
+        for k in 0..5 {
+            assert!(s.wait_for_tick(k) >= s.release_ns(k));
+        }
+    }
+
+    #[test]
+    fn a_past_deadline_returns_at_once() {
+        let before = now_ns();
+        sleep_until_ns(before.saturating_sub(1_000_000));
+        assert!(now_ns() >= before);
+    }
+}

@@ -1,0 +1,11 @@
+//! What every skyloop service shares: iceoryx2 node and ports with an explicit
+//! configuration ([`ports`]), the absolute-time tick on CLOCK_MONOTONIC ([`clock`]), the
+//! optional real-time settings ([`realtime`]), clean shutdown on SIGINT/SIGTERM
+//! ([`shutdown`]) and logging setup ([`logging`]).
+
+pub mod clock;
+pub mod logging;
+pub mod ports;
+pub mod realtime;
+pub mod service;
+pub mod shutdown;

@@ -1,0 +1,391 @@
+//! iceoryx2 node and ports of one loop instance, with an explicit configuration: the
+//! instance's file prefix isolates it from every other instance and test, no config file
+//! is read, and dead nodes of crashed processes are reclaimed when a node is created or a
+//! service opened.
+//!
+//! A [`Sender`] is a publisher plus the notifier of the paired event service; a
+//! [`Receiver`] is a subscriber plus a listener, because a listener — not a subscriber — is
+//! what a process can block on (DESIGN.md §6). `send` publishes then notifies; `wait`
+//! blocks until a notification or a timeout, without spinning.
+
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+use skyloop_shared_types::messages::{ServiceNames, Topic};
+use std::fmt::Debug;
+use std::time::Duration;
+
+/// Subscribers a data service admits (observer or controller or plant, harness,
+/// recorders, and one restarting process whose predecessor is not yet reclaimed).
+const MAX_SUBSCRIBERS: usize = 8;
+/// Publishers a data service admits (the producer and one restarting successor).
+const MAX_PUBLISHERS: usize = 2;
+/// Samples a subscriber buffers; older ones are overwritten (safe overflow).
+const SUBSCRIBER_BUFFER: usize = 8;
+
+/// Errors setting up or using the ports.
+#[derive(Debug, thiserror::Error)]
+pub enum PortError {
+    /// The instance name is not usable.
+    #[error("{0}")]
+    InvalidInstance(String),
+    /// The node could not be created.
+    #[error("cannot create the iceoryx2 node `{node}`: {detail}")]
+    Node {
+        /// Node name.
+        node: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
+    /// A service exists with another message type (a process from another build).
+    #[error(
+        "service `{service}` exists with a different message type than `{type_name}`: \
+         the processes of this loop were built from different versions"
+    )]
+    IncompatibleTypes {
+        /// Service name.
+        service: String,
+        /// Our type name.
+        type_name: &'static str,
+    },
+    /// A service could not be opened or created.
+    #[error("cannot open service `{service}`: {detail}")]
+    Service {
+        /// Service name.
+        service: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
+    /// A port could not be created.
+    #[error("cannot create a port on `{service}`: {detail}")]
+    Port {
+        /// Service name.
+        service: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
+    /// Sending or receiving failed.
+    #[error("{operation} on `{service}` failed: {detail}")]
+    Transfer {
+        /// What was attempted.
+        operation: &'static str,
+        /// Service name.
+        service: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
+}
+
+/// A message type of the loop.
+pub trait Message: Debug + Copy + ZeroCopySend + 'static {}
+impl<T: Debug + Copy + ZeroCopySend + 'static> Message for T {}
+
+/// The node of one service process in one loop instance.
+pub struct Ipc {
+    node: Node<ipc::Service>,
+    names: ServiceNames,
+}
+
+/// The iceoryx2 configuration of `instance`: its own file prefix, dead-node cleanup on.
+pub fn instance_config(names: &ServiceNames) -> Result<Config, PortError> {
+    let mut config = Config::default();
+    let prefix = names.iceoryx_prefix();
+    config.global.prefix = FileName::new(prefix.as_bytes())
+        .map_err(|e| PortError::InvalidInstance(format!("{prefix}: {e:?}")))?;
+    config.global.node.cleanup_dead_nodes_on_creation = true;
+    config.global.node.cleanup_dead_nodes_on_destruction = true;
+    config.global.service.cleanup_dead_nodes_on_open = true;
+    Ok(config)
+}
+
+impl Ipc {
+    /// Creates the node `node_name` in `instance`.
+    pub fn new(instance: &str, node_name: &str) -> Result<Self, PortError> {
+        set_log_level_from_env_or(LogLevel::Warn);
+        let names = ServiceNames::new(instance).map_err(PortError::InvalidInstance)?;
+        let config = instance_config(&names)?;
+        let node_err = |detail: String| PortError::Node {
+            node: node_name.to_string(),
+            detail,
+        };
+        let name = NodeName::new(node_name).map_err(|e| node_err(format!("{e:?}")))?;
+        let node = NodeBuilder::new()
+            .name(&name)
+            .config(&config)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| node_err(format!("{e:?}")))?;
+        Ok(Self { node, names })
+    }
+
+    /// The instance's service names.
+    pub fn names(&self) -> &ServiceNames {
+        &self.names
+    }
+
+    /// Reclaims the resources of dead nodes of this instance now.
+    pub fn cleanup_dead_nodes(&self) {
+        let _ = self.node.try_cleanup_dead_nodes();
+    }
+
+    fn data_service<T: Message>(
+        &self,
+        topic: Topic,
+    ) -> Result<(PubSubFactory<ipc::Service, T, ()>, String), PortError> {
+        let name = self.names.data(topic);
+        let service_name = ServiceName::new(&name).map_err(|e| PortError::Service {
+            service: name.clone(),
+            detail: format!("{e:?}"),
+        })?;
+        let factory = self
+            .node
+            .service_builder(&service_name)
+            .publish_subscribe::<T>()
+            .max_publishers(MAX_PUBLISHERS)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+            .history_size(0)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| {
+                let detail = format!("{e:?}");
+                if detail.contains("IncompatibleTypes") {
+                    PortError::IncompatibleTypes {
+                        service: name.clone(),
+                        type_name: std::any::type_name::<T>(),
+                    }
+                } else {
+                    PortError::Service {
+                        service: name.clone(),
+                        detail,
+                    }
+                }
+            })?;
+        Ok((factory, name))
+    }
+
+    fn event_service(
+        &self,
+        topic: Topic,
+    ) -> Result<
+        (
+            iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+            String,
+        ),
+        PortError,
+    > {
+        let name = self.names.event(topic);
+        let service_name = ServiceName::new(&name).map_err(|e| PortError::Service {
+            service: name.clone(),
+            detail: format!("{e:?}"),
+        })?;
+        let factory = self
+            .node
+            .service_builder(&service_name)
+            .event()
+            .open_or_create()
+            .map_err(|e| PortError::Service {
+                service: name.clone(),
+                detail: format!("{e:?}"),
+            })?;
+        Ok((factory, name))
+    }
+
+    /// A sender of `T` on `topic`.
+    pub fn sender<T: Message>(&self, topic: Topic) -> Result<Sender<T>, PortError> {
+        let (data, name) = self.data_service::<T>(topic)?;
+        let (event, _) = self.event_service(topic)?;
+        let port_err = |e: String| PortError::Port {
+            service: name.clone(),
+            detail: e,
+        };
+        let publisher = data
+            .publisher_builder()
+            .create()
+            .map_err(|e| port_err(format!("{e:?}")))?;
+        let notifier = event
+            .notifier_builder()
+            .create()
+            .map_err(|e| port_err(format!("{e:?}")))?;
+        Ok(Sender {
+            publisher,
+            notifier,
+            data,
+            name,
+        })
+    }
+
+    /// A receiver of `T` on `topic`.
+    pub fn receiver<T: Message>(&self, topic: Topic) -> Result<Receiver<T>, PortError> {
+        let (data, name) = self.data_service::<T>(topic)?;
+        let (event, _) = self.event_service(topic)?;
+        let port_err = |e: String| PortError::Port {
+            service: name.clone(),
+            detail: e,
+        };
+        let subscriber = data
+            .subscriber_builder()
+            .create()
+            .map_err(|e| port_err(format!("{e:?}")))?;
+        let listener = event
+            .listener_builder()
+            .create()
+            .map_err(|e| port_err(format!("{e:?}")))?;
+        Ok(Receiver {
+            subscriber,
+            listener,
+            data,
+            name,
+        })
+    }
+}
+
+/// Publishes `T` and notifies the paired event.
+pub struct Sender<T: Message> {
+    publisher: Publisher<ipc::Service, T, ()>,
+    notifier: Notifier<ipc::Service>,
+    data: PubSubFactory<ipc::Service, T, ()>,
+    name: String,
+}
+
+impl<T: Message> Sender<T> {
+    /// Publishes `message` (zero-copy: written straight into shared memory) and wakes
+    /// the listeners. Does not allocate.
+    pub fn send(&self, message: T) -> Result<(), PortError> {
+        let err = |operation: &'static str, detail: String| PortError::Transfer {
+            operation,
+            service: self.name.clone(),
+            detail,
+        };
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| err("loan", format!("{e:?}")))?;
+        sample
+            .write_payload(message)
+            .send()
+            .map_err(|e| err("send", format!("{e:?}")))?;
+        // A missed deadline is reported although the event was delivered (DESIGN.md §6);
+        // no deadline is configured here, so any error is real.
+        self.notifier
+            .notify()
+            .map_err(|e| err("notify", format!("{e:?}")))?;
+        Ok(())
+    }
+
+    /// Subscribers connected to the data service.
+    pub fn subscribers(&self) -> usize {
+        self.data.dynamic_config().number_of_subscribers()
+    }
+
+    /// Service name.
+    pub fn service(&self) -> &str {
+        &self.name
+    }
+}
+
+/// What a wait returned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wake {
+    /// A notification arrived (a message is probably waiting).
+    Notified,
+    /// The timeout passed with no notification.
+    TimedOut,
+    /// A signal interrupted the wait (check the shutdown flag).
+    Interrupted,
+}
+
+/// Receives `T` and waits on the paired event.
+pub struct Receiver<T: Message> {
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    listener: Listener<ipc::Service>,
+    data: PubSubFactory<ipc::Service, T, ()>,
+    name: String,
+}
+
+impl<T: Message> Receiver<T> {
+    /// The oldest waiting message, copied out, if any.
+    pub fn try_receive(&self) -> Result<Option<T>, PortError> {
+        match self.subscriber.receive() {
+            Ok(Some(sample)) => Ok(Some(*sample)),
+            Ok(None) => Ok(None),
+            Err(e) => Err(PortError::Transfer {
+                operation: "receive",
+                service: self.name.clone(),
+                detail: format!("{e:?}"),
+            }),
+        }
+    }
+
+    /// Blocks until a notification or `timeout` (no busy polling).
+    pub fn wait(&self, timeout: Duration) -> Result<Wake, PortError> {
+        let mut notified = false;
+        match self.listener.timed_wait(|_| notified = true, timeout) {
+            Ok(_) => Ok(if notified {
+                Wake::Notified
+            } else {
+                Wake::TimedOut
+            }),
+            Err(ListenerWaitError::InterruptSignal) => Ok(Wake::Interrupted),
+            Err(e) => Err(PortError::Transfer {
+                operation: "wait",
+                service: self.name.clone(),
+                detail: format!("{e:?}"),
+            }),
+        }
+    }
+
+    /// Drops pending notifications without blocking.
+    pub fn clear_notifications(&self) {
+        let _ = self.listener.try_wait(|_| {});
+    }
+
+    /// Publishers connected to the data service.
+    pub fn publishers(&self) -> usize {
+        self.data.dynamic_config().number_of_publishers()
+    }
+
+    /// Service name.
+    pub fn service(&self) -> &str {
+        &self.name
+    }
+}
+
+/// Removes what an instance leaves behind once none of its processes is alive: the
+/// resources of dead nodes, and the one global-management file that iceoryx2 keeps per
+/// prefix in /dev/shm. Returns the number of files removed; does nothing (returns 0) while
+/// a process of the instance is alive.
+pub fn remove_instance_leftovers(instance: &str) -> Result<usize, PortError> {
+    let names = ServiceNames::new(instance).map_err(PortError::InvalidInstance)?;
+    let config = instance_config(&names)?;
+    let mut alive = 0usize;
+    let listed = Node::<ipc::Service>::list(&config, |state| {
+        match state {
+            NodeState::Alive(_) => alive += 1,
+            NodeState::Dead(view) => {
+                let _ = view.try_remove_stale_resources();
+            }
+            _ => {}
+        }
+        CallbackProgression::Continue
+    });
+    if listed.is_err() || alive > 0 {
+        return Ok(0);
+    }
+    let prefix = names.iceoryx_prefix();
+    let mut removed = 0;
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+        for entry in entries.flatten() {
+            let name = entry.file_name();
+            if name.to_string_lossy().starts_with(&prefix)
+                && std::fs::remove_file(entry.path()).is_ok()
+            {
+                removed += 1;
+            }
+        }
+    }
+    Ok(removed)
+}
