@@ -1,0 +1,328 @@
+//! The plant service's loop body, as a library so that tests can drive it: at each tick it
+//! takes the command due now, publishes Measurement{k} and Truth{k}, and integrates the
+//! tick with the held currents (DESIGN.md §2).
+//!
+//! Command policy: Command{k−1} found at t_k is applied over `[t_k, t_(k+1))`; an older
+//! command is late, discarded and counted; no fresh command is a miss (the last currents
+//! are held); after `miss_limit` consecutive misses the dampers go to the safe current
+//! until a fresh command arrives. [`PlantLoop::tick`] does not allocate.
+
+use skyloop_model::command_policy::{CommandPolicy, Decision};
+use skyloop_model::digest::TrajectoryDigest;
+use skyloop_model::metrics::{MetricsAccumulator, RunMetrics};
+use skyloop_model::{Evaluation, Plant, TickSample};
+use skyloop_runtime::clock::now_ns;
+use skyloop_runtime::ports::{PortError, Receiver, Sender, Wake};
+use skyloop_shared_types::messages::{Command, Measurement, MessageHeader, Truth};
+use skyloop_shared_types::state::DamperCurrents;
+use std::time::Duration;
+
+/// Counters of a run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LoopCounters {
+    /// Ticks run.
+    pub ticks: u64,
+    /// Ticks at which no fresh command was there (tick 0 excluded).
+    pub misses: u64,
+    /// Commands that arrived after their deadline (discarded).
+    pub late: u64,
+    /// Ticks run in the safe state.
+    pub safe_state_ticks: u64,
+    /// Times the safe state was entered.
+    pub safe_state_entries: u64,
+    /// Commands with a tick from the future (another run's), discarded.
+    pub foreign: u64,
+}
+
+/// The plant loop.
+pub struct PlantLoop {
+    plant: Plant,
+    measurements: Sender<Measurement>,
+    truth: Sender<Truth>,
+    commands: Receiver<Command>,
+    tick_ns: u64,
+    policy: CommandPolicy,
+    stash: Option<Command>,
+    previous_applied: DamperCurrents,
+    counters: LoopCounters,
+    digest: TrajectoryDigest,
+    metrics: MetricsAccumulator,
+    eval: Evaluation,
+    /// Tick release → command publish, ns, one per applied command (preallocated).
+    end_to_end_ns: Vec<u64>,
+    /// Actual wake − scheduled release, ns, one per tick (preallocated; real time only).
+    release_lateness_ns: Vec<u64>,
+    /// Ticks at which the due command was missing (preallocated).
+    missed_ticks: Vec<u64>,
+    /// `[entered, left)` tick intervals of the safe state (preallocated; bounded).
+    safe_intervals: Vec<(u64, Option<u64>)>,
+}
+
+/// Most safe-state intervals recorded (later ones are counted, not listed).
+const MAX_SAFE_INTERVALS: usize = 256;
+
+impl PlantLoop {
+    /// A loop over `plant` for up to `ticks` ticks.
+    pub fn new(
+        plant: Plant,
+        ports: (Sender<Measurement>, Sender<Truth>, Receiver<Command>),
+        ticks: u64,
+        miss_limit: u32,
+        safe_current_a: f64,
+    ) -> Self {
+        let tick_s = plant.tick_s();
+        let metrics = MetricsAccumulator::new(plant.model(), tick_s);
+        let previous_applied = *plant.applied();
+        let (measurements, truth, commands) = ports;
+        Self {
+            plant,
+            measurements,
+            truth,
+            commands,
+            tick_ns: (tick_s * 1e9).round() as u64,
+            policy: CommandPolicy::new(miss_limit, safe_current_a),
+            stash: None,
+            previous_applied,
+            counters: LoopCounters::default(),
+            digest: TrajectoryDigest::new(),
+            metrics,
+            eval: Evaluation::default(),
+            end_to_end_ns: Vec::with_capacity(ticks as usize),
+            release_lateness_ns: Vec::with_capacity(ticks as usize),
+            missed_ticks: Vec::with_capacity(ticks as usize),
+            safe_intervals: Vec::with_capacity(MAX_SAFE_INTERVALS),
+        }
+    }
+
+    /// Tick period, ns.
+    pub fn tick_ns(&self) -> u64 {
+        self.tick_ns
+    }
+
+    /// Counters so far.
+    pub fn counters(&self) -> LoopCounters {
+        self.counters
+    }
+
+    /// True while the dampers are held at the safe current.
+    pub fn in_safe_state(&self) -> bool {
+        self.policy.in_safe_state()
+    }
+
+    /// Runs tick k: `release_ns` is its scheduled release (0 in lockstep), `wake_ns` the
+    /// actual wake-up.
+    pub fn tick(&mut self, release_ns: u64, wake_ns: u64) -> Result<(), PortError> {
+        let k = self.plant.tick();
+        if release_ns > 0 {
+            self.release_lateness_ns
+                .push(wake_ns.saturating_sub(release_ns));
+        }
+        self.take_command(k)?;
+        if self.policy.in_safe_state() {
+            self.counters.safe_state_ticks += 1;
+        }
+
+        // Sample x_k and publish it before integrating, so that observer and controller
+        // work while the plant integrates.
+        let state = *self.plant.state();
+        let applied = *self.plant.applied();
+        let header = MessageHeader {
+            tick: k,
+            sim_time_ns: k * self.tick_ns,
+            release_ns,
+            input_arrival_ns: wake_ns,
+            publish_ns: now_ns(),
+        };
+        self.measurements.send(Measurement {
+            header,
+            state,
+            applied_current_a: self.previous_applied.current_a,
+        })?;
+        let road = self.plant.road_now();
+        let steps = self.plant.advance(&mut self.eval);
+        self.truth.send(Truth {
+            header,
+            state,
+            applied_current_a: applied.current_a,
+            body_acceleration: [
+                self.eval.acceleration[0],
+                self.eval.acceleration[1],
+                self.eval.acceleration[2],
+            ],
+        })?;
+        self.digest.push(k, &state, &applied);
+        let time_s = k as f64 * self.plant.tick_s();
+        self.metrics.push(&TickSample::from_evaluation(
+            k, time_s, &state, &applied, &applied, &road, &self.eval, steps,
+        ));
+        self.previous_applied = applied;
+        self.counters.ticks += 1;
+        Ok(())
+    }
+
+    /// Applies the command due at tick k (Command{k−1}) or counts a miss.
+    fn take_command(&mut self, k: u64) -> Result<(), PortError> {
+        let mut fresh: Option<Command> = None;
+        let mut consider = |c: Command, counters: &mut LoopCounters| {
+            if k > 0 && c.header.tick == k - 1 {
+                fresh = Some(c);
+            } else if c.header.tick < k {
+                counters.late += 1;
+            } else {
+                counters.foreign += 1;
+            }
+        };
+        if let Some(c) = self.stash.take() {
+            consider(c, &mut self.counters);
+        }
+        while let Some(c) = self.commands.try_receive()? {
+            consider(c, &mut self.counters);
+        }
+        if k == 0 {
+            return Ok(());
+        }
+        if let Some(c) = &fresh {
+            if c.header.release_ns > 0 && c.header.publish_ns >= c.header.release_ns {
+                self.end_to_end_ns
+                    .push(c.header.publish_ns - c.header.release_ns);
+            }
+        } else {
+            self.counters.misses += 1;
+            self.missed_ticks.push(k);
+        }
+        let was_safe = self.policy.in_safe_state();
+        match self.policy.on_tick(fresh.map(|c| DamperCurrents {
+            current_a: c.current_a,
+        })) {
+            Decision::Apply(c) => {
+                if was_safe {
+                    if let Some(last) = self.safe_intervals.last_mut() {
+                        last.1 = Some(k);
+                    }
+                }
+                self.plant.set_next_currents(&c);
+            }
+            Decision::Safe(c) => {
+                if !was_safe {
+                    self.counters.safe_state_entries += 1;
+                    if self.safe_intervals.len() < MAX_SAFE_INTERVALS {
+                        self.safe_intervals.push((k, None));
+                    }
+                }
+                self.plant.set_next_currents(&c);
+            }
+            Decision::Hold => {}
+        }
+        Ok(())
+    }
+
+    /// Lockstep: blocks until Command{k} (k = the tick just run) arrives; false after
+    /// `timeout` without it.
+    pub fn wait_for_command(&mut self, timeout: Duration) -> Result<bool, PortError> {
+        let k = self.plant.tick().saturating_sub(1);
+        let deadline = now_ns() + timeout.as_nanos() as u64;
+        loop {
+            while let Some(c) = self.commands.try_receive()? {
+                if c.header.tick == k {
+                    self.stash = Some(c);
+                    return Ok(true);
+                }
+                if c.header.tick < k {
+                    self.counters.late += 1;
+                } else {
+                    self.counters.foreign += 1;
+                }
+            }
+            let now = now_ns();
+            if now >= deadline {
+                return Ok(false);
+            }
+            // Any wake (notification, timeout, signal) re-checks the queue and the deadline.
+            let _: Wake = self.commands.wait(Duration::from_nanos(deadline - now))?;
+        }
+    }
+
+    /// Subscribers of Measurement and publishers of Command connected now.
+    pub fn peers(&self) -> (usize, usize) {
+        (self.measurements.subscribers(), self.commands.publishers())
+    }
+
+    /// The run's results.
+    pub fn finish(mut self) -> RunSummary {
+        self.end_to_end_ns.sort_unstable();
+        self.release_lateness_ns.sort_unstable();
+        RunSummary {
+            counters: self.counters,
+            digest_hex: self.digest.finish_hex(),
+            metrics: self.metrics.finish(),
+            end_to_end: Percentiles::of_sorted(&self.end_to_end_ns),
+            release_lateness: Percentiles::of_sorted(&self.release_lateness_ns),
+            missed_ticks: self.missed_ticks,
+            safe_intervals: self.safe_intervals,
+        }
+    }
+}
+
+/// p50, p99 and max of a latency, µs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct Percentiles {
+    /// Samples.
+    pub count: usize,
+    /// Median, µs.
+    pub p50_us: f64,
+    /// 99th percentile, µs.
+    pub p99_us: f64,
+    /// Largest, µs.
+    pub max_us: f64,
+}
+
+impl Percentiles {
+    /// Of ascending samples in ns.
+    pub fn of_sorted(ns: &[u64]) -> Self {
+        if ns.is_empty() {
+            return Self::default();
+        }
+        let at = |q: f64| ns[((ns.len() - 1) as f64 * q).round() as usize] as f64 / 1e3;
+        Self {
+            count: ns.len(),
+            p50_us: at(0.5),
+            p99_us: at(0.99),
+            max_us: ns[ns.len() - 1] as f64 / 1e3,
+        }
+    }
+}
+
+/// What a plant run reports.
+#[derive(Debug, Clone)]
+pub struct RunSummary {
+    /// Counters.
+    pub counters: LoopCounters,
+    /// Trajectory digest (same definition as `skyloop sim --digest`).
+    pub digest_hex: String,
+    /// Scenario metrics.
+    pub metrics: RunMetrics,
+    /// Tick release → command published by the controller.
+    pub end_to_end: Percentiles,
+    /// Actual wake − scheduled release of each tick.
+    pub release_lateness: Percentiles,
+    /// Ticks at which the due command was missing.
+    pub missed_ticks: Vec<u64>,
+    /// Safe-state intervals `[entered, left)`; `None`: still safe at the end.
+    pub safe_intervals: Vec<(u64, Option<u64>)>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_of_known_data() {
+        let ns: Vec<u64> = (1..=100).map(|i| i * 1000).collect();
+        let p = Percentiles::of_sorted(&ns);
+        assert_eq!(p.count, 100);
+        assert_eq!(p.max_us, 100.0);
+        assert_eq!(p.p99_us, 99.0);
+        assert!((p.p50_us - 50.0).abs() <= 1.0);
+        assert_eq!(Percentiles::of_sorted(&[]), Percentiles::default());
+    }
+}

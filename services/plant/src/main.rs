@@ -1,0 +1,173 @@
+//! `skyloop-plant`: owns the tick. Steps the vehicle model over the scenario's road at
+//! 1 kHz on CLOCK_MONOTONIC (or in lockstep, as fast as the controller answers),
+//! publishes Measurement{k} and Truth{k}, applies Command{k} from tick k+1, and writes a
+//! summary (ticks, misses, late, safe-state ticks, trajectory digest, metrics, latency).
+//!
+//! Exit status: 0 the run completed (or was stopped by SIGINT/SIGTERM); 1 a start-up,
+//! transfer or lockstep-timeout error.
+
+use anyhow::{bail, Context, Result};
+use clap::Parser;
+use serde_json::json;
+use skyloop_model::sim::tick_count;
+use skyloop_model::{Plant, Road, VehicleModel};
+use skyloop_plant::PlantLoop;
+use skyloop_runtime::clock::{now_ns, sleep_until_ns, TickSchedule};
+use skyloop_runtime::service::{exit_status, Role, ServiceArgs, ServiceContext};
+use skyloop_shared_types::config::embedded;
+use skyloop_shared_types::messages::Topic;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "skyloop-plant",
+    version,
+    about = "skyloop plant (vehicle, road, sensors, MR dampers); owns the 1 kHz tick"
+)]
+struct Args {
+    #[command(flatten)]
+    service: ServiceArgs,
+    /// Built-in scenario name or path to a scenario RON file.
+    #[arg(long, default_value = "bump")]
+    scenario: String,
+    /// Vehicle speed, m/s (bump and iso8608 scenarios).
+    #[arg(long, value_name = "M_PER_S")]
+    speed: Option<f64>,
+    /// Simulated duration, s (overrides the scenario's).
+    #[arg(long, value_name = "SECONDS")]
+    duration: Option<f64>,
+    /// Lockstep: no sleeping; wait for Command{k} before tick k+1.
+    #[arg(long)]
+    lockstep: bool,
+    /// Write the run summary (JSON) here; otherwise print it on stdout.
+    #[arg(long, value_name = "FILE")]
+    summary: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    skyloop_runtime::logging::init("skyloop-plant");
+    exit_status(run(&Args::parse()))
+}
+
+fn run(args: &Args) -> Result<()> {
+    let vehicle = embedded::vehicle_or_file(args.service.config.as_deref())?;
+    let model = VehicleModel::new(&vehicle).context("cannot build the vehicle model")?;
+    let mut scenario = embedded::scenario(&args.scenario)?;
+    scenario
+        .apply_overrides(args.speed, args.duration)
+        .map_err(anyhow::Error::msg)?;
+    let ctx = ServiceContext::start(Role::Plant, &args.service)?;
+    let cfg = ctx.loop_config.clone();
+    let ports = (
+        ctx.ipc.sender(Topic::Measurement)?,
+        ctx.ipc.sender(Topic::Truth)?,
+        ctx.ipc.receiver(Topic::Command)?,
+    );
+    let ticks = tick_count(scenario.duration_s, vehicle.tick_period_s);
+    let plant = Plant::new(model.clone(), Road::new(&scenario, &model));
+    let mut lp = PlantLoop::new(
+        plant,
+        ports,
+        ticks,
+        cfg.miss_limit_ticks,
+        cfg.safe_current_a,
+    );
+
+    // Start only when the observer listens and the controller publishes.
+    let waited = Instant::now();
+    while lp.peers().0 < 1 || lp.peers().1 < 1 {
+        if ctx.shutdown.requested() {
+            return Ok(());
+        }
+        if waited.elapsed().as_secs_f64() > cfg.start_timeout_s {
+            bail!(
+                "observer or controller did not connect within {} s (measurement subscribers {}, command publishers {})",
+                cfg.start_timeout_s,
+                lp.peers().0,
+                lp.peers().1
+            );
+        }
+        sleep_until_ns(now_ns() + 1_000_000);
+    }
+    let mode = if args.lockstep {
+        "lockstep"
+    } else {
+        "real-time"
+    };
+    tracing::info!(scenario = %scenario.name, ticks, mode, "running");
+    let started = Instant::now();
+    let timeout = Duration::from_secs_f64(cfg.lockstep_timeout_s);
+    if args.lockstep {
+        for k in 0..ticks {
+            if ctx.shutdown.requested() {
+                break;
+            }
+            lp.tick(0, now_ns())?;
+            if k + 1 < ticks && !lp.wait_for_command(timeout)? {
+                bail!(
+                    "lockstep: no Command{{{k}}} within {} s; is the controller running?",
+                    cfg.lockstep_timeout_s
+                );
+            }
+        }
+    } else {
+        let schedule = TickSchedule::new(now_ns() + 20_000_000, lp.tick_ns());
+        for k in 0..ticks {
+            if ctx.shutdown.requested() {
+                break;
+            }
+            let wake = schedule.wait_for_tick(k);
+            lp.tick(schedule.release_ns(k), wake)?;
+        }
+    }
+    let wall_s = started.elapsed().as_secs_f64();
+    let summary = lp.finish();
+    let c = summary.counters;
+    tracing::info!(
+        ticks = c.ticks,
+        misses = c.misses,
+        late = c.late,
+        safe_state_ticks = c.safe_state_ticks,
+        "finished"
+    );
+    let json = json!({
+        "scenario": scenario.name,
+        "clock": mode,
+        "ticks": c.ticks,
+        "misses": c.misses,
+        "late": c.late,
+        "safe_state_ticks": c.safe_state_ticks,
+        "safe_state_entries": c.safe_state_entries,
+        "foreign_commands": c.foreign,
+        "missed_ticks": summary.missed_ticks,
+        "safe_state_intervals": summary.safe_intervals,
+        "miss_limit_ticks": cfg.miss_limit_ticks,
+        "safe_current_a": cfg.safe_current_a,
+        "trajectory_digest": summary.digest_hex,
+        "metrics": serde_json::to_value(&summary.metrics)?,
+        "end_to_end_us": serde_json::to_value(summary.end_to_end)?,
+        "release_lateness_us": serde_json::to_value(summary.release_lateness)?,
+        "wall_s": wall_s,
+        "ticks_per_s": c.ticks as f64 / wall_s.max(1e-9),
+        "realtime": {
+            "cpu": ctx.realtime.pinned_cpu,
+            "fifo_priority": ctx.realtime.fifo_priority,
+            "memory_locked": ctx.realtime.memory_locked,
+            "warnings": ctx.realtime.warnings,
+        },
+    });
+    let text = serde_json::to_string_pretty(&json)? + "\n";
+    match &args.summary {
+        Some(path) => {
+            let tmp = path.with_extension("json.tmp");
+            std::fs::write(&tmp, &text)
+                .with_context(|| format!("cannot write {}", tmp.display()))?;
+            std::fs::rename(&tmp, path)
+                .with_context(|| format!("cannot write {}", path.display()))?;
+        }
+        None => print!("{text}"),
+    }
+    Ok(())
+}
