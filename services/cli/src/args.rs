@@ -23,6 +23,8 @@ pub enum Command {
     Sim(SimArgs),
     /// Reproduce the paper's experiments for all three laws: tables, figures, paper.json.
     Paper(PaperArgs),
+    /// Run the three-process loop (plant, observer, controller) over iceoryx2.
+    Run(RunArgs),
     /// Benchmarks that print numbers (never pass/fail).
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -42,7 +44,7 @@ pub struct SimArgs {
     #[arg(long, default_value = "bump")]
     pub scenario: String,
     /// Control law.
-    #[arg(long, default_value = "skyhook-nonlinear", value_parser = parse_law)]
+    #[arg(long, default_value = "skyhook-nonlinear")]
     pub law: LawKind,
     /// Vehicle speed, m/s (bump and iso8608 scenarios).
     #[arg(long, value_name = "M_PER_S")]
@@ -62,6 +64,45 @@ pub struct SimArgs {
     /// Print the trajectory digest (SHA-256 of every tick's state and applied currents).
     #[arg(long)]
     pub digest: bool,
+    /// Replay the command misses of a loop run: read `missed_ticks`, `miss_limit_ticks`
+    /// and `safe_current_a` from its run.json and withhold those commands.
+    #[arg(long, value_name = "RUN_JSON")]
+    pub misses_from: Option<PathBuf>,
+}
+
+/// `skyloop run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Built-in scenario name or path to a scenario RON file.
+    #[arg(long, default_value = "bump")]
+    pub scenario: String,
+    /// Control law.
+    #[arg(long, default_value = "skyhook-nonlinear")]
+    pub law: LawKind,
+    /// Vehicle speed, m/s (bump and iso8608 scenarios).
+    #[arg(long, value_name = "M_PER_S")]
+    pub speed: Option<f64>,
+    /// Simulated duration, s.
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
+    /// Lockstep: simulated clock, as fast as the three processes go.
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Loop configuration (RON). Default: the embedded configs/loop.ron.
+    #[arg(long, value_name = "FILE")]
+    pub loop_config: Option<PathBuf>,
+    /// Instance name (service namespace); default from the loop configuration.
+    #[arg(long)]
+    pub instance: Option<String>,
+    /// Write run.json and the services' summaries here.
+    #[arg(long, default_value = "skyloop-out/run", value_name = "DIR")]
+    pub out: PathBuf,
+    /// Test hook passed to the controller: delay every `--inject-every`-th command, µs.
+    #[arg(long, value_name = "MICROSECONDS", hide = true)]
+    pub inject_delay_us: Option<u64>,
+    /// Test hook passed to the controller.
+    #[arg(long, default_value_t = 1, hide = true)]
+    pub inject_every: u64,
 }
 
 /// `skyloop paper`.
@@ -105,7 +146,7 @@ pub struct BenchAccuracyArgs {
 #[derive(Debug, Args)]
 pub struct BenchSimArgs {
     /// Control law.
-    #[arg(long, default_value = "skyhook-nonlinear", value_parser = parse_law)]
+    #[arg(long, default_value = "skyhook-nonlinear")]
     pub law: LawKind,
     /// Simulated seconds per measured run.
     #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
@@ -116,11 +157,4 @@ pub struct BenchSimArgs {
     /// Pin the benchmark thread to this CPU.
     #[arg(long)]
     pub cpu: Option<usize>,
-}
-
-fn parse_law(name: &str) -> Result<LawKind, String> {
-    LawKind::from_name(name).ok_or_else(|| {
-        let names: Vec<&str> = LawKind::ALL.iter().map(|k| k.name()).collect();
-        format!("unknown law `{name}`; known laws: {}", names.join(", "))
-    })
 }

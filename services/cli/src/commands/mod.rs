@@ -4,6 +4,7 @@
 mod bench;
 mod figures;
 mod paper;
+mod run;
 mod sim;
 
 use crate::args::{BenchCommand, Cli, Command};
@@ -17,6 +18,7 @@ pub fn run(cli: Cli) -> Result<()> {
     match &cli.command {
         Command::Sim(args) => sim::run(&load_model(cli.config.as_deref())?, args),
         Command::Paper(args) => paper::run(&load_model(cli.config.as_deref())?, args),
+        Command::Run(args) => run::run(cli.config.as_deref(), args),
         Command::Bench(BenchCommand::Sim(args)) => {
             bench::run_sim(&load_model(cli.config.as_deref())?, args)
         }

@@ -5,9 +5,11 @@
 use super::figures;
 use crate::args::SimArgs;
 use crate::output::{ensure_dir, write_atomically, write_json};
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use serde_json::json;
+use skyloop_model::command_policy::CommandPolicy;
 use skyloop_model::metrics::exposure_times_s;
+use skyloop_model::sim::{simulate_with_misses, Misses};
 use skyloop_model::{simulate, RunOutput, VehicleModel};
 use skyloop_shared_types::config::{embedded, RoadConfig, ScenarioConfig};
 use skyloop_shared_types::stations::{DAMPER_NAMES, NUM_AXLES};
@@ -16,7 +18,22 @@ use std::fmt::Write as _;
 /// Runs `skyloop sim`.
 pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
     let scenario = scenario_from_args(args)?;
-    let out = simulate(model, &scenario, args.law);
+    let out = match &args.misses_from {
+        None => simulate(model, &scenario, args.law),
+        Some(path) => {
+            let (ticks, limit, safe) = read_misses(path)?;
+            let misses = Misses {
+                ticks: &ticks,
+                policy: CommandPolicy::new(limit, safe),
+            };
+            println!(
+                "replaying {} missed commands from {}",
+                ticks.len(),
+                path.display()
+            );
+            simulate_with_misses(model, &scenario, args.law, Some(misses))
+        }
+    };
     let summary = summary_json(model, &scenario, args, &out);
     println!("{}", summary_text(&scenario, args, &out));
     if args.digest {
@@ -35,18 +52,41 @@ pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
     Ok(())
 }
 
+/// The missed ticks, miss limit and safe current recorded in a loop run's run.json.
+fn read_misses(path: &std::path::Path) -> Result<(Vec<u64>, u32, f64)> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let run: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
+    let field = |name: &str| {
+        run.get(name)
+            .with_context(|| format!("{}: no field `{name}`", path.display()))
+    };
+    let mut ticks: Vec<u64> = field("missed_ticks")?
+        .as_array()
+        .with_context(|| format!("{}: `missed_ticks` is not an array", path.display()))?
+        .iter()
+        .map(|v| {
+            v.as_u64()
+                .with_context(|| format!("{}: `missed_ticks` holds a non-integer", path.display()))
+        })
+        .collect::<Result<_>>()?;
+    ticks.sort_unstable();
+    let limit = field("miss_limit_ticks")?
+        .as_u64()
+        .with_context(|| format!("{}: bad `miss_limit_ticks`", path.display()))?;
+    let safe = field("safe_current_a")?
+        .as_f64()
+        .with_context(|| format!("{}: bad `safe_current_a`", path.display()))?;
+    Ok((ticks, limit.min(u64::from(u32::MAX)) as u32, safe))
+}
+
 /// The scenario with the command line's overrides applied and checked.
 fn scenario_from_args(args: &SimArgs) -> Result<ScenarioConfig> {
     let mut scenario = embedded::scenario(&args.scenario)?;
-    if let Some(speed) = args.speed {
-        scenario.set_speed_m_s(speed).map_err(anyhow::Error::msg)?;
-    }
-    if let Some(d) = args.duration {
-        if !(d.is_finite() && d > 0.0 && d <= 3600.0) {
-            bail!("--duration must be within (0, 3600] s, got {d}");
-        }
-        scenario.duration_s = d;
-    }
+    scenario
+        .apply_overrides(args.speed, args.duration)
+        .map_err(anyhow::Error::msg)?;
     match (&mut scenario.road, args.frequency, args.seed) {
         (RoadConfig::Sine(s), Some(f), _) => {
             if !(f.is_finite() && f > 0.0 && f <= 100.0) {

@@ -1,0 +1,201 @@
+//! `skyloop run`: starts the three services as child processes, supervises them and
+//! writes `run.json`. The observer and the controller start first; the plant waits for
+//! them, runs the scenario and exits; then the others are stopped with SIGTERM. A child
+//! that dies early is reported and the rest are stopped; Ctrl-C stops all of them. At the
+//! end, resources of any process that died are reclaimed, so no stale shared memory of the
+//! instance is left behind.
+
+use crate::args::RunArgs;
+use crate::output::{ensure_dir, write_json};
+use anyhow::{bail, Context, Result};
+use nix::sys::signal::{kill, Signal};
+use nix::unistd::Pid;
+use serde_json::Value;
+use skyloop_runtime::ports::remove_instance_leftovers;
+use skyloop_runtime::shutdown::Shutdown;
+use skyloop_shared_types::config::embedded;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+/// How long a service gets to stop after SIGTERM before SIGKILL.
+const STOP_GRACE: Duration = Duration::from_secs(3);
+
+/// Where the service binaries are: `SKYLOOP_BIN_DIR`, else beside this executable.
+pub fn service_binary(name: &str) -> Result<PathBuf> {
+    let dir = match std::env::var_os("SKYLOOP_BIN_DIR") {
+        Some(d) => PathBuf::from(d),
+        None => std::env::current_exe()
+            .context("cannot locate the skyloop executable")?
+            .parent()
+            .map(Path::to_path_buf)
+            .context("the skyloop executable has no directory")?,
+    };
+    let path = dir.join(name);
+    if !path.is_file() {
+        bail!(
+            "service binary {} not found (build the workspace: cargo build --release; or set SKYLOOP_BIN_DIR)",
+            path.display()
+        );
+    }
+    Ok(path)
+}
+
+struct Service {
+    name: &'static str,
+    child: Child,
+    status: Option<ExitStatus>,
+}
+
+impl Service {
+    fn spawn(name: &'static str, args: &[String]) -> Result<Self> {
+        let child = Command::new(service_binary(name)?)
+            .args(args)
+            .stdin(Stdio::null())
+            .spawn()
+            .with_context(|| format!("cannot start {name}"))?;
+        Ok(Self {
+            name,
+            child,
+            status: None,
+        })
+    }
+
+    fn poll(&mut self) -> Result<Option<ExitStatus>> {
+        if self.status.is_none() {
+            self.status = self.child.try_wait()?;
+        }
+        Ok(self.status)
+    }
+
+    fn stop(&mut self) {
+        if self.poll().ok().flatten().is_some() {
+            return;
+        }
+        let _ = kill(Pid::from_raw(self.child.id() as i32), Signal::SIGTERM);
+        let start = Instant::now();
+        while start.elapsed() < STOP_GRACE {
+            if self.poll().ok().flatten().is_some() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let _ = self.child.kill();
+        self.status = self.child.wait().ok();
+    }
+}
+
+/// Runs `skyloop run`.
+pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<()> {
+    // Validate everything before a process is started.
+    embedded::vehicle_or_file(vehicle_config)?;
+    let loop_config = embedded::loop_or_file(args.loop_config.as_deref())?;
+    embedded::scenario(&args.scenario)?;
+    let instance = args
+        .instance
+        .clone()
+        .unwrap_or(loop_config.instance.clone());
+    ensure_dir(&args.out)?;
+    let plant_summary = args.out.join("plant.json");
+    let _ = std::fs::remove_file(&plant_summary);
+
+    let mut common = vec!["--instance".to_string(), instance.clone()];
+    if let Some(c) = vehicle_config {
+        common.extend(["--config".to_string(), c.display().to_string()]);
+    }
+    if let Some(c) = &args.loop_config {
+        common.extend(["--loop-config".to_string(), c.display().to_string()]);
+    }
+    let mut plant_args = common.clone();
+    plant_args.extend([
+        "--scenario".into(),
+        args.scenario.clone(),
+        "--summary".into(),
+        plant_summary.display().to_string(),
+    ]);
+    if let Some(v) = args.speed {
+        plant_args.extend(["--speed".into(), v.to_string()]);
+    }
+    if let Some(d) = args.duration {
+        plant_args.extend(["--duration".into(), d.to_string()]);
+    }
+    if args.lockstep {
+        plant_args.push("--lockstep".into());
+    }
+    let mut controller_args = common.clone();
+    controller_args.extend(["--law".into(), args.law.name().to_string()]);
+    if let Some(d) = args.inject_delay_us {
+        controller_args.extend([
+            "--inject-delay-us".into(),
+            d.to_string(),
+            "--inject-every".into(),
+            args.inject_every.to_string(),
+        ]);
+    }
+
+    let shutdown = Shutdown::install().context("cannot install signal handlers")?;
+    let mut observer = Service::spawn("skyloop-observer", &common)?;
+    let mut controller = Service::spawn("skyloop-controller", &controller_args)?;
+    let mut plant = Service::spawn("skyloop-plant", &plant_args)?;
+
+    let outcome = supervise(&mut plant, &mut [&mut observer, &mut controller], &shutdown);
+    for s in [&mut plant, &mut observer, &mut controller] {
+        s.stop();
+    }
+    reclaim_dead_nodes(&instance);
+    let plant_status = outcome?;
+    if shutdown.requested() {
+        bail!("interrupted; all services stopped");
+    }
+    if !plant_status.success() {
+        bail!("skyloop-plant failed ({plant_status}); see its log above");
+    }
+    let text = std::fs::read_to_string(&plant_summary)
+        .with_context(|| format!("cannot read {}", plant_summary.display()))?;
+    let mut run: Value =
+        serde_json::from_str(&text).context("the plant's summary is not valid JSON")?;
+    run["law"] = Value::from(args.law.name());
+    run["instance"] = Value::from(instance);
+    write_json(&args.out.join("run.json"), &run)?;
+    println!(
+        "run: {} ticks ({}), misses {}, late {}, safe-state ticks {}, digest {}",
+        run["ticks"],
+        run["clock"].as_str().unwrap_or("?"),
+        run["misses"],
+        run["late"],
+        run["safe_state_ticks"],
+        run["trajectory_digest"].as_str().unwrap_or("?")
+    );
+    println!("wrote {}", args.out.join("run.json").display());
+    Ok(())
+}
+
+/// Waits for the plant to finish; fails if another service dies first.
+fn supervise(
+    plant: &mut Service,
+    others: &mut [&mut Service],
+    shutdown: &Shutdown,
+) -> Result<ExitStatus> {
+    loop {
+        if let Some(status) = plant.poll()? {
+            return Ok(status);
+        }
+        for s in others.iter_mut() {
+            if let Some(status) = s.poll()? {
+                bail!("{} exited before the run ended ({status})", s.name);
+            }
+        }
+        if shutdown.requested() {
+            bail!("interrupted");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Reclaims what dead processes of the instance left and, once none is alive, the
+/// instance's last shared-memory file.
+fn reclaim_dead_nodes(instance: &str) {
+    if let Err(e) = remove_instance_leftovers(instance) {
+        eprintln!("skyloop: warning: cannot clean up instance `{instance}`: {e}");
+    }
+}

@@ -1,0 +1,314 @@
+//! The three-process loop with the real binaries: determinism against the in-process
+//! simulator (lockstep, real time, real time with misses), fault handling (a killed and
+//! restarted controller), and the refusal of a mismatched message type.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin_dir() -> PathBuf {
+    Path::new(env!("CARGO_BIN_EXE_skyloop"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
+}
+
+fn skyloop(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_skyloop"))
+        .args(args)
+        .output()
+        .expect("run skyloop")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// A unique instance name and output directory per test, cleaned up on drop.
+struct Instance {
+    name: String,
+    dir: PathBuf,
+}
+
+impl Instance {
+    fn new(test: &str) -> Self {
+        let name = format!("t{}-{test}", std::process::id());
+        let dir = std::env::temp_dir().join(format!("skyloop-loop-{name}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Self { name, dir }
+    }
+    fn out(&self) -> String {
+        self.dir.display().to_string()
+    }
+    fn run_json(&self) -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(self.dir.join("run.json")).unwrap()).unwrap()
+    }
+}
+
+impl Drop for Instance {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+        let prefix = format!("skyloop_{}_", self.name);
+        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+            for e in entries.flatten() {
+                if e.file_name().to_string_lossy().starts_with(&prefix) {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
+    }
+}
+
+fn sim_digest(extra: &[&str]) -> String {
+    let mut args = vec!["sim", "--digest"];
+    args.extend_from_slice(extra);
+    let o = skyloop(&args);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let out = text(&o.stdout);
+    out.lines()
+        .find_map(|l| l.strip_prefix("digest "))
+        .expect("digest line")
+        .to_string()
+}
+
+fn leftovers(instance: &str) -> Vec<String> {
+    let prefix = format!("skyloop_{instance}_");
+    std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(&prefix))
+        .collect()
+}
+
+#[test]
+fn lockstep_run_reproduces_the_in_process_digest() {
+    for (scenario, law, extra) in [
+        ("bump", "skyhook-nonlinear", vec![]),
+        ("iso8608", "skyhook-linear", vec!["--duration", "2"]),
+    ] {
+        let inst = Instance::new(&format!("lockstep-{scenario}"));
+        let mut args = vec![
+            "run",
+            "--lockstep",
+            "--scenario",
+            scenario,
+            "--law",
+            law,
+            "--instance",
+            &inst.name,
+            "--out",
+        ];
+        let out = inst.out();
+        args.push(&out);
+        args.extend(extra.iter().copied());
+        let o = skyloop(&args);
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        let run = inst.run_json();
+        assert_eq!(run["clock"], "lockstep");
+        assert_eq!(run["misses"], 0);
+        let mut sim_args = vec!["--scenario", scenario, "--law", law];
+        sim_args.extend(extra.iter().copied());
+        assert_eq!(
+            run["trajectory_digest"].as_str().unwrap(),
+            sim_digest(&sim_args),
+            "{scenario}"
+        );
+        assert!(
+            leftovers(&inst.name).is_empty(),
+            "stale shared memory: {:?}",
+            leftovers(&inst.name)
+        );
+    }
+}
+
+#[test]
+fn real_time_run_equals_the_simulator_when_nothing_was_missed_and_its_replay_always() {
+    let inst = Instance::new("realtime");
+    let out = inst.out();
+    let o = skyloop(&[
+        "run",
+        "--scenario",
+        "bump",
+        "--duration",
+        "2",
+        "--instance",
+        &inst.name,
+        "--out",
+        &out,
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let run = inst.run_json();
+    assert_eq!(run["clock"], "real-time");
+    assert_eq!(run["ticks"], 2000);
+    let misses = run["misses"].as_u64().unwrap();
+    let digest = run["trajectory_digest"].as_str().unwrap().to_string();
+    let run_json = inst.dir.join("run.json").display().to_string();
+    // The run, misses and all, is reproduced bit for bit by the in-process replay.
+    assert_eq!(
+        digest,
+        sim_digest(&["--duration", "2", "--misses-from", &run_json])
+    );
+    if misses == 0 {
+        assert_eq!(digest, sim_digest(&["--duration", "2"]));
+    }
+    assert!(run["end_to_end_us"]["count"].as_u64().unwrap() > 1000);
+}
+
+#[test]
+fn injected_controller_delays_are_counted_as_misses_and_change_the_digest() {
+    let inst = Instance::new("inject");
+    let out = inst.out();
+    let o = skyloop(&[
+        "run",
+        "--scenario",
+        "bump",
+        "--duration",
+        "2",
+        "--instance",
+        &inst.name,
+        "--out",
+        &out,
+        "--inject-delay-us",
+        "2500",
+        "--inject-every",
+        "5",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let run = inst.run_json();
+    let misses = run["misses"].as_u64().unwrap();
+    assert!(
+        misses >= 300,
+        "every 5th of 2000 commands was 2.5 ms late: {misses} misses"
+    );
+    assert!(run["late"].as_u64().unwrap() >= 300);
+    let digest = run["trajectory_digest"].as_str().unwrap().to_string();
+    assert_ne!(digest, sim_digest(&["--duration", "2"]));
+    let run_json = inst.dir.join("run.json").display().to_string();
+    assert_eq!(
+        digest,
+        sim_digest(&["--duration", "2", "--misses-from", &run_json])
+    );
+}
+
+fn spawn(name: &str, args: &[&str]) -> Child {
+    Command::new(bin_dir().join(name))
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+fn stop(mut child: Child) {
+    let _ = nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(child.id() as i32),
+        nix::sys::signal::Signal::SIGTERM,
+    );
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(3) {
+        if child.try_wait().unwrap().is_some() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
+#[test]
+fn a_killed_controller_sends_the_plant_to_the_safe_state_and_a_restart_brings_it_back() {
+    let inst = Instance::new("killctl");
+    let summary = inst.dir.join("plant.json");
+    let summary_arg = summary.display().to_string();
+    let common = ["--instance", inst.name.as_str()];
+    let observer = spawn("skyloop-observer", &common);
+    let controller = spawn("skyloop-controller", &common);
+    let mut plant_args = common.to_vec();
+    plant_args.extend([
+        "--scenario",
+        "flat",
+        "--duration",
+        "5",
+        "--summary",
+        &summary_arg,
+    ]);
+    let mut plant = spawn("skyloop-plant", &plant_args);
+    std::thread::sleep(Duration::from_millis(1500));
+    let mut controller = controller;
+    controller.kill().unwrap(); // SIGKILL: no clean-up by the controller
+    controller.wait().unwrap();
+    std::thread::sleep(Duration::from_millis(800));
+    let restarted = spawn("skyloop-controller", &common);
+    let status = plant.wait().unwrap();
+    stop(restarted);
+    stop(observer);
+    assert!(status.success());
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    assert_eq!(run["ticks"], 5000, "the plant kept ticking");
+    assert!(run["safe_state_entries"].as_u64().unwrap() >= 1, "{run}");
+    let intervals = run["safe_state_intervals"].as_array().unwrap();
+    let first = &intervals[0];
+    let (entered, left) = (first[0].as_u64().unwrap(), first[1].as_u64());
+    let left = left.expect("the loop left the safe state after the restart");
+    let limit = run["miss_limit_ticks"].as_u64().unwrap();
+    // Safe state starts N ticks into the outage; it ends when commands flow again, which
+    // (restart after 0.8 s of outage, then start-up) is well within 0.8 s + 1 s.
+    assert!(
+        left - entered + limit <= 800 + 1000 + 200,
+        "outage of {} ticks",
+        left - entered + limit
+    );
+    assert!(run["safe_state_ticks"].as_u64().unwrap() >= 500, "{run}");
+    // After the restart the commands flow again: few misses after the safe state ended.
+    let missed_after = run["missed_ticks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|t| t.as_u64().unwrap() > left)
+        .count() as u64;
+    assert!(
+        missed_after * 10 < 5000 - left,
+        "{missed_after} misses in the {} ticks after recovery",
+        5000 - left
+    );
+}
+
+#[test]
+fn a_process_with_another_message_version_is_refused() {
+    use iceoryx2::prelude::*;
+    #[repr(C)]
+    #[derive(Debug, Clone, Copy, ZeroCopySend)]
+    #[type_name("skyloop::Command::v0")]
+    struct OldCommand {
+        tick: u64,
+        current_a: [f64; 4],
+    }
+    let inst = Instance::new("version");
+    let names = skyloop_shared_types::messages::ServiceNames::new(&inst.name).unwrap();
+    let config = skyloop_runtime::ports::instance_config(&names).unwrap();
+    let node = NodeBuilder::new()
+        .config(&config)
+        .create::<ipc::Service>()
+        .unwrap();
+    let _old = node
+        .service_builder(
+            &ServiceName::new(&names.data(skyloop_shared_types::messages::Topic::Command)).unwrap(),
+        )
+        .publish_subscribe::<OldCommand>()
+        .open_or_create()
+        .unwrap();
+    let o = Command::new(bin_dir().join("skyloop-plant"))
+        .args(["--instance", &inst.name, "--lockstep"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("different message type") && err.contains("command"),
+        "{err}"
+    );
+}
