@@ -25,6 +25,9 @@ pub enum Command {
     Paper(PaperArgs),
     /// Run the three-process loop (plant, observer, controller) over iceoryx2.
     Run(RunArgs),
+    /// The main job: the bump at 12 m/s, passive then skyhook-nonlinear, each for real in
+    /// the three-process loop at 1 kHz; comparison, latency summary and a report.
+    Demo(DemoArgs),
     /// Benchmarks that print numbers (never pass/fail).
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -103,6 +106,23 @@ pub struct RunArgs {
     /// Test hook passed to the controller.
     #[arg(long, default_value_t = 1, hide = true)]
     pub inject_every: u64,
+}
+
+/// `skyloop demo`.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Output directory of the report.
+    #[arg(long, default_value = "skyloop-out", value_name = "DIR")]
+    pub out: PathBuf,
+    /// Loop configuration (RON). Default: the embedded configs/loop.ron.
+    #[arg(long, value_name = "FILE")]
+    pub loop_config: Option<PathBuf>,
+    /// Vehicle speed, m/s.
+    #[arg(long, default_value_t = 12.0, value_name = "M_PER_S")]
+    pub speed: f64,
+    /// Instance name (service namespace); default from the loop configuration.
+    #[arg(long)]
+    pub instance: Option<String>,
 }
 
 /// `skyloop paper`.

@@ -312,3 +312,28 @@ fn a_process_with_another_message_version_is_refused() {
         "{err}"
     );
 }
+
+#[test]
+fn demo_runs_both_laws_in_the_loop_and_writes_the_report() {
+    let inst = Instance::new("demo");
+    let out = inst.out();
+    let o = skyloop(&["demo", "--out", &out, "--instance", &inst.name]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let report = std::fs::read_to_string(inst.dir.join("report.md")).unwrap();
+    assert!(
+        report.contains("| passive |") && report.contains("| skyhook-nonlinear |"),
+        "{report}"
+    );
+    assert!(report.contains("release lateness"));
+    assert!(std::fs::read_to_string(inst.dir.join("demo-bump.svg"))
+        .unwrap()
+        .starts_with("<svg"));
+    for law in ["passive", "skyhook-nonlinear"] {
+        let run: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(inst.dir.join("demo").join(law).join("run.json")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(run["ticks"], 5000);
+        assert_eq!(run["law"], law);
+    }
+}

@@ -2,6 +2,7 @@
 //! validates the command line against it, runs the model library and writes results.
 
 mod bench;
+mod demo;
 mod figures;
 mod paper;
 mod run;
@@ -18,7 +19,8 @@ pub fn run(cli: Cli) -> Result<()> {
     match &cli.command {
         Command::Sim(args) => sim::run(&load_model(cli.config.as_deref())?, args),
         Command::Paper(args) => paper::run(&load_model(cli.config.as_deref())?, args),
-        Command::Run(args) => run::run(cli.config.as_deref(), args),
+        Command::Run(args) => run::run(cli.config.as_deref(), args).map(|_| ()),
+        Command::Demo(args) => demo::run(cli.config.as_deref(), args),
         Command::Bench(BenchCommand::Sim(args)) => {
             bench::run_sim(&load_model(cli.config.as_deref())?, args)
         }

@@ -85,8 +85,8 @@ impl Service {
     }
 }
 
-/// Runs `skyloop run`.
-pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<()> {
+/// Runs `skyloop run`; returns the content of the run.json it wrote.
+pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Value> {
     // Validate everything before a process is started.
     embedded::vehicle_or_file(vehicle_config)?;
     let loop_config = embedded::loop_or_file(args.loop_config.as_deref())?;
@@ -167,7 +167,33 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<()> {
         run["trajectory_digest"].as_str().unwrap_or("?")
     );
     println!("wrote {}", args.out.join("run.json").display());
-    Ok(())
+    Ok(run)
+}
+
+/// The missed ticks, miss limit and safe current recorded in a run.json.
+pub fn misses_of(run: &Value, source: &Path) -> Result<(Vec<u64>, u32, f64)> {
+    let field = |name: &str| {
+        run.get(name)
+            .with_context(|| format!("{}: no field `{name}`", source.display()))
+    };
+    let mut ticks: Vec<u64> = field("missed_ticks")?
+        .as_array()
+        .with_context(|| format!("{}: `missed_ticks` is not an array", source.display()))?
+        .iter()
+        .map(|v| {
+            v.as_u64().with_context(|| {
+                format!("{}: `missed_ticks` holds a non-integer", source.display())
+            })
+        })
+        .collect::<Result<_>>()?;
+    ticks.sort_unstable();
+    let limit = field("miss_limit_ticks")?
+        .as_u64()
+        .with_context(|| format!("{}: bad `miss_limit_ticks`", source.display()))?;
+    let safe = field("safe_current_a")?
+        .as_f64()
+        .with_context(|| format!("{}: bad `safe_current_a`", source.display()))?;
+    Ok((ticks, limit.min(u64::from(u32::MAX)) as u32, safe))
 }
 
 /// Waits for the plant to finish; fails if another service dies first.

@@ -58,27 +58,7 @@ fn read_misses(path: &std::path::Path) -> Result<(Vec<u64>, u32, f64)> {
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let run: serde_json::Value =
         serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
-    let field = |name: &str| {
-        run.get(name)
-            .with_context(|| format!("{}: no field `{name}`", path.display()))
-    };
-    let mut ticks: Vec<u64> = field("missed_ticks")?
-        .as_array()
-        .with_context(|| format!("{}: `missed_ticks` is not an array", path.display()))?
-        .iter()
-        .map(|v| {
-            v.as_u64()
-                .with_context(|| format!("{}: `missed_ticks` holds a non-integer", path.display()))
-        })
-        .collect::<Result<_>>()?;
-    ticks.sort_unstable();
-    let limit = field("miss_limit_ticks")?
-        .as_u64()
-        .with_context(|| format!("{}: bad `miss_limit_ticks`", path.display()))?;
-    let safe = field("safe_current_a")?
-        .as_f64()
-        .with_context(|| format!("{}: bad `safe_current_a`", path.display()))?;
-    Ok((ticks, limit.min(u64::from(u32::MAX)) as u32, safe))
+    super::run::misses_of(&run, path)
 }
 
 /// The scenario with the command line's overrides applied and checked.

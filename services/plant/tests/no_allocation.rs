@@ -1,0 +1,103 @@
+//! The plant's steady-state tick allocates nothing of its own: a counting global
+//! allocator watches `PlantLoop::tick` over real iceoryx2 ports. iceoryx2 0.10 itself
+//! allocates one small reference count per loaned sample (`Publisher::loan_uninit`, an
+//! `Rc` freed on send); the plant sends two messages per tick (Measurement, Truth), so the
+//! count must be exactly two per tick — anything more is ours.
+
+use skyloop_model::{Plant, Road, VehicleModel};
+use skyloop_plant::PlantLoop;
+use skyloop_runtime::clock::now_ns;
+use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
+use skyloop_shared_types::config::embedded;
+use skyloop_shared_types::messages::{Command, CommandStatus, Measurement, MessageHeader, Topic};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+// SAFETY: forwards every call to the system allocator; it only counts.
+#[allow(unsafe_code)]
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.try_with(|c| c.get()).unwrap_or(false) {
+            let _ = ALLOCATIONS.try_with(|a| a.set(a.get() + 1));
+        }
+        // SAFETY: the caller's contract is passed through unchanged.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: the caller's contract is passed through unchanged.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn counted<R>(body: impl FnOnce() -> R) -> (R, usize) {
+    ALLOCATIONS.with(|a| a.set(0));
+    COUNTING.with(|c| c.set(true));
+    let r = body();
+    COUNTING.with(|c| c.set(false));
+    (r, ALLOCATIONS.with(|a| a.get()))
+}
+
+#[test]
+fn plant_tick_allocates_only_the_iceoryx2_loans() {
+    let instance = format!("noalloc{}", std::process::id());
+    {
+        let vehicle = embedded::vehicle();
+        let model = VehicleModel::new(&vehicle).unwrap();
+        let scenario = embedded::scenario("bump").unwrap();
+        let ipc = Ipc::new(&instance, "test-plant").unwrap();
+        let peer = Ipc::new(&instance, "test-peer").unwrap();
+        let measurements = peer.receiver::<Measurement>(Topic::Measurement).unwrap();
+        let commands = peer.sender::<Command>(Topic::Command).unwrap();
+        let ports = (
+            ipc.sender(Topic::Measurement).unwrap(),
+            ipc.sender(Topic::Truth).unwrap(),
+            ipc.receiver(Topic::Command).unwrap(),
+        );
+        let plant = Plant::new(model.clone(), Road::new(&scenario, &model));
+        let mut lp = PlantLoop::new(plant, ports, 3000, 20, 1.0);
+        let answer = |k: u64| {
+            let m = measurements
+                .try_receive()
+                .unwrap()
+                .expect("the measurement of this tick");
+            assert_eq!(m.header.tick, k);
+            commands
+                .send(Command {
+                    header: MessageHeader::following(&m.header, now_ns()),
+                    current_a: [0.2; 4],
+                    law_name: Command::encode_law_name("test"),
+                    status: CommandStatus::default(),
+                })
+                .unwrap();
+        };
+        // Warm-up: the first sends set up the connections (iceoryx2 allocates then).
+        for k in 0..100 {
+            lp.tick(0, now_ns()).unwrap();
+            answer(k);
+        }
+        let mut total = 0;
+        for k in 100..2100 {
+            let (result, n) = counted(|| lp.tick(0, now_ns()));
+            result.unwrap();
+            total += n;
+            answer(k);
+        }
+        assert_eq!(lp.counters().misses, 0, "every command was taken");
+        assert_eq!(
+            total,
+            2 * 2000,
+            "allocations in 2000 ticks: {total} (2 iceoryx2 loans per tick expected)"
+        );
+    }
+    remove_instance_leftovers(&instance).unwrap();
+}
