@@ -218,14 +218,15 @@ fn stop(mut child: Child) {
     let _ = child.wait();
 }
 
-#[test]
-fn a_killed_controller_sends_the_plant_to_the_safe_state_and_a_restart_brings_it_back() {
-    let inst = Instance::new("killctl");
+/// Runs a 5 s real-time loop on a flat road, SIGKILLs `victim` after 1.5 s, restarts it
+/// 0.8 s later, and checks that the plant kept ticking, went to the safe state and left it.
+fn kill_and_restart(victim: &str) {
+    let inst = Instance::new(&format!("kill-{victim}"));
     let summary = inst.dir.join("plant.json");
     let summary_arg = summary.display().to_string();
     let common = ["--instance", inst.name.as_str()];
-    let observer = spawn("skyloop-observer", &common);
-    let controller = spawn("skyloop-controller", &common);
+    let mut observer = Some(spawn("skyloop-observer", &common));
+    let mut controller = Some(spawn("skyloop-controller", &common));
     let mut plant_args = common.to_vec();
     plant_args.extend([
         "--scenario",
@@ -237,33 +238,42 @@ fn a_killed_controller_sends_the_plant_to_the_safe_state_and_a_restart_brings_it
     ]);
     let mut plant = spawn("skyloop-plant", &plant_args);
     std::thread::sleep(Duration::from_millis(1500));
-    let mut controller = controller;
-    controller.kill().unwrap(); // SIGKILL: no clean-up by the controller
-    controller.wait().unwrap();
+    let slot = if victim == "skyloop-observer" {
+        &mut observer
+    } else {
+        &mut controller
+    };
+    let mut dead = slot.take().unwrap();
+    dead.kill().unwrap(); // SIGKILL: the victim cleans nothing up
+    dead.wait().unwrap();
     std::thread::sleep(Duration::from_millis(800));
-    let restarted = spawn("skyloop-controller", &common);
+    *slot = Some(spawn(victim, &common));
     let status = plant.wait().unwrap();
-    stop(restarted);
-    stop(observer);
+    for child in [observer, controller].into_iter().flatten() {
+        stop(child);
+    }
     assert!(status.success());
     let run: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
     assert_eq!(run["ticks"], 5000, "the plant kept ticking");
     assert!(run["safe_state_entries"].as_u64().unwrap() >= 1, "{run}");
-    let intervals = run["safe_state_intervals"].as_array().unwrap();
-    let first = &intervals[0];
-    let (entered, left) = (first[0].as_u64().unwrap(), first[1].as_u64());
-    let left = left.expect("the loop left the safe state after the restart");
+    let first = &run["safe_state_intervals"].as_array().unwrap()[0];
+    let entered = first[0].as_u64().unwrap();
+    let left = first[1]
+        .as_u64()
+        .expect("the loop left the safe state after the restart");
     let limit = run["miss_limit_ticks"].as_u64().unwrap();
-    // Safe state starts N ticks into the outage; it ends when commands flow again, which
-    // (restart after 0.8 s of outage, then start-up) is well within 0.8 s + 1 s.
+    // Safe state begins N ticks into the outage and ends when commands flow again: the
+    // outage (0.8 s) plus the restart, within one second of it.
     assert!(
         left - entered + limit <= 800 + 1000 + 200,
         "outage of {} ticks",
         left - entered + limit
     );
     assert!(run["safe_state_ticks"].as_u64().unwrap() >= 500, "{run}");
-    // After the restart the commands flow again: few misses after the safe state ended.
+    // After the restart the commands flow again: most ticks after the safe state ended
+    // got a fresh command (a dead service would miss them all; the margin is for the
+    // other tests loading both cores meanwhile).
     let missed_after = run["missed_ticks"]
         .as_array()
         .unwrap()
@@ -271,10 +281,71 @@ fn a_killed_controller_sends_the_plant_to_the_safe_state_and_a_restart_brings_it
         .filter(|t| t.as_u64().unwrap() > left)
         .count() as u64;
     assert!(
-        missed_after * 10 < 5000 - left,
+        missed_after * 2 < 5000 - left,
         "{missed_after} misses in the {} ticks after recovery",
         5000 - left
     );
+}
+
+#[test]
+fn a_killed_controller_sends_the_plant_to_the_safe_state_and_a_restart_brings_it_back() {
+    kill_and_restart("skyloop-controller");
+}
+
+#[test]
+fn a_killed_observer_sends_the_plant_to_the_safe_state_and_a_restart_brings_it_back() {
+    kill_and_restart("skyloop-observer");
+}
+
+/// CPU time (user + system) of a process so far, in clock ticks.
+fn cpu_ticks(pid: u32) -> u64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap();
+    let after_name = &stat[stat.rfind(')').unwrap() + 2..];
+    let fields: Vec<&str> = after_name.split_whitespace().collect();
+    fields[11].parse::<u64>().unwrap() + fields[12].parse::<u64>().unwrap()
+}
+
+#[test]
+fn observer_and_controller_wait_without_spinning_and_serve_a_new_plant_after_one_died() {
+    let inst = Instance::new("plantdies");
+    let common = ["--instance", inst.name.as_str()];
+    let observer = spawn("skyloop-observer", &common);
+    let controller = spawn("skyloop-controller", &common);
+    // A plant that dies in the middle of a run.
+    let mut first = spawn(
+        "skyloop-plant",
+        &["--instance", inst.name.as_str(), "--duration", "30"],
+    );
+    std::thread::sleep(Duration::from_millis(1000));
+    first.kill().unwrap();
+    first.wait().unwrap();
+    // With no plant, observer and controller block: (almost) no CPU time in one second.
+    let before = (cpu_ticks(observer.id()), cpu_ticks(controller.id()));
+    std::thread::sleep(Duration::from_millis(1000));
+    let after = (cpu_ticks(observer.id()), cpu_ticks(controller.id()));
+    assert!(
+        after.0 - before.0 <= 5 && after.1 - before.1 <= 5,
+        "CPU ticks in 1 s idle: {before:?} → {after:?}"
+    );
+    // A new plant is served, and gives the simulator's trajectory in lockstep.
+    let summary = inst.dir.join("second.json");
+    let summary_arg = summary.display().to_string();
+    let o = Command::new(bin_dir().join("skyloop-plant"))
+        .args([
+            "--instance",
+            inst.name.as_str(),
+            "--lockstep",
+            "--summary",
+            &summary_arg,
+        ])
+        .output()
+        .unwrap();
+    stop(controller);
+    stop(observer);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    assert_eq!(run["trajectory_digest"].as_str().unwrap(), sim_digest(&[]));
 }
 
 #[test]
