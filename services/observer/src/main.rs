@@ -1,15 +1,13 @@
-//! `skyloop-observer`: turns Measurement{k} into Estimate{k}. For now a full-state
-//! pass-through (the paper's assumption) on the real topics; a non-finite measurement is
-//! flagged and the last good estimate is held. Event-driven: it blocks on the measurement
-//! event and never polls.
+//! `skyloop-observer`: turns Measurement{k} into Estimate{k} ([`skyloop_observer`]).
+//! Event-driven: it blocks on the measurement event and never polls.
 //!
 //! Exit status: 0 on SIGINT/SIGTERM; 1 a start-up or transfer error.
 
 use anyhow::Result;
 use clap::Parser;
-use skyloop_runtime::clock::now_ns;
+use skyloop_observer::ObserverLoop;
 use skyloop_runtime::service::{exit_status, Role, ServiceArgs, ServiceContext};
-use skyloop_shared_types::messages::{Estimate, EstimateStatus, Measurement, MessageHeader, Topic};
+use skyloop_shared_types::messages::Topic;
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -34,47 +32,18 @@ fn main() -> ExitCode {
 
 fn run(args: &Args) -> Result<()> {
     let ctx = ServiceContext::start(Role::Observer, &args.service)?;
-    let measurements = ctx.ipc.receiver::<Measurement>(Topic::Measurement)?;
-    let estimates = ctx.ipc.sender::<Estimate>(Topic::Estimate)?;
-    let mut observer = PassThrough::default();
-    let mut handled = 0u64;
-    let mut bad = 0u64;
+    let mut lp = ObserverLoop::new(
+        ctx.ipc.receiver(Topic::Measurement)?,
+        ctx.ipc.sender(Topic::Estimate)?,
+    );
     while !ctx.shutdown.requested() {
-        measurements.wait(WAIT)?;
-        while let Some(m) = measurements.try_receive()? {
-            let mut estimate = observer.estimate(&m, now_ns());
-            if estimate.status.flags & EstimateStatus::BAD_INPUT != 0 {
-                bad += 1;
-            }
-            estimate.header.publish_ns = now_ns();
-            estimates.send(estimate)?;
-            handled += 1;
-        }
+        lp.input().wait(WAIT)?;
+        lp.serve_pending()?;
     }
-    tracing::info!(estimates = handled, bad_measurements = bad, "stopped");
+    tracing::info!(
+        estimates = lp.handled,
+        bad_measurements = lp.bad_inputs,
+        "stopped"
+    );
     Ok(())
-}
-
-/// The pass-through observer: x̂_k = measured x_k, holding the last finite one.
-#[derive(Debug, Default)]
-struct PassThrough {
-    last_good: Option<skyloop_shared_types::VehicleState>,
-}
-
-impl PassThrough {
-    fn estimate(&mut self, m: &Measurement, arrival_ns: u64) -> Estimate {
-        let mut flags = EstimateStatus::PASS_THROUGH;
-        let state = if m.state.is_finite() {
-            self.last_good = Some(m.state);
-            m.state
-        } else {
-            flags |= EstimateStatus::BAD_INPUT;
-            self.last_good.unwrap_or_default()
-        };
-        Estimate {
-            header: MessageHeader::following(&m.header, arrival_ns),
-            state,
-            status: EstimateStatus { flags },
-        }
-    }
 }

@@ -6,46 +6,14 @@
 
 use skyloop_model::{Plant, Road, VehicleModel};
 use skyloop_plant::PlantLoop;
+use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
 use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::{Command, CommandStatus, Measurement, MessageHeader, Topic};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-struct Counting;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards every call to the system allocator; it only counts.
-#[allow(unsafe_code)]
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.try_with(|c| c.get()).unwrap_or(false) {
-            let _ = ALLOCATIONS.try_with(|a| a.set(a.get() + 1));
-        }
-        // SAFETY: the caller's contract is passed through unchanged.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: the caller's contract is passed through unchanged.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn counted<R>(body: impl FnOnce() -> R) -> (R, usize) {
-    ALLOCATIONS.with(|a| a.set(0));
-    COUNTING.with(|c| c.set(true));
-    let r = body();
-    COUNTING.with(|c| c.set(false));
-    (r, ALLOCATIONS.with(|a| a.get()))
-}
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn plant_tick_allocates_only_the_iceoryx2_loans() {
@@ -87,7 +55,7 @@ fn plant_tick_allocates_only_the_iceoryx2_loans() {
         }
         let mut total = 0;
         for k in 100..2100 {
-            let (result, n) = counted(|| lp.tick(0, now_ns()));
+            let (result, n) = allocations_in(|| lp.tick(0, now_ns()));
             result.unwrap();
             total += n;
             answer(k);

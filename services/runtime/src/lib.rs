@@ -3,6 +3,7 @@
 //! optional real-time settings ([`realtime`]), clean shutdown on SIGINT/SIGTERM
 //! ([`shutdown`]) and logging setup ([`logging`]).
 
+pub mod alloc_count;
 pub mod clock;
 pub mod logging;
 pub mod ports;

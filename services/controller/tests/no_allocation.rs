@@ -1,0 +1,73 @@
+//! The controller's steady-state body allocates nothing of its own: over real ports,
+//! `ControllerLoop::serve_pending` with the nonlinear skyhook law makes exactly the one
+//! allocation iceoryx2 0.10 makes per loaned sample per command it publishes.
+
+use skyloop_controller::ControllerLoop;
+use skyloop_model::{LawKind, LawParams, VehicleModel};
+use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
+use skyloop_runtime::clock::now_ns;
+use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
+use skyloop_shared_types::config::embedded;
+use skyloop_shared_types::messages::{Command, Estimate, EstimateStatus, MessageHeader, Topic};
+use skyloop_shared_types::VehicleState;
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+#[test]
+fn controller_serves_estimates_with_only_the_iceoryx2_loans() {
+    let instance = format!("ctlalloc{}", std::process::id());
+    {
+        let model = VehicleModel::new(&embedded::vehicle()).unwrap();
+        let ipc = Ipc::new(&instance, "test-controller").unwrap();
+        let peer = Ipc::new(&instance, "test-peer").unwrap();
+        let estimates = peer.sender::<Estimate>(Topic::Estimate).unwrap();
+        let commands = peer.receiver::<Command>(Topic::Command).unwrap();
+        let law = LawKind::SkyhookNonlinear.instantiate(&LawParams::from_model(&model));
+        let mut lp = ControllerLoop::new(
+            ipc.receiver(Topic::Estimate).unwrap(),
+            ipc.sender(Topic::Command).unwrap(),
+            law,
+            1.0,
+            None,
+        );
+        let mut reference = LawKind::SkyhookNonlinear.instantiate(&LawParams::from_model(&model));
+        let mut total = 0;
+        for k in 0..1100u64 {
+            let mut state = VehicleState::AT_REST;
+            state.velocity[0] = 0.05 * ((k as f64) * 0.01).sin();
+            let header = MessageHeader {
+                tick: k,
+                publish_ns: now_ns(),
+                ..MessageHeader::default()
+            };
+            estimates
+                .send(Estimate {
+                    header,
+                    state,
+                    status: EstimateStatus {
+                        flags: EstimateStatus::PASS_THROUGH,
+                    },
+                })
+                .unwrap();
+            let (served, n) = allocations_in(|| lp.serve_pending());
+            assert_eq!(served.unwrap(), 1);
+            if k >= 100 {
+                total += n;
+            }
+            let c = commands
+                .try_receive()
+                .unwrap()
+                .expect("a command per estimate");
+            assert_eq!(c.header.tick, k);
+            assert_eq!(c.law_name_str(), "skyhook-nonlinear");
+            assert_eq!(
+                c.current_a,
+                reference.step(&state).current_a,
+                "the law's own output"
+            );
+        }
+        assert_eq!(total, 1000, "one iceoryx2 loan per command, nothing else");
+    }
+    remove_instance_leftovers(&instance).unwrap();
+}
