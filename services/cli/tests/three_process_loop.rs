@@ -408,3 +408,65 @@ fn demo_runs_both_laws_in_the_loop_and_writes_the_report() {
         assert_eq!(run["law"], law);
     }
 }
+
+/// PIDs of running processes whose command line mentions `needle`.
+fn processes_mentioning(needle: &str) -> Vec<u32> {
+    std::fs::read_dir("/proc")
+        .unwrap()
+        .flatten()
+        .filter_map(|e| e.file_name().to_string_lossy().parse::<u32>().ok())
+        .filter(|pid| {
+            std::fs::read(format!("/proc/{pid}/cmdline"))
+                .map(|c| String::from_utf8_lossy(&c).contains(needle))
+                .unwrap_or(false)
+        })
+        .filter(|pid| {
+            // Zombies have exited already.
+            std::fs::read_to_string(format!("/proc/{pid}/stat"))
+                .map(|s| !s.contains(") Z "))
+                .unwrap_or(false)
+        })
+        .collect()
+}
+
+#[test]
+fn services_do_not_outlive_a_killed_supervisor() {
+    let inst = Instance::new("orphans");
+    let out = inst.out();
+    let mut run = Command::new(env!("CARGO_BIN_EXE_skyloop"))
+        .args([
+            "run",
+            "--scenario",
+            "flat",
+            "--duration",
+            "30",
+            "--instance",
+            &inst.name,
+            "--out",
+            &out,
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while processes_mentioning(&inst.name).len() < 4 {
+        assert!(
+            started.elapsed() < Duration::from_secs(10),
+            "the services did not start"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(1000)); // the loop is running
+    run.kill().unwrap(); // SIGKILL: the supervisor cannot stop its children itself
+    run.wait().unwrap();
+    let killed = Instant::now();
+    while !processes_mentioning(&inst.name).is_empty() {
+        assert!(
+            killed.elapsed() < Duration::from_secs(5),
+            "orphans left: {:?}",
+            processes_mentioning(&inst.name)
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}

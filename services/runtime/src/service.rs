@@ -8,6 +8,10 @@ use crate::shutdown::Shutdown;
 use skyloop_shared_types::config::{embedded, LoopConfig, ServiceRealtime};
 use std::path::PathBuf;
 
+/// Set by `skyloop run` in its children's environment to its own PID: the service then
+/// stops when its supervisor dies.
+pub const SUPERVISED_ENV: &str = "SKYLOOP_SUPERVISED";
+
 /// Options every service takes.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ServiceArgs {
@@ -101,6 +105,16 @@ impl ServiceContext {
             lock_memory: section.lock_memory,
         };
         let shutdown = Shutdown::install().map_err(StartError::Signals)?;
+        if std::env::var_os(SUPERVISED_ENV).is_some() {
+            // Started by `skyloop run`: if the supervisor dies, even by SIGKILL, stop too
+            // (a clean SIGTERM stop), so that no orphan keeps the instance busy.
+            if let Err(e) = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM) {
+                tracing::warn!(
+                    service = role.name(),
+                    "cannot follow the supervisor's death: {e}"
+                );
+            }
+        }
         let realtime = realtime::apply(&settings);
         for w in &realtime.warnings {
             tracing::warn!(service = role.name(), "{w}");

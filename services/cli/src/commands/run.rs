@@ -12,6 +12,7 @@ use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
 use serde_json::Value;
 use skyloop_runtime::ports::remove_instance_leftovers;
+use skyloop_runtime::service::SUPERVISED_ENV;
 use skyloop_runtime::shutdown::Shutdown;
 use skyloop_shared_types::config::embedded;
 use std::path::{Path, PathBuf};
@@ -51,6 +52,7 @@ impl Service {
     fn spawn(name: &'static str, args: &[String]) -> Result<Self> {
         let child = Command::new(service_binary(name)?)
             .args(args)
+            .env(SUPERVISED_ENV, std::process::id().to_string())
             .stdin(Stdio::null())
             .spawn()
             .with_context(|| format!("cannot start {name}"))?;
