@@ -45,6 +45,8 @@ fn assert_names(err: &ConfigError, line: usize, field: &str) {
 fn the_embedded_configurations_are_valid() {
     let v = from_ron_str::<VehicleConfig>(embedded::VEHICLE_2S1, "embedded").unwrap();
     assert_eq!(v.body.sprung_mass_kg, 13600.0);
+    embedded::sensors_or_file(None).unwrap();
+    embedded::loop_or_file(None).unwrap();
     for (name, text) in embedded::SCENARIOS {
         let s = from_ron_str::<ScenarioConfig>(text, name).unwrap();
         assert_eq!(&s.name, name);
@@ -191,4 +193,18 @@ fn speed_cannot_be_set_on_a_step() {
     assert!(b.set_speed_m_s(f64::NAN).is_err());
     b.set_speed_m_s(15.0).unwrap();
     assert_eq!(b.speed_m_s(), Some(15.0));
+}
+
+#[test]
+fn bad_sensor_values_are_named() {
+    let source = embedded::SENSORS.replace("lsb: 7.3e-5", "lsb: -7.3e-5");
+    let err = from_ron_str::<skyloop_shared_types::config::SensorConfig>(&source, "sensors.ron")
+        .unwrap_err();
+    let line = source
+        .lines()
+        .position(|l| l.contains("lsb: -7.3e-5"))
+        .unwrap()
+        + 1;
+    assert_eq!(err.line(), Some(line), "{err}");
+    assert_eq!(err.field(), Some("deflection_m.lsb"), "{err}");
 }

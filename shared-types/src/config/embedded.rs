@@ -7,6 +7,17 @@ use std::path::Path;
 /// `configs/vehicle-2s1.ron`.
 pub const VEHICLE_2S1: &str = include_str!("../../../configs/vehicle-2s1.ron");
 
+/// `configs/sensors.ron`.
+pub const SENSORS: &str = include_str!("../../../configs/sensors.ron");
+
+/// The sensor configuration from `path`, or the embedded default when `None`.
+pub fn sensors_or_file(path: Option<&Path>) -> Result<super::SensorConfig, ConfigError> {
+    match path {
+        Some(p) => from_ron_file(p),
+        None => from_ron_str(SENSORS, "embedded:configs/sensors.ron"),
+    }
+}
+
 /// `configs/loop.ron`.
 pub const LOOP: &str = include_str!("../../../configs/loop.ron");
 

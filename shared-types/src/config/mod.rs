@@ -12,6 +12,7 @@ mod error;
 mod locate;
 mod runtime;
 mod scenario;
+mod sensors;
 mod vehicle;
 
 pub mod embedded;
@@ -22,6 +23,7 @@ pub use scenario::{
     BumpRoad, Iso8608Road, RoadClass, RoadConfig, ScenarioConfig, SineCase, SineRoad, StepPattern,
     StepRoad, SweepConfig,
 };
+pub use sensors::{ChannelConfig, ChannelId, FaultConfig, FaultKind, SensorConfig};
 pub use vehicle::{
     BinghamConfig, BodyConfig, ControlConfig, GeometryConfig, IntegratorConfig, SpringConfig,
     VehicleConfig, WheelConfig,

@@ -22,6 +22,7 @@
 //! `sqrt(2·∫_bin G_d dn)` (the exact variance of each bin) and phases uniform in `[0, 2π)` drawn from SplitMix64.
 //! The height is `h(x) = Σ a_k·cos(2π n_k x + φ_k) − h_raw(0)`.
 
+use crate::random::SplitMix64;
 use std::f64::consts::PI;
 
 /// ISO 8608 reference spatial frequency n0, cycle/m.
@@ -31,32 +32,9 @@ pub const REFERENCE_CYCLES_PER_M: f64 = 0.1;
 /// grid is filled by rotation (keeps rounding drift far below 1e-12).
 const REANCHOR_NODES: usize = 256;
 
-/// SplitMix64 (Steele, Lea & Flood 2014; constants as in Vigna's reference
-/// implementation): a 64-bit state advanced by the golden-ratio increment
-/// `0x9E3779B97F4A7C15`, then mixed with multipliers `0xBF58476D1CE4E5B9` and
-/// `0x94D049BB133111EB`. Deterministic on every platform.
-#[derive(Clone, Debug)]
-struct SplitMix64 {
-    state: u64,
-}
-
-impl SplitMix64 {
-    fn new(seed: u64) -> Self {
-        Self { state: seed }
-    }
-
-    fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[0, 2π)` from the top 53 bits.
-    fn next_phase_rad(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64) * (2.0 * PI)
-    }
+/// Phase uniform in `[0, 2π)`.
+fn next_phase_rad(rng: &mut SplitMix64) -> f64 {
+    rng.next_unit() * (2.0 * PI)
 }
 
 /// One harmonic `amplitude_m·cos(wavenumber_rad_per_m·x + phase_rad)`.
@@ -93,7 +71,7 @@ fn synthesise_components(
             Component {
                 amplitude_m: (2.0 * bin_variance_m2).sqrt(),
                 wavenumber_rad_per_m: 2.0 * PI * n_cycles_per_m,
-                phase_rad: rng.next_phase_rad(),
+                phase_rad: next_phase_rad(&mut rng),
             }
         })
         .collect()
@@ -330,18 +308,10 @@ mod tests {
     }
 
     #[test]
-    fn splitmix64_matches_reference_output() {
-        // First outputs of the reference implementation seeded with 0.
-        let mut rng = SplitMix64::new(0);
-        assert_eq!(rng.next_u64(), 0xE220_A839_7B1D_CDAF);
-        assert_eq!(rng.next_u64(), 0x6E78_9E6A_A1B9_65F4);
-    }
-
-    #[test]
     fn phases_are_in_zero_to_two_pi() {
         let mut rng = SplitMix64::new(42);
         for _ in 0..10_000 {
-            let p = rng.next_phase_rad();
+            let p = next_phase_rad(&mut rng);
             assert!((0.0..2.0 * PI).contains(&p));
         }
     }

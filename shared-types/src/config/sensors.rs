@@ -1,0 +1,124 @@
+//! Schema of the sensor configuration (`configs/sensors.ron`): what a real 2S1 can measure,
+//! with the noise, bias, quantisation and range of each channel, the seed of the noise, and
+//! injectable faults for testing the observer's fault handling.
+
+use super::error::Validator;
+use super::LoadableConfig;
+use crate::stations::NUM_STATIONS;
+use serde::{Deserialize, Serialize};
+
+/// The sensor set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorConfig {
+    /// Seed of the noise generator (the same seed gives the same noise, bit for bit).
+    pub seed: u64,
+    /// IMU at the centre of gravity: vertical acceleration with gravity removed, m/s².
+    pub heave_acceleration_m_s2: ChannelConfig,
+    /// IMU at the centre of gravity: pitch rate, rad/s.
+    pub pitch_rate_rad_s: ChannelConfig,
+    /// IMU at the centre of gravity: roll rate, rad/s.
+    pub roll_rate_rad_s: ChannelConfig,
+    /// Spring deflection at each of the 14 stations, m (the same sensor type at each).
+    pub deflection_m: ChannelConfig,
+    /// Faults to inject (empty in normal operation).
+    pub faults: Vec<FaultConfig>,
+}
+
+/// One channel's error model, in the channel's unit (stated where the channel is used).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChannelConfig {
+    /// White-noise density, unit/√Hz (one-sided); the sampled standard deviation is
+    /// `density·√(f_s/2)`, ≥ 0.
+    pub noise_density_per_sqrt_hz: f64,
+    /// Constant bias, unit.
+    pub bias: f64,
+    /// Quantisation step, unit (0: none), ≥ 0.
+    pub lsb: f64,
+    /// Measurement range `(min, max)`, unit; readings saturate there.
+    pub range: (f64, f64),
+}
+
+/// A channel of the sensor set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ChannelId {
+    /// IMU vertical acceleration.
+    HeaveAcceleration,
+    /// IMU pitch rate.
+    PitchRate,
+    /// IMU roll rate.
+    RollRate,
+    /// Deflection sensor of station `0..14`.
+    Deflection(usize),
+}
+
+/// What goes wrong with a channel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FaultKind {
+    /// The channel reads NaN.
+    NotANumber,
+    /// The channel repeats the value it had when the fault began.
+    Frozen,
+    /// The channel reads the top of its range.
+    Saturated,
+}
+
+/// A fault of one channel over a time window.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultConfig {
+    /// Which channel.
+    pub channel: ChannelId,
+    /// What happens.
+    pub kind: FaultKind,
+    /// Start, s.
+    pub from_s: f64,
+    /// End, s (exclusive).
+    pub until_s: f64,
+}
+
+impl ChannelConfig {
+    fn validate(&self, v: &mut Validator<'_>, path: &str) {
+        v.non_negative(
+            &format!("{path}.noise_density_per_sqrt_hz"),
+            self.noise_density_per_sqrt_hz,
+        );
+        v.finite(&format!("{path}.bias"), self.bias);
+        v.non_negative(&format!("{path}.lsb"), self.lsb);
+        let (lo, hi) = self.range;
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            v.fail(
+                &format!("{path}.range"),
+                format!("must be finite with min < max, got ({lo}, {hi})"),
+            );
+        }
+    }
+}
+
+impl LoadableConfig for SensorConfig {
+    fn validate(&self, v: &mut Validator<'_>) {
+        self.heave_acceleration_m_s2
+            .validate(v, "heave_acceleration_m_s2");
+        self.pitch_rate_rad_s.validate(v, "pitch_rate_rad_s");
+        self.roll_rate_rad_s.validate(v, "roll_rate_rad_s");
+        self.deflection_m.validate(v, "deflection_m");
+        for f in &self.faults {
+            if let ChannelId::Deflection(j) = f.channel {
+                if j >= NUM_STATIONS {
+                    v.fail(
+                        "faults.channel",
+                        format!("deflection station {j} does not exist (0–13)"),
+                    );
+                }
+            }
+            v.non_negative("faults.from_s", f.from_s);
+            if !(f.until_s.is_finite() && f.until_s > f.from_s) {
+                v.fail(
+                    "faults.until_s",
+                    format!("must be after from_s = {}, got {}", f.from_s, f.until_s),
+                );
+            }
+        }
+    }
+}
