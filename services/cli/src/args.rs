@@ -39,9 +39,9 @@ pub enum Command {
     },
 }
 
-/// `skyloop sim`.
-#[derive(Debug, Args)]
-pub struct SimArgs {
+/// The scenario, law and overrides that `sim` and `run` share.
+#[derive(Debug, Clone, Args)]
+pub struct ScenarioArgs {
     /// Built-in scenario name (flat, step-heave, step-pitch, step-roll, bump, sine,
     /// iso8608) or a path to a scenario RON file.
     #[arg(long, default_value = "bump")]
@@ -55,6 +55,14 @@ pub struct SimArgs {
     /// Simulated duration, s (overrides the scenario's).
     #[arg(long, value_name = "SECONDS")]
     pub duration: Option<f64>,
+}
+
+/// `skyloop sim`.
+#[derive(Debug, Args)]
+pub struct SimArgs {
+    /// What to simulate.
+    #[command(flatten)]
+    pub run: ScenarioArgs,
     /// Excitation frequency, Hz (sine scenario).
     #[arg(long, value_name = "HZ")]
     pub frequency: Option<f64>,
@@ -76,18 +84,9 @@ pub struct SimArgs {
 /// `skyloop run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// Built-in scenario name or path to a scenario RON file.
-    #[arg(long, default_value = "bump")]
-    pub scenario: String,
-    /// Control law.
-    #[arg(long, default_value = "skyhook-nonlinear")]
-    pub law: LawKind,
-    /// Vehicle speed, m/s (bump and iso8608 scenarios).
-    #[arg(long, value_name = "M_PER_S")]
-    pub speed: Option<f64>,
-    /// Simulated duration, s.
-    #[arg(long, value_name = "SECONDS")]
-    pub duration: Option<f64>,
+    /// What to run.
+    #[command(flatten)]
+    pub run: ScenarioArgs,
     /// Lockstep: simulated clock, as fast as the three processes go.
     #[arg(long)]
     pub lockstep: bool,

@@ -4,12 +4,11 @@
 //!
 //! Exit status: 0 on SIGINT/SIGTERM; 1 a start-up or transfer error.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Parser;
 use skyloop_controller::{ControllerLoop, InjectedDelay};
 use skyloop_model::{LawKind, LawParams, VehicleModel};
 use skyloop_runtime::service::{exit_status, Role, ServiceArgs, ServiceContext};
-use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::Topic;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -44,8 +43,7 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<()> {
-    let vehicle = embedded::vehicle_or_file(args.service.config.as_deref())?;
-    let model = VehicleModel::new(&vehicle).context("cannot build the vehicle model")?;
+    let model = VehicleModel::load(args.service.config.as_deref())?;
     let ctx = ServiceContext::start(Role::Controller, &args.service)?;
     let inject = args.inject_delay_us.map(|delay_us| InjectedDelay {
         delay_us,

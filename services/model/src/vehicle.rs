@@ -67,6 +67,9 @@ impl Default for Evaluation {
 /// Errors building the model from a configuration.
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
+    /// The vehicle configuration could not be loaded.
+    #[error(transparent)]
+    Config(#[from] skyloop_shared_types::ConfigError),
     /// The static equilibrium could not be found (the springs cannot carry the body).
     #[error("no static equilibrium: {0}")]
     NoEquilibrium(String),
@@ -100,6 +103,12 @@ pub struct VehicleModel {
 }
 
 impl VehicleModel {
+    /// The model of the vehicle configuration at `path`, or of the embedded default.
+    pub fn load(path: Option<&std::path::Path>) -> Result<Self, ModelError> {
+        let config = skyloop_shared_types::config::embedded::vehicle_or_file(path)?;
+        Self::new(&config)
+    }
+
     /// Builds the model and solves its static equilibrium.
     pub fn new(config: &VehicleConfig) -> Result<Self, ModelError> {
         let eps = config.sign_smoothing_m_s;

@@ -52,8 +52,7 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<()> {
-    let vehicle = embedded::vehicle_or_file(args.service.config.as_deref())?;
-    let model = VehicleModel::new(&vehicle).context("cannot build the vehicle model")?;
+    let model = VehicleModel::load(args.service.config.as_deref())?;
     let mut scenario = embedded::scenario(&args.scenario)?;
     scenario
         .apply_overrides(args.speed, args.duration)
@@ -65,7 +64,7 @@ fn run(args: &Args) -> Result<()> {
         ctx.ipc.sender(Topic::Truth)?,
         ctx.ipc.receiver(Topic::Command)?,
     );
-    let ticks = tick_count(scenario.duration_s, vehicle.tick_period_s);
+    let ticks = tick_count(scenario.duration_s, model.config.tick_period_s);
     let plant = Plant::new(model.clone(), Road::new(&scenario, &model));
     let mut lp = PlantLoop::new(
         plant,

@@ -194,52 +194,69 @@ impl Ipc {
         Ok((factory, name))
     }
 
-    /// A sender of `T` on `topic`.
-    pub fn sender<T: Message>(&self, topic: Topic) -> Result<Sender<T>, PortError> {
+    /// The data and event services of `topic`, with the data service's name.
+    fn topic_services<T: Message>(&self, topic: Topic) -> Result<TopicServices<T>, PortError> {
         let (data, name) = self.data_service::<T>(topic)?;
         let (event, _) = self.event_service(topic)?;
-        let port_err = |e: String| PortError::Port {
-            service: name.clone(),
-            detail: e,
-        };
-        let publisher = data
+        Ok(TopicServices { data, event, name })
+    }
+
+    /// A sender of `T` on `topic`.
+    pub fn sender<T: Message>(&self, topic: Topic) -> Result<Sender<T>, PortError> {
+        let t = self.topic_services::<T>(topic)?;
+        let publisher = t
+            .data
             .publisher_builder()
             .create()
-            .map_err(|e| port_err(format!("{e:?}")))?;
-        let notifier = event
+            .map_err(|e| t.port_error(e))?;
+        let notifier = t
+            .event
             .notifier_builder()
             .create()
-            .map_err(|e| port_err(format!("{e:?}")))?;
+            .map_err(|e| t.port_error(e))?;
         Ok(Sender {
             publisher,
             notifier,
-            data,
-            name,
+            data: t.data,
+            name: t.name,
         })
     }
 
     /// A receiver of `T` on `topic`.
     pub fn receiver<T: Message>(&self, topic: Topic) -> Result<Receiver<T>, PortError> {
-        let (data, name) = self.data_service::<T>(topic)?;
-        let (event, _) = self.event_service(topic)?;
-        let port_err = |e: String| PortError::Port {
-            service: name.clone(),
-            detail: e,
-        };
-        let subscriber = data
+        let t = self.topic_services::<T>(topic)?;
+        let subscriber = t
+            .data
             .subscriber_builder()
             .create()
-            .map_err(|e| port_err(format!("{e:?}")))?;
-        let listener = event
+            .map_err(|e| t.port_error(e))?;
+        let listener = t
+            .event
             .listener_builder()
             .create()
-            .map_err(|e| port_err(format!("{e:?}")))?;
+            .map_err(|e| t.port_error(e))?;
         Ok(Receiver {
             subscriber,
             listener,
-            data,
-            name,
+            data: t.data,
+            name: t.name,
         })
+    }
+}
+
+/// The two services of one topic.
+struct TopicServices<T: Message> {
+    data: PubSubFactory<ipc::Service, T, ()>,
+    event: iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+    name: String,
+}
+
+impl<T: Message> TopicServices<T> {
+    fn port_error(&self, e: impl Debug) -> PortError {
+        PortError::Port {
+            service: self.name.clone(),
+            detail: format!("{e:?}"),
+        }
     }
 }
 

@@ -7,9 +7,9 @@
 
 use super::figures;
 use super::run::{misses_of, run as run_loop};
-use crate::args::{DemoArgs, RunArgs};
+use crate::args::{DemoArgs, RunArgs, ScenarioArgs};
 use crate::output::{ensure_dir, write_atomically};
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use serde_json::Value;
 use skyloop_model::command_policy::CommandPolicy;
 use skyloop_model::sim::{simulate_with_misses, Misses};
@@ -20,8 +20,7 @@ use std::path::Path;
 
 /// Runs `skyloop demo`.
 pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
-    let vehicle = embedded::vehicle_or_file(vehicle_config)?;
-    let model = VehicleModel::new(&vehicle).context("cannot build the vehicle model")?;
+    let model = VehicleModel::load(vehicle_config)?;
     let mut scenario = embedded::scenario("bump")?;
     scenario
         .set_speed_m_s(args.speed)
@@ -37,10 +36,12 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
         let run = run_loop(
             vehicle_config,
             &RunArgs {
-                scenario: "bump".into(),
-                law,
-                speed: Some(args.speed),
-                duration: None,
+                run: ScenarioArgs {
+                    scenario: "bump".into(),
+                    law,
+                    speed: Some(args.speed),
+                    duration: None,
+                },
                 lockstep: false,
                 loop_config: args.loop_config.clone(),
                 instance: args.instance.clone(),

@@ -9,7 +9,7 @@ mod run;
 mod sim;
 
 use crate::args::{BenchCommand, Cli, Command};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use skyloop_model::VehicleModel;
 use skyloop_shared_types::config::embedded;
 use std::path::Path;
@@ -33,8 +33,7 @@ pub fn run(cli: Cli) -> Result<()> {
 
 /// The vehicle model from `--config` or the embedded default.
 fn load_model(config: Option<&Path>) -> Result<VehicleModel> {
-    let vehicle = embedded::vehicle_or_file(config)?;
-    VehicleModel::new(&vehicle).context("cannot build the vehicle model")
+    Ok(VehicleModel::load(config)?)
 }
 
 fn show_config(name: &str) -> Result<()> {

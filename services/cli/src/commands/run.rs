@@ -92,7 +92,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Value> {
     // Validate everything before a process is started.
     embedded::vehicle_or_file(vehicle_config)?;
     let loop_config = embedded::loop_or_file(args.loop_config.as_deref())?;
-    embedded::scenario(&args.scenario)?;
+    embedded::scenario(&args.run.scenario)?;
     let instance = args
         .instance
         .clone()
@@ -111,21 +111,21 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Value> {
     let mut plant_args = common.clone();
     plant_args.extend([
         "--scenario".into(),
-        args.scenario.clone(),
+        args.run.scenario.clone(),
         "--summary".into(),
         plant_summary.display().to_string(),
     ]);
-    if let Some(v) = args.speed {
+    if let Some(v) = args.run.speed {
         plant_args.extend(["--speed".into(), v.to_string()]);
     }
-    if let Some(d) = args.duration {
+    if let Some(d) = args.run.duration {
         plant_args.extend(["--duration".into(), d.to_string()]);
     }
     if args.lockstep {
         plant_args.push("--lockstep".into());
     }
     let mut controller_args = common.clone();
-    controller_args.extend(["--law".into(), args.law.name().to_string()]);
+    controller_args.extend(["--law".into(), args.run.law.name().to_string()]);
     if let Some(d) = args.inject_delay_us {
         controller_args.extend([
             "--inject-delay-us".into(),
@@ -156,7 +156,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Value> {
         .with_context(|| format!("cannot read {}", plant_summary.display()))?;
     let mut run: Value =
         serde_json::from_str(&text).context("the plant's summary is not valid JSON")?;
-    run["law"] = Value::from(args.law.name());
+    run["law"] = Value::from(args.run.law.name());
     run["instance"] = Value::from(instance);
     write_json(&args.out.join("run.json"), &run)?;
     println!(

@@ -19,7 +19,7 @@ use std::fmt::Write as _;
 pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
     let scenario = scenario_from_args(args)?;
     let out = match &args.misses_from {
-        None => simulate(model, &scenario, args.law),
+        None => simulate(model, &scenario, args.run.law),
         Some(path) => {
             let (ticks, limit, safe) = read_misses(path)?;
             let misses = Misses {
@@ -31,7 +31,7 @@ pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
                 ticks.len(),
                 path.display()
             );
-            simulate_with_misses(model, &scenario, args.law, Some(misses))
+            simulate_with_misses(model, &scenario, args.run.law, Some(misses))
         }
     };
     let summary = summary_json(model, &scenario, args, &out);
@@ -43,7 +43,11 @@ pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
         ensure_dir(dir)?;
         write_atomically(&dir.join("timeseries.csv"), timeseries_csv(&out).as_bytes())?;
         write_json(&dir.join("summary.json"), &summary)?;
-        figures::time_response(&dir.join("plot.svg"), &scenario, &[(args.law.name(), &out)])?;
+        figures::time_response(
+            &dir.join("plot.svg"),
+            &scenario,
+            &[(args.run.law.name(), &out)],
+        )?;
         println!(
             "wrote {}/timeseries.csv, summary.json, plot.svg",
             dir.display()
@@ -63,9 +67,9 @@ fn read_misses(path: &std::path::Path) -> Result<(Vec<u64>, u32, f64)> {
 
 /// The scenario with the command line's overrides applied and checked.
 fn scenario_from_args(args: &SimArgs) -> Result<ScenarioConfig> {
-    let mut scenario = embedded::scenario(&args.scenario)?;
+    let mut scenario = embedded::scenario(&args.run.scenario)?;
     scenario
-        .apply_overrides(args.speed, args.duration)
+        .apply_overrides(args.run.speed, args.run.duration)
         .map_err(anyhow::Error::msg)?;
     match (&mut scenario.road, args.frequency, args.seed) {
         (RoadConfig::Sine(s), Some(f), _) => {
@@ -94,7 +98,7 @@ fn summary_json(
     let mut summary = json!({
         "scenario": scenario.name,
         "description": scenario.description,
-        "law": args.law.name(),
+        "law": args.run.law.name(),
         "duration_s": scenario.duration_s,
         "tick_s": model.config.tick_period_s,
         "ticks": out.samples.len(),
@@ -124,7 +128,7 @@ fn summary_text(scenario: &ScenarioConfig, args: &SimArgs, out: &RunOutput) -> S
         "{} ({}){speed}, law {}, {} ticks",
         scenario.name,
         scenario.description,
-        args.law,
+        args.run.law,
         out.samples.len()
     );
     let _ = writeln!(
