@@ -208,3 +208,13 @@ fn bad_sensor_values_are_named() {
     assert_eq!(err.line(), Some(line), "{err}");
     assert_eq!(err.field(), Some("deflection_m.lsb"), "{err}");
 }
+
+#[test]
+fn every_shipped_configuration_file_is_valid() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
+    for name in ["loop.ron", "loop-one-core.ron", "loop-fifo.ron"] {
+        from_ron_file::<skyloop_shared_types::config::LoopConfig>(&dir.join(name)).unwrap();
+    }
+    from_ron_file::<VehicleConfig>(&dir.join("vehicle-2s1.ron")).unwrap();
+    from_ron_file::<skyloop_shared_types::config::SensorConfig>(&dir.join("sensors.ron")).unwrap();
+}
