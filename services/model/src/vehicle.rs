@@ -14,9 +14,7 @@ use crate::spring::SpiralSpring;
 use nalgebra::{Matrix3, Vector3};
 use skyloop_shared_types::config::VehicleConfig;
 use skyloop_shared_types::state::{DamperCurrents, VehicleState, HEAVE, PITCH, ROLL, WHEEL0};
-use skyloop_shared_types::stations::{
-    damper_at_station, DAMPER_STATIONS, NUM_DAMPERS, NUM_DOF, NUM_STATIONS,
-};
+use skyloop_shared_types::stations::{damper_at_station, NUM_DAMPERS, NUM_DOF, NUM_STATIONS};
 
 /// Road height and vertical velocity under each of the 14 wheels.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -277,10 +275,5 @@ impl VehicleModel {
     pub fn wheelbase_m(&self) -> f64 {
         let x = &self.config.geometry.axle_x_m;
         x[x.len() - 1] - x[0]
-    }
-
-    /// Damper stations, for reports.
-    pub fn damper_stations(&self) -> [usize; NUM_DAMPERS] {
-        DAMPER_STATIONS
     }
 }

@@ -126,11 +126,6 @@ impl Ipc {
         &self.names
     }
 
-    /// Reclaims the resources of dead nodes of this instance now.
-    pub fn cleanup_dead_nodes(&self) {
-        let _ = self.node.try_cleanup_dead_nodes();
-    }
-
     fn data_service<T: Message>(
         &self,
         topic: Topic,
@@ -297,11 +292,6 @@ impl<T: Message> Sender<T> {
     pub fn subscribers(&self) -> usize {
         self.data.dynamic_config().number_of_subscribers()
     }
-
-    /// Service name.
-    pub fn service(&self) -> &str {
-        &self.name
-    }
 }
 
 /// What a wait returned.
@@ -355,19 +345,9 @@ impl<T: Message> Receiver<T> {
         }
     }
 
-    /// Drops pending notifications without blocking.
-    pub fn clear_notifications(&self) {
-        let _ = self.listener.try_wait(|_| {});
-    }
-
     /// Publishers connected to the data service.
     pub fn publishers(&self) -> usize {
         self.data.dynamic_config().number_of_publishers()
-    }
-
-    /// Service name.
-    pub fn service(&self) -> &str {
-        &self.name
     }
 }
 

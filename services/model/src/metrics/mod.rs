@@ -14,19 +14,6 @@ use crate::vehicle::VehicleModel;
 use iso2631::{WeightedExposure, Weighting};
 use skyloop_shared_types::stations::{NUM_DAMPERS, NUM_STATIONS};
 
-/// Root mean square, Eq. (28); 0 for no samples.
-pub fn rms(samples: &[f64]) -> f64 {
-    if samples.is_empty() {
-        return 0.0;
-    }
-    (samples.iter().map(|a| a * a).sum::<f64>() / samples.len() as f64).sqrt()
-}
-
-/// Largest magnitude; 0 for no samples.
-pub fn peak_abs(samples: &[f64]) -> f64 {
-    samples.iter().fold(0.0, |m, a| m.max(a.abs()))
-}
-
 /// Streaming RMS and peak of one signal.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct RmsPeak {
@@ -192,14 +179,18 @@ mod tests {
 
     #[test]
     fn rms_of_known_data() {
-        assert!((rms(&[3.0, -4.0]) - (12.5f64).sqrt()).abs() < 1e-15);
-        assert_eq!(rms(&[]), 0.0);
+        let empty = RmsPeak::default();
+        assert_eq!((empty.rms(), empty.peak()), (0.0, 0.0));
         let mut s = RmsPeak::default();
         for v in [3.0, -4.0] {
             s.push(v);
         }
-        assert_eq!(s.rms(), rms(&[3.0, -4.0]));
+        assert!((s.rms() - (12.5f64).sqrt()).abs() < 1e-15);
         assert_eq!(s.peak(), 4.0);
-        assert_eq!(peak_abs(&[1.0, -7.5, 2.0]), 7.5);
+        let mut p = RmsPeak::default();
+        for v in [1.0, -7.5, 2.0] {
+            p.push(v);
+        }
+        assert_eq!(p.peak(), 7.5);
     }
 }
