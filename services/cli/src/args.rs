@@ -2,6 +2,7 @@
 
 use clap::{Args, Parser, Subcommand};
 use skyloop_model::LawKind;
+use skyloop_shared_types::config::ObserverKind;
 use std::path::PathBuf;
 
 /// Semi-active suspension control of the 2S1 tracked platform: simulator and tools.
@@ -23,6 +24,10 @@ pub enum Command {
     Sim(SimArgs),
     /// Reproduce the paper's experiments for all three laws: tables, figures, paper.json.
     Paper(PaperArgs),
+    /// The loop with realistic sensors and an observer, scored against the truth: RMSE of
+    /// the law's inputs, NIS, closed-loop metrics (in process, bit for bit the lockstep
+    /// loop).
+    Estimate(EstimateArgs),
     /// Run the three-process loop (plant, observer, controller) over iceoryx2.
     Run(RunArgs),
     /// The main job: the bump at 12 m/s, passive then skyhook-nonlinear, each for real in
@@ -55,6 +60,24 @@ pub struct ScenarioArgs {
     /// Simulated duration, s (overrides the scenario's).
     #[arg(long, value_name = "SECONDS")]
     pub duration: Option<f64>,
+    /// Sensors and observer.
+    #[command(flatten)]
+    pub observer: ObserverArgs,
+}
+
+/// Which observer feeds the law, and the configurations of sensors and observer.
+#[derive(Debug, Clone, Default, Args)]
+pub struct ObserverArgs {
+    /// Estimator feeding the law: ekf, fixed or truth (default: the observer
+    /// configuration's, ekf).
+    #[arg(long, value_name = "KIND")]
+    pub observer: Option<ObserverKind>,
+    /// Observer configuration (RON). Default: the embedded configs/observer.ron.
+    #[arg(long, value_name = "FILE")]
+    pub observer_config: Option<PathBuf>,
+    /// Sensor configuration (RON). Default: the embedded configs/sensors.ron.
+    #[arg(long, value_name = "FILE")]
+    pub sensors: Option<PathBuf>,
 }
 
 /// `skyloop sim`.
@@ -79,6 +102,20 @@ pub struct SimArgs {
     /// and `safe_current_a` from its run.json and withhold those commands.
     #[arg(long, value_name = "RUN_JSON")]
     pub misses_from: Option<PathBuf>,
+}
+
+/// `skyloop estimate`.
+#[derive(Debug, Args)]
+pub struct EstimateArgs {
+    /// What to run.
+    #[command(flatten)]
+    pub run: ScenarioArgs,
+    /// Sensor noise seed (overrides the sensor configuration's).
+    #[arg(long)]
+    pub sensor_seed: Option<u64>,
+    /// Write estimate.json and estimate.svg here.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<std::path::PathBuf>,
 }
 
 /// `skyloop run`.

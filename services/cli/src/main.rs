@@ -6,6 +6,7 @@
 
 mod args;
 mod commands;
+mod observing;
 mod output;
 mod plot;
 

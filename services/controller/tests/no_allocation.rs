@@ -45,8 +45,12 @@ fn controller_serves_estimates_with_only_the_iceoryx2_loans() {
                 .send(Estimate {
                     header,
                     state,
+                    variance: VehicleState::AT_REST,
+                    nis: 0.0,
+                    nis_dof: 0,
                     status: EstimateStatus {
                         flags: EstimateStatus::PASS_THROUGH,
+                        rejected_channels: 0,
                     },
                 })
                 .unwrap();

@@ -115,6 +115,13 @@ impl Plant {
         steps
     }
 
+    /// The equations of motion at x_k with the currents applied from t_k (what the
+    /// sensors read at t_k).
+    pub fn evaluate_now(&self, out: &mut Evaluation) {
+        let road = self.road_now();
+        self.model.evaluate(&self.state, &road, &self.applied, out);
+    }
+
     /// Road under the wheels at the present tick.
     pub fn road_now(&self) -> crate::vehicle::RoadInput {
         let mut input = crate::vehicle::RoadInput::default();

@@ -15,16 +15,9 @@ use skyloop_shared_types::config::{ChannelConfig, ChannelId, FaultKind, SensorCo
 use skyloop_shared_types::state::VehicleState;
 use skyloop_shared_types::stations::NUM_STATIONS;
 
-/// Channels: heave acceleration, pitch rate, roll rate, then the 14 deflections.
-pub const NUM_CHANNELS: usize = 3 + NUM_STATIONS;
-/// Index of the heave acceleration, m/s².
-pub const HEAVE_ACCELERATION: usize = 0;
-/// Index of the pitch rate, rad/s.
-pub const PITCH_RATE: usize = 1;
-/// Index of the roll rate, rad/s.
-pub const ROLL_RATE: usize = 2;
-/// Index of station 0's deflection, m; station j is at `DEFLECTION0 + j`.
-pub const DEFLECTION0: usize = 3;
+pub use skyloop_shared_types::messages::{
+    DEFLECTION0, HEAVE_ACCELERATION, PITCH_RATE, ROLL_RATE, SENSOR_CHANNELS as NUM_CHANNELS,
+};
 
 /// The index of a channel.
 pub fn channel_index(id: ChannelId) -> usize {

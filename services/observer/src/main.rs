@@ -5,8 +5,10 @@
 
 use anyhow::Result;
 use clap::Parser;
-use skyloop_observer::ObserverLoop;
+use skyloop_model::VehicleModel;
+use skyloop_observer::{Estimator, ObserverLoop};
 use skyloop_runtime::service::{exit_status, Role, ServiceArgs, ServiceContext};
+use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::Topic;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -18,7 +20,7 @@ const WAIT: Duration = Duration::from_millis(100);
 #[command(
     name = "skyloop-observer",
     version,
-    about = "skyloop state observer (full-state pass-through)"
+    about = "skyloop state observer (extended or fixed-gain Kalman filter, or the true state)"
 )]
 struct Args {
     #[command(flatten)]
@@ -31,10 +33,20 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<()> {
+    let model = VehicleModel::load(args.service.config.as_deref())?;
+    let sensors = embedded::sensors_or_file(args.service.sensors.as_deref())?;
+    let mut config = embedded::observer_or_file(args.service.observer_config.as_deref())?;
+    if let Some(kind) = args.service.observer {
+        config.kind = kind;
+    }
+    // Before the real-time settings: the fixed gain's Riccati iteration runs here.
+    let estimator = Estimator::new(&model, &sensors, &config)?;
     let ctx = ServiceContext::start(Role::Observer, &args.service)?;
+    tracing::info!(observer = config.kind.name(), "estimator ready");
     let mut lp = ObserverLoop::new(
         ctx.ipc.receiver(Topic::Measurement)?,
         ctx.ipc.sender(Topic::Estimate)?,
+        estimator,
     );
     while !ctx.shutdown.requested() {
         lp.input().wait(WAIT)?;
@@ -43,6 +55,7 @@ fn run(args: &Args) -> Result<()> {
     tracing::info!(
         estimates = lp.handled,
         bad_measurements = lp.bad_inputs,
+        covariance_resets = lp.resets,
         "stopped"
     );
     Ok(())

@@ -1,21 +1,36 @@
-//! The observer's steady-state body allocates nothing of its own: over real ports,
-//! `ObserverLoop::serve_pending` makes exactly the one allocation iceoryx2 0.10 makes per
-//! loaned sample (see skyloop-plant's test) per estimate it publishes.
+//! The observer's steady-state body allocates nothing of its own, with every estimator:
+//! over real ports, `ObserverLoop::serve_pending` makes exactly the one allocation
+//! iceoryx2 0.10 makes per loaned sample (see skyloop-plant's test) per estimate it
+//! publishes — the EKF's prediction, covariance propagation, update and Cholesky check
+//! included. The measurements come from the real plant and sensors on the bump.
 
-use skyloop_observer::ObserverLoop;
+use skyloop_model::sensors::Sensors;
+use skyloop_model::sim::measurement_at;
+use skyloop_model::{Evaluation, Plant, Road, VehicleModel};
+use skyloop_observer::{Estimator, ObserverLoop};
 use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
-use skyloop_shared_types::messages::{Estimate, EstimateStatus, Measurement, MessageHeader, Topic};
-use skyloop_shared_types::VehicleState;
+use skyloop_shared_types::config::{embedded, ObserverKind};
+use skyloop_shared_types::messages::{Estimate, EstimateStatus, Measurement, Topic};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
 
-#[test]
-fn observer_serves_measurements_with_only_the_iceoryx2_loans() {
-    let instance = format!("obsalloc{}", std::process::id());
+fn serve_with(kind: ObserverKind) {
+    let instance = format!("obsalloc{}{}", kind.name(), std::process::id());
     {
+        let model = VehicleModel::new(&embedded::vehicle()).unwrap();
+        let sensor_config = embedded::sensors_or_file(None).unwrap();
+        let mut config = embedded::observer_or_file(None).unwrap();
+        config.kind = kind;
+        let mut plant = Plant::new(
+            model.clone(),
+            Road::new(&embedded::scenario("bump").unwrap(), &model),
+        );
+        let mut sensors = Sensors::new(&sensor_config, &model).unwrap();
+        let estimator = Estimator::new(&model, &sensor_config, &config).unwrap();
+
         let ipc = Ipc::new(&instance, "test-observer").unwrap();
         let peer = Ipc::new(&instance, "test-peer").unwrap();
         let measurements = peer.sender::<Measurement>(Topic::Measurement).unwrap();
@@ -23,26 +38,18 @@ fn observer_serves_measurements_with_only_the_iceoryx2_loans() {
         let mut lp = ObserverLoop::new(
             ipc.receiver(Topic::Measurement).unwrap(),
             ipc.sender(Topic::Estimate).unwrap(),
+            estimator,
         );
+        let mut eval = Evaluation::default();
+        let mut previous = *plant.applied();
         let mut total = 0;
         for k in 0..1100u64 {
-            let mut state = VehicleState::AT_REST;
-            state.velocity[0] = k as f64 * 1e-3;
-            if k == 700 {
-                state.velocity[1] = f64::NAN; // one bad measurement
+            let mut m = measurement_at(&plant, Some(&mut sensors), &previous, &mut eval);
+            if kind == ObserverKind::Truth && k == 700 {
+                m.state.velocity[1] = f64::NAN; // one bad measurement
             }
-            let header = MessageHeader {
-                tick: k,
-                publish_ns: now_ns(),
-                ..MessageHeader::default()
-            };
-            measurements
-                .send(Measurement {
-                    header,
-                    state,
-                    applied_current_a: [0.0; 4],
-                })
-                .unwrap();
+            m.header.publish_ns = now_ns();
+            measurements.send(m).unwrap();
             let (served, n) = allocations_in(|| lp.serve_pending());
             assert_eq!(served.unwrap(), 1);
             if k >= 100 {
@@ -53,19 +60,31 @@ fn observer_serves_measurements_with_only_the_iceoryx2_loans() {
                 .unwrap()
                 .expect("an estimate per measurement");
             assert_eq!(e.header.tick, k);
-            if k == 700 {
-                assert_ne!(e.status.flags & EstimateStatus::BAD_INPUT, 0);
-                assert_eq!(
-                    e.state.velocity[0],
-                    699.0 * 1e-3,
-                    "the last good state is held"
-                );
-            } else {
-                assert_eq!(e.state, state);
+            assert!(e.state.is_finite());
+            if kind == ObserverKind::Truth && k == 700 {
+                assert!(e.status.has(EstimateStatus::BAD_INPUT));
             }
+            previous = *plant.applied();
+            plant.advance(&mut eval);
         }
         assert_eq!(total, 1000, "one iceoryx2 loan per estimate, nothing else");
-        assert_eq!(lp.bad_inputs, 1);
+        let expected_bad = u64::from(kind == ObserverKind::Truth);
+        assert_eq!(lp.bad_inputs, expected_bad);
     }
     remove_instance_leftovers(&instance).unwrap();
+}
+
+#[test]
+fn pass_through_serves_with_only_the_iceoryx2_loans() {
+    serve_with(ObserverKind::Truth);
+}
+
+#[test]
+fn ekf_serves_with_only_the_iceoryx2_loans() {
+    serve_with(ObserverKind::Ekf);
+}
+
+#[test]
+fn fixed_gain_serves_with_only_the_iceoryx2_loans() {
+    serve_with(ObserverKind::Fixed);
 }

@@ -10,10 +10,12 @@
 use skyloop_model::command_policy::{CommandPolicy, Decision};
 use skyloop_model::digest::TrajectoryDigest;
 use skyloop_model::metrics::{MetricsAccumulator, RunMetrics};
+use skyloop_model::sensors::Sensors;
+use skyloop_model::sim::measurement_at;
 use skyloop_model::{Evaluation, Plant, TickSample};
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{PortError, Receiver, Sender, Wake};
-use skyloop_shared_types::messages::{Command, Measurement, MessageHeader, Truth};
+use skyloop_shared_types::messages::{Command, Measurement, Truth};
 use skyloop_shared_types::state::DamperCurrents;
 use std::time::Duration;
 
@@ -37,6 +39,7 @@ pub struct LoopCounters {
 /// The plant loop.
 pub struct PlantLoop {
     plant: Plant,
+    sensors: Sensors,
     measurements: Sender<Measurement>,
     truth: Sender<Truth>,
     commands: Receiver<Command>,
@@ -62,9 +65,10 @@ pub struct PlantLoop {
 const MAX_SAFE_INTERVALS: usize = 256;
 
 impl PlantLoop {
-    /// A loop over `plant` for up to `ticks` ticks.
+    /// A loop over `plant` read by `sensors` for up to `ticks` ticks.
     pub fn new(
         plant: Plant,
+        sensors: Sensors,
         ports: (Sender<Measurement>, Sender<Truth>, Receiver<Command>),
         ticks: u64,
         miss_limit: u32,
@@ -76,6 +80,7 @@ impl PlantLoop {
         let (measurements, truth, commands) = ports;
         Self {
             plant,
+            sensors,
             measurements,
             truth,
             commands,
@@ -126,18 +131,17 @@ impl PlantLoop {
         // work while the plant integrates.
         let state = *self.plant.state();
         let applied = *self.plant.applied();
-        let header = MessageHeader {
-            tick: k,
-            sim_time_ns: k * self.tick_ns,
-            release_ns,
-            input_arrival_ns: wake_ns,
-            publish_ns: now_ns(),
-        };
-        self.measurements.send(Measurement {
-            header,
-            state,
-            applied_current_a: self.previous_applied.current_a,
-        })?;
+        let mut m = measurement_at(
+            &self.plant,
+            Some(&mut self.sensors),
+            &self.previous_applied,
+            &mut self.eval,
+        );
+        m.header.release_ns = release_ns;
+        m.header.input_arrival_ns = wake_ns;
+        m.header.publish_ns = now_ns();
+        let header = m.header;
+        self.measurements.send(m)?;
         let road = self.plant.road_now();
         let steps = self.plant.advance(&mut self.eval);
         self.truth.send(Truth {

@@ -9,6 +9,7 @@
 use anyhow::{bail, Context, Result};
 use clap::Parser;
 use serde_json::json;
+use skyloop_model::sensors::Sensors;
 use skyloop_model::sim::tick_count;
 use skyloop_model::{Plant, Road, VehicleModel};
 use skyloop_plant::PlantLoop;
@@ -57,6 +58,8 @@ fn run(args: &Args) -> Result<()> {
     scenario
         .apply_overrides(args.speed, args.duration)
         .map_err(anyhow::Error::msg)?;
+    let sensor_config = embedded::sensors_or_file(args.service.sensors.as_deref())?;
+    let sensors = Sensors::new(&sensor_config, &model).map_err(anyhow::Error::msg)?;
     let ctx = ServiceContext::start(Role::Plant, &args.service)?;
     let cfg = ctx.loop_config.clone();
     let ports = (
@@ -68,6 +71,7 @@ fn run(args: &Args) -> Result<()> {
     let plant = Plant::new(model.clone(), Road::new(&scenario, &model));
     let mut lp = PlantLoop::new(
         plant,
+        sensors,
         ports,
         ticks,
         cfg.miss_limit_ticks,

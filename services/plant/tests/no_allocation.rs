@@ -4,6 +4,7 @@
 //! `Rc` freed on send); the plant sends two messages per tick (Measurement, Truth), so the
 //! count must be exactly two per tick — anything more is ours.
 
+use skyloop_model::sensors::Sensors;
 use skyloop_model::{Plant, Road, VehicleModel};
 use skyloop_plant::PlantLoop;
 use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
@@ -32,7 +33,8 @@ fn plant_tick_allocates_only_the_iceoryx2_loans() {
             ipc.receiver(Topic::Command).unwrap(),
         );
         let plant = Plant::new(model.clone(), Road::new(&scenario, &model));
-        let mut lp = PlantLoop::new(plant, ports, 3000, 20, 1.0);
+        let sensors = Sensors::new(&embedded::sensors_or_file(None).unwrap(), &model).unwrap();
+        let mut lp = PlantLoop::new(plant, sensors, ports, 3000, 20, 1.0);
         let answer = |k: u64| {
             let m = measurements
                 .try_receive()

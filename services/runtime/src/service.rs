@@ -21,6 +21,15 @@ pub struct ServiceArgs {
     /// Loop configuration (RON). Default: the embedded configs/loop.ron.
     #[arg(long, value_name = "FILE")]
     pub loop_config: Option<PathBuf>,
+    /// Sensor configuration (RON). Default: the embedded configs/sensors.ron.
+    #[arg(long, value_name = "FILE")]
+    pub sensors: Option<PathBuf>,
+    /// Observer configuration (RON). Default: the embedded configs/observer.ron.
+    #[arg(long, value_name = "FILE")]
+    pub observer_config: Option<PathBuf>,
+    /// Estimator (ekf, fixed, truth); overrides the observer configuration's.
+    #[arg(long, value_name = "KIND")]
+    pub observer: Option<skyloop_shared_types::config::ObserverKind>,
     /// Instance name (service namespace); overrides the loop configuration's.
     #[arg(long)]
     pub instance: Option<String>,

@@ -18,6 +18,17 @@ pub fn sensors_or_file(path: Option<&Path>) -> Result<super::SensorConfig, Confi
     }
 }
 
+/// `configs/observer.ron`.
+pub const OBSERVER: &str = include_str!("../../../configs/observer.ron");
+
+/// The observer configuration from `path`, or the embedded default when `None`.
+pub fn observer_or_file(path: Option<&Path>) -> Result<super::ObserverConfig, ConfigError> {
+    match path {
+        Some(p) => from_ron_file(p),
+        None => from_ron_str(OBSERVER, "embedded:configs/observer.ron"),
+    }
+}
+
 /// `configs/loop.ron`.
 pub const LOOP: &str = include_str!("../../../configs/loop.ron");
 

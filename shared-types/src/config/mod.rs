@@ -10,6 +10,7 @@
 
 mod error;
 mod locate;
+mod observer;
 mod runtime;
 mod scenario;
 mod sensors;
@@ -18,6 +19,7 @@ mod vehicle;
 pub mod embedded;
 
 pub use error::ConfigError;
+pub use observer::{ImuBiasSigma, InitialSigma, ObserverConfig, ObserverKind, RoadPrior};
 pub use runtime::{LoopConfig, ServiceRealtime};
 pub use scenario::{
     BumpRoad, Iso8608Road, RoadClass, RoadConfig, ScenarioConfig, SineCase, SineRoad, StepPattern,

@@ -16,6 +16,8 @@ mod truth;
 pub use command::{Command, CommandStatus, LAW_NAME_BYTES};
 pub use estimate::{Estimate, EstimateStatus};
 pub use header::MessageHeader;
-pub use measurement::Measurement;
+pub use measurement::{
+    Measurement, DEFLECTION0, HEAVE_ACCELERATION, PITCH_RATE, ROLL_RATE, SENSOR_CHANNELS,
+};
 pub use service_names::{ServiceNames, Topic, DEFAULT_INSTANCE};
 pub use truth::Truth;

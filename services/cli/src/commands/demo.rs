@@ -8,11 +8,12 @@
 use super::figures;
 use super::run::{misses_of, run as run_loop};
 use crate::args::{DemoArgs, RunArgs, ScenarioArgs};
+use crate::observing::ObserverSetup;
 use crate::output::{ensure_dir, write_atomically};
 use anyhow::{bail, Result};
 use serde_json::Value;
 use skyloop_model::command_policy::CommandPolicy;
-use skyloop_model::sim::{simulate_with_misses, Misses};
+use skyloop_model::sim::Misses;
 use skyloop_model::{LawKind, RunOutput, VehicleModel};
 use skyloop_shared_types::config::embedded;
 use std::fmt::Write as _;
@@ -41,6 +42,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
                     law,
                     speed: Some(args.speed),
                     duration: None,
+                    observer: Default::default(),
                 },
                 lockstep: false,
                 loop_config: args.loop_config.clone(),
@@ -51,7 +53,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
             },
         )?;
         let (ticks, limit, safe) = misses_of(&run, &out_dir.join("run.json"))?;
-        let replay = simulate_with_misses(
+        let replay = ObserverSetup::from_args(&Default::default())?.simulate(
             &model,
             &scenario,
             law,
@@ -59,7 +61,8 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
                 ticks: &ticks,
                 policy: CommandPolicy::new(limit, safe),
             }),
-        );
+            |_, _| {},
+        )?;
         if run["trajectory_digest"].as_str() != Some(replay.digest_hex.as_str()) {
             bail!("the in-process replay of the {law} run does not reproduce its digest");
         }

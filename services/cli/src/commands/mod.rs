@@ -3,6 +3,7 @@
 
 mod bench;
 mod demo;
+mod estimate;
 mod figures;
 mod paper;
 mod run;
@@ -19,6 +20,9 @@ pub fn run(cli: Cli) -> Result<()> {
     match &cli.command {
         Command::Sim(args) => sim::run(&load_model(cli.config.as_deref())?, args),
         Command::Paper(args) => paper::run(&load_model(cli.config.as_deref())?, args),
+        Command::Estimate(args) => {
+            estimate::run(&load_model(cli.config.as_deref())?, args).map(|_| ())
+        }
         Command::Run(args) => run::run(cli.config.as_deref(), args).map(|_| ()),
         Command::Demo(args) => demo::run(cli.config.as_deref(), args),
         Command::Bench(BenchCommand::Sim(args)) => {

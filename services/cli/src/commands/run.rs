@@ -108,6 +108,22 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Value> {
     if let Some(c) = &args.loop_config {
         common.extend(["--loop-config".to_string(), c.display().to_string()]);
     }
+    let o = &args.run.observer;
+    for (flag, value) in [
+        (
+            "--sensors",
+            o.sensors.as_ref().map(|p| p.display().to_string()),
+        ),
+        (
+            "--observer-config",
+            o.observer_config.as_ref().map(|p| p.display().to_string()),
+        ),
+        ("--observer", o.observer.map(|k| k.name().to_string())),
+    ] {
+        if let Some(v) = value {
+            common.extend([flag.to_string(), v]);
+        }
+    }
     let mut plant_args = common.clone();
     plant_args.extend([
         "--scenario".into(),

@@ -4,13 +4,14 @@
 
 use super::figures;
 use crate::args::SimArgs;
+use crate::observing::ObserverSetup;
 use crate::output::{ensure_dir, write_atomically, write_json};
 use anyhow::{bail, Context, Result};
 use serde_json::json;
 use skyloop_model::command_policy::CommandPolicy;
 use skyloop_model::metrics::exposure_times_s;
-use skyloop_model::sim::{simulate_with_misses, Misses};
-use skyloop_model::{simulate, RunOutput, VehicleModel};
+use skyloop_model::sim::Misses;
+use skyloop_model::{RunOutput, VehicleModel};
 use skyloop_shared_types::config::{embedded, RoadConfig, ScenarioConfig};
 use skyloop_shared_types::stations::{DAMPER_NAMES, NUM_AXLES};
 use std::fmt::Write as _;
@@ -18,8 +19,9 @@ use std::fmt::Write as _;
 /// Runs `skyloop sim`.
 pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
     let scenario = scenario_from_args(args)?;
+    let setup = ObserverSetup::from_args(&args.run.observer)?;
     let out = match &args.misses_from {
-        None => simulate(model, &scenario, args.run.law),
+        None => setup.simulate(model, &scenario, args.run.law, None, |_, _| {})?,
         Some(path) => {
             let (ticks, limit, safe) = read_misses(path)?;
             let misses = Misses {
@@ -31,7 +33,7 @@ pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
                 ticks.len(),
                 path.display()
             );
-            simulate_with_misses(model, &scenario, args.run.law, Some(misses))
+            setup.simulate(model, &scenario, args.run.law, Some(misses), |_, _| {})?
         }
     };
     let summary = summary_json(model, &scenario, args, &out);

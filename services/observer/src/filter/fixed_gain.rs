@@ -1,0 +1,223 @@
+//! The steady-state (fixed-gain) Kalman filter: the gain is computed once at start-up by
+//! iterating the Riccati recursion of the model linearised at the static equilibrium
+//! (with every spring and damper sliding at a configured relative velocity, so that the
+//! gain is not that of stuck friction) until it stops changing. Each tick then costs the
+//! nonlinear prediction of the mean and one 48×17 gain product.
+//! [`FixedGain::step`] does not allocate.
+
+use super::health::ChannelHealth;
+use super::layout::{set_vehicle_state, vehicle_state, Covariance, StateVector, M, N, V0};
+use super::linearisation::{Discretisation, SparseRow, Tangents};
+use super::measurement::SensorModel;
+use super::process::ProcessModel;
+use super::update::update_scalar;
+use super::{catch_up, output_status, FilterOutput, Predicting};
+use nalgebra::{SMatrix, SVector};
+use skyloop_model::{Evaluation, VehicleModel};
+use skyloop_shared_types::config::{ObserverConfig, SensorConfig};
+use skyloop_shared_types::messages::{EstimateStatus, Measurement};
+use skyloop_shared_types::state::DamperCurrents;
+use skyloop_shared_types::stations::NUM_STATIONS;
+use skyloop_shared_types::VehicleState;
+
+/// The Riccati recursion did not settle.
+#[derive(Debug, Clone, thiserror::Error, PartialEq)]
+#[error(
+    "the fixed gain did not converge in {iterations} Riccati iterations (last relative \
+     change {change:.2e}); raise fixed_gain_max_iterations or check the tuning"
+)]
+pub struct GainNotConverged {
+    /// Iterations run.
+    pub iterations: u32,
+    /// Relative change of the gain over the last check interval.
+    pub change: f64,
+}
+
+/// Relative change of the gain over [`CHECK_EVERY`] iterations at which it has settled.
+const CONVERGED: f64 = 1e-5;
+const CHECK_EVERY: u32 = 50;
+
+/// The fixed-gain filter.
+pub struct FixedGain {
+    process: ProcessModel,
+    sensors: SensorModel,
+    health: ChannelHealth,
+    x: StateVector,
+    gain: SMatrix<f64, N, M>,
+    innovation_information: SMatrix<f64, M, M>,
+    variance: VehicleState,
+    last_tick: Option<u64>,
+    eval: Evaluation,
+    predicted: [f64; M],
+    iterations: u32,
+}
+
+/// The batch gain `K = P⁻Hᵀ S⁻¹` and `S⁻¹` at the prior covariance `p`.
+fn batch_gain(
+    p: &Covariance,
+    rows: &[SparseRow; M],
+    variance: &[f64; M],
+) -> Option<(SMatrix<f64, N, M>, SMatrix<f64, M, M>, SMatrix<f64, M, M>)> {
+    let mut h = SMatrix::<f64, M, N>::zeros();
+    for (i, row) in rows.iter().enumerate() {
+        for (c, v) in row.entries() {
+            h[(i, c)] += v;
+        }
+    }
+    let pht = p * h.transpose();
+    let mut s = h * pht;
+    for i in 0..M {
+        s[(i, i)] += variance[i];
+    }
+    let s = 0.5 * (s + s.transpose());
+    let s_inv = s.cholesky()?.inverse();
+    Some((pht * s_inv, s_inv, s))
+}
+
+impl FixedGain {
+    /// The filter for `model` with the sensors of `sensors`; computes the gain (about
+    /// 0.1–1 s on this machine).
+    pub fn new(
+        model: &VehicleModel,
+        sensors: &SensorConfig,
+        config: &ObserverConfig,
+    ) -> Result<Box<Self>, GainNotConverged> {
+        let process = ProcessModel::new(model, config);
+        let sensors = SensorModel::new(sensors, model);
+        let health = ChannelHealth::new(sensors.range, config.frozen_after_samples);
+
+        // Linearisation point: rest, every wheel moving up at v so that every spring and
+        // damper slides (deflection rate +v).
+        let mut at = VehicleState::AT_REST;
+        for j in 0..NUM_STATIONS {
+            at.velocity[3 + j] = config.fixed_gain_linearisation_velocity_m_s;
+        }
+        let mut x_lin = StateVector::zeros();
+        set_vehicle_state(&mut x_lin, &at);
+        let mut eval = Evaluation::default();
+        process.evaluate(
+            &x_lin,
+            &DamperCurrents::uniform(config.fixed_gain_current_a),
+            &mut eval,
+        );
+        let mut predicted = [0.0; M];
+        let mut rows = [SparseRow::default(); M];
+        sensors.predict(&process.structure, &x_lin, &eval, &mut predicted, &mut rows);
+        let disc = Discretisation::new(&process.structure, &Tangents::of(&eval)).map_err(|_| {
+            GainNotConverged {
+                iterations: 0,
+                change: f64::NAN,
+            }
+        })?;
+
+        let mut p = process.initial_covariance();
+        let mut last_gain: Option<SMatrix<f64, N, M>> = None;
+        let mut iterations = 0;
+        let mut change = f64::INFINITY;
+        let mut dummy = StateVector::zeros();
+        loop {
+            disc.propagate(&mut p);
+            process.add_process_noise(&mut p);
+            iterations += 1;
+            if iterations % CHECK_EVERY == 0 {
+                let (gain, s_inv, s) =
+                    batch_gain(&p, &rows, &sensors.variance).ok_or(GainNotConverged {
+                        iterations,
+                        change: f64::NAN,
+                    })?;
+                if let Some(last) = &last_gain {
+                    change = (gain - last).amax() / gain.amax().max(f64::MIN_POSITIVE);
+                    if change <= CONVERGED {
+                        // Posterior covariance diagonal: P⁻ − K S Kᵀ.
+                        let posterior = p - gain * s * gain.transpose();
+                        let mut variance = VehicleState::AT_REST;
+                        for i in 0..NUM_STATIONS + 3 {
+                            variance.position[i] = posterior[(i, i)];
+                            variance.velocity[i] = posterior[(V0 + i, V0 + i)];
+                        }
+                        return Ok(Box::new(Self {
+                            process,
+                            sensors,
+                            health,
+                            x: StateVector::zeros(),
+                            gain,
+                            innovation_information: s_inv,
+                            variance,
+                            last_tick: None,
+                            eval: Evaluation::default(),
+                            predicted,
+                            iterations,
+                        }));
+                    }
+                }
+                last_gain = Some(gain);
+            }
+            if iterations >= config.fixed_gain_max_iterations {
+                return Err(GainNotConverged { iterations, change });
+            }
+            for (i, row) in rows.iter().enumerate() {
+                update_scalar(&mut dummy, &mut p, row, 0.0, sensors.variance[i]);
+            }
+        }
+    }
+
+    /// Riccati iterations the gain took.
+    pub fn iterations(&self) -> u32 {
+        self.iterations
+    }
+
+    /// The gain K (48 states × 17 channels).
+    pub fn gain(&self) -> &SMatrix<f64, N, M> {
+        &self.gain
+    }
+
+    /// The estimate at Measurement{k}'s tick.
+    pub fn step(&mut self, m: &Measurement) -> FilterOutput {
+        let mut flags = EstimateStatus::FIXED_GAIN;
+        flags |= catch_up(self, m);
+        let verdict = self.health.check(&m.sensors);
+        let now = DamperCurrents {
+            current_a: m.current_a,
+        };
+        self.process.evaluate(&self.x, &now, &mut self.eval);
+        self.sensors
+            .predict_values(&self.x, &self.eval, &mut self.predicted);
+        let mut nu = SVector::<f64, M>::zeros();
+        let mut dof = 0;
+        for i in 0..M {
+            if verdict.accepts(i) {
+                nu[i] = m.sensors[i] - self.predicted[i];
+                dof += 1;
+            }
+        }
+        self.x.gemv(1.0, &self.gain, &nu, 1.0);
+        if !self.x.iter().all(|v| v.is_finite()) {
+            self.x = StateVector::zeros();
+            flags |= EstimateStatus::COVARIANCE_RESET;
+        }
+        let nis = nu.dot(&(self.innovation_information * nu));
+        FilterOutput {
+            state: vehicle_state(&self.x),
+            variance: self.variance,
+            nis,
+            nis_dof: dof,
+            status: output_status(flags, &verdict, dof),
+        }
+    }
+}
+
+impl Predicting for FixedGain {
+    fn last_tick_mut(&mut self) -> &mut Option<u64> {
+        &mut self.last_tick
+    }
+
+    fn predict_tick(&mut self, currents: &DamperCurrents) -> bool {
+        self.process
+            .predict_mean(&mut self.x, currents, &mut self.eval);
+        true
+    }
+
+    fn restart(&mut self) {
+        self.x = StateVector::zeros();
+    }
+}

@@ -1,0 +1,423 @@
+//! The model linearised at one state, discretised over one tick by implicit Euler:
+//! `F = A⁻¹` with `A = I − T·J`, and the covariance propagation `P⁻ = A⁻¹ P A⁻ᵀ + Q`.
+//!
+//! Why implicit Euler. The smoothed Coulomb terms make J stiff (DESIGN.md §3: up to
+//! 1.5e7 N·s/m at a damper near zero velocity); `I + T·J` would blow the covariance up,
+//! while `(I − T·J)⁻¹` is L-stable. Each spring package enters J with its tangent stiffness
+//! `∂F_s/∂z_w` at its present deflection (the same tangent the modified skyhook law uses,
+//! Eqs. 21–24) and its tangent damping.
+//!
+//! Why it is cheap. Every station couples its wheel block (wheel position, wheel velocity,
+//! road height, road rate) only to the body block (heave, pitch, roll, their rates and disturbance
+//! accelerations), and the IMU biases are constants, so A is block arrowhead: one 9×9
+//! Schur complement and fourteen 4×4 blocks. A solve costs O(n), and `A⁻¹ P A⁻ᵀ` costs
+//! O(n²) instead of the O(n³) of dense products.
+
+use super::layout::{wheel_block, Covariance, StateVector, BIAS0, BODY, DISTURBANCE0, N, NB, NW};
+use nalgebra::{Matrix4, SMatrix, SVector, Vector4, LU, U9};
+use skyloop_model::{Evaluation, VehicleModel};
+use skyloop_shared_types::stations::NUM_STATIONS;
+
+/// The continuous-time Jacobian's ingredients at one state.
+#[derive(Debug, Clone, Copy)]
+pub struct Tangents {
+    /// ∂(element force)/∂(deflection) per station, N/m (spring tangent stiffness).
+    pub stiffness_n_m: [f64; NUM_STATIONS],
+    /// ∂(element force)/∂(deflection rate) per station, N·s/m (spring friction and damper).
+    pub damping_n_s_m: [f64; NUM_STATIONS],
+}
+
+impl Tangents {
+    /// From an evaluation of the equations of motion.
+    pub fn of(eval: &Evaluation) -> Self {
+        Self {
+            stiffness_n_m: eval.station_stiffness_n_m,
+            damping_n_s_m: eval.station_damping_n_s_m,
+        }
+    }
+}
+
+/// Constant parts of the Jacobian.
+#[derive(Debug, Clone, Copy)]
+pub struct Structure {
+    /// `(1, x_j, y_j)` of each station.
+    pub lever: [[f64; 3]; NUM_STATIONS],
+    /// 1/m_h, 1/J_x, 1/J_y.
+    pub inv_body_mass: [f64; 3],
+    /// 1/m_u of each wheel.
+    pub inv_wheel_mass: [f64; NUM_STATIONS],
+    /// Wheel–ground stiffness k_t, N/m.
+    pub ground_stiffness_n_m: f64,
+    /// Wheel–ground damping c_t, N·s/m.
+    pub ground_damping_n_s_m: f64,
+    /// 1/τ of the road height's Gauss–Markov model, 1/s.
+    pub road_decay_per_s: f64,
+    /// 1/τ of the road rate's Gauss–Markov model, 1/s.
+    pub road_rate_decay_per_s: f64,
+    /// 1/τ of the body disturbances' Gauss–Markov model, 1/s.
+    pub disturbance_decay_per_s: f64,
+    /// Tick T, s.
+    pub tick_s: f64,
+}
+
+impl Structure {
+    /// Of `model`, with the correlation times of the road height, the road rate and the
+    /// disturbances.
+    pub fn new(
+        model: &VehicleModel,
+        road_correlation_time_s: f64,
+        road_rate_correlation_time_s: f64,
+        disturbance_correlation_time_s: f64,
+    ) -> Self {
+        let mut lever = [[0.0; 3]; NUM_STATIONS];
+        let mut inv_wheel_mass = [0.0; NUM_STATIONS];
+        for j in 0..NUM_STATIONS {
+            lever[j] = model.geometry.lever(j);
+            inv_wheel_mass[j] = 1.0 / model.mass[3 + j];
+        }
+        Self {
+            lever,
+            inv_body_mass: [
+                1.0 / model.mass[0],
+                1.0 / model.mass[1],
+                1.0 / model.mass[2],
+            ],
+            inv_wheel_mass,
+            ground_stiffness_n_m: model.ground_stiffness_n_m,
+            ground_damping_n_s_m: model.ground_damping_n_s_m,
+            road_decay_per_s: 1.0 / road_correlation_time_s,
+            road_rate_decay_per_s: 1.0 / road_rate_correlation_time_s,
+            disturbance_decay_per_s: 1.0 / disturbance_correlation_time_s,
+            tick_s: model.config.tick_period_s,
+        }
+    }
+
+    /// The IMU's heave-acceleration row: the heave row of J, `∂z̈/∂x`, plus the heave
+    /// disturbance and the accelerometer bias, as (index, coefficient) pairs.
+    pub fn heave_acceleration_row(&self, t: &Tangents, row: &mut SparseRow) {
+        row.clear();
+        let inv_m = self.inv_body_mass[0];
+        let mut dq = [0.0; 3];
+        let mut dv = [0.0; 3];
+        for j in 0..NUM_STATIONS {
+            let (k, c) = (t.stiffness_n_m[j], t.damping_n_s_m[j]);
+            for l in 0..3 {
+                dq[l] -= inv_m * k * self.lever[j][l];
+                dv[l] -= inv_m * c * self.lever[j][l];
+            }
+            let [z, v, _, _] = wheel_block(j);
+            row.push(z, inv_m * k);
+            row.push(v, inv_m * c);
+        }
+        for l in 0..3 {
+            row.push(BODY[l], dq[l]);
+            row.push(BODY[3 + l], dv[l]);
+        }
+        row.push(DISTURBANCE0, 1.0);
+        row.push(BIAS0, 1.0);
+    }
+}
+
+/// A sparse row vector.
+#[derive(Debug, Clone, Copy)]
+pub struct SparseRow {
+    index: [usize; N],
+    value: [f64; N],
+    len: usize,
+}
+
+impl Default for SparseRow {
+    fn default() -> Self {
+        Self {
+            index: [0; N],
+            value: [0.0; N],
+            len: 0,
+        }
+    }
+}
+
+impl SparseRow {
+    /// Empties the row.
+    pub fn clear(&mut self) {
+        self.len = 0;
+    }
+    /// Appends an entry (indices may repeat; entries add).
+    pub fn push(&mut self, index: usize, value: f64) {
+        self.index[self.len] = index;
+        self.value[self.len] = value;
+        self.len += 1;
+    }
+    /// The entries.
+    pub fn entries(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.index[..self.len]
+            .iter()
+            .copied()
+            .zip(self.value[..self.len].iter().copied())
+    }
+    /// `row · x`.
+    pub fn dot(&self, x: &StateVector) -> f64 {
+        self.entries().map(|(i, v)| v * x[i]).sum()
+    }
+}
+
+/// `A = I − T·J` at one state, factored for block-arrowhead solves.
+#[derive(Debug, Clone)]
+pub struct Discretisation {
+    wheel_inverse: [Matrix4<f64>; NUM_STATIONS],
+    /// `A_jj⁻¹ A_jB` per wheel.
+    wheel_to_body: [SMatrix<f64, NW, NB>; NUM_STATIONS],
+    /// `A_Bj` per wheel.
+    body_from_wheel: [SMatrix<f64, NB, NW>; NUM_STATIONS],
+    schur: LU<f64, U9, U9>,
+}
+
+/// A is singular at this state (cannot happen for positive masses and T > 0 unless the
+/// tangents are not finite).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SingularDiscretisation;
+
+impl Discretisation {
+    /// Factors A at the tangents `t`.
+    pub fn new(s: &Structure, t: &Tangents) -> Result<Self, SingularDiscretisation> {
+        let h = s.tick_s;
+        let (kt, ct) = (s.ground_stiffness_n_m, s.ground_damping_n_s_m);
+        // Body block: A_BB = I − T·[[0, I, 0], [Kq, Kv, I], [0, 0, −I/τ_d]].
+        let mut body = SMatrix::<f64, NB, NB>::identity();
+        for i in 0..3 {
+            body[(i, 3 + i)] = -h;
+            body[(3 + i, 6 + i)] = -h;
+            body[(6 + i, 6 + i)] = 1.0 + h * s.disturbance_decay_per_s;
+        }
+        let mut wheel_inverse = [Matrix4::zeros(); NUM_STATIONS];
+        let mut wheel_to_body = [SMatrix::<f64, NW, NB>::zeros(); NUM_STATIONS];
+        let mut body_from_wheel = [SMatrix::<f64, NB, NW>::zeros(); NUM_STATIONS];
+        for j in 0..NUM_STATIONS {
+            let (k, c) = (t.stiffness_n_m[j], t.damping_n_s_m[j]);
+            let lever = &s.lever[j];
+            let inv_mu = s.inv_wheel_mass[j];
+            for i in 0..3 {
+                for l in 0..3 {
+                    let w = s.inv_body_mass[i] * lever[i] * lever[l];
+                    body[(3 + i, l)] += h * k * w;
+                    body[(3 + i, 3 + l)] += h * c * w;
+                }
+            }
+            // Wheel block: rows z_u, v_u, r, ṙ.
+            #[rustfmt::skip]
+            let a_jj = Matrix4::new(
+                1.0, -h, 0.0, 0.0,
+                h * (kt + k) * inv_mu, 1.0 + h * (ct + c) * inv_mu, -h * kt * inv_mu, -h * ct * inv_mu,
+                0.0, 0.0, 1.0 + h * s.road_decay_per_s, -h,
+                0.0, 0.0, 0.0, 1.0 + h * s.road_rate_decay_per_s,
+            );
+            let inv = a_jj.try_inverse().ok_or(SingularDiscretisation)?;
+            let mut a_jb = SMatrix::<f64, NW, NB>::zeros();
+            for l in 0..3 {
+                a_jb[(1, l)] = -h * k * lever[l] * inv_mu;
+                a_jb[(1, 3 + l)] = -h * c * lever[l] * inv_mu;
+            }
+            let mut a_bj = SMatrix::<f64, NB, NW>::zeros();
+            for i in 0..3 {
+                a_bj[(3 + i, 0)] = -h * s.inv_body_mass[i] * k * lever[i];
+                a_bj[(3 + i, 1)] = -h * s.inv_body_mass[i] * c * lever[i];
+            }
+            wheel_inverse[j] = inv;
+            wheel_to_body[j] = inv * a_jb;
+            body_from_wheel[j] = a_bj;
+        }
+        let mut schur = body;
+        for j in 0..NUM_STATIONS {
+            schur -= body_from_wheel[j] * wheel_to_body[j];
+        }
+        let schur = LU::new(schur);
+        if !schur.is_invertible() {
+            return Err(SingularDiscretisation);
+        }
+        Ok(Self {
+            wheel_inverse,
+            wheel_to_body,
+            body_from_wheel,
+            schur,
+        })
+    }
+
+    /// Overwrites `y` with `A⁻¹ y`.
+    pub fn solve_in_place(&self, y: &mut [f64]) {
+        let mut wheel = [Vector4::zeros(); NUM_STATIONS];
+        let mut rhs = SVector::<f64, NB>::from_fn(|i, _| y[BODY[i]]);
+        for (j, w) in wheel.iter_mut().enumerate() {
+            let [a, b, c, d] = wheel_block(j);
+            *w = self.wheel_inverse[j] * Vector4::new(y[a], y[b], y[c], y[d]);
+            rhs -= self.body_from_wheel[j] * *w;
+        }
+        let body = self.schur.solve(&rhs).unwrap_or(rhs);
+        for (i, &bi) in BODY.iter().enumerate() {
+            y[bi] = body[i];
+        }
+        for (j, w) in wheel.iter().enumerate() {
+            let x = w - self.wheel_to_body[j] * body;
+            let [a, b, c, d] = wheel_block(j);
+            y[a] = x[0];
+            y[b] = x[1];
+            y[c] = x[2];
+            y[d] = x[3];
+        }
+    }
+
+    /// `P ← A⁻¹ P A⁻ᵀ`, symmetric to the last bit.
+    pub fn propagate(&self, p: &mut Covariance) {
+        for c in 0..N {
+            self.solve_in_place(&mut p.as_mut_slice()[c * N..(c + 1) * N]);
+        }
+        p.transpose_mut();
+        for c in 0..N {
+            self.solve_in_place(&mut p.as_mut_slice()[c * N..(c + 1) * N]);
+        }
+        for c in 0..N {
+            for r in 0..c {
+                let v = 0.5 * (p[(r, c)] + p[(c, r)]);
+                p[(r, c)] = v;
+                p[(c, r)] = v;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::layout::{set_vehicle_state, ROAD0, ROAD_RATE0, V0};
+    use super::*;
+    use skyloop_model::RoadInput;
+    use skyloop_shared_types::config::embedded;
+    use skyloop_shared_types::state::DamperCurrents;
+    use skyloop_shared_types::VehicleState;
+
+    const TAU_S: f64 = 2.0;
+    const TAU_D_S: f64 = 0.1;
+    const TAU_U_S: f64 = 0.004;
+
+    /// f(x) of the filter's model: (v, a(q, v, road), −road/τ).
+    fn rhs(model: &VehicleModel, x: &StateVector, eval: &mut Evaluation) -> StateVector {
+        let s = super::super::layout::vehicle_state(x);
+        let mut road = RoadInput::default();
+        road.height_m
+            .copy_from_slice(&x.as_slice()[ROAD0..ROAD_RATE0]);
+        road.rate_m_s
+            .copy_from_slice(&x.as_slice()[ROAD_RATE0..DISTURBANCE0]);
+        model.evaluate(&s, &road, &DamperCurrents::uniform(1.2), eval);
+        let mut f = StateVector::zeros();
+        for i in 0..V0 {
+            f[i] = x[V0 + i];
+            f[V0 + i] = eval.acceleration[i];
+        }
+        for i in 0..3 {
+            f[V0 + i] += x[DISTURBANCE0 + i];
+            f[DISTURBANCE0 + i] = -x[DISTURBANCE0 + i] / TAU_D_S;
+        }
+        for j in 0..NUM_STATIONS {
+            f[ROAD0 + j] = -x[ROAD0 + j] / TAU_S + x[ROAD_RATE0 + j];
+            f[ROAD_RATE0 + j] = -x[ROAD_RATE0 + j] / TAU_U_S;
+        }
+        f
+    }
+
+    fn moving_state() -> StateVector {
+        let mut s = VehicleState::AT_REST;
+        s.position[0] = 0.004;
+        s.position[1] = -0.002;
+        s.position[2] = 0.003;
+        s.velocity[0] = 0.02;
+        s.velocity[1] = -0.01;
+        s.velocity[2] = 0.015;
+        for j in 0..NUM_STATIONS {
+            s.position[3 + j] = 0.001 * (j as f64 - 6.0);
+            s.velocity[3 + j] = 0.08 + 0.01 * j as f64;
+        }
+        let mut x = StateVector::zeros();
+        set_vehicle_state(&mut x, &s);
+        for j in 0..NUM_STATIONS {
+            x[ROAD0 + j] = 0.002 * (j % 3) as f64;
+            x[ROAD_RATE0 + j] = 0.01 * (j % 4) as f64;
+        }
+        for i in 0..6 {
+            x[DISTURBANCE0 + i] = 0.01 * (i as f64 - 2.0);
+        }
+        x
+    }
+
+    /// The Jacobian by central differences.
+    fn jacobian_fd(model: &VehicleModel, x: &StateVector) -> Covariance {
+        let mut eval = Evaluation::default();
+        let mut jac = Covariance::zeros();
+        for c in 0..N {
+            let h = 1e-7;
+            let mut xp = *x;
+            xp[c] += h;
+            let mut xm = *x;
+            xm[c] -= h;
+            let d = (rhs(model, &xp, &mut eval) - rhs(model, &xm, &mut eval)) / (2.0 * h);
+            jac.set_column(c, &d);
+        }
+        jac
+    }
+
+    /// The model at [`moving_state`]: its tangents, the factored A, and A = I − T·J with
+    /// J by central differences.
+    struct Linearised {
+        s: Structure,
+        eval: Evaluation,
+        d: Discretisation,
+        a: Covariance,
+    }
+
+    fn linearised() -> Linearised {
+        let model = VehicleModel::new(&embedded::vehicle()).unwrap();
+        let x = moving_state();
+        let mut eval = Evaluation::default();
+        rhs(&model, &x, &mut eval);
+        let s = Structure::new(&model, TAU_S, TAU_U_S, TAU_D_S);
+        let d = Discretisation::new(&s, &Tangents::of(&eval)).unwrap();
+        let a = Covariance::identity() - jacobian_fd(&model, &x) * s.tick_s;
+        Linearised { s, eval, d, a }
+    }
+
+    #[test]
+    fn block_solve_inverts_i_minus_t_j_of_the_model() {
+        let Linearised { d, a, .. } = linearised();
+        let y = StateVector::from_fn(|i, _| ((i * 37 % 11) as f64 - 5.0) * 1e-3);
+        let mut sol = y;
+        d.solve_in_place(sol.as_mut_slice());
+        let residual = (a * sol - y).amax();
+        assert!(residual < 1e-6 * y.amax(), "residual {residual:e}");
+    }
+
+    #[test]
+    fn heave_acceleration_row_is_the_model_derivative() {
+        let Linearised { s, eval, a, .. } = linearised();
+        let mut row = SparseRow::default();
+        s.heave_acceleration_row(&Tangents::of(&eval), &mut row);
+        let jac = (Covariance::identity() - a) / s.tick_s;
+        let mut dense = StateVector::zeros();
+        for (i, v) in row.entries() {
+            dense[i] += v;
+        }
+        let mut expected = jac.row(V0).transpose();
+        expected[BIAS0] = 1.0; // the accelerometer's bias adds to what it reads
+        let err = (dense - expected).amax();
+        assert!(err < 1e-5 * expected.amax(), "error {err:e}");
+    }
+
+    #[test]
+    fn propagation_equals_the_dense_product_and_stays_symmetric() {
+        let Linearised { d, a, .. } = linearised();
+        let f = a.try_inverse().unwrap();
+        let b = Covariance::from_fn(|r, c| ((r * 7 + c * 3) % 5) as f64 * 1e-4);
+        let p0 = b * b.transpose() + Covariance::identity() * 1e-6;
+        let mut p = p0;
+        d.propagate(&mut p);
+        let expected = f * p0 * f.transpose();
+        let err = (p - expected).amax();
+        assert!(err < 1e-6 * expected.amax(), "error {err:e}");
+        assert_eq!(p, p.transpose());
+    }
+}

@@ -1,0 +1,197 @@
+//! The state observers: an extended Kalman filter, a fixed-gain Kalman filter and the
+//! full-state pass-through, behind one [`Estimator`] that turns Measurement{k} into the
+//! contents of Estimate{k}. The in-process simulator and the observer service run the
+//! same code, so the two agree bit for bit.
+//!
+//! The filters' model is the plant's (the same configuration), with the road under each
+//! wheel added as an estimated state driven by white noise (the road is unknown to the
+//! observer): 17 positions, 17 velocities and 14 road heights.
+
+mod ekf;
+mod fixed_gain;
+mod health;
+pub mod layout;
+pub mod linearisation;
+mod measurement;
+mod process;
+mod update;
+
+pub use ekf::Ekf;
+pub use fixed_gain::{FixedGain, GainNotConverged};
+pub use health::{ChannelHealth, Verdict};
+pub use measurement::SensorModel;
+
+use skyloop_model::VehicleModel;
+use skyloop_shared_types::config::{ObserverConfig, ObserverKind, SensorConfig};
+use skyloop_shared_types::messages::{Estimate, EstimateStatus, Measurement, MessageHeader};
+use skyloop_shared_types::state::DamperCurrents;
+use skyloop_shared_types::VehicleState;
+
+/// Most ticks a filter predicts across when measurements were lost; a longer gap (or a
+/// tick that goes back) restarts the filter from its initial state.
+pub const MAX_CATCH_UP_TICKS: u64 = 50;
+
+/// What [`catch_up`] needs of a filter.
+pub(crate) trait Predicting {
+    /// The tick of the last measurement.
+    fn last_tick_mut(&mut self) -> &mut Option<u64>;
+    /// Advances the estimate by one tick with `currents`; false if it failed.
+    fn predict_tick(&mut self, currents: &DamperCurrents) -> bool;
+    /// Back to the initial estimate.
+    fn restart(&mut self);
+}
+
+/// Brings a filter from the tick of its last measurement to Measurement{k}'s: nothing at
+/// the first measurement; one prediction per elapsed tick (more than one when
+/// measurements were lost), with the currents of the last interval; a restart after a
+/// jump back or too far ahead (another run, a restart) or a failed prediction. Returns
+/// the status flags this added.
+pub(crate) fn catch_up(filter: &mut impl Predicting, m: &Measurement) -> u32 {
+    let k = m.header.tick;
+    let elapsed = filter.last_tick_mut().map(|last| k.wrapping_sub(last));
+    *filter.last_tick_mut() = Some(k);
+    let ticks = match elapsed {
+        None => return 0,
+        Some(n) if (1..=MAX_CATCH_UP_TICKS).contains(&n) => n,
+        Some(_) => {
+            filter.restart();
+            return EstimateStatus::COVARIANCE_RESET;
+        }
+    };
+    let applied = DamperCurrents {
+        current_a: m.applied_current_a,
+    };
+    for _ in 0..ticks {
+        if !filter.predict_tick(&applied) {
+            filter.restart();
+            return EstimateStatus::COVARIANCE_RESET;
+        }
+    }
+    0
+}
+
+/// The status of a filter's estimate: its own `flags`, the verdict on the channels and
+/// whether any channel was used (`dof`).
+pub(crate) fn output_status(mut flags: u32, verdict: &Verdict, dof: u32) -> EstimateStatus {
+    flags |= verdict.flags;
+    if verdict.rejected() != 0 {
+        flags |= EstimateStatus::BAD_INPUT;
+    }
+    if dof == 0 {
+        flags |= EstimateStatus::PREDICTION_ONLY;
+    }
+    EstimateStatus {
+        flags,
+        rejected_channels: verdict.rejected(),
+    }
+}
+
+/// What an estimator reports for one measurement.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FilterOutput {
+    /// x̂_k.
+    pub state: VehicleState,
+    /// Covariance diagonal in the layout of the state.
+    pub variance: VehicleState,
+    /// νᵀS⁻¹ν of this tick.
+    pub nis: f64,
+    /// Channels used in the update.
+    pub nis_dof: u32,
+    /// Flags and rejected channels.
+    pub status: EstimateStatus,
+}
+
+/// The pass-through estimator: x̂_k = the true x_k, holding the last finite one.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct PassThrough {
+    last_good: Option<VehicleState>,
+}
+
+impl PassThrough {
+    /// The estimate of one measurement.
+    pub fn step(&mut self, m: &Measurement) -> FilterOutput {
+        let mut flags = EstimateStatus::PASS_THROUGH;
+        let state = if m.state.is_finite() {
+            self.last_good = Some(m.state);
+            m.state
+        } else {
+            flags |= EstimateStatus::BAD_INPUT;
+            self.last_good.unwrap_or_default()
+        };
+        FilterOutput {
+            state,
+            variance: VehicleState::AT_REST,
+            nis: 0.0,
+            nis_dof: 0,
+            status: EstimateStatus {
+                flags,
+                rejected_channels: 0,
+            },
+        }
+    }
+}
+
+/// The configured estimator (built once; the pass-through's few hundred bytes stay
+/// inline).
+#[allow(clippy::large_enum_variant)]
+pub enum Estimator {
+    /// `observer = truth`.
+    Truth(PassThrough),
+    /// `observer = ekf`.
+    Ekf(Box<Ekf>),
+    /// `observer = fixed`.
+    Fixed(Box<FixedGain>),
+}
+
+impl Estimator {
+    /// The estimator of `config.kind` (the fixed gain is computed here).
+    pub fn new(
+        model: &VehicleModel,
+        sensors: &SensorConfig,
+        config: &ObserverConfig,
+    ) -> Result<Self, GainNotConverged> {
+        Ok(match config.kind {
+            ObserverKind::Truth => Estimator::Truth(PassThrough::default()),
+            ObserverKind::Ekf => Estimator::Ekf(Ekf::new(model, sensors, config)),
+            ObserverKind::Fixed => Estimator::Fixed(FixedGain::new(model, sensors, config)?),
+        })
+    }
+
+    /// Which kind it is.
+    pub fn kind(&self) -> ObserverKind {
+        match self {
+            Estimator::Truth(_) => ObserverKind::Truth,
+            Estimator::Ekf(_) => ObserverKind::Ekf,
+            Estimator::Fixed(_) => ObserverKind::Fixed,
+        }
+    }
+
+    /// The estimate of one measurement.
+    pub fn step(&mut self, m: &Measurement) -> FilterOutput {
+        match self {
+            Estimator::Truth(t) => t.step(m),
+            Estimator::Ekf(f) => f.step(m),
+            Estimator::Fixed(f) => f.step(m),
+        }
+    }
+
+    /// Estimate{k} for Measurement{k} that arrived at `arrival_ns` (publish stamp left
+    /// for the sender).
+    pub fn estimate(&mut self, m: &Measurement, arrival_ns: u64) -> Estimate {
+        let out = self.step(m);
+        Estimate {
+            header: MessageHeader::following(&m.header, arrival_ns),
+            state: out.state,
+            variance: out.variance,
+            nis: out.nis,
+            nis_dof: out.nis_dof,
+            status: out.status,
+        }
+    }
+}
+
+impl skyloop_model::sim::Observe for Estimator {
+    fn observe(&mut self, m: &Measurement) -> Estimate {
+        self.estimate(m, 0)
+    }
+}
