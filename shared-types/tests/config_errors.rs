@@ -195,18 +195,82 @@ fn speed_cannot_be_set_on_a_step() {
     assert_eq!(b.speed_m_s(), Some(15.0));
 }
 
+/// `original` with `needle` replaced by `bad` fails to load as `T`, naming the line of
+/// `bad` and `field`.
+fn assert_edit_is_named<T: skyloop_shared_types::config::LoadableConfig + std::fmt::Debug>(
+    original: &str,
+    needle: &str,
+    bad: &str,
+    field: &str,
+) {
+    assert!(original.contains(needle), "{needle} not in the file");
+    let source = original.replacen(needle, bad, 1);
+    let err = from_ron_str::<T>(&source, "edited.ron").unwrap_err();
+    let line = source.lines().position(|l| l.contains(bad)).unwrap() + 1;
+    assert_eq!(err.line(), Some(line), "{err}");
+    assert_eq!(err.field(), Some(field), "{err}");
+    assert!(err.to_string().contains("edited.ron"), "{err}");
+}
+
 #[test]
 fn bad_sensor_values_are_named() {
-    let source = embedded::SENSORS.replace("lsb: 7.3e-5", "lsb: -7.3e-5");
-    let err = from_ron_str::<skyloop_shared_types::config::SensorConfig>(&source, "sensors.ron")
-        .unwrap_err();
+    use skyloop_shared_types::config::SensorConfig;
+    assert_edit_is_named::<SensorConfig>(
+        embedded::SENSORS,
+        "lsb: 7.3e-5",
+        "lsb: -7.3e-5",
+        "deflection_m.lsb",
+    );
+}
+
+#[test]
+fn bad_observer_values_are_named() {
+    use skyloop_shared_types::config::ObserverConfig;
+    let o = embedded::OBSERVER;
+    assert_edit_is_named::<ObserverConfig>(
+        o,
+        "roughness_m3: 64e-6",
+        "roughness_m3: -64e-6",
+        "road.roughness_m3",
+    );
+    assert_edit_is_named::<ObserverConfig>(
+        o,
+        "prediction_substeps: (1, 1)",
+        "prediction_substeps: (0, 1)",
+        "prediction_substeps",
+    );
+    assert_edit_is_named::<ObserverConfig>(
+        o,
+        "sign_smoothing_m_s: 0.1,",
+        "sign_smoothing_m_s: 2.0,",
+        "sign_smoothing_m_s",
+    );
+    assert_edit_is_named::<ObserverConfig>(
+        o,
+        "frozen_after_samples: 25",
+        "frozen_after_samples: 1",
+        "frozen_after_samples",
+    );
+    // An unknown estimator is a parse error that names the line.
+    let source = o.replacen("kind: Ekf", "kind: Luenberger", 1);
+    let err = from_ron_str::<ObserverConfig>(&source, "edited.ron").unwrap_err();
     let line = source
         .lines()
-        .position(|l| l.contains("lsb: -7.3e-5"))
+        .position(|l| l.contains("Luenberger"))
         .unwrap()
         + 1;
     assert_eq!(err.line(), Some(line), "{err}");
-    assert_eq!(err.field(), Some("deflection_m.lsb"), "{err}");
+    assert!(err.to_string().contains("Luenberger"), "{err}");
+}
+
+#[test]
+fn observer_kind_parses_from_the_command_line_names() {
+    use skyloop_shared_types::config::ObserverKind;
+    for kind in [ObserverKind::Ekf, ObserverKind::Fixed, ObserverKind::Truth] {
+        assert_eq!(kind.name().parse::<ObserverKind>(), Ok(kind));
+    }
+    let err = "kalman".parse::<ObserverKind>().unwrap_err();
+    assert!(err.contains("ekf, fixed or truth"), "{err}");
 }
 
 #[test]
@@ -217,4 +281,6 @@ fn every_shipped_configuration_file_is_valid() {
     }
     from_ron_file::<VehicleConfig>(&dir.join("vehicle-2s1.ron")).unwrap();
     from_ron_file::<skyloop_shared_types::config::SensorConfig>(&dir.join("sensors.ron")).unwrap();
+    from_ron_file::<skyloop_shared_types::config::ObserverConfig>(&dir.join("observer.ron"))
+        .unwrap();
 }

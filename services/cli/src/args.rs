@@ -185,6 +185,22 @@ pub enum BenchCommand {
     Sim(BenchSimArgs),
     /// Integrator accuracy: step settings against a much finer solution of the bump.
     Accuracy(BenchAccuracyArgs),
+    /// Observer step cost (p50, p99, max) for the EKF, the fixed gain and the truth.
+    Observer(BenchObserverArgs),
+}
+
+/// `skyloop bench observer`.
+#[derive(Debug, Args)]
+pub struct BenchObserverArgs {
+    /// Simulated seconds of measurements per scenario.
+    #[arg(long, default_value_t = 20.0, value_name = "SECONDS")]
+    pub seconds: f64,
+    /// Pin the benchmark thread to this CPU.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// Sensors and observer tuning.
+    #[command(flatten)]
+    pub observer: ObserverArgs,
 }
 
 /// `skyloop bench accuracy`.

@@ -2,6 +2,7 @@
 //! validates the command line against it, runs the model library and writes results.
 
 mod bench;
+mod bench_observer;
 mod demo;
 mod estimate;
 mod figures;
@@ -27,6 +28,9 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Demo(args) => demo::run(cli.config.as_deref(), args),
         Command::Bench(BenchCommand::Sim(args)) => {
             bench::run_sim(&load_model(cli.config.as_deref())?, args)
+        }
+        Command::Bench(BenchCommand::Observer(args)) => {
+            bench_observer::run(&load_model(cli.config.as_deref())?, args)
         }
         Command::Bench(BenchCommand::Accuracy(args)) => {
             bench::run_accuracy(&embedded::vehicle_or_file(cli.config.as_deref())?, args)

@@ -161,15 +161,29 @@ impl SparseRow {
 }
 
 /// `A = I − T·J` at one state, factored for block-arrowhead solves.
+///
+/// A station's coupling blocks have rank one: the body's three velocity rows see the
+/// wheel through `(k_j, c_j)·(z_u, v_u)` scaled by `−T·L_j/M`, and the wheel's velocity
+/// row sees the body through `−T·(k_j L_j, c_j L_j)/m_u`. The solve uses them as such.
 #[derive(Debug, Clone)]
 pub struct Discretisation {
     wheel_inverse: [Matrix4<f64>; NUM_STATIONS],
-    /// `A_jj⁻¹ A_jB` per wheel.
-    wheel_to_body: [SMatrix<f64, NW, NB>; NUM_STATIONS],
-    /// `A_Bj` per wheel.
-    body_from_wheel: [SMatrix<f64, NB, NW>; NUM_STATIONS],
+    /// Column `v_u` of `A_jj⁻¹` (the wheel's response to the body, times the row below).
+    wheel_column: [Vector4<f64>; NUM_STATIONS],
+    /// Row `v_u` of `A_jB` on the body's positions and rates.
+    wheel_row: [[f64; 6]; NUM_STATIONS],
+    /// `(k_j, c_j)`.
+    tangent: [[f64; 2]; NUM_STATIONS],
+    /// `−T·L_j[i]/M_i`: how the station's element force enters the body's rate rows.
+    body_gain: [[f64; 3]; NUM_STATIONS],
     schur: LU<f64, U9, U9>,
+    /// The Schur complement's inverse, for the column-batched solve.
+    schur_inverse: SMatrix<f64, NB, NB>,
 }
+
+/// Columns solved together by [`Discretisation::propagate`] (the lanes the compiler
+/// vectorises over).
+const LANES: usize = 4;
 
 /// A is singular at this state (cannot happen for positive masses and T > 0 unless the
 /// tangents are not finite).
@@ -189,8 +203,12 @@ impl Discretisation {
             body[(6 + i, 6 + i)] = 1.0 + h * s.disturbance_decay_per_s;
         }
         let mut wheel_inverse = [Matrix4::zeros(); NUM_STATIONS];
-        let mut wheel_to_body = [SMatrix::<f64, NW, NB>::zeros(); NUM_STATIONS];
-        let mut body_from_wheel = [SMatrix::<f64, NB, NW>::zeros(); NUM_STATIONS];
+        let mut wheel_column = [Vector4::zeros(); NUM_STATIONS];
+        let mut wheel_row = [[0.0; 6]; NUM_STATIONS];
+        let mut tangent = [[0.0; 2]; NUM_STATIONS];
+        let mut body_gain = [[0.0; 3]; NUM_STATIONS];
+        // Σ_j A_Bj A_jj⁻¹ A_jB, subtracted from A_BB for the Schur complement.
+        let mut coupling = SMatrix::<f64, NB, NB>::zeros();
         for j in 0..NUM_STATIONS {
             let (k, c) = (t.stiffness_n_m[j], t.damping_n_s_m[j]);
             let lever = &s.lever[j];
@@ -222,22 +240,28 @@ impl Discretisation {
                 a_bj[(3 + i, 1)] = -h * s.inv_body_mass[i] * c * lever[i];
             }
             wheel_inverse[j] = inv;
-            wheel_to_body[j] = inv * a_jb;
-            body_from_wheel[j] = a_bj;
+            wheel_column[j] = inv.column(1).into();
+            for l in 0..6 {
+                wheel_row[j][l] = a_jb[(1, l)];
+            }
+            tangent[j] = [k, c];
+            for i in 0..3 {
+                body_gain[j][i] = -h * s.inv_body_mass[i] * lever[i];
+            }
+            coupling += a_bj * (inv * a_jb);
         }
-        let mut schur = body;
-        for j in 0..NUM_STATIONS {
-            schur -= body_from_wheel[j] * wheel_to_body[j];
-        }
-        let schur = LU::new(schur);
-        if !schur.is_invertible() {
+        let schur = LU::new(body - coupling);
+        let Some(schur_inverse) = schur.try_inverse() else {
             return Err(SingularDiscretisation);
-        }
+        };
         Ok(Self {
             wheel_inverse,
-            wheel_to_body,
-            body_from_wheel,
+            wheel_column,
+            wheel_row,
+            tangent,
+            body_gain,
             schur,
+            schur_inverse,
         })
     }
 
@@ -248,14 +272,23 @@ impl Discretisation {
         for (j, w) in wheel.iter_mut().enumerate() {
             let [a, b, c, d] = wheel_block(j);
             *w = self.wheel_inverse[j] * Vector4::new(y[a], y[b], y[c], y[d]);
-            rhs -= self.body_from_wheel[j] * *w;
+            let [k, damping] = self.tangent[j];
+            let force = k * w[0] + damping * w[1];
+            for i in 0..3 {
+                rhs[3 + i] -= self.body_gain[j][i] * force;
+            }
         }
         let body = self.schur.solve(&rhs).unwrap_or(rhs);
         for (i, &bi) in BODY.iter().enumerate() {
             y[bi] = body[i];
         }
         for (j, w) in wheel.iter().enumerate() {
-            let x = w - self.wheel_to_body[j] * body;
+            let row = &self.wheel_row[j];
+            let mut pull = 0.0;
+            for l in 0..6 {
+                pull += row[l] * body[l];
+            }
+            let x = w - self.wheel_column[j] * pull;
             let [a, b, c, d] = wheel_block(j);
             y[a] = x[0];
             y[b] = x[1];
@@ -264,15 +297,87 @@ impl Discretisation {
         }
     }
 
+    /// Overwrites the `LANES` contiguous columns starting at `cols[0]` with `A⁻¹` times
+    /// them: [`Self::solve_in_place`] on several columns at once.
+    fn solve_lanes(&self, cols: &mut [f64]) {
+        debug_assert_eq!(cols.len(), LANES * N);
+        let at = |i: usize, l: usize| i + l * N;
+        let mut wheel = [[[0.0; LANES]; 4]; NUM_STATIONS];
+        let mut rhs = [[0.0; LANES]; NB];
+        for (i, &bi) in BODY.iter().enumerate() {
+            for l in 0..LANES {
+                rhs[i][l] = cols[at(bi, l)];
+            }
+        }
+        for (j, w) in wheel.iter_mut().enumerate() {
+            let idx = wheel_block(j);
+            let inv = &self.wheel_inverse[j];
+            for (r, wr) in w.iter_mut().enumerate() {
+                for (c, &ic) in idx.iter().enumerate() {
+                    let m = inv[(r, c)];
+                    for l in 0..LANES {
+                        wr[l] += m * cols[at(ic, l)];
+                    }
+                }
+            }
+            let [k, damping] = self.tangent[j];
+            for i in 0..3 {
+                let g = self.body_gain[j][i];
+                for l in 0..LANES {
+                    rhs[3 + i][l] -= g * (k * w[0][l] + damping * w[1][l]);
+                }
+            }
+        }
+        let mut body = [[0.0; LANES]; NB];
+        for (r, br) in body.iter_mut().enumerate() {
+            for (c, rc) in rhs.iter().enumerate() {
+                let m = self.schur_inverse[(r, c)];
+                for l in 0..LANES {
+                    br[l] += m * rc[l];
+                }
+            }
+        }
+        for (i, &bi) in BODY.iter().enumerate() {
+            for l in 0..LANES {
+                cols[at(bi, l)] = body[i][l];
+            }
+        }
+        for (j, w) in wheel.iter().enumerate() {
+            let row = &self.wheel_row[j];
+            let mut pull = [0.0; LANES];
+            for (m, &rm) in row.iter().enumerate() {
+                for l in 0..LANES {
+                    pull[l] += rm * body[m][l];
+                }
+            }
+            let column = &self.wheel_column[j];
+            for (r, &ir) in wheel_block(j).iter().enumerate() {
+                for l in 0..LANES {
+                    cols[at(ir, l)] = w[r][l] - column[r] * pull[l];
+                }
+            }
+        }
+    }
+
+    /// `P ← A⁻¹ P`, column by column, `LANES` columns at a time.
+    fn solve_columns(&self, p: &mut Covariance) {
+        let slice = p.as_mut_slice();
+        let mut c = 0;
+        while c + LANES <= N {
+            self.solve_lanes(&mut slice[c * N..(c + LANES) * N]);
+            c += LANES;
+        }
+        while c < N {
+            self.solve_in_place(&mut slice[c * N..(c + 1) * N]);
+            c += 1;
+        }
+    }
+
     /// `P ← A⁻¹ P A⁻ᵀ`, symmetric to the last bit.
     pub fn propagate(&self, p: &mut Covariance) {
-        for c in 0..N {
-            self.solve_in_place(&mut p.as_mut_slice()[c * N..(c + 1) * N]);
-        }
+        self.solve_columns(p);
         p.transpose_mut();
-        for c in 0..N {
-            self.solve_in_place(&mut p.as_mut_slice()[c * N..(c + 1) * N]);
-        }
+        self.solve_columns(p);
         for c in 0..N {
             for r in 0..c {
                 let v = 0.5 * (p[(r, c)] + p[(c, r)]);

@@ -14,7 +14,7 @@ pub mod layout;
 pub mod linearisation;
 mod measurement;
 mod process;
-mod update;
+pub mod update;
 
 pub use ekf::Ekf;
 pub use fixed_gain::{FixedGain, GainNotConverged};
