@@ -36,9 +36,10 @@ pub enum Command {
     /// Benchmarks that print numbers (never pass/fail).
     #[command(subcommand)]
     Bench(BenchCommand),
-    /// Print an embedded configuration (the vehicle, or a scenario by name).
+    /// Print an embedded configuration (vehicle, loop, sensors, observer, or a scenario by
+    /// name).
     ShowConfig {
-        /// `vehicle` or a built-in scenario name.
+        /// `vehicle`, `loop`, `sensors`, `observer` or a built-in scenario name.
         #[arg(default_value = "vehicle")]
         name: String,
     },

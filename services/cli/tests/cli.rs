@@ -163,6 +163,101 @@ fn bad_config_file_exits_1_naming_file_line_and_field() {
 }
 
 #[test]
+fn estimate_writes_scores_time_series_and_plot() {
+    let dir = TempDir::new("estimate");
+    let out = dir.path().join("ekf");
+    let o = skyloop(&[
+        "estimate",
+        "--scenario",
+        "bump",
+        "--duration",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("fed by ekf"), "{}", stdout(&o));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("estimate.json")).unwrap()).unwrap();
+    assert_eq!(json["observer"], "ekf");
+    let a = &json["accuracy"];
+    assert_eq!(a["ticks"], 2000);
+    assert_eq!(a["nis"]["mean_dof"], 17.0);
+    for key in ["heave_rate_m_s", "pitch_rate_rad_s", "roll_rate_rad_s"] {
+        let e = a["rmse"][key].as_f64().unwrap();
+        assert!(e > 0.0 && e < 0.01, "{key}: {e}");
+    }
+    assert_eq!(
+        a["rmse"]["damper_velocity_m_s"].as_array().unwrap().len(),
+        4
+    );
+    assert!(json["metrics"]["heave_acc_rms"].as_f64().unwrap() > 0.0);
+    let csv = std::fs::read_to_string(out.join("estimate.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 2001);
+    assert!(csv.starts_with("time_s,heave_rate_m_s,est_heave_rate_m_s"));
+    assert!(std::fs::read_to_string(out.join("estimate.svg"))
+        .unwrap()
+        .contains("<svg"));
+
+    // The truth observer has no error and no NIS.
+    let truth = dir.path().join("truth");
+    let o = skyloop(&[
+        "estimate",
+        "--scenario",
+        "bump",
+        "--duration",
+        "1",
+        "--observer",
+        "truth",
+        "--out",
+        truth.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(truth.join("estimate.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["accuracy"]["rmse"]["heave_rate_m_s"], 0.0);
+    assert_eq!(json["accuracy"]["nis"]["ticks"], 0);
+}
+
+#[test]
+fn unknown_observer_is_a_usage_error_and_a_bad_observer_file_names_its_field() {
+    let o = skyloop(&["estimate", "--observer", "kalman"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("ekf, fixed or truth"), "{}", stderr(&o));
+
+    let dir = TempDir::new("badobserver");
+    let shown = skyloop(&["show-config", "observer"]);
+    assert!(shown.status.success());
+    let text = stdout(&shown).replace("frozen_after_samples: 25", "frozen_after_samples: 0");
+    let line = text
+        .lines()
+        .position(|l| l.contains("frozen_after_samples: 0"))
+        .unwrap()
+        + 1;
+    let path = dir.path().join("observer.ron");
+    std::fs::write(&path, text).unwrap();
+    for command in ["estimate", "sim", "run"] {
+        let o = skyloop(&[
+            command,
+            "--observer-config",
+            path.to_str().unwrap(),
+            "--duration",
+            "0.1",
+            "--out",
+            dir.path().join(command).to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(1), "{command}");
+        let err = stderr(&o);
+        assert!(
+            err.contains(&format!("{}:{line}:", path.display())),
+            "{command}: {err}"
+        );
+        assert!(err.contains("frozen_after_samples"), "{command}: {err}");
+    }
+}
+
+#[test]
 fn unknown_law_is_a_usage_error_listing_the_laws() {
     let o = skyloop(&["sim", "--law", "groundhook"]);
     assert_eq!(o.status.code(), Some(2));

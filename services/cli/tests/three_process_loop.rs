@@ -84,11 +84,24 @@ fn leftovers(instance: &str) -> Vec<String> {
 
 #[test]
 fn lockstep_run_reproduces_the_in_process_digest() {
-    for (scenario, law, extra) in [
-        ("bump", "skyhook-nonlinear", vec![]),
-        ("iso8608", "skyhook-linear", vec!["--duration", "2"]),
+    // Every observer: the EKF (the default), the fixed gain, the truth.
+    for (scenario, law, extra, observer) in [
+        ("bump", "skyhook-nonlinear", vec![], "ekf"),
+        ("iso8608", "skyhook-linear", vec!["--duration", "2"], "ekf"),
+        (
+            "bump",
+            "skyhook-nonlinear",
+            vec!["--observer", "fixed"],
+            "fixed",
+        ),
+        (
+            "bump",
+            "skyhook-nonlinear",
+            vec!["--observer", "truth"],
+            "truth",
+        ),
     ] {
-        let inst = Instance::new(&format!("lockstep-{scenario}"));
+        let inst = Instance::new(&format!("lockstep-{scenario}-{observer}"));
         let mut args = vec![
             "run",
             "--lockstep",
@@ -108,13 +121,25 @@ fn lockstep_run_reproduces_the_in_process_digest() {
         let run = inst.run_json();
         assert_eq!(run["clock"], "lockstep");
         assert_eq!(run["misses"], 0);
+        assert_eq!(run["observer"], observer);
         let mut sim_args = vec!["--scenario", scenario, "--law", law];
         sim_args.extend(extra.iter().copied());
-        assert_eq!(
-            run["trajectory_digest"].as_str().unwrap(),
-            sim_digest(&sim_args),
-            "{scenario}"
-        );
+        let digest = run["trajectory_digest"].as_str().unwrap();
+        assert_eq!(digest, sim_digest(&sim_args), "{scenario} {observer}");
+        if observer != "truth" {
+            // The estimate is what the law reads: another observer, another trajectory.
+            let mut truth_args = vec!["--scenario", scenario, "--law", law];
+            let mut rest = extra.iter().copied();
+            while let Some(a) = rest.next() {
+                if a == "--observer" {
+                    rest.next();
+                } else {
+                    truth_args.push(a);
+                }
+            }
+            truth_args.extend(["--observer", "truth"]);
+            assert_ne!(digest, sim_digest(&truth_args), "{scenario} {observer}");
+        }
         assert!(
             leftovers(&inst.name).is_empty(),
             "stale shared memory: {:?}",

@@ -241,7 +241,7 @@ fn a_saturated_deflection_believed_would_poison_the_estimate() {
 fn skyhook_fed_by_the_ekf_keeps_its_heave_improvement_on_the_bump() {
     // The improvement of skyhook-nonlinear over passive in heave RMS (Eq. 28), fed by
     // the truth and fed by the EKF; the issue allows losing at most 10 % of it.
-    // Measured: kept 120, 117, 196, 160, 217 % at 12…16 m/s.
+    // Measured: kept 114, 116, 192, 150, 211 % at 12…16 m/s.
     for speed in [12.0, 13.0, 14.0, 15.0, 16.0] {
         let heave = |law, kind| {
             let (sensors, observer) = configs(kind);

@@ -83,7 +83,11 @@ fn report_markdown(speed: f64, runs: &[(LawKind, Value, RunOutput)]) -> String {
         md,
         "# skyloop demo: bump at {speed} m/s in the three-process loop\n"
     );
-    let _ = writeln!(md, "Each law ran for real: plant, observer and controller as separate processes over iceoryx2 at 1 kHz (real time on CLOCK_MONOTONIC).\n");
+    let observer = runs
+        .first()
+        .and_then(|(_, r, _)| r["observer"].as_str())
+        .unwrap_or("?");
+    let _ = writeln!(md, "Each law ran for real: plant, observer and controller as separate processes over iceoryx2 at 1 kHz (real time on CLOCK_MONOTONIC). The law reads the `{observer}` observer's estimate built from the plant's sensors (configs/sensors.ron, configs/observer.ron).\n");
     let _ = writeln!(md, "| law | heave RMS [m/s²] | heave max | pitch RMS [rad/s²] | pitch max | roll RMS [rad/s²] | roll max |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|");
     for (law, run, _) in runs {

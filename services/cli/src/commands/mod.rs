@@ -45,8 +45,14 @@ fn load_model(config: Option<&Path>) -> Result<VehicleModel> {
 }
 
 fn show_config(name: &str) -> Result<()> {
-    if name == "vehicle" {
-        print!("{}", embedded::VEHICLE_2S1);
+    let files = [
+        ("vehicle", embedded::VEHICLE_2S1),
+        ("loop", embedded::LOOP),
+        ("sensors", embedded::SENSORS),
+        ("observer", embedded::OBSERVER),
+    ];
+    if let Some((_, text)) = files.iter().find(|(n, _)| *n == name) {
+        print!("{text}");
         return Ok(());
     }
     match embedded::SCENARIOS.iter().find(|(n, _)| *n == name) {
@@ -55,7 +61,7 @@ fn show_config(name: &str) -> Result<()> {
             Ok(())
         }
         None => anyhow::bail!(
-            "no embedded configuration `{name}`; choose vehicle or one of: {}",
+            "no embedded configuration `{name}`; choose vehicle, loop, sensors, observer or one of: {}",
             embedded::SCENARIOS
                 .iter()
                 .map(|(n, _)| *n)

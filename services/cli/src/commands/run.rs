@@ -93,6 +93,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Value> {
     embedded::vehicle_or_file(vehicle_config)?;
     let loop_config = embedded::loop_or_file(args.loop_config.as_deref())?;
     embedded::scenario(&args.run.scenario)?;
+    let observing = crate::observing::ObserverSetup::from_args(&args.run.observer)?;
     let instance = args
         .instance
         .clone()
@@ -173,6 +174,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Value> {
     let mut run: Value =
         serde_json::from_str(&text).context("the plant's summary is not valid JSON")?;
     run["law"] = Value::from(args.run.law.name());
+    run["observer"] = Value::from(observing.observer.kind.name());
     run["instance"] = Value::from(instance);
     write_json(&args.out.join("run.json"), &run)?;
     println!(
@@ -186,6 +188,14 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Value> {
     );
     println!("wrote {}", args.out.join("run.json").display());
     Ok(run)
+}
+
+/// The observer a run.json records (runs before the observer existed: none).
+pub fn observer_of(run: &Value) -> Result<Option<skyloop_shared_types::config::ObserverKind>> {
+    match run.get("observer").and_then(Value::as_str) {
+        None => Ok(None),
+        Some(name) => name.parse().map(Some).map_err(anyhow::Error::msg),
+    }
 }
 
 /// The missed ticks, miss limit and safe current recorded in a run.json.

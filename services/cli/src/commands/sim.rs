@@ -19,7 +19,12 @@ use std::fmt::Write as _;
 /// Runs `skyloop sim`.
 pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
     let scenario = scenario_from_args(args)?;
-    let setup = ObserverSetup::from_args(&args.run.observer)?;
+    let mut observer_args = args.run.observer.clone();
+    if let (Some(path), None) = (&args.misses_from, observer_args.observer) {
+        // Replay with the observer the run had.
+        observer_args.observer = super::run::observer_of(&read_run_json(path)?)?;
+    }
+    let setup = ObserverSetup::from_args(&observer_args)?;
     let out = match &args.misses_from {
         None => setup.simulate(model, &scenario, args.run.law, None, |_, _| {})?,
         Some(path) => {
@@ -58,13 +63,16 @@ pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
     Ok(())
 }
 
-/// The missed ticks, miss limit and safe current recorded in a loop run's run.json.
-fn read_misses(path: &std::path::Path) -> Result<(Vec<u64>, u32, f64)> {
+/// A loop run's run.json.
+fn read_run_json(path: &std::path::Path) -> Result<serde_json::Value> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let run: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
-    super::run::misses_of(&run, path)
+    serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))
+}
+
+/// The missed ticks, miss limit and safe current recorded in a loop run's run.json.
+fn read_misses(path: &std::path::Path) -> Result<(Vec<u64>, u32, f64)> {
+    super::run::misses_of(&read_run_json(path)?, path)
 }
 
 /// The scenario with the command line's overrides applied and checked.
