@@ -42,7 +42,12 @@ fn run(args: &Args) -> Result<()> {
     // Before the real-time settings: the fixed gain's Riccati iteration runs here.
     let estimator = Estimator::new(&model, &sensors, &config)?;
     let ctx = ServiceContext::start(Role::Observer, &args.service)?;
-    tracing::info!(observer = config.kind.name(), "estimator ready");
+    let (kind, riccati_iterations) = estimator.describe();
+    tracing::info!(
+        observer = kind.name(),
+        ?riccati_iterations,
+        "estimator ready"
+    );
     let mut lp = ObserverLoop::new(
         ctx.ipc.receiver(Topic::Measurement)?,
         ctx.ipc.sender(Topic::Estimate)?,

@@ -11,14 +11,14 @@ use super::linearisation::{Discretisation, SparseRow, Tangents};
 use super::measurement::SensorModel;
 use super::process::ProcessModel;
 use super::update::update_scalar;
-use super::{catch_up, output_status, FilterOutput, Predicting};
+use super::{catch_up, output_status, FilterOutput, ObserverError, Predicting};
 use nalgebra::Cholesky;
 use skyloop_model::{Evaluation, VehicleModel};
 use skyloop_shared_types::config::{ObserverConfig, SensorConfig};
 use skyloop_shared_types::messages::{EstimateStatus, Measurement, DEFLECTION0};
 use skyloop_shared_types::state::DamperCurrents;
 
-/// The EKF's working set (boxed: the covariance alone is 18 KiB).
+/// The EKF's working set (boxed: the covariance alone is 37 KiB).
 pub struct Ekf {
     process: ProcessModel,
     sensors: SensorModel,
@@ -35,12 +35,16 @@ pub struct Ekf {
 impl Ekf {
     /// A filter for `model` with the sensors of `sensors`, starting at the static
     /// equilibrium with the configured initial uncertainty.
-    pub fn new(model: &VehicleModel, sensors: &SensorConfig, config: &ObserverConfig) -> Box<Self> {
-        let process = ProcessModel::new(model, config);
+    pub fn new(
+        model: &VehicleModel,
+        sensors: &SensorConfig,
+        config: &ObserverConfig,
+    ) -> Result<Box<Self>, ObserverError> {
+        let process = ProcessModel::new(model, config)?;
         let sensors = SensorModel::new(sensors, model);
         let health = ChannelHealth::new(sensors.range, config.frozen_after_samples);
         let p = process.initial_covariance();
-        Box::new(Self {
+        Ok(Box::new(Self {
             process,
             sensors,
             health,
@@ -51,17 +55,7 @@ impl Ekf {
             predicted: [0.0; M],
             rows: [SparseRow::default(); M],
             road_event_gate_sq: config.road_event_gate_sigma.powi(2),
-        })
-    }
-
-    /// The present estimate (the full filter state: vehicle, then road).
-    pub fn state(&self) -> &StateVector {
-        &self.x
-    }
-
-    /// The present covariance.
-    pub fn covariance(&self) -> &Covariance {
-        &self.p
+        }))
     }
 
     fn reset(&mut self) {

@@ -2,7 +2,7 @@
 //! iterating the Riccati recursion of the model linearised at the static equilibrium
 //! (with every spring and damper sliding at a configured relative velocity, so that the
 //! gain is not that of stuck friction) until it stops changing. Each tick then costs the
-//! nonlinear prediction of the mean and one 48×17 gain product.
+//! nonlinear prediction of the mean and one 68×17 gain product.
 //! [`FixedGain::step`] does not allocate.
 
 use super::health::ChannelHealth;
@@ -11,7 +11,7 @@ use super::linearisation::{Discretisation, SparseRow, Tangents};
 use super::measurement::SensorModel;
 use super::process::ProcessModel;
 use super::update::update_scalar;
-use super::{catch_up, output_status, FilterOutput, Predicting};
+use super::{catch_up, output_status, FilterOutput, ObserverError, Predicting};
 use nalgebra::{SMatrix, SVector};
 use skyloop_model::{Evaluation, VehicleModel};
 use skyloop_shared_types::config::{ObserverConfig, SensorConfig};
@@ -81,8 +81,8 @@ impl FixedGain {
         model: &VehicleModel,
         sensors: &SensorConfig,
         config: &ObserverConfig,
-    ) -> Result<Box<Self>, GainNotConverged> {
-        let process = ProcessModel::new(model, config);
+    ) -> Result<Box<Self>, ObserverError> {
+        let process = ProcessModel::new(model, config)?;
         let sensors = SensorModel::new(sensors, model);
         let health = ChannelHealth::new(sensors.range, config.frozen_after_samples);
 
@@ -103,12 +103,8 @@ impl FixedGain {
         let mut predicted = [0.0; M];
         let mut rows = [SparseRow::default(); M];
         sensors.predict(&process.structure, &x_lin, &eval, &mut predicted, &mut rows);
-        let disc = Discretisation::new(&process.structure, &Tangents::of(&eval)).map_err(|_| {
-            GainNotConverged {
-                iterations: 0,
-                change: f64::NAN,
-            }
-        })?;
+        let disc = Discretisation::new(&process.structure, &Tangents::of(&eval))
+            .map_err(|_| ObserverError::Singular("A = I − T·J at the linearisation point"))?;
 
         let mut p = process.initial_covariance();
         let mut last_gain: Option<SMatrix<f64, N, M>> = None;
@@ -120,11 +116,8 @@ impl FixedGain {
             process.add_process_noise(&mut p);
             iterations += 1;
             if iterations % CHECK_EVERY == 0 {
-                let (gain, s_inv, s) =
-                    batch_gain(&p, &rows, &sensors.variance).ok_or(GainNotConverged {
-                        iterations,
-                        change: f64::NAN,
-                    })?;
+                let (gain, s_inv, s) = batch_gain(&p, &rows, &sensors.variance)
+                    .ok_or(ObserverError::Singular("the innovation covariance S"))?;
                 if let Some(last) = &last_gain {
                     change = (gain - last).amax() / gain.amax().max(f64::MIN_POSITIVE);
                     if change <= CONVERGED {
@@ -153,7 +146,7 @@ impl FixedGain {
                 last_gain = Some(gain);
             }
             if iterations >= config.fixed_gain_max_iterations {
-                return Err(GainNotConverged { iterations, change });
+                return Err(GainNotConverged { iterations, change }.into());
             }
             for (i, row) in rows.iter().enumerate() {
                 update_scalar(&mut dummy, &mut p, row, 0.0, sensors.variance[i]);
@@ -164,11 +157,6 @@ impl FixedGain {
     /// Riccati iterations the gain took.
     pub fn iterations(&self) -> u32 {
         self.iterations
-    }
-
-    /// The gain K (48 states × 17 channels).
-    pub fn gain(&self) -> &SMatrix<f64, N, M> {
-        &self.gain
     }
 
     /// The estimate at Measurement{k}'s tick.

@@ -27,6 +27,20 @@ use skyloop_shared_types::messages::{Estimate, EstimateStatus, Measurement, Mess
 use skyloop_shared_types::state::DamperCurrents;
 use skyloop_shared_types::VehicleState;
 
+/// Why an estimator could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum ObserverError {
+    /// The fixed gain's Riccati recursion did not settle.
+    #[error(transparent)]
+    Gain(#[from] GainNotConverged),
+    /// A matrix the fixed gain needs is singular (non-finite tuning or tangents).
+    #[error("the fixed gain cannot be computed: {0} is singular")]
+    Singular(&'static str),
+    /// The filter's model (the vehicle with the observer's smooth sign) is invalid.
+    #[error("the observer's vehicle model: {0}")]
+    Model(#[from] skyloop_model::ModelError),
+}
+
 /// Most ticks a filter predicts across when measurements were lost; a longer gap (or a
 /// tick that goes back) restarts the filter from its initial state.
 pub const MAX_CATCH_UP_TICKS: u64 = 50;
@@ -149,21 +163,22 @@ impl Estimator {
         model: &VehicleModel,
         sensors: &SensorConfig,
         config: &ObserverConfig,
-    ) -> Result<Self, GainNotConverged> {
+    ) -> Result<Self, ObserverError> {
         Ok(match config.kind {
             ObserverKind::Truth => Estimator::Truth(PassThrough::default()),
-            ObserverKind::Ekf => Estimator::Ekf(Ekf::new(model, sensors, config)),
+            ObserverKind::Ekf => Estimator::Ekf(Ekf::new(model, sensors, config)?),
             ObserverKind::Fixed => Estimator::Fixed(FixedGain::new(model, sensors, config)?),
         })
     }
 
-    /// Which kind it is.
-    pub fn kind(&self) -> ObserverKind {
-        match self {
+    /// Which kind it is, and for the fixed gain the Riccati iterations it took.
+    pub fn describe(&self) -> (ObserverKind, Option<u32>) {
+        let kind = match self {
             Estimator::Truth(_) => ObserverKind::Truth,
             Estimator::Ekf(_) => ObserverKind::Ekf,
-            Estimator::Fixed(_) => ObserverKind::Fixed,
-        }
+            Estimator::Fixed(f) => return (ObserverKind::Fixed, Some(f.iterations())),
+        };
+        (kind, None)
     }
 
     /// The estimate of one measurement.

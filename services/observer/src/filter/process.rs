@@ -11,7 +11,7 @@
 use super::layout::{Covariance, StateVector, BIAS0, BODY, DISTURBANCE0, N, ROAD0, ROAD_RATE0, V0};
 use super::linearisation::Structure;
 use skyloop_model::integrator::{RoadSource, Rosenbrock2, StepControl};
-use skyloop_model::{Evaluation, RoadInput, VehicleModel};
+use skyloop_model::{Evaluation, ModelError, RoadInput, VehicleModel};
 use skyloop_shared_types::config::ObserverConfig;
 use skyloop_shared_types::state::DamperCurrents;
 use skyloop_shared_types::stations::NUM_STATIONS;
@@ -69,11 +69,10 @@ pub struct ProcessModel {
 impl ProcessModel {
     /// From the observer configuration on `model` (whose smooth sign is widened to the
     /// observer's).
-    pub fn new(model: &VehicleModel, config: &ObserverConfig) -> Self {
+    pub fn new(model: &VehicleModel, config: &ObserverConfig) -> Result<Self, ModelError> {
         let mut vehicle = model.config.clone();
         vehicle.sign_smoothing_m_s = config.sign_smoothing_m_s;
-        let model = &VehicleModel::new(&vehicle)
-            .expect("the plant's model is valid, and ε does not enter its equilibrium");
+        let model = &VehicleModel::new(&vehicle)?;
         let tick_s = model.config.tick_period_s;
         let tau = config.road.correlation_time_s();
         let tau_d = config.body_disturbance_correlation_time_s;
@@ -112,7 +111,7 @@ impl ProcessModel {
             };
             initial_variance[k] = sigma * sigma;
         }
-        Self {
+        Ok(Self {
             model: model.clone(),
             structure,
             integrator,
@@ -137,7 +136,7 @@ impl ProcessModel {
             road_rate_variance: config.road.rate_psd_m2_s2_per_hz() / (4.0 * tau_u)
                 * (1.0 - (-2.0 * tick_s / tau_u).exp()),
             initial_variance,
-        }
+        })
     }
 
     /// The initial covariance.
