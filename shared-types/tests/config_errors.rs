@@ -264,6 +264,40 @@ fn bad_observer_values_are_named() {
 }
 
 #[test]
+fn bad_budgets_are_named() {
+    use skyloop_shared_types::config::BudgetConfig;
+    let b = embedded::BUDGETS;
+    assert_edit_is_named::<BudgetConfig>(
+        b,
+        "percentile: 99.0, limit_us: 800.0",
+        "percentile: 99.0, limit_us: -8.0",
+        "latency[0].limit_us",
+    );
+    // The second budget's percentile: the error points at its own line.
+    assert_edit_is_named::<BudgetConfig>(
+        b,
+        "percentile: 99.99,",
+        "percentile: 199.99,",
+        "latency[1].percentile",
+    );
+    assert_edit_is_named::<BudgetConfig>(
+        b,
+        "max_miss_ratio: 0.001",
+        "max_miss_ratio: 1.5",
+        "max_miss_ratio",
+    );
+    // An unknown stage is a parse error naming its line.
+    let source = b.replacen("stage: EndToEnd", "stage: Somewhere", 1);
+    let err = from_ron_str::<BudgetConfig>(&source, "edited.ron").unwrap_err();
+    let line = source
+        .lines()
+        .position(|l| l.contains("Somewhere"))
+        .unwrap()
+        + 1;
+    assert_eq!(err.line(), Some(line), "{err}");
+}
+
+#[test]
 fn observer_kind_parses_from_the_command_line_names() {
     use skyloop_shared_types::config::ObserverKind;
     for kind in [ObserverKind::Ekf, ObserverKind::Fixed, ObserverKind::Truth] {
@@ -283,4 +317,5 @@ fn every_shipped_configuration_file_is_valid() {
     from_ron_file::<skyloop_shared_types::config::SensorConfig>(&dir.join("sensors.ron")).unwrap();
     from_ron_file::<skyloop_shared_types::config::ObserverConfig>(&dir.join("observer.ron"))
         .unwrap();
+    from_ron_file::<skyloop_shared_types::config::BudgetConfig>(&dir.join("budgets.ron")).unwrap();
 }

@@ -46,12 +46,15 @@ pub struct PlantLoop {
     tick_ns: u64,
     policy: CommandPolicy,
     stash: Option<Command>,
+    /// When the stashed command arrived, ns.
+    stash_arrival_ns: u64,
     previous_applied: DamperCurrents,
     counters: LoopCounters,
     digest: TrajectoryDigest,
     metrics: MetricsAccumulator,
     eval: Evaluation,
-    /// Tick release → command publish, ns, one per applied command (preallocated).
+    /// Tick release → command received by the plant, ns, one per applied command
+    /// (preallocated).
     end_to_end_ns: Vec<u64>,
     /// Actual wake − scheduled release, ns, one per tick (preallocated; real time only).
     release_lateness_ns: Vec<u64>,
@@ -87,6 +90,7 @@ impl PlantLoop {
             tick_ns: (tick_s * 1e9).round() as u64,
             policy: CommandPolicy::new(miss_limit, safe_current_a),
             stash: None,
+            stash_arrival_ns: 0,
             previous_applied,
             counters: LoopCounters::default(),
             digest: TrajectoryDigest::new(),
@@ -167,6 +171,7 @@ impl PlantLoop {
     /// Applies the command due at tick k (Command{k−1}) or counts a miss.
     fn take_command(&mut self, k: u64) -> Result<(), PortError> {
         let mut fresh: Option<Command> = None;
+        let mut arrival_ns = 0;
         let mut consider = |c: Command, counters: &mut LoopCounters| {
             if k > 0 && c.header.tick == k - 1 {
                 fresh = Some(c);
@@ -178,17 +183,20 @@ impl PlantLoop {
         };
         if let Some(c) = self.stash.take() {
             consider(c, &mut self.counters);
+            arrival_ns = self.stash_arrival_ns;
         }
         while let Some(c) = self.commands.try_receive()? {
             consider(c, &mut self.counters);
+            if arrival_ns == 0 {
+                arrival_ns = now_ns();
+            }
         }
         if k == 0 {
             return Ok(());
         }
         if let Some(c) = &fresh {
-            if c.header.release_ns > 0 && c.header.publish_ns >= c.header.release_ns {
-                self.end_to_end_ns
-                    .push(c.header.publish_ns - c.header.release_ns);
+            if c.header.release_ns > 0 && arrival_ns >= c.header.release_ns {
+                self.end_to_end_ns.push(arrival_ns - c.header.release_ns);
             }
         } else {
             self.counters.misses += 1;
@@ -220,15 +228,18 @@ impl PlantLoop {
         Ok(())
     }
 
-    /// Lockstep: blocks until Command{k} (k = the tick just run) arrives; false after
-    /// `timeout` without it.
-    pub fn wait_for_command(&mut self, timeout: Duration) -> Result<bool, PortError> {
+    /// Waits, event-driven, for Command{k} (k = the tick just run) until the absolute
+    /// CLOCK_MONOTONIC time `deadline_ns`, and keeps it for the next tick with the time it
+    /// arrived (the end of the control step: t_k → the plant has the command). True when it
+    /// came; false at the deadline (the next tick counts the miss) or on a signal. Bounded
+    /// by the deadline; older commands on the way are counted late.
+    pub fn await_command(&mut self, deadline_ns: u64) -> Result<bool, PortError> {
         let k = self.plant.tick().saturating_sub(1);
-        let deadline = now_ns() + timeout.as_nanos() as u64;
         loop {
             while let Some(c) = self.commands.try_receive()? {
                 if c.header.tick == k {
                     self.stash = Some(c);
+                    self.stash_arrival_ns = now_ns();
                     return Ok(true);
                 }
                 if c.header.tick < k {
@@ -237,13 +248,23 @@ impl PlantLoop {
                     self.counters.foreign += 1;
                 }
             }
-            let now = now_ns();
-            if now >= deadline {
-                return Ok(false);
+            match self.commands.wait_until_ns(deadline_ns)? {
+                Wake::Notified => {}
+                Wake::TimedOut | Wake::Interrupted => return Ok(false),
             }
-            // Any wake (notification, timeout, signal) re-checks the queue and the deadline.
-            let _: Wake = self.commands.wait(Duration::from_nanos(deadline - now))?;
         }
+    }
+
+    /// Lockstep: blocks until Command{k} (k = the tick just run) arrives; false after
+    /// `timeout` without it.
+    pub fn wait_for_command(&mut self, timeout: Duration) -> Result<bool, PortError> {
+        let deadline = now_ns() + timeout.as_nanos() as u64;
+        while now_ns() < deadline {
+            if self.await_command(deadline)? {
+                return Ok(true);
+            }
+        }
+        Ok(false)
     }
 
     /// Subscribers of Measurement and publishers of Command connected now.
@@ -305,7 +326,7 @@ pub struct RunSummary {
     pub digest_hex: String,
     /// Scenario metrics.
     pub metrics: RunMetrics,
-    /// Tick release → command published by the controller.
+    /// Tick release → command received by the plant.
     pub end_to_end: Percentiles,
     /// Actual wake − scheduled release of each tick.
     pub release_lateness: Percentiles,

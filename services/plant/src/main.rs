@@ -117,12 +117,18 @@ fn run(args: &Args) -> Result<()> {
         }
     } else {
         let schedule = TickSchedule::new(now_ns() + 20_000_000, lp.tick_ns());
+        let spin_ns = u64::from(cfg.release_spin_us) * 1000;
         for k in 0..ticks {
             if ctx.shutdown.requested() {
                 break;
             }
-            let wake = schedule.wait_for_tick(k);
+            let wake = schedule.wait_for_tick_spinning(k, spin_ns);
             lp.tick(schedule.release_ns(k), wake)?;
+            // Take Command{k} the moment it arrives (event-driven, until the next release
+            // begins).
+            if k + 1 < ticks {
+                lp.await_command(schedule.release_ns(k + 1).saturating_sub(spin_ns))?;
+            }
         }
     }
     let wall_s = started.elapsed().as_secs_f64();

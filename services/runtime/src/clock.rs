@@ -65,6 +65,20 @@ impl TickSchedule {
         sleep_until_ns(self.release_ns(tick));
         now_ns()
     }
+
+    /// Hybrid release of tick k: sleeps until `spin_ns` before it, then spins on the clock
+    /// until the release (bounded: at most `spin_ns` after a punctual wake); returns the
+    /// actual wake time, ns. With `spin_ns` = 0 this is [`Self::wait_for_tick`].
+    pub fn wait_for_tick_spinning(&self, tick: u64, spin_ns: u64) -> u64 {
+        let release = self.release_ns(tick);
+        sleep_until_ns(release.saturating_sub(spin_ns));
+        let mut now = now_ns();
+        while now < release {
+            std::hint::spin_loop();
+            now = now_ns();
+        }
+        now
+    }
 }
 
 #[cfg(test)]
@@ -83,6 +97,14 @@ mod tests {
         let s = TickSchedule::new(now_ns() + 2_000_000, 1_000_000);
         for k in 0..5 {
             assert!(s.wait_for_tick(k) >= s.release_ns(k));
+        }
+    }
+
+    #[test]
+    fn a_spinning_wake_is_never_before_the_release() {
+        let s = TickSchedule::new(now_ns() + 2_000_000, 1_000_000);
+        for k in 0..5 {
+            assert!(s.wait_for_tick_spinning(k, 100_000) >= s.release_ns(k));
         }
     }
 

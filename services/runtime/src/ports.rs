@@ -23,8 +23,10 @@ use std::time::Duration;
 const MAX_SUBSCRIBERS: usize = 8;
 /// Publishers a data service admits (the producer and one restarting successor).
 const MAX_PUBLISHERS: usize = 2;
-/// Samples a subscriber buffers; older ones are overwritten (safe overflow).
-const SUBSCRIBER_BUFFER: usize = 8;
+/// Samples a subscriber buffers; older ones are overwritten (safe overflow). 256 ms at
+/// 1 kHz: the VM's stalls reach tens of milliseconds, and a stateful observer that lost a
+/// measurement would no longer be replayed exactly by the in-process simulator.
+const SUBSCRIBER_BUFFER: usize = 256;
 
 /// Errors setting up or using the ports.
 #[derive(Debug, thiserror::Error)]
@@ -342,6 +344,65 @@ impl<T: Message> Receiver<T> {
                 service: self.name.clone(),
                 detail: format!("{e:?}"),
             }),
+        }
+    }
+
+    /// Blocks until a notification or the absolute CLOCK_MONOTONIC time `deadline_ns`, to
+    /// the nanosecond (`ppoll` on the listener's file descriptor; iceoryx2's own timed
+    /// wait rounds to ≈ 8 ms here). Pending notifications are consumed, so the next wait
+    /// blocks again. No busy polling, no allocation.
+    pub fn wait_until_ns(&self, deadline_ns: u64) -> Result<Wake, PortError> {
+        if self.drain()? {
+            return Ok(Wake::Notified);
+        }
+        let now = crate::clock::now_ns();
+        if now >= deadline_ns {
+            return Ok(Wake::TimedOut);
+        }
+        let left = deadline_ns - now;
+        let timeout = nix::sys::time::TimeSpec::new(
+            (left / 1_000_000_000) as i64,
+            (left % 1_000_000_000) as i64,
+        );
+        let fd = self.listener_fd();
+        let mut fds = [nix::poll::PollFd::new(fd, nix::poll::PollFlags::POLLIN)];
+        match nix::poll::ppoll(&mut fds, Some(timeout), None) {
+            Ok(0) => Ok(Wake::TimedOut),
+            Ok(_) => {
+                self.drain()?;
+                Ok(Wake::Notified)
+            }
+            Err(nix::errno::Errno::EINTR) => Ok(Wake::Interrupted),
+            Err(e) => Err(PortError::Transfer {
+                operation: "ppoll",
+                service: self.name.clone(),
+                detail: e.to_string(),
+            }),
+        }
+    }
+
+    /// Consumes pending notifications; true if there were any.
+    fn drain(&self) -> Result<bool, PortError> {
+        let mut notified = false;
+        self.listener
+            .try_wait(|_| notified = true)
+            .map_err(|e| PortError::Transfer {
+                operation: "try_wait",
+                service: self.name.clone(),
+                detail: format!("{e:?}"),
+            })?;
+        Ok(notified)
+    }
+
+    /// The listener's file descriptor, borrowed for as long as `self` lives.
+    #[allow(unsafe_code)]
+    fn listener_fd(&self) -> std::os::fd::BorrowedFd<'_> {
+        use iceoryx2::prelude::FileDescriptorBased;
+        // SAFETY: iceoryx2 documents that a listener's file descriptor never changes during
+        // the lifetime of the port (`impl FileDescriptorBased for Listener`); the borrow is
+        // tied to `&self`, so the descriptor outlives it.
+        unsafe {
+            std::os::fd::BorrowedFd::borrow_raw(self.listener.file_descriptor().native_handle())
         }
     }
 

@@ -29,6 +29,17 @@ pub fn observer_or_file(path: Option<&Path>) -> Result<super::ObserverConfig, Co
     }
 }
 
+/// `configs/budgets.ron`.
+pub const BUDGETS: &str = include_str!("../../../configs/budgets.ron");
+
+/// The latency budgets from `path`, or the embedded default when `None`.
+pub fn budgets_or_file(path: Option<&Path>) -> Result<super::BudgetConfig, ConfigError> {
+    match path {
+        Some(p) => from_ron_file(p),
+        None => from_ron_str(BUDGETS, "embedded:configs/budgets.ron"),
+    }
+}
+
 /// `configs/loop.ron`.
 pub const LOOP: &str = include_str!("../../../configs/loop.ron");
 

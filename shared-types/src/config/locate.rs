@@ -5,20 +5,38 @@
 //! This is exact for the project's schemas, whose field names do not repeat between
 //! siblings at the same depth before the wanted field.
 
-/// 1-based line of the field at `path` (e.g. `["body", "sprung_mass_kg"]`). When the last
-/// component is absent, the line of the deepest component that was found.
+/// 1-based line of the field at `path` (e.g. `["body", "sprung_mass_kg"]`). A component
+/// `list[i]` names element i of a list of structs: the next component is then looked for
+/// as its (i+1)-th occurrence after `list:`. When the last component is absent, the line of
+/// the deepest component that was found.
 pub fn locate_field(source: &str, path: &[&str]) -> Option<usize> {
     let masked = mask_comments_and_strings(source);
     let mut from = 0usize;
     let mut found_any = None;
-    for name in path {
-        match find_key(&masked, name, from) {
-            Some(at) => {
-                from = at + name.len();
-                found_any = Some(at);
+    let mut skip = 0usize;
+    for component in path {
+        let (name, index) = match component.split_once('[') {
+            Some((name, rest)) => (name, rest.trim_end_matches(']').parse().unwrap_or(0)),
+            None => (*component, 0),
+        };
+        let mut at = None;
+        for _ in 0..=skip {
+            match find_key(&masked, name, from) {
+                Some(found) => {
+                    from = found + name.len();
+                    at = Some(found);
+                }
+                None => {
+                    at = None;
+                    break;
+                }
             }
+        }
+        match at {
+            Some(found) => found_any = Some(found),
             None => break,
         }
+        skip = index;
     }
     found_any.map(|at| line_of(source, at))
 }

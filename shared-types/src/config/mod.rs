@@ -8,6 +8,7 @@
 //! The reference files under `configs/` are compiled into the binaries as defaults
 //! (see [`embedded`]); `--config FILE` replaces them.
 
+mod budgets;
 mod error;
 mod locate;
 mod observer;
@@ -18,6 +19,7 @@ mod vehicle;
 
 pub mod embedded;
 
+pub use budgets::{BudgetConfig, LatencyBudget, LatencyStage};
 pub use error::ConfigError;
 pub use observer::{ImuBiasSigma, InitialSigma, ObserverConfig, ObserverKind, RoadPrior};
 pub use runtime::{LoopConfig, ServiceRealtime};

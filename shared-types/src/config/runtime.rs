@@ -21,6 +21,9 @@ pub struct LoopConfig {
     pub lockstep_timeout_s: f64,
     /// How long the plant waits for the observer and the controller to connect, s.
     pub start_timeout_s: f64,
+    /// Hybrid release: the plant sleeps until this long before t_k and spins on the clock
+    /// for the rest, µs, in [0, 500] (0: sleep to t_k).
+    pub release_spin_us: u32,
     /// Plant process.
     pub plant: ServiceRealtime,
     /// Observer process.
@@ -53,6 +56,12 @@ impl LoadableConfig for LoopConfig {
         v.within("safe_current_a", self.safe_current_a, 0.0, 100.0);
         v.within("lockstep_timeout_s", self.lockstep_timeout_s, 1e-3, 600.0);
         v.within("start_timeout_s", self.start_timeout_s, 1e-3, 600.0);
+        if self.release_spin_us > 500 {
+            v.fail(
+                "release_spin_us",
+                format!("must be within [0, 500], got {}", self.release_spin_us),
+            );
+        }
         for (name, s) in [
             ("plant", &self.plant),
             ("observer", &self.observer),

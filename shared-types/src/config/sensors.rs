@@ -103,19 +103,20 @@ impl LoadableConfig for SensorConfig {
         self.pitch_rate_rad_s.validate(v, "pitch_rate_rad_s");
         self.roll_rate_rad_s.validate(v, "roll_rate_rad_s");
         self.deflection_m.validate(v, "deflection_m");
-        for f in &self.faults {
+        for (i, f) in self.faults.iter().enumerate() {
+            let at = |field: &str| format!("faults[{i}].{field}");
             if let ChannelId::Deflection(j) = f.channel {
                 if j >= NUM_STATIONS {
                     v.fail(
-                        "faults.channel",
+                        &at("channel"),
                         format!("deflection station {j} does not exist (0–13)"),
                     );
                 }
             }
-            v.non_negative("faults.from_s", f.from_s);
+            v.non_negative(&at("from_s"), f.from_s);
             if !(f.until_s.is_finite() && f.until_s > f.from_s) {
                 v.fail(
-                    "faults.until_s",
+                    &at("until_s"),
                     format!("must be after from_s = {}, got {}", f.from_s, f.until_s),
                 );
             }
