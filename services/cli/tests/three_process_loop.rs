@@ -72,15 +72,7 @@ fn sim_digest(extra: &[&str]) -> String {
         .to_string()
 }
 
-fn leftovers(instance: &str) -> Vec<String> {
-    let prefix = format!("skyloop_{instance}_");
-    std::fs::read_dir("/dev/shm")
-        .unwrap()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with(&prefix))
-        .collect()
-}
+use skyloop_runtime::ports::instance_files as leftovers;
 
 #[test]
 fn lockstep_run_reproduces_the_in_process_digest() {

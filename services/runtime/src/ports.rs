@@ -412,6 +412,23 @@ impl<T: Message> Receiver<T> {
     }
 }
 
+/// The names of the files in /dev/shm that carry `instance`'s iceoryx2 prefix (what a
+/// clean shutdown must leave none of). An invalid instance name has none.
+pub fn instance_files(instance: &str) -> Vec<String> {
+    let Ok(names) = ServiceNames::new(instance) else {
+        return Vec::new();
+    };
+    let prefix = names.iceoryx_prefix();
+    std::fs::read_dir("/dev/shm")
+        .map(|dir| {
+            dir.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(&prefix))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 /// Removes what an instance leaves behind once none of its processes is alive: the
 /// resources of dead nodes, and the one global-management file that iceoryx2 keeps per
 /// prefix in /dev/shm. Returns the number of files removed; does nothing (returns 0) while
