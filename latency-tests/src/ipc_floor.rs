@@ -586,6 +586,7 @@ fn reply_template() -> Command {
         current_a: [0.0; 4],
         law_name: Command::encode_law_name("ipc-floor"),
         status: CommandStatus::default(),
+        stamps: Default::default(),
     }
 }
 

@@ -7,3 +7,4 @@ pub mod budgets;
 pub mod cyclictest;
 pub mod histograms;
 pub mod ipc_floor;
+pub mod stages;

@@ -9,6 +9,7 @@ pub mod config;
 pub mod messages;
 pub mod state;
 pub mod stations;
+pub mod timing;
 
 pub use config::{ConfigError, ScenarioConfig, VehicleConfig};
 pub use state::{DamperCurrents, VehicleState};

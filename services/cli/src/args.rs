@@ -137,6 +137,9 @@ pub struct RunArgs {
     /// Write run.json and the services' summaries here.
     #[arg(long, default_value = "skyloop-out/run", value_name = "DIR")]
     pub out: PathBuf,
+    /// Also write every control step's timing to DIR/timing.csv (real time).
+    #[arg(long)]
+    pub timing: bool,
     /// Test hook passed to the controller: delay every `--inject-every`-th command, µs.
     #[arg(long, value_name = "MICROSECONDS", hide = true)]
     pub inject_delay_us: Option<u64>,

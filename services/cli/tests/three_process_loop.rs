@@ -174,6 +174,49 @@ fn real_time_run_equals_the_simulator_when_nothing_was_missed_and_its_replay_alw
 }
 
 #[test]
+fn every_applied_command_carries_the_timing_of_its_whole_step() {
+    use skyloop_shared_types::timing::{StepTiming, CSV_HEADER};
+    let inst = Instance::new("timing");
+    let out = inst.out();
+    let o = skyloop(&[
+        "run",
+        "--scenario",
+        "bump",
+        "--duration",
+        "1",
+        "--instance",
+        &inst.name,
+        "--out",
+        &out,
+        "--timing",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let run = inst.run_json();
+    let csv = std::fs::read_to_string(inst.dir.join("timing.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some(CSV_HEADER));
+    let steps: Vec<StepTiming> = lines.map(|l| StepTiming::from_csv(l).unwrap()).collect();
+    // One row per applied command: every tick but the first and the missed ones.
+    let applied = run["ticks"].as_u64().unwrap() - 1 - run["misses"].as_u64().unwrap();
+    assert_eq!(steps.len() as u64, applied);
+    for t in &steps {
+        let v = t.values();
+        // release ≤ wake ≤ measurement published ≤ observer input ≤ … ≤ arrival, and the
+        // release is the tick's own (t_0 + k·1 ms).
+        assert!(
+            v[1..].windows(2).all(|w| w[0] <= w[1]),
+            "tick {}: {v:?}",
+            t.tick
+        );
+        assert!(v[1] > 0);
+        assert_eq!(
+            t.stamps.release_ns - steps[0].stamps.release_ns,
+            (t.tick - steps[0].tick) * 1_000_000
+        );
+    }
+}
+
+#[test]
 fn injected_controller_delays_are_counted_as_misses_and_change_the_digest() {
     let inst = Instance::new("inject");
     let out = inst.out();

@@ -7,7 +7,7 @@ use skyloop_model::ControlLaw;
 use skyloop_runtime::clock::{now_ns, sleep_until_ns};
 use skyloop_runtime::ports::{PortError, Receiver, Sender};
 use skyloop_shared_types::messages::{
-    Command, CommandStatus, Estimate, EstimateStatus, MessageHeader, LAW_NAME_BYTES,
+    Command, CommandStatus, Estimate, EstimateStatus, MessageHeader, StepStamps, LAW_NAME_BYTES,
 };
 
 /// A delay injected into some commands (test hook).
@@ -92,6 +92,11 @@ impl ControllerLoop {
                 current_a: currents.current_a,
                 law_name: self.law_name,
                 status: CommandStatus { flags },
+                stamps: StepStamps {
+                    controller_input_ns: arrival_ns,
+                    command_publish_ns: header.publish_ns,
+                    ..estimate.stamps
+                },
             })?;
             self.handled += 1;
             n += 1;

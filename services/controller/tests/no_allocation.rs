@@ -52,6 +52,7 @@ fn controller_serves_estimates_with_only_the_iceoryx2_loans() {
                         flags: EstimateStatus::PASS_THROUGH,
                         rejected_channels: 0,
                     },
+                    stamps: Default::default(),
                 })
                 .unwrap();
             let (served, n) = allocations_in(|| lp.serve_pending());

@@ -14,7 +14,7 @@ use crate::sensors::Sensors;
 use crate::vehicle::{Evaluation, RoadInput, VehicleModel};
 use skyloop_shared_types::config::ScenarioConfig;
 use skyloop_shared_types::messages::{
-    Estimate, EstimateStatus, Measurement, MessageHeader, SENSOR_CHANNELS,
+    Estimate, EstimateStatus, Measurement, MessageHeader, StepStamps, SENSOR_CHANNELS,
 };
 use skyloop_shared_types::state::{DamperCurrents, VehicleState};
 use skyloop_shared_types::stations::{NUM_DAMPERS, NUM_STATIONS};
@@ -111,6 +111,7 @@ impl Observe for TrueState {
                 flags: EstimateStatus::PASS_THROUGH,
                 rejected_channels: 0,
             },
+            stamps: StepStamps::of_measurement(&m.header),
         }
     }
 }

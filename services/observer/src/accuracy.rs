@@ -238,6 +238,7 @@ mod tests {
             nis: 17.0,
             nis_dof: 17,
             status: EstimateStatus::default(),
+            stamps: Default::default(),
         };
         for k in 0..100 {
             truth.velocity[0] = if k % 2 == 0 { 1.0 } else { -1.0 };

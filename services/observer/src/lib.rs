@@ -59,6 +59,7 @@ impl ObserverLoop {
                 self.resets += 1;
             }
             estimate.header.publish_ns = now_ns();
+            estimate.stamps.estimate_publish_ns = estimate.header.publish_ns;
             self.estimates.send(estimate)?;
             self.handled += 1;
             n += 1;

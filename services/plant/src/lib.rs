@@ -17,6 +17,7 @@ use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{PortError, Receiver, Sender, Wake};
 use skyloop_shared_types::messages::{Command, Measurement, Truth};
 use skyloop_shared_types::state::DamperCurrents;
+use skyloop_shared_types::timing::StepTiming;
 use std::time::Duration;
 
 /// Counters of a run.
@@ -60,6 +61,8 @@ pub struct PlantLoop {
     release_lateness_ns: Vec<u64>,
     /// Ticks at which the due command was missing (preallocated).
     missed_ticks: Vec<u64>,
+    /// Timing of every applied command's control step (preallocated; real time only).
+    timings: Vec<StepTiming>,
     /// `[entered, left)` tick intervals of the safe state (preallocated; bounded).
     safe_intervals: Vec<(u64, Option<u64>)>,
 }
@@ -99,6 +102,7 @@ impl PlantLoop {
             end_to_end_ns: Vec::with_capacity(ticks as usize),
             release_lateness_ns: Vec::with_capacity(ticks as usize),
             missed_ticks: Vec::with_capacity(ticks as usize),
+            timings: Vec::with_capacity(ticks as usize),
             safe_intervals: Vec::with_capacity(MAX_SAFE_INTERVALS),
         }
     }
@@ -197,6 +201,11 @@ impl PlantLoop {
         if let Some(c) = &fresh {
             if c.header.release_ns > 0 && arrival_ns >= c.header.release_ns {
                 self.end_to_end_ns.push(arrival_ns - c.header.release_ns);
+                self.timings.push(StepTiming {
+                    tick: c.header.tick,
+                    stamps: c.stamps,
+                    command_arrival_ns: arrival_ns,
+                });
             }
         } else {
             self.counters.misses += 1;
@@ -284,6 +293,7 @@ impl PlantLoop {
             release_lateness: Percentiles::of_sorted(&self.release_lateness_ns),
             missed_ticks: self.missed_ticks,
             safe_intervals: self.safe_intervals,
+            timings: self.timings,
         }
     }
 }
@@ -334,6 +344,8 @@ pub struct RunSummary {
     pub missed_ticks: Vec<u64>,
     /// Safe-state intervals `[entered, left)`; `None`: still safe at the end.
     pub safe_intervals: Vec<(u64, Option<u64>)>,
+    /// Timing of every applied command's control step (real time only).
+    pub timings: Vec<StepTiming>,
 }
 
 #[cfg(test)]

@@ -45,6 +45,10 @@ struct Args {
     /// Write the run summary (JSON) here; otherwise print it on stdout.
     #[arg(long, value_name = "FILE")]
     summary: Option<PathBuf>,
+    /// Write every control step's timing here (CSV, real time only; see
+    /// skyloop_shared_types::timing).
+    #[arg(long, value_name = "FILE")]
+    timing: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -167,16 +171,27 @@ fn run(args: &Args) -> Result<()> {
             "warnings": ctx.realtime.warnings,
         },
     });
+    if let Some(path) = &args.timing {
+        let mut csv = String::with_capacity(100 * summary.timings.len() + 200);
+        csv.push_str(skyloop_shared_types::timing::CSV_HEADER);
+        csv.push('\n');
+        for t in &summary.timings {
+            csv.push_str(&t.to_csv());
+            csv.push('\n');
+        }
+        write_atomically(path, &csv)?;
+    }
     let text = serde_json::to_string_pretty(&json)? + "\n";
     match &args.summary {
-        Some(path) => {
-            let tmp = path.with_extension("json.tmp");
-            std::fs::write(&tmp, &text)
-                .with_context(|| format!("cannot write {}", tmp.display()))?;
-            std::fs::rename(&tmp, path)
-                .with_context(|| format!("cannot write {}", path.display()))?;
-        }
+        Some(path) => write_atomically(path, &text)?,
         None => print!("{text}"),
     }
     Ok(())
+}
+
+/// Writes `text` to `path` through a temporary file and a rename.
+fn write_atomically(path: &std::path::Path, text: &str) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
 }

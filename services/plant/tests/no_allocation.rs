@@ -47,6 +47,7 @@ fn plant_tick_allocates_only_the_iceoryx2_loans() {
                     current_a: [0.2; 4],
                     law_name: Command::encode_law_name("test"),
                     status: CommandStatus::default(),
+                    stamps: Default::default(),
                 })
                 .unwrap();
         };

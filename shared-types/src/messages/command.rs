@@ -26,7 +26,7 @@ impl CommandStatus {
 /// Controller → plant, once per Estimate.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("skyloop::Command::v1")]
+#[type_name("skyloop::Command::v2")]
 pub struct Command {
     /// Tick and stamps (the tick of the estimate it was computed from).
     pub header: MessageHeader,
@@ -36,6 +36,8 @@ pub struct Command {
     pub law_name: [u8; LAW_NAME_BYTES],
     /// Flags.
     pub status: CommandStatus,
+    /// Timing of this control step up to the command's publication.
+    pub stamps: super::StepStamps,
 }
 
 impl Command {
@@ -70,6 +72,7 @@ mod tests {
             current_a: [0.0; 4],
             law_name: Command::encode_law_name("skyhook-nonlinear"),
             status: CommandStatus::default(),
+            stamps: Default::default(),
         };
         assert_eq!(c.law_name_str(), "skyhook-nonlinear");
     }

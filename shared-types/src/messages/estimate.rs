@@ -49,7 +49,7 @@ impl EstimateStatus {
 /// Observer → controller, once per Measurement.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("skyloop::Estimate::v2")]
+#[type_name("skyloop::Estimate::v3")]
 pub struct Estimate {
     /// Tick and stamps.
     pub header: MessageHeader,
@@ -66,4 +66,6 @@ pub struct Estimate {
     pub nis_dof: u32,
     /// Flags.
     pub status: EstimateStatus,
+    /// Timing of this control step so far (plant and observer stamps).
+    pub stamps: super::StepStamps,
 }

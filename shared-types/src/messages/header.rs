@@ -33,3 +33,39 @@ impl MessageHeader {
         }
     }
 }
+
+/// The CLOCK_MONOTONIC stamps of one control step, carried forward from message to message
+/// (Estimate{k} from Measurement{k}, Command{k} from Estimate{k}) so that the plant, when
+/// Command{k} arrives, holds the whole step's timing without any extra traffic. 0: not
+/// stamped (lockstep release, or a producer that does not stamp).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[type_name("skyloop::StepStamps::v1")]
+pub struct StepStamps {
+    /// Scheduled release t_k.
+    pub release_ns: u64,
+    /// The plant's actual wake for tick k.
+    pub plant_wake_ns: u64,
+    /// Measurement{k} published.
+    pub measurement_publish_ns: u64,
+    /// The observer took Measurement{k}.
+    pub observer_input_ns: u64,
+    /// Estimate{k} published.
+    pub estimate_publish_ns: u64,
+    /// The controller took Estimate{k}.
+    pub controller_input_ns: u64,
+    /// Command{k} published.
+    pub command_publish_ns: u64,
+}
+
+impl StepStamps {
+    /// The stamps the plant's Measurement{k} header holds.
+    pub fn of_measurement(h: &MessageHeader) -> Self {
+        Self {
+            release_ns: h.release_ns,
+            plant_wake_ns: h.input_arrival_ns,
+            measurement_publish_ns: h.publish_ns,
+            ..Self::default()
+        }
+    }
+}

@@ -15,7 +15,7 @@ mod truth;
 
 pub use command::{Command, CommandStatus, LAW_NAME_BYTES};
 pub use estimate::{Estimate, EstimateStatus};
-pub use header::MessageHeader;
+pub use header::{MessageHeader, StepStamps};
 pub use measurement::{
     Measurement, DEFLECTION0, HEAVE_ACCELERATION, PITCH_RATE, ROLL_RATE, SENSOR_CHANNELS,
 };

@@ -48,6 +48,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
                 loop_config: args.loop_config.clone(),
                 instance: args.instance.clone(),
                 out: out_dir.clone(),
+                timing: false,
                 inject_delay_us: None,
                 inject_every: 1,
             },

@@ -141,6 +141,12 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Value> {
     if args.lockstep {
         plant_args.push("--lockstep".into());
     }
+    if args.timing {
+        plant_args.extend([
+            "--timing".into(),
+            args.out.join("timing.csv").display().to_string(),
+        ]);
+    }
     let mut controller_args = common.clone();
     controller_args.extend(["--law".into(), args.run.law.name().to_string()]);
     if let Some(d) = args.inject_delay_us {

@@ -23,7 +23,9 @@ pub use measurement::SensorModel;
 
 use skyloop_model::VehicleModel;
 use skyloop_shared_types::config::{ObserverConfig, ObserverKind, SensorConfig};
-use skyloop_shared_types::messages::{Estimate, EstimateStatus, Measurement, MessageHeader};
+use skyloop_shared_types::messages::{
+    Estimate, EstimateStatus, Measurement, MessageHeader, StepStamps,
+};
 use skyloop_shared_types::state::DamperCurrents;
 use skyloop_shared_types::VehicleState;
 
@@ -201,6 +203,10 @@ impl Estimator {
             nis: out.nis,
             nis_dof: out.nis_dof,
             status: out.status,
+            stamps: StepStamps {
+                observer_input_ns: arrival_ns,
+                ..StepStamps::of_measurement(&m.header)
+            },
         }
     }
 }
