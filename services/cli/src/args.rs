@@ -191,6 +191,86 @@ pub enum BenchCommand {
     Accuracy(BenchAccuracyArgs),
     /// Observer step cost (p50, p99, max) for the EKF, the fixed gain and the truth.
     Observer(BenchObserverArgs),
+    /// The latency harness: the real loop pinned, with cyclictest and IPC-floor baselines
+    /// and the budgets of configs/budgets.ron (exit 0 pass, 1 a budget failed, 2 the run
+    /// failed).
+    Latency(LatencyArgs),
+    /// Internal: a CPU hog for `bench latency --load`.
+    #[command(hide = true)]
+    Hog,
+    /// Internal: the partner process of the IPC floor.
+    #[command(hide = true)]
+    IpcPong {
+        /// Instance (iceoryx2 prefix) of the ping-pong.
+        #[arg(long)]
+        instance: String,
+        /// Pin to this CPU.
+        #[arg(long)]
+        cpu: Option<usize>,
+        /// Round trips to answer (after the warm-up).
+        #[arg(long)]
+        samples: u64,
+        /// Period of the pings, µs.
+        #[arg(long)]
+        period_us: u64,
+    },
+}
+
+/// `skyloop bench latency`.
+#[derive(Debug, Args)]
+pub struct LatencyArgs {
+    /// Seconds of the loop run, and of the cyclictest baseline.
+    #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
+    pub duration: f64,
+    /// Output directory: latency.json, latency.svg, one .hgrm per stage, run/.
+    #[arg(long, default_value = "skyloop-out/latency", value_name = "DIR")]
+    pub out: PathBuf,
+    /// Loop configuration to start from (RON). Default: the embedded configs/loop.ron.
+    #[arg(long, value_name = "FILE")]
+    pub loop_config: Option<PathBuf>,
+    /// Budgets (RON). Default: the embedded configs/budgets.ron.
+    #[arg(long, value_name = "FILE")]
+    pub budgets: Option<PathBuf>,
+    /// Instance name of the run.
+    #[arg(long, default_value = "skyloop-latency")]
+    pub instance: String,
+    /// Scenario the plant runs.
+    #[arg(long, default_value = "iso8608")]
+    pub scenario: String,
+    /// CPU of the plant (and of cyclictest, and of the floor's ping side).
+    #[arg(long, default_value_t = 0)]
+    pub plant_cpu: usize,
+    /// CPU of the observer (and of the floor's pong side).
+    #[arg(long, default_value_t = 1)]
+    pub observer_cpu: usize,
+    /// CPU of the controller.
+    #[arg(long, default_value_t = 1)]
+    pub controller_cpu: usize,
+    /// SCHED_FIFO priority of the services and the baselines (0: none).
+    #[arg(long, default_value_t = 80, value_name = "PRIO")]
+    pub fifo: u8,
+    /// Do not lock the services' memory.
+    #[arg(long)]
+    pub no_mlock: bool,
+    /// Hybrid release: spin this long before each tick, µs (0: sleep).
+    #[arg(long, default_value_t = 0, value_name = "MICROSECONDS")]
+    pub release_spin_us: u32,
+    /// CPU hogs to run during the whole measurement (0–8).
+    #[arg(long, default_value_t = 0)]
+    pub load: u32,
+    /// Round trips of the IPC floor.
+    #[arg(long, default_value_t = 10_000)]
+    pub floor_samples: u64,
+    /// Period of the IPC floor's pings, µs (short, so that neither side idles deeply:
+    /// the floor of a hop, not of a wake-up from idle).
+    #[arg(long, default_value_t = 100, value_name = "MICROSECONDS")]
+    pub floor_period_us: u64,
+    /// Test hook passed to the controller: delay every `--inject-every`-th command, µs.
+    #[arg(long, value_name = "MICROSECONDS")]
+    pub inject_delay_us: Option<u64>,
+    /// Test hook passed to the controller.
+    #[arg(long, default_value_t = 1)]
+    pub inject_every: u64,
 }
 
 /// `skyloop bench observer`.

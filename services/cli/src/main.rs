@@ -2,7 +2,8 @@
 //! reproduction of the paper's experiments (`paper`), and benchmarks (`bench`).
 //!
 //! Exit status: 0 success; 1 a run failed (bad configuration, unwritable output, …), with
-//! the reason on stderr; 2 the command line was invalid (from clap).
+//! the reason on stderr; 2 the command line was invalid (from clap). `bench latency`: 0
+//! every budget passed, 1 a budget failed, 2 the run itself failed.
 
 mod args;
 mod commands;
@@ -19,7 +20,11 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("skyloop: error: {e:#}");
-            ExitCode::from(1)
+            // The latency harness: 1 a budget failed, 2 the run itself failed.
+            match e.downcast_ref::<commands::latency::LatencyOutcome>() {
+                Some(commands::latency::LatencyOutcome::RunFailed(_)) => ExitCode::from(2),
+                _ => ExitCode::from(1),
+            }
         }
     }
 }

@@ -6,6 +6,7 @@ mod bench_observer;
 mod demo;
 mod estimate;
 mod figures;
+pub mod latency;
 mod paper;
 mod run;
 mod sim;
@@ -29,6 +30,16 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Bench(BenchCommand::Sim(args)) => {
             bench::run_sim(&load_model(cli.config.as_deref())?, args)
         }
+        Command::Bench(BenchCommand::Latency(args)) => {
+            latency::run(cli.config.as_deref(), args).map_err(anyhow::Error::from)
+        }
+        Command::Bench(BenchCommand::Hog) => latency::hog(),
+        Command::Bench(BenchCommand::IpcPong {
+            instance,
+            cpu,
+            samples,
+            period_us,
+        }) => latency::ipc_pong(instance, *cpu, *samples, *period_us),
         Command::Bench(BenchCommand::Observer(args)) => {
             bench_observer::run(&load_model(cli.config.as_deref())?, args)
         }
