@@ -308,6 +308,7 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
         "load_hogs": args.load,
         "inject_delay_us": args.inject_delay_us,
         "realtime": run["realtime"].clone(),
+        "rss": run["rss"].clone(),
         "loop_config": loop_path.display().to_string(),
     });
     write_json(&args.out.join("latency.json"), &report)?;

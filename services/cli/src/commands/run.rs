@@ -163,7 +163,13 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Value> {
     let mut controller = Service::spawn("skyloop-controller", &controller_args)?;
     let mut plant = Service::spawn("skyloop-plant", &plant_args)?;
 
-    let outcome = supervise(&mut plant, &mut [&mut observer, &mut controller], &shutdown);
+    let mut rss = RssSamples::default();
+    let outcome = supervise(
+        &mut plant,
+        &mut [&mut observer, &mut controller],
+        &shutdown,
+        &mut rss,
+    );
     for s in [&mut plant, &mut observer, &mut controller] {
         s.stop();
     }
@@ -181,6 +187,20 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Value> {
         serde_json::from_str(&text).context("the plant's summary is not valid JSON")?;
     run["law"] = Value::from(args.run.law.name());
     run["observer"] = Value::from(observing.observer.kind.name());
+    let mut rss_json = serde_json::Map::new();
+    for (i, name) in ["skyloop-plant", "skyloop-observer", "skyloop-controller"]
+        .iter()
+        .enumerate()
+    {
+        rss_json.insert(
+            name.to_string(),
+            serde_json::json!({
+                "after_2_s_kb": rss.early.get(i).copied().flatten(),
+                "last_kb": rss.last.get(i).copied().flatten(),
+            }),
+        );
+    }
+    run["rss"] = Value::Object(rss_json);
     run["instance"] = Value::from(instance);
     write_json(&args.out.join("run.json"), &run)?;
     println!(
@@ -231,12 +251,47 @@ pub fn misses_of(run: &Value, source: &Path) -> Result<(Vec<u64>, u32, f64)> {
 }
 
 /// Waits for the plant to finish; fails if another service dies first.
+/// Resident set size of a process, kB (`VmRSS` in /proc/PID/status).
+fn rss_kb(pid: u32) -> Option<u64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))?
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()
+        .ok()
+}
+
+/// RSS of each service: once start-up is over (2 s in) and the last sample before the
+/// plant finished (sampled every second), kB.
+#[derive(Debug, Default)]
+struct RssSamples {
+    early: Vec<Option<u64>>,
+    last: Vec<Option<u64>>,
+}
+
 fn supervise(
     plant: &mut Service,
     others: &mut [&mut Service],
     shutdown: &Shutdown,
+    rss: &mut RssSamples,
 ) -> Result<ExitStatus> {
+    let started = Instant::now();
+    let mut next_sample = Duration::from_secs(2);
     loop {
+        if started.elapsed() >= next_sample {
+            let sample: Vec<Option<u64>> = std::iter::once(&*plant)
+                .chain(others.iter().map(|s| &**s))
+                .map(|s| rss_kb(s.child.id()))
+                .collect();
+            if rss.early.is_empty() {
+                rss.early = sample.clone();
+            }
+            rss.last = sample;
+            next_sample += Duration::from_secs(1);
+        }
         if let Some(status) = plant.poll()? {
             return Ok(status);
         }
