@@ -67,6 +67,18 @@ pub struct PlantLoop {
     safe_intervals: Vec<(u64, Option<u64>)>,
 }
 
+/// An empty vector with room for `n` records whose memory is already touched, so that
+/// filling it during the run neither page-faults in the loop nor grows the resident set
+/// (measured before this: +51 MB RSS over a 10-minute run, all of it these records).
+fn prefaulted<T: Default + Clone>(n: u64) -> Vec<T> {
+    // `resize` writes every element (unlike `vec![0; n]`, which gets untouched zero pages
+    // from the allocator).
+    let mut v = Vec::with_capacity(n as usize);
+    v.resize(n as usize, T::default());
+    v.clear();
+    v
+}
+
 /// Most safe-state intervals recorded (later ones are counted, not listed).
 const MAX_SAFE_INTERVALS: usize = 256;
 
@@ -99,10 +111,10 @@ impl PlantLoop {
             digest: TrajectoryDigest::new(),
             metrics,
             eval: Evaluation::default(),
-            end_to_end_ns: Vec::with_capacity(ticks as usize),
-            release_lateness_ns: Vec::with_capacity(ticks as usize),
-            missed_ticks: Vec::with_capacity(ticks as usize),
-            timings: Vec::with_capacity(ticks as usize),
+            end_to_end_ns: prefaulted(ticks),
+            release_lateness_ns: prefaulted(ticks),
+            missed_ticks: prefaulted(ticks),
+            timings: prefaulted(ticks),
             safe_intervals: Vec::with_capacity(MAX_SAFE_INTERVALS),
         }
     }

@@ -344,17 +344,19 @@ fn summary_json(s: &StageSummary) -> Value {
     serde_json::to_value(s).unwrap_or(Value::Null)
 }
 
-/// Percentile plot: latency against 1/(1 − percentile), every stage and cyclictest.
+/// Percentile plot: latency against 1/(1 − percentile), every stage and cyclictest; one
+/// panel up to p99.9 (where a linear axis still shows the hundreds of microseconds) and
+/// one over the whole range (the stalls).
 fn plot(
     path: &Path,
     h: &StageHistograms,
     cyclictest_ns: Option<&hdrhistogram::Histogram<u64>>,
 ) -> Result<()> {
-    let curve = |label: &str, hist: &hdrhistogram::Histogram<u64>| {
+    let curve = |label: &str, hist: &hdrhistogram::Histogram<u64>, max_x: f64| {
         let (mut x, mut y) = (Vec::new(), Vec::new());
         for v in hist.iter_quantiles(5) {
             let q = v.quantile_iterated_to();
-            if q < 1.0 {
+            if q < 1.0 && 1.0 / (1.0 - q) <= max_x {
                 x.push(1.0 / (1.0 - q));
                 y.push(v.value_iterated_to() as f64 * 1e-3);
             }
@@ -365,29 +367,31 @@ fn plot(
             y,
         }
     };
-    let mut series: Vec<Series> = LatencyStage::ALL
-        .iter()
-        .filter(|s| !h.get(**s).is_empty())
-        .map(|s| curve(s.name(), h.get(*s)))
-        .collect();
-    if let Some(c) = cyclictest_ns {
-        series.push(curve("cyclictest (baseline)", c));
-    }
-    if series.is_empty() {
-        return Ok(());
-    }
-    write_figure(
-        path,
-        "skyloop latency by stage",
-        &[Panel {
-            title: "latency percentiles (x: 1/(1−p): 10 = p90, 100 = p99, …)".into(),
-            x_label: "1/(1 − percentile)".into(),
+    let panel = |title: &str, max_x: f64| {
+        let mut series: Vec<Series> = LatencyStage::ALL
+            .iter()
+            .filter(|s| !h.get(**s).is_empty())
+            .map(|s| curve(s.name(), h.get(*s), max_x))
+            .collect();
+        if let Some(c) = cyclictest_ns {
+            series.push(curve("cyclictest (baseline)", c, max_x));
+        }
+        Panel {
+            title: title.into(),
+            x_label: "1/(1 − percentile): 10 = p90, 100 = p99, 1000 = p99.9".into(),
             y_label: "latency [µs]".into(),
             x_scale: Scale::Log,
             series,
-        }],
-        1,
-    )
+        }
+    };
+    let panels = [
+        panel("up to p99.9", 1000.0),
+        panel("the whole distribution", f64::INFINITY),
+    ];
+    if panels[0].series.is_empty() {
+        return Ok(());
+    }
+    write_figure(path, "skyloop latency by stage", &panels, 1)
 }
 
 fn print_summary(
