@@ -60,15 +60,9 @@ impl TickSchedule {
         self.start_ns + tick * self.period_ns
     }
 
-    /// Sleeps until tick k's release; returns the actual wake time, ns.
-    pub fn wait_for_tick(&self, tick: u64) -> u64 {
-        sleep_until_ns(self.release_ns(tick));
-        now_ns()
-    }
-
     /// Hybrid release of tick k: sleeps until `spin_ns` before it, then spins on the clock
     /// until the release (bounded: at most `spin_ns` after a punctual wake); returns the
-    /// actual wake time, ns. With `spin_ns` = 0 this is [`Self::wait_for_tick`].
+    /// actual wake time, ns. With `spin_ns` = 0 it only sleeps until the release.
     pub fn wait_for_tick_spinning(&self, tick: u64, spin_ns: u64) -> u64 {
         let release = self.release_ns(tick);
         sleep_until_ns(release.saturating_sub(spin_ns));
@@ -96,7 +90,7 @@ mod tests {
     fn waking_is_never_before_the_release() {
         let s = TickSchedule::new(now_ns() + 2_000_000, 1_000_000);
         for k in 0..5 {
-            assert!(s.wait_for_tick(k) >= s.release_ns(k));
+            assert!(s.wait_for_tick_spinning(k, 0) >= s.release_ns(k));
         }
     }
 
