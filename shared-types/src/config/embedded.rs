@@ -40,6 +40,17 @@ pub fn budgets_or_file(path: Option<&Path>) -> Result<super::BudgetConfig, Confi
     }
 }
 
+/// `configs/controller.ron`.
+pub const CONTROLLER: &str = include_str!("../../../configs/controller.ron");
+
+/// The controller configuration from `path`, or the embedded default when `None`.
+pub fn controller_or_file(path: Option<&Path>) -> Result<super::ControllerConfig, ConfigError> {
+    match path {
+        Some(p) => from_ron_file(p),
+        None => from_ron_str(CONTROLLER, "embedded:configs/controller.ron"),
+    }
+}
+
 /// `configs/loop.ron`.
 pub const LOOP: &str = include_str!("../../../configs/loop.ron");
 

@@ -9,6 +9,7 @@
 //! (see [`embedded`]); `--config FILE` replaces them.
 
 mod budgets;
+mod controller;
 mod error;
 mod locate;
 mod observer;
@@ -20,6 +21,9 @@ mod vehicle;
 pub mod embedded;
 
 pub use budgets::{BudgetConfig, LatencyBudget, LatencyStage};
+pub use controller::{
+    ControllerConfig, LawFallback, SwapConfig, EXE_DIR_PLACEHOLDER, MAX_SHADOW_ESTIMATES,
+};
 pub use error::ConfigError;
 pub use observer::{ImuBiasSigma, InitialSigma, ObserverConfig, ObserverKind, RoadPrior};
 pub use runtime::{LoopConfig, ServiceRealtime};

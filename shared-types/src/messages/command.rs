@@ -17,10 +17,17 @@ pub struct CommandStatus {
 }
 
 impl CommandStatus {
-    /// The law returned a non-finite current; the command carries the safe current.
+    /// The running law faulted on this tick (non-finite or out-of-range current, error,
+    /// panic, overrun); the command comes from the law that took over.
     pub const LAW_FAULT: u32 = 1;
     /// The estimate was flagged bad.
     pub const BAD_ESTIMATE: u32 = 2;
+    /// The first command of a law installed by a hot swap.
+    pub const LAW_SWAPPED: u32 = 4;
+    /// The hand-over slew limit changed at least one current of this command.
+    pub const SLEW_LIMITED: u32 = 8;
+    /// The command comes from the compiled-in safe law.
+    pub const SAFE_LAW: u32 = 16;
 }
 
 /// Controller → plant, once per Estimate.

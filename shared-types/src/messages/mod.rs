@@ -9,6 +9,7 @@
 mod command;
 mod estimate;
 mod header;
+mod law_control;
 mod measurement;
 mod service_names;
 mod truth;
@@ -16,6 +17,10 @@ mod truth;
 pub use command::{Command, CommandStatus, LAW_NAME_BYTES};
 pub use estimate::{Estimate, EstimateStatus};
 pub use header::{MessageHeader, StepStamps};
+pub use law_control::{
+    FixedText, LawOutcome, LawReply, LawRequest, LawRequestKind, TextTooLong, LAW_PARAMS_BYTES,
+    LAW_PARAMS_ORIGIN_BYTES, LAW_REPLY_BYTES, LAW_SPEC_BYTES,
+};
 pub use measurement::{
     Measurement, DEFLECTION0, HEAVE_ACCELERATION, PITCH_RATE, ROLL_RATE, SENSOR_CHANNELS,
 };

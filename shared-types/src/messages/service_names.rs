@@ -68,6 +68,11 @@ impl ServiceNames {
         format!("{}/{}/event", self.instance, topic.leaf())
     }
 
+    /// The request-response service of the controller's law manager (`skyloop law`).
+    pub fn law_control(&self) -> String {
+        format!("{}/law-control", self.instance)
+    }
+
     /// The iceoryx2 file prefix of the instance: every shared-memory and lock file of one
     /// instance carries it, so instances are isolated and can be cleaned up by prefix.
     pub fn iceoryx_prefix(&self) -> String {
