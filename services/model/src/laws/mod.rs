@@ -6,17 +6,29 @@
 //! - `skyhook-linear`: Eq. (19), (A1)–(A3), stiffness constant at the static deflection.
 //! - `skyhook-nonlinear`: Eqs. (20)–(25), (A4)–(A6), the tangent stiffness of every package
 //!   at its present deflection — the paper's contribution.
+//! - `hybrid` (beyond the paper): the nonlinear skyhook force blended with a groundhook on
+//!   the damped road wheels, `F = α·F_sky + (1 − α)·F_gnd` (Koo, Goncalves & Ahmadian 2004).
 //!
-//! Both skyhook laws end in the corrected inverse Bingham model and the semi-active
-//! clipping of DESIGN.md §4 ([`crate::damper::BinghamDamper::current_for_force_a`]).
+//! The skyhook and hybrid laws end in the corrected inverse Bingham model and the
+//! semi-active clipping of DESIGN.md §4
+//! ([`crate::damper::BinghamDamper::current_for_force_a`]).
+//!
+//! [`LawKind::PAPER`] lists the paper's three laws (its tables and figures);
+//! [`LawKind::ALL`] adds the laws beyond the paper.
 
+mod hybrid;
 mod params;
 mod passive;
 mod skyhook;
 
+pub use hybrid::{
+    groundhook_damping_n_s_m, groundhook_forces_n, HybridGains, HybridSkyhookGroundhook,
+};
 pub use params::LawParams;
 pub use passive::Passive;
-pub use skyhook::{skyhook_forces_n, Skyhook, StiffnessModel, StiffnessSums};
+pub use skyhook::{
+    semi_active_currents, skyhook_forces_n, Skyhook, SkyhookGains, StiffnessModel, StiffnessSums,
+};
 
 use skyloop_shared_types::state::{DamperCurrents, VehicleState};
 
@@ -37,15 +49,30 @@ pub enum LawKind {
     SkyhookLinear,
     /// Continuous skyhook with tangent stiffness (Eq. 25).
     SkyhookNonlinear,
+    /// Beyond the paper: nonlinear skyhook blended with a wheel groundhook, default gains.
+    HybridSkyhookGroundhook,
 }
 
 impl LawKind {
-    /// All laws, in the order of the paper's comparisons.
-    pub const ALL: [LawKind; 3] = [
+    /// The paper's three laws, in the order of its comparisons.
+    pub const PAPER: [LawKind; 3] = [
         LawKind::Passive,
         LawKind::SkyhookLinear,
         LawKind::SkyhookNonlinear,
     ];
+
+    /// All laws: the paper's, then those beyond it.
+    pub const ALL: [LawKind; 4] = [
+        LawKind::Passive,
+        LawKind::SkyhookLinear,
+        LawKind::SkyhookNonlinear,
+        LawKind::HybridSkyhookGroundhook,
+    ];
+
+    /// True for the laws of the paper ([`LawKind::PAPER`]).
+    pub fn is_paper(self) -> bool {
+        Self::PAPER.contains(&self)
+    }
 
     /// The law's stable name.
     pub fn name(self) -> &'static str {
@@ -53,6 +80,7 @@ impl LawKind {
             LawKind::Passive => "passive",
             LawKind::SkyhookLinear => "skyhook-linear",
             LawKind::SkyhookNonlinear => "skyhook-nonlinear",
+            LawKind::HybridSkyhookGroundhook => "hybrid",
         }
     }
 
@@ -61,7 +89,7 @@ impl LawKind {
         Self::ALL.into_iter().find(|k| k.name() == name)
     }
 
-    /// Creates an instance of the law.
+    /// Creates an instance of the law (the hybrid law with [`HybridGains::default`]).
     pub fn instantiate(self, params: &LawParams) -> Box<dyn ControlLaw> {
         match self {
             LawKind::Passive => Box::new(Passive::new(params)),
@@ -69,6 +97,9 @@ impl LawKind {
                 Box::new(Skyhook::new(params, StiffnessModel::ConstantAtStatic))
             }
             LawKind::SkyhookNonlinear => Box::new(Skyhook::new(params, StiffnessModel::Tangent)),
+            LawKind::HybridSkyhookGroundhook => {
+                Box::new(HybridSkyhookGroundhook::new(params, HybridGains::default()))
+            }
         }
     }
 }

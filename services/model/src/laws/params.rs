@@ -1,6 +1,6 @@
-//! The numbers a control law is given: geometry, inertias, the spring and damper models,
-//! the static deflections and the gains. Plain `Copy` data, so that it can later cross a
-//! plugin boundary.
+//! The numbers a control law is given: geometry, inertias (body and road wheel), the
+//! spring, tyre and damper models, the static deflections and the gains. Plain `Copy`
+//! data, so that it can later cross a plugin boundary.
 
 use crate::damper::BinghamDamper;
 use crate::kinematics::StationGeometry;
@@ -25,6 +25,10 @@ pub struct LawParams {
     pub pitch_inertia_kg_m2: f64,
     /// Roll inertia J_y, kg·m².
     pub roll_inertia_kg_m2: f64,
+    /// Unsprung mass m_u of one road-wheel station, kg.
+    pub unsprung_mass_kg: f64,
+    /// Tyre (wheel-to-ground) stiffness k_t of one station, N/m.
+    pub tyre_stiffness_n_m: f64,
     /// Lever arm to axle 1, l_1, m.
     pub l1_m: f64,
     /// Lever arm to axle 7, l_7, m.
@@ -57,6 +61,8 @@ impl LawParams {
             sprung_mass_kg: c.body.sprung_mass_kg,
             pitch_inertia_kg_m2: c.body.pitch_inertia_kg_m2,
             roll_inertia_kg_m2: c.body.roll_inertia_kg_m2,
+            unsprung_mass_kg: c.wheel.unsprung_mass_kg,
+            tyre_stiffness_n_m: model.ground_stiffness_n_m,
             l1_m: c.l1_m(),
             l7_m: c.l7_m(),
             d_right_m: c.geometry.half_track_right_m,

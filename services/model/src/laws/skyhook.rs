@@ -8,8 +8,46 @@
 //! stiffness of every package at its present deflection, Eqs. (20)–(24).
 
 use super::{ControlLaw, LawParams};
+use serde::Deserialize;
 use skyloop_shared_types::state::{DamperCurrents, VehicleState};
 use skyloop_shared_types::stations::{station_side, Side, NUM_DAMPERS, NUM_STATIONS};
+
+/// Overrides of the damping ratios of the three fictitious skyhook dampers: the
+/// parameters of the skyhook plugins (RON, each field optional).
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SkyhookGains {
+    /// ζ_h; `None`: the vehicle's `zeta_heave`.
+    #[serde(default)]
+    pub zeta_heave: Option<f64>,
+    /// ζ_p; `None`: the vehicle's `zeta_pitch`.
+    #[serde(default)]
+    pub zeta_pitch: Option<f64>,
+    /// ζ_r; `None`: the vehicle's `zeta_roll`.
+    #[serde(default)]
+    pub zeta_roll: Option<f64>,
+}
+
+impl SkyhookGains {
+    /// `vehicle` with the ratios that are set replaced; `Err` names a ratio that is
+    /// negative or not finite.
+    pub fn apply(&self, vehicle: &LawParams) -> Result<LawParams, String> {
+        let mut p = *vehicle;
+        for (field, value, target) in [
+            ("zeta_heave", self.zeta_heave, &mut p.zeta_heave),
+            ("zeta_pitch", self.zeta_pitch, &mut p.zeta_pitch),
+            ("zeta_roll", self.zeta_roll, &mut p.zeta_roll),
+        ] {
+            if let Some(zeta) = value {
+                if !zeta.is_finite() || zeta < 0.0 {
+                    return Err(format!("{field}: {zeta} must be finite and ≥ 0"));
+                }
+                *target = zeta;
+            }
+        }
+        Ok(p)
+    }
+}
 
 /// Which stiffness the law assumes for each package.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -101,6 +139,24 @@ pub fn skyhook_forces_n(
     ]
 }
 
+/// The currents that realise the desired damper `forces_n` at `state`: the corrected
+/// inverse Bingham model, Eqs. (26)–(27) (DESIGN.md §4), with the semi-active clipping.
+/// Every force-based law ends here.
+pub fn semi_active_currents(
+    params: &LawParams,
+    forces_n: &[f64; NUM_DAMPERS],
+    state: &VehicleState,
+) -> DamperCurrents {
+    let velocities = params.geometry.damper_velocities_m_s(state);
+    DamperCurrents {
+        current_a: std::array::from_fn(|d| {
+            params
+                .damper
+                .current_for_force_a(forces_n[d], velocities[d], params.max_current_a)
+        }),
+    }
+}
+
 /// The continuous skyhook law with a chosen stiffness model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Skyhook {
@@ -161,17 +217,64 @@ impl ControlLaw for Skyhook {
     }
 
     fn step(&mut self, state: &VehicleState) -> DamperCurrents {
-        let forces = self.desired_forces_n(state);
-        let velocities = self.params.geometry.damper_velocities_m_s(state);
-        let mut currents = DamperCurrents::default();
-        for d in 0..NUM_DAMPERS {
-            // Eq. (26)–(27), corrected (DESIGN.md §4), with semi-active clipping.
-            currents.current_a[d] = self.params.damper.current_for_force_a(
-                forces[d],
-                velocities[d],
-                self.params.max_current_a,
-            );
+        semi_active_currents(&self.params, &self.desired_forces_n(state), state)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::VehicleModel;
+    use skyloop_shared_types::config::embedded;
+
+    fn vehicle() -> LawParams {
+        LawParams::from_model(&VehicleModel::new(&embedded::vehicle()).unwrap())
+    }
+
+    #[test]
+    fn set_ratios_replace_the_vehicle_gains() {
+        let v = vehicle();
+        let p = SkyhookGains {
+            zeta_heave: Some(0.5),
+            zeta_pitch: None,
+            zeta_roll: Some(0.0),
         }
-        currents
+        .apply(&v)
+        .unwrap();
+        assert_eq!(p.zeta_heave, 0.5);
+        assert_eq!(p.zeta_pitch, v.zeta_pitch);
+        assert_eq!(p.zeta_roll, 0.0);
+        assert_eq!(SkyhookGains::default().apply(&v).unwrap(), v);
+    }
+
+    #[test]
+    fn a_bad_ratio_names_the_field() {
+        let v = vehicle();
+        for (params, field) in [
+            (
+                SkyhookGains {
+                    zeta_heave: Some(-0.1),
+                    ..Default::default()
+                },
+                "zeta_heave",
+            ),
+            (
+                SkyhookGains {
+                    zeta_pitch: Some(f64::NAN),
+                    ..Default::default()
+                },
+                "zeta_pitch",
+            ),
+            (
+                SkyhookGains {
+                    zeta_roll: Some(f64::INFINITY),
+                    ..Default::default()
+                },
+                "zeta_roll",
+            ),
+        ] {
+            let e = params.apply(&v).unwrap_err();
+            assert!(e.starts_with(field), "{e}");
+        }
     }
 }
