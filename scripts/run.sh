@@ -5,5 +5,5 @@
 # (e.g. --out DIR, --loop-config FILE); `--config FILE` before them replaces the vehicle.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release --workspace --bins --locked
+cargo build --release --workspace --locked
 exec target/release/skyloop demo "$@"
