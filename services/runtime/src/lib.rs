@@ -5,6 +5,7 @@
 
 pub mod alloc_count;
 pub mod clock;
+pub mod law_control;
 pub mod logging;
 pub mod ports;
 pub mod realtime;

@@ -128,6 +128,12 @@ impl Ipc {
         &self.names
     }
 
+    /// The iceoryx2 node, for services beyond the loop's topics (the law-control
+    /// request-response service of [`crate::law_control`]).
+    pub(crate) fn node(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+
     fn data_service<T: Message>(
         &self,
         topic: Topic,

@@ -1,0 +1,281 @@
+//! The control-law service of one loop instance over iceoryx2 request-response: the
+//! controller's law manager thread (not real-time) holds a [`LawControlServer`] and answers
+//! every [`LawRequest`] with one [`LawReply`]; `skyloop law` holds a [`LawControlClient`].
+//! It exists so that a running controller can report and replace its law without a
+//! restart, and so that neither side has to know iceoryx2's request-response API.
+//!
+//! Both ports are bound to the [`Ipc`] node they were made from: iceoryx2's `ipc` service
+//! ports are single-threaded, so the server is created on the thread that serves.
+//!
+//! Requests are not fire-and-forget: a request whose client gave up (timed out, exited)
+//! before the server took it is skipped by the server, never executed late.
+
+use crate::ports::{Ipc, PortError};
+use iceoryx2::port::client::Client;
+use iceoryx2::port::server::Server;
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::request_response::RequestResponseOpenError;
+use iceoryx2::service::port_factory::request_response::PortFactory as ReqResFactory;
+use skyloop_shared_types::messages::{LawReply, LawRequest};
+use std::fmt::Debug;
+use std::time::{Duration, Instant};
+
+/// Clients the service admits at once (a few `skyloop law` invocations in parallel).
+const MAX_CLIENTS: usize = 4;
+/// Servers the service admits: the controller and one restarting successor whose dead
+/// predecessor is not yet reclaimed.
+const MAX_SERVERS: usize = 2;
+/// A client waits for one reply at a time.
+const ACTIVE_REQUESTS_PER_CLIENT: usize = 1;
+/// Replies a client buffers per server (one is expected).
+const RESPONSE_BUFFER: usize = 2;
+/// How often a waiting client looks for its reply (a CLI, not a real-time path).
+const POLL_PERIOD: Duration = Duration::from_millis(1);
+
+/// The request-response port factory of the law-control service.
+type LawFactory = ReqResFactory<ipc::Service, LawRequest, (), LawReply, ()>;
+
+/// Errors of a law-control request, as seen by the client.
+#[derive(Debug, thiserror::Error)]
+pub enum ControlError {
+    /// No controller serves the instance (the service does not exist or has no server).
+    #[error(
+        "no controller serves instance `{instance}` (is `skyloop run` running with this instance?)"
+    )]
+    NoController {
+        /// The instance asked.
+        instance: String,
+    },
+    /// The controller did not answer in time.
+    #[error("the controller of instance `{instance}` did not answer within {waited_ms} ms")]
+    Timeout {
+        /// The instance asked.
+        instance: String,
+        /// How long the client waited, ms.
+        waited_ms: u64,
+    },
+    /// The controller dropped the request without answering (it stopped or restarted).
+    #[error("the controller went away before answering")]
+    Disconnected,
+    /// Setting up or using the ports failed.
+    #[error(transparent)]
+    Port(#[from] PortError),
+}
+
+/// The service name of `ipc`'s instance as an iceoryx2 name, with the plain name.
+fn service_name(ipc: &Ipc) -> Result<(ServiceName, String), PortError> {
+    let name = ipc.names().law_control();
+    let service_name = ServiceName::new(&name).map_err(|e| PortError::Service {
+        service: name.clone(),
+        detail: format!("{e:?}"),
+    })?;
+    Ok((service_name, name))
+}
+
+fn port_error(service: &str, e: impl Debug) -> PortError {
+    PortError::Port {
+        service: service.to_string(),
+        detail: format!("{e:?}"),
+    }
+}
+
+fn transfer_error(operation: &'static str, service: &str, e: impl Debug) -> PortError {
+    PortError::Transfer {
+        operation,
+        service: service.to_string(),
+        detail: format!("{e:?}"),
+    }
+}
+
+/// The controller's side: answers law requests.
+pub struct LawControlServer {
+    server: Server<ipc::Service, LawRequest, (), LawReply, ()>,
+    name: String,
+}
+
+impl LawControlServer {
+    /// Opens or creates the law-control service of `ipc`'s instance and its server port.
+    /// The payload sizes are those of the fixed-size [`LawRequest`] and [`LawReply`], so a
+    /// reply with a full 16 KiB text fits.
+    pub fn new(ipc: &Ipc) -> Result<Self, PortError> {
+        let (service_name, name) = service_name(ipc)?;
+        let factory: LawFactory = ipc
+            .node()
+            .service_builder(&service_name)
+            .request_response::<LawRequest, LawReply>()
+            .max_clients(MAX_CLIENTS)
+            .max_servers(MAX_SERVERS)
+            .max_active_requests_per_client(ACTIVE_REQUESTS_PER_CLIENT)
+            .max_loaned_requests(ACTIVE_REQUESTS_PER_CLIENT)
+            .max_response_buffer_size(RESPONSE_BUFFER)
+            .enable_fire_and_forget_requests(false)
+            .open_or_create()
+            .map_err(|e| {
+                let detail = format!("{e:?}");
+                if detail.contains("Incompatible") {
+                    PortError::IncompatibleTypes {
+                        service: name.clone(),
+                        type_name: std::any::type_name::<LawRequest>(),
+                    }
+                } else {
+                    PortError::Service {
+                        service: name.clone(),
+                        detail,
+                    }
+                }
+            })?;
+        let server = factory
+            .server_builder()
+            // A client that stopped reading must never stall the law manager.
+            .backpressure_strategy(BackpressureStrategy::DiscardData)
+            .create()
+            .map_err(|e| port_error(&name, e))?;
+        Ok(Self { server, name })
+    }
+
+    /// Serves every pending request: `handle` computes the reply (it may block, e.g. up
+    /// to a second while a swap waits for the next tick); returns how many were served.
+    /// A reply whose client has meanwhile gone is dropped (the request still counts as
+    /// served: `handle` ran). Never blocks except inside `handle`.
+    pub fn serve_pending(
+        &self,
+        mut handle: impl FnMut(&LawRequest) -> LawReply,
+    ) -> Result<usize, PortError> {
+        let mut served = 0;
+        while let Some(active) = self
+            .server
+            .receive()
+            .map_err(|e| transfer_error("receive", &self.name, e))?
+        {
+            let reply = handle(active.payload());
+            served += 1;
+            if !active.is_connected() {
+                continue;
+            }
+            let response = active
+                .loan_uninit()
+                .map_err(|e| transfer_error("loan", &self.name, e))?;
+            response
+                .write_payload(reply)
+                .send()
+                .map_err(|e| transfer_error("send", &self.name, e))?;
+        }
+        Ok(served)
+    }
+}
+
+/// `skyloop law`'s side: sends one request at a time and waits for its reply.
+pub struct LawControlClient {
+    client: Client<ipc::Service, LawRequest, (), LawReply, ()>,
+    factory: LawFactory,
+    name: String,
+    instance: String,
+}
+
+impl LawControlClient {
+    /// Opens (never creates) the law-control service of `ipc`'s instance and a client
+    /// port on it. No such service, or one without a server: [`ControlError::NoController`].
+    pub fn new(ipc: &Ipc) -> Result<Self, ControlError> {
+        let instance = ipc.names().instance().to_string();
+        let (service_name, name) = service_name(ipc)?;
+        let factory: LawFactory = ipc
+            .node()
+            .service_builder(&service_name)
+            .request_response::<LawRequest, LawReply>()
+            .open()
+            .map_err(|e| match e {
+                RequestResponseOpenError::DoesNotExist
+                | RequestResponseOpenError::IsMarkedForDestruction => ControlError::NoController {
+                    instance: instance.clone(),
+                },
+                RequestResponseOpenError::IncompatibleRequestOrResponseType => {
+                    ControlError::Port(PortError::IncompatibleTypes {
+                        service: name.clone(),
+                        type_name: std::any::type_name::<LawRequest>(),
+                    })
+                }
+                e => ControlError::Port(PortError::Service {
+                    service: name.clone(),
+                    detail: format!("{e:?}"),
+                }),
+            })?;
+        if factory.dynamic_config().number_of_servers() == 0 {
+            return Err(ControlError::NoController { instance });
+        }
+        let client = factory
+            .client_builder()
+            .create()
+            .map_err(|e| port_error(&name, e))?;
+        Ok(Self {
+            client,
+            factory,
+            name,
+            instance,
+        })
+    }
+
+    /// Sends `request`, waits (polling the pending response every ~1 ms: this is a CLI,
+    /// not a real-time path) up to `timeout` for the reply. On a timeout the request is
+    /// withdrawn: a controller that has not taken it yet will skip it.
+    pub fn request(
+        &self,
+        request: &LawRequest,
+        timeout: Duration,
+    ) -> Result<LawReply, ControlError> {
+        let start = Instant::now();
+        let pending = self
+            .client
+            .loan_uninit()
+            .map_err(|e| transfer_error("loan", &self.name, e))?
+            .write_payload(*request)
+            .send()
+            .map_err(|e| transfer_error("send", &self.name, e))?;
+        if pending.number_of_server_connections() == 0 {
+            return Err(ControlError::NoController {
+                instance: self.instance.clone(),
+            });
+        }
+        loop {
+            if let Some(reply) = self.take_reply(&pending)? {
+                return Ok(reply);
+            }
+            if !pending.is_connected() {
+                // The server may have answered and closed between the two looks.
+                return match self.take_reply(&pending)? {
+                    Some(reply) => Ok(reply),
+                    None => Err(ControlError::Disconnected),
+                };
+            }
+            let waited = start.elapsed();
+            if waited >= timeout {
+                return Err(ControlError::Timeout {
+                    instance: self.instance.clone(),
+                    waited_ms: u64::try_from(waited.as_millis()).unwrap_or(u64::MAX),
+                });
+            }
+            std::thread::sleep(POLL_PERIOD.min(timeout - waited));
+        }
+    }
+
+    /// Servers currently connected to the service (0: the controller is gone).
+    pub fn servers(&self) -> usize {
+        self.factory.dynamic_config().number_of_servers()
+    }
+
+    fn take_reply(
+        &self,
+        pending: &iceoryx2::pending_response::PendingResponse<
+            ipc::Service,
+            LawRequest,
+            (),
+            LawReply,
+            (),
+        >,
+    ) -> Result<Option<LawReply>, ControlError> {
+        match pending.receive() {
+            Ok(Some(response)) => Ok(Some(*response.payload())),
+            Ok(None) => Ok(None),
+            Err(e) => Err(transfer_error("receive", &self.name, e).into()),
+        }
+    }
+}
