@@ -1,13 +1,29 @@
-//! The controller's loop body, as a library so that tests can drive it over real ports:
-//! every pending Estimate{k} becomes Command{k} from the configured law, with the tick
-//! and stamps carried forward; a non-finite law output is replaced by the safe current
-//! and flagged. [`ControllerLoop::serve_pending`] does not allocate.
+//! The controller: turns every Estimate{k} into Command{k} with the running control law,
+//! a plugin that can be replaced while the loop runs (issue 6).
+//!
+//! - [`ControllerLoop`] is the real-time body (as a library, so that tests drive it over
+//!   real ports): estimate in, [`LawRunner::step`], command out, with the tick and stamps
+//!   carried forward. It does not allocate.
+//! - [`law_runner`] installs swapped laws at tick boundaries, keeps the previous law warm,
+//!   falls back on faults within the same tick, and limits the slew after a change.
+//! - [`manager`] (an ordinary thread) serves `skyloop law`, loads and validates laws
+//!   ([`law_loader`]), and destroys retired instances; [`hand_over`] and [`atomic_slot`]
+//!   are the wait-free channels between the two.
 
-use skyloop_model::ControlLaw;
+pub mod active_law;
+pub mod atomic_slot;
+pub mod hand_over;
+pub mod law_loader;
+pub mod law_runner;
+pub mod manager;
+
+pub use law_runner::LawRunner;
+
+use skyloop_law_abi::LawInput;
 use skyloop_runtime::clock::{now_ns, sleep_until_ns};
 use skyloop_runtime::ports::{PortError, Receiver, Sender};
 use skyloop_shared_types::messages::{
-    Command, CommandStatus, Estimate, EstimateStatus, MessageHeader, StepStamps, LAW_NAME_BYTES,
+    Command, CommandStatus, Estimate, EstimateStatus, MessageHeader, StepStamps,
 };
 
 /// A delay injected into some commands (test hook).
@@ -19,39 +35,30 @@ pub struct InjectedDelay {
     pub every: u64,
 }
 
-/// The controller's ports, law and counters.
+/// The controller's ports, law runner and counters.
 pub struct ControllerLoop {
     estimates: Receiver<Estimate>,
     commands: Sender<Command>,
-    law: Box<dyn ControlLaw>,
-    law_name: [u8; LAW_NAME_BYTES],
-    safe_current_a: f64,
+    laws: LawRunner,
     inject: Option<InjectedDelay>,
     /// Commands published.
     pub handled: u64,
-    /// Law outputs that were not finite.
-    pub law_faults: u64,
 }
 
 impl ControllerLoop {
-    /// Over the given ports, with `law`.
+    /// Over the given ports, with `laws`.
     pub fn new(
         estimates: Receiver<Estimate>,
         commands: Sender<Command>,
-        law: Box<dyn ControlLaw>,
-        safe_current_a: f64,
+        laws: LawRunner,
         inject: Option<InjectedDelay>,
     ) -> Self {
-        let law_name = Command::encode_law_name(law.name());
         Self {
             estimates,
             commands,
-            law,
-            law_name,
-            safe_current_a,
+            laws,
             inject,
             handled: 0,
-            law_faults: 0,
         }
     }
 
@@ -60,9 +67,9 @@ impl ControllerLoop {
         &self.estimates
     }
 
-    /// The law's name.
-    pub fn law_name(&self) -> &'static str {
-        self.law.name()
+    /// The law runner (counters).
+    pub fn laws(&self) -> &LawRunner {
+        &self.laws
     }
 
     /// Turns every pending estimate into a command; returns how many.
@@ -70,15 +77,15 @@ impl ControllerLoop {
         let mut n = 0;
         while let Some(estimate) = self.estimates.try_receive()? {
             let arrival_ns = now_ns();
-            let mut flags = 0;
+            let input = LawInput::new(
+                estimate.header.tick,
+                estimate.header.sim_time_ns as f64 * 1e-9,
+                &estimate.state,
+            );
+            let step = self.laws.step(&input);
+            let mut flags = step.flags;
             if estimate.status.flags & EstimateStatus::BAD_INPUT != 0 {
                 flags |= CommandStatus::BAD_ESTIMATE;
-            }
-            let mut currents = self.law.step(&estimate.state);
-            if !currents.current_a.iter().all(|c| c.is_finite()) {
-                currents.current_a = [self.safe_current_a; 4];
-                flags |= CommandStatus::LAW_FAULT;
-                self.law_faults += 1;
             }
             if let Some(inject) = self.inject {
                 if estimate.header.tick % inject.every.max(1) == 0 {
@@ -89,8 +96,8 @@ impl ControllerLoop {
             header.publish_ns = now_ns();
             self.commands.send(Command {
                 header,
-                current_a: currents.current_a,
-                law_name: self.law_name,
+                current_a: step.current_a,
+                law_name: step.law_name,
                 status: CommandStatus { flags },
                 stamps: StepStamps {
                     controller_input_ns: arrival_ns,

@@ -1,8 +1,13 @@
 //! The controller's steady-state body allocates nothing of its own: over real ports,
-//! `ControllerLoop::serve_pending` with the nonlinear skyhook law makes exactly the one
-//! allocation iceoryx2 0.10 makes per loaned sample per command it publishes.
+//! `ControllerLoop::serve_pending` with the nonlinear skyhook plugin makes exactly the one
+//! allocation iceoryx2 0.10 makes per loaned sample per command it publishes, and the
+//! plugin itself (its own allocator, counted by the export macro) makes none.
 
-use skyloop_controller::ControllerLoop;
+mod common;
+
+use common::{config_for, limits, loader, PluginDir};
+use skyloop_controller::hand_over::hand_over;
+use skyloop_controller::{ControllerLoop, LawRunner};
 use skyloop_model::{LawKind, LawParams, VehicleModel};
 use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_runtime::clock::now_ns;
@@ -23,14 +28,29 @@ fn controller_serves_estimates_with_only_the_iceoryx2_loans() {
         let peer = Ipc::new(&instance, "test-peer").unwrap();
         let estimates = peer.sender::<Estimate>(Topic::Estimate).unwrap();
         let commands = peer.receiver::<Command>(Topic::Command).unwrap();
-        let law = LawKind::SkyhookNonlinear.instantiate(&LawParams::from_model(&model));
+        let dir = PluginDir::with(&["skyhook-nonlinear"]);
+        let config = config_for(&dir.path);
+        let law = loader(&config)
+            .prepare("skyhook-nonlinear", "", "", 1, &[])
+            .unwrap()
+            .law;
+        let library = std::sync::Arc::clone(law.as_plugin().unwrap().library());
+        let (_manager, realtime) = hand_over(2048);
+        let runner = LawRunner::new(
+            realtime,
+            law,
+            1.0,
+            config.fallback,
+            limits(&config),
+            &config.swap,
+        );
         let mut lp = ControllerLoop::new(
             ipc.receiver(Topic::Estimate).unwrap(),
             ipc.sender(Topic::Command).unwrap(),
-            law,
-            1.0,
+            runner,
             None,
         );
+        let plugin_allocations_before = library.allocations();
         let mut reference = LawKind::SkyhookNonlinear.instantiate(&LawParams::from_model(&model));
         let mut total = 0;
         for k in 0..1100u64 {
@@ -73,6 +93,11 @@ fn controller_serves_estimates_with_only_the_iceoryx2_loans() {
             );
         }
         assert_eq!(total, 1000, "one iceoryx2 loan per command, nothing else");
+        assert_eq!(
+            library.allocations(),
+            plugin_allocations_before,
+            "the plugin allocated in its step"
+        );
     }
     remove_instance_leftovers(&instance).unwrap();
 }

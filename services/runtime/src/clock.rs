@@ -14,6 +14,15 @@ pub fn now_ns() -> u64 {
     }
 }
 
+/// CPU time of the calling thread (CLOCK_THREAD_CPUTIME_ID), ns: what a computation cost
+/// without the time it was preempted. A system call (no vDSO), ≈ 0.2–0.5 µs.
+pub fn thread_cpu_ns() -> u64 {
+    match clock_gettime(ClockId::CLOCK_THREAD_CPUTIME_ID) {
+        Ok(t) => t.tv_sec() as u64 * 1_000_000_000 + t.tv_nsec() as u64,
+        Err(_) => 0,
+    }
+}
+
 /// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns` (returns at once if it has passed).
 /// Interrupted sleeps are resumed toward the same absolute deadline.
 pub fn sleep_until_ns(deadline_ns: u64) {

@@ -4,8 +4,8 @@
 
 use nix::sys::mman::{mlockall, MlockAllFlags};
 use thread_priority::{
-    set_thread_priority_and_policy, thread_native_id, RealtimeThreadSchedulePolicy, ThreadPriority,
-    ThreadSchedulePolicy,
+    set_thread_priority_and_policy, thread_native_id, NormalThreadSchedulePolicy,
+    RealtimeThreadSchedulePolicy, ThreadPriority, ThreadSchedulePolicy,
 };
 
 /// What to ask of the OS.
@@ -74,6 +74,18 @@ pub fn apply(settings: &RealtimeSettings) -> RealtimeOutcome {
         }
     }
     out
+}
+
+/// Puts the calling thread under the default scheduler (SCHED_OTHER). A thread spawned by
+/// a SCHED_FIFO thread inherits its policy; a helper thread that must never compete with
+/// the real-time loop calls this first.
+pub fn demote_to_default_scheduler() -> Result<(), String> {
+    set_thread_priority_and_policy(
+        thread_native_id(),
+        ThreadPriority::Crossplatform(0u8.try_into().map_err(|e| format!("{e:?}"))?),
+        ThreadSchedulePolicy::Normal(NormalThreadSchedulePolicy::Other),
+    )
+    .map_err(|e| format!("cannot return to SCHED_OTHER: {e:?}"))
 }
 
 #[cfg(test)]
