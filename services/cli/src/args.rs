@@ -36,6 +36,10 @@ pub enum Command {
     /// Benchmarks that print numbers (never pass/fail).
     #[command(subcommand)]
     Bench(BenchCommand),
+    /// Ask the controller of a running loop (`skyloop run`) for its control law's status,
+    /// or replace the law while the loop runs (`law swap`, `law status`).
+    #[command(subcommand)]
+    Law(LawCommand),
     /// Print an embedded configuration (vehicle, loop, sensors, observer, or a scenario by
     /// name).
     ShowConfig {
@@ -140,6 +144,10 @@ pub struct RunArgs {
     /// Also write every control step's timing to DIR/timing.csv (real time).
     #[arg(long)]
     pub timing: bool,
+    /// Controller configuration (RON): plugin directories, pins, swap rules. Default: the
+    /// embedded configs/controller.ron (plugins beside the binaries). `--law` picks the law.
+    #[arg(long, value_name = "FILE")]
+    pub controller_config: Option<PathBuf>,
     /// Test hook passed to the controller: delay every `--inject-every`-th command, µs.
     #[arg(long, value_name = "MICROSECONDS", hide = true)]
     pub inject_delay_us: Option<u64>,
@@ -180,6 +188,62 @@ pub struct PaperArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// `skyloop law …`: talks to the law manager of a running controller over iceoryx2
+/// request-response. Exit status: 0 done (swap accepted, status printed); 1 the swap was
+/// rejected (reason on stderr), no controller serves the instance, or it did not answer
+/// within the timeout; 2 the command line was invalid.
+#[derive(Debug, Subcommand)]
+pub enum LawCommand {
+    /// Replace the running law: prints `accepted: <law> took over at tick <k>`, or
+    /// `rejected: <reason>` on stderr (the running law is then unchanged).
+    Swap(LawSwapArgs),
+    /// The controller's law status: one `key: value` line per field, or the JSON.
+    Status(LawStatusArgs),
+}
+
+/// Which loop a `law` command talks to, and how long it waits.
+#[derive(Debug, Clone, Args)]
+pub struct LawTargetArgs {
+    /// Instance name (service namespace) of the running loop; default from the loop
+    /// configuration, as for `skyloop run`.
+    #[arg(long)]
+    pub instance: Option<String>,
+    /// Loop configuration (RON) that supplies the default instance. Default: the embedded
+    /// configs/loop.ron.
+    #[arg(long, value_name = "FILE")]
+    pub loop_config: Option<PathBuf>,
+    /// How long to wait for the controller's reply, ms.
+    #[arg(long, default_value_t = 5000, value_name = "MILLISECONDS")]
+    pub timeout_ms: u64,
+}
+
+/// `skyloop law swap`.
+#[derive(Debug, Args)]
+pub struct LawSwapArgs {
+    /// The new law: a plugin name (e.g. `passive`), or a path to a law library (any
+    /// value containing '/'; a relative path is taken from the current directory).
+    #[arg(long, value_name = "NAME|PATH")]
+    pub law: String,
+    /// Parameter file (RON) of the new law, sent with the request. Default: the law's
+    /// own defaults.
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
+    /// The loop.
+    #[command(flatten)]
+    pub target: LawTargetArgs,
+}
+
+/// `skyloop law status`.
+#[derive(Debug, Args)]
+pub struct LawStatusArgs {
+    /// Print the controller's status as indented JSON instead of `key: value` lines.
+    #[arg(long)]
+    pub json: bool,
+    /// The loop.
+    #[command(flatten)]
+    pub target: LawTargetArgs,
 }
 
 /// `skyloop bench …`.
@@ -271,6 +335,18 @@ pub struct LatencyArgs {
     /// Test hook passed to the controller.
     #[arg(long, default_value_t = 1)]
     pub inject_every: u64,
+    /// Hot-swap the control law every N ms while the loop runs (0: never), alternating
+    /// through `--swap-laws`; latency.json reports the swaps beside the loop's timing.
+    #[arg(long, default_value_t = 0, value_name = "MILLISECONDS")]
+    pub swap_every_ms: u64,
+    /// The laws `--swap-every-ms` alternates through (plugin names or paths).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "skyhook-linear,skyhook-nonlinear",
+        value_name = "LAW,LAW"
+    )]
+    pub swap_laws: Vec<String>,
 }
 
 /// `skyloop bench observer`.

@@ -1,22 +1,11 @@
 //! The `skyloop` binary as a user runs it: outputs, digests, exit codes and error messages.
 
+mod common;
+
+use common::{skyloop, stderr, stdout};
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn skyloop(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_skyloop"))
-        .args(args)
-        .output()
-        .expect("run skyloop")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use std::process::Output;
 
 /// A fresh temporary directory, removed on drop.
 struct TempDir(PathBuf);

@@ -2,27 +2,13 @@
 //! simulator (lockstep, real time, real time with misses), fault handling (a killed and
 //! restarted controller), and the refusal of a mismatched message type.
 
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+mod common;
+
+use common::{bin_dir, skyloop, spawn, stop, text};
+
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn bin_dir() -> PathBuf {
-    Path::new(env!("CARGO_BIN_EXE_skyloop"))
-        .parent()
-        .unwrap()
-        .to_path_buf()
-}
-
-fn skyloop(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_skyloop"))
-        .args(args)
-        .output()
-        .expect("run skyloop")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
 
 /// A unique instance name and output directory per test, cleaned up on drop.
 struct Instance {
@@ -250,32 +236,6 @@ fn injected_controller_delays_are_counted_as_misses_and_change_the_digest() {
         digest,
         sim_digest(&["--duration", "2", "--misses-from", &run_json])
     );
-}
-
-fn spawn(name: &str, args: &[&str]) -> Child {
-    Command::new(bin_dir().join(name))
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap()
-}
-
-fn stop(mut child: Child) {
-    let _ = nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(child.id() as i32),
-        nix::sys::signal::Signal::SIGTERM,
-    );
-    let start = Instant::now();
-    while start.elapsed() < Duration::from_secs(3) {
-        if child.try_wait().unwrap().is_some() {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    let _ = child.kill();
-    let _ = child.wait();
 }
 
 /// Runs a 5 s real-time loop on a flat road, SIGKILLs `victim` after 1.5 s, restarts it

@@ -49,6 +49,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
                 instance: args.instance.clone(),
                 out: out_dir.clone(),
                 timing: false,
+                controller_config: None,
                 inject_delay_us: None,
                 inject_every: 1,
             },

@@ -10,6 +10,7 @@
 //! Exit status: 0 every budget passed; 1 a budget failed; 2 the run itself failed.
 
 use crate::args::{LatencyArgs, RunArgs, ScenarioArgs};
+use crate::commands::swapper::{SwapPlan, Swapper};
 use crate::output::{ensure_dir, write_atomically, write_figure, write_json};
 use crate::plot::{Panel, Scale, Series};
 use anyhow::{bail, Context, Result};
@@ -129,6 +130,9 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
     if args.load > 8 {
         bail!("--load must be at most 8 hogs, got {}", args.load);
     }
+    if args.swap_every_ms > 0 && args.swap_laws.iter().all(|l| l.trim().is_empty()) {
+        bail!("--swap-every-ms needs at least one law in --swap-laws");
+    }
     let budgets = embedded::budgets_or_file(args.budgets.as_deref())?;
     let config = loop_config(args)?;
     ensure_dir(&args.out)?;
@@ -215,6 +219,21 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
         args.duration, args.plant_cpu, args.observer_cpu, args.controller_cpu, fifo
     );
     let run_dir = args.out.join("run");
+    let swapper = (args.swap_every_ms > 0).then(|| {
+        println!(
+            "latency: swapping the law every {} ms ({}) …",
+            args.swap_every_ms,
+            args.swap_laws.join(" ↔ ")
+        );
+        Swapper::start(
+            &args.instance,
+            SwapPlan {
+                every_ms: args.swap_every_ms,
+                laws: args.swap_laws.clone(),
+                last_tick: (args.duration * 1000.0) as u64,
+            },
+        )
+    });
     let run = crate::commands::run::run(
         vehicle_config,
         &RunArgs {
@@ -230,11 +249,23 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
             instance: Some(args.instance.clone()),
             out: run_dir.clone(),
             timing: true,
+            controller_config: None,
             inject_delay_us: args.inject_delay_us,
             inject_every: args.inject_every,
         },
-    )?;
+    );
+    let swaps = swapper.map(Swapper::finish);
+    let run = run?;
     drop(hogs);
+    if let Some(s) = &swaps {
+        println!(
+            "latency: swaps every {} ms: {} requested, {} accepted, {} refused, {} failed; reply p50 {:.1} / p99 {:.1} / max {:.1} ms",
+            s.every_ms, s.requested, s.accepted, s.rejected, s.failed, s.reply_ms.p50, s.reply_ms.p99, s.reply_ms.max
+        );
+        for r in &s.reasons {
+            println!("latency:   {r}");
+        }
+    }
 
     let csv = std::fs::read_to_string(run_dir.join("timing.csv"))
         .context("the plant wrote no timing.csv")?;
@@ -307,6 +338,7 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
         "steps_incomplete": incomplete,
         "load_hogs": args.load,
         "inject_delay_us": args.inject_delay_us,
+        "swaps": swaps,
         "realtime": run["realtime"].clone(),
         "rss": run["rss"].clone(),
         "loop_config": loop_path.display().to_string(),

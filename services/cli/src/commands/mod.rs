@@ -7,11 +7,13 @@ mod demo;
 mod estimate;
 mod figures;
 pub mod latency;
+pub mod law;
 mod paper;
 mod run;
 mod sim;
+mod swapper;
 
-use crate::args::{BenchCommand, Cli, Command};
+use crate::args::{BenchCommand, Cli, Command, LawCommand};
 use anyhow::Result;
 use skyloop_model::VehicleModel;
 use skyloop_shared_types::config::embedded;
@@ -46,6 +48,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Bench(BenchCommand::Accuracy(args)) => {
             bench::run_accuracy(&embedded::vehicle_or_file(cli.config.as_deref())?, args)
         }
+        Command::Law(LawCommand::Swap(args)) => law::swap(args),
+        Command::Law(LawCommand::Status(args)) => law::status(args),
         Command::ShowConfig { name } => show_config(name),
     }
 }

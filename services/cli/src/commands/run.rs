@@ -93,6 +93,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Value> {
     embedded::vehicle_or_file(vehicle_config)?;
     let loop_config = embedded::loop_or_file(args.loop_config.as_deref())?;
     embedded::scenario(&args.run.scenario)?;
+    embedded::controller_or_file(args.controller_config.as_deref())?;
     let observing = crate::observing::ObserverSetup::from_args(&args.run.observer)?;
     let instance = args
         .instance
@@ -149,6 +150,9 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Value> {
     }
     let mut controller_args = common.clone();
     controller_args.extend(["--law".into(), args.run.law.name().to_string()]);
+    if let Some(c) = &args.controller_config {
+        controller_args.extend(["--controller-config".into(), c.display().to_string()]);
+    }
     if let Some(d) = args.inject_delay_us {
         controller_args.extend([
             "--inject-delay-us".into(),

@@ -1,0 +1,403 @@
+//! Hot swap of the control law with the real processes (issue 6): plant, observer and
+//! controller run the real-time loop while `skyloop law swap` replaces the law. A recorder
+//! subscribed to the command topic sees every command, so the tests check the tick at
+//! which each law took over against the reply, the slew limit over each hand-over, the
+//! refusals (each with its reason, the loop running on unchanged) and the fallback within
+//! the same tick after each kind of run-time fault of the `faulty` fixture.
+
+mod common;
+
+use common::{bin_dir, skyloop, spawn, stop, text};
+
+use serde_json::Value;
+use skyloop_runtime::ports::Ipc;
+use skyloop_shared_types::config::embedded;
+use skyloop_shared_types::messages::{Command, CommandStatus, Topic};
+use std::collections::BTreeMap;
+use std::os::unix::fs::PermissionsExt;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{mpsc, Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// A unique instance and scratch directory, removed (with the instance's shared memory)
+/// on drop.
+struct Instance {
+    name: String,
+    dir: PathBuf,
+}
+
+impl Instance {
+    fn new(test: &str) -> Self {
+        let name = format!("t{}-{test}", std::process::id());
+        let dir = std::env::temp_dir().join(format!("skyloop-law-{name}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).unwrap();
+        Self { name, dir }
+    }
+}
+
+impl Drop for Instance {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+        let _ = skyloop_runtime::ports::remove_instance_leftovers(&self.name);
+    }
+}
+
+fn plugin_file(law: &str) -> String {
+    format!("libskyloop_law_{}.so", law.replace('-', "_"))
+}
+
+/// Copies the built plugin `law` to `dir/file` with `mode`.
+fn install_plugin(law: &str, dir: &Path, file: &str, mode: u32) -> PathBuf {
+    let from = bin_dir().join(plugin_file(law));
+    assert!(
+        from.exists(),
+        "{} missing: build the workspace first (scripts/test.sh does)",
+        from.display()
+    );
+    let to = dir.join(file);
+    std::fs::copy(&from, &to).unwrap();
+    std::fs::set_permissions(&to, std::fs::Permissions::from_mode(mode)).unwrap();
+    to
+}
+
+/// What the recorder keeps of a command.
+#[derive(Debug, Clone)]
+struct Seen {
+    current_a: [f64; 4],
+    law: String,
+    flags: u32,
+}
+
+/// Subscribes to the instance's commands and keeps every one, by tick.
+struct Recorder {
+    commands: Arc<Mutex<BTreeMap<u64, Seen>>>,
+    stop: Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Recorder {
+    fn start(instance: &str) -> Self {
+        let commands = Arc::new(Mutex::new(BTreeMap::new()));
+        let stop = Arc::new(AtomicBool::new(false));
+        let (ready_tx, ready_rx) = mpsc::channel();
+        let thread = {
+            let (commands, stop, instance) = (
+                Arc::clone(&commands),
+                Arc::clone(&stop),
+                instance.to_string(),
+            );
+            std::thread::spawn(move || {
+                let ipc = Ipc::new(&instance, "test-recorder").unwrap();
+                let rx = ipc.receiver::<Command>(Topic::Command).unwrap();
+                ready_tx.send(()).unwrap();
+                while !stop.load(Ordering::Relaxed) {
+                    let _ = rx.wait(Duration::from_millis(5));
+                    while let Some(c) = rx.try_receive().unwrap() {
+                        commands.lock().unwrap().insert(
+                            c.header.tick,
+                            Seen {
+                                current_a: c.current_a,
+                                law: c.law_name_str().to_string(),
+                                flags: c.status.flags,
+                            },
+                        );
+                    }
+                }
+            })
+        };
+        ready_rx.recv().unwrap();
+        Self {
+            commands,
+            stop,
+            thread: Some(thread),
+        }
+    }
+
+    fn finish(mut self) -> BTreeMap<u64, Seen> {
+        self.stop.store(true, Ordering::Relaxed);
+        self.thread.take().unwrap().join().unwrap();
+        std::mem::take(&mut *self.commands.lock().unwrap())
+    }
+}
+
+fn try_status(instance: &str) -> Result<Value, String> {
+    let o = skyloop(&["law", "status", "--instance", instance, "--json"]);
+    if !o.status.success() {
+        return Err(text(&o.stderr));
+    }
+    Ok(serde_json::from_str(&text(&o.stdout)).unwrap())
+}
+
+fn status(instance: &str) -> Value {
+    try_status(instance).unwrap_or_else(|e| panic!("status: {e}"))
+}
+
+/// Polls the status until `ready` holds (or fails after 20 s); a controller that is not
+/// up yet counts as not ready.
+fn wait_status(instance: &str, what: &str, ready: impl Fn(&Value) -> bool) -> Value {
+    let start = Instant::now();
+    loop {
+        let s = try_status(instance);
+        if let Ok(s) = &s {
+            if ready(s) {
+                return s.clone();
+            }
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "waiting for {what}: {s:?}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn last_tick(s: &Value) -> u64 {
+    s["last_tick"].as_u64().unwrap_or(0)
+}
+
+/// `skyloop law swap`; Ok(tick) if accepted, Err(stderr) if refused.
+fn swap(instance: &str, law: &str, params: Option<&Path>) -> Result<u64, String> {
+    let mut args = vec!["law", "swap", "--instance", instance, "--law", law];
+    let params_arg;
+    if let Some(p) = params {
+        params_arg = p.display().to_string();
+        args.extend(["--params", params_arg.as_str()]);
+    }
+    let o = skyloop(&args);
+    let out = text(&o.stdout);
+    match o.status.code() {
+        Some(0) => {
+            let tick = out
+                .rsplit("tick ")
+                .next()
+                .and_then(|t| t.trim().parse().ok())
+                .unwrap_or_else(|| panic!("no tick in `{out}`"));
+            Ok(tick)
+        }
+        Some(1) => Err(text(&o.stderr)),
+        other => panic!("swap {law}: exit {other:?}: {out} {}", text(&o.stderr)),
+    }
+}
+
+const SLEW_A_PER_TICK: f64 = 0.02;
+const SLEW_TICKS: u64 = 50;
+
+#[test]
+fn laws_swap_at_tick_boundaries_refusals_keep_the_loop_and_faults_fall_back_within_a_tick() {
+    let inst = Instance::new("swap");
+    let plugins = inst.dir.join("plugins");
+    std::fs::create_dir(&plugins).unwrap();
+    std::fs::set_permissions(&plugins, std::fs::Permissions::from_mode(0o755)).unwrap();
+    for law in ["passive", "skyhook-linear", "skyhook-nonlinear", "faulty"] {
+        install_plugin(law, &plugins, &plugin_file(law), 0o644);
+    }
+    install_plugin(
+        "fixture-bad-abi",
+        &plugins,
+        &plugin_file("fixture-bad-abi"),
+        0o644,
+    );
+    install_plugin(
+        "fixture-missing-step",
+        &plugins,
+        &plugin_file("fixture-missing-step"),
+        0o644,
+    );
+    install_plugin("passive", &plugins, "libskyloop_law_pinned.so", 0o644);
+    let loose = install_plugin("passive", &plugins, "libskyloop_law_loose.so", 0o666);
+    let open_dir = plugins.join("open");
+    std::fs::create_dir(&open_dir).unwrap();
+    std::fs::set_permissions(&open_dir, std::fs::Permissions::from_mode(0o775)).unwrap();
+    let in_open_dir = install_plugin("passive", &open_dir, &plugin_file("passive"), 0o644);
+    // The same plugin as one the allowlist admits, but in the build directory, which is
+    // not on this controller's allowlist.
+    let outside = bin_dir().join(plugin_file("passive"));
+
+    let config = embedded::CONTROLLER
+        .replace(
+            "plugin_dirs: [\"@exe\"]",
+            &format!("plugin_dirs: [\"{}\"]", plugins.display()),
+        )
+        .replace(
+            "pins: {}",
+            &format!(
+                "pins: {{\"libskyloop_law_pinned.so\": \"{}\"}}",
+                "0".repeat(64)
+            ),
+        )
+        .replace(
+            "slew_limit_a_per_tick: 0.05",
+            &format!("slew_limit_a_per_tick: {SLEW_A_PER_TICK}"),
+        )
+        .replace("slew_ticks: 100", &format!("slew_ticks: {SLEW_TICKS}"));
+    let config_file = inst.dir.join("controller.ron");
+    std::fs::write(&config_file, config).unwrap();
+    let write = |name: &str, body: &str| {
+        let p = inst.dir.join(name);
+        std::fs::write(&p, body).unwrap();
+        p
+    };
+
+    let common = ["--instance", inst.name.as_str()];
+    let observer = spawn(
+        "skyloop-observer",
+        &["--instance", &inst.name, "--observer", "truth"],
+    );
+    let controller = spawn(
+        "skyloop-controller",
+        &[
+            "--instance",
+            &inst.name,
+            "--controller-config",
+            &config_file.display().to_string(),
+            "--law",
+            "skyhook-nonlinear",
+        ],
+    );
+    let recorder = Recorder::start(&inst.name);
+    let summary = inst.dir.join("plant.json");
+    let mut plant_args = common.to_vec();
+    let summary_arg = summary.display().to_string();
+    plant_args.extend([
+        "--scenario",
+        "iso8608",
+        "--duration",
+        "25",
+        "--summary",
+        &summary_arg,
+    ]);
+    let mut plant = spawn("skyloop-plant", &plant_args);
+    wait_status(&inst.name, "the loop to run", |s| last_tick(s) >= 600);
+
+    // Accepted swaps: (law, tick it took over, the law before it).
+    let mut accepted: Vec<(String, u64, String)> = Vec::new();
+    let mut running = "skyhook-nonlinear".to_string();
+    let passive_params = write("passive.ron", "(current_a: 0.3)\n");
+    for (law, params) in [
+        ("skyhook-linear", None),
+        ("passive", Some(passive_params.as_path())),
+        ("skyhook-nonlinear", None),
+    ] {
+        let tick = swap(&inst.name, law, params).unwrap_or_else(|e| panic!("{law}: {e}"));
+        accepted.push((law.to_string(), tick, running.clone()));
+        running = law.to_string();
+        std::thread::sleep(Duration::from_millis(300));
+    }
+
+    // Refusals: each with its reason; the running law stays.
+    let before = status(&inst.name);
+    let unknown_field = write("bad.ron", "(\n  current: 1.0,\n)\n");
+    let shadow_fails = write("nan.ron", "(fault: Nan)\n");
+    let fails_create = write("create.ron", "(fail_create: true)\n");
+    let overruns = write("overrun.ron", "(fault: Overrun, overrun_us: 400)\n");
+    let refusals: Vec<(String, Option<PathBuf>, &str)> = vec![
+        ("fixture-bad-abi".into(), None, "999"),
+        ("fixture-missing-step".into(), None, "skyloop_law_step"),
+        (
+            outside.display().to_string(),
+            None,
+            "allowed plugin director",
+        ),
+        (loose.display().to_string(), None, "writable"),
+        (in_open_dir.display().to_string(), None, "writable"),
+        ("pinned".into(), None, "SHA-256"),
+        ("passive".into(), Some(unknown_field.clone()), "bad.ron:2:"),
+        ("faulty".into(), Some(shadow_fails), "shadow run"),
+        ("faulty".into(), Some(fails_create), "fail_create"),
+        ("faulty".into(), Some(overruns), "over the budget"),
+        ("no-such-law".into(), None, "libskyloop_law_no_such_law.so"),
+    ];
+    for (law, params, reason) in &refusals {
+        let e = swap(&inst.name, law, params.as_deref()).expect_err(law);
+        assert!(e.contains(reason), "{law}: expected `{reason}` in: {e}");
+    }
+    let after = status(&inst.name);
+    assert_eq!(after["law"]["name"], "skyhook-nonlinear", "{after}");
+    assert!(
+        last_tick(&after) > last_tick(&before),
+        "the loop kept running"
+    );
+    assert_eq!(
+        after["swaps_rejected"].as_u64().unwrap(),
+        refusals.len() as u64
+    );
+
+    // Run-time faults: each kind is taken out and the warm previous law takes over.
+    let mut faults: Vec<(&str, u64)> = Vec::new();
+    for kind in ["Nan", "Infinity", "OutOfRange", "Error", "Panic", "Overrun"] {
+        let params = write(
+            &format!("{kind}.ron"),
+            &format!("(fault: {kind}, after_steps: 800)\n"),
+        );
+        let tick = swap(&inst.name, "faulty", Some(&params)).unwrap_or_else(|e| panic!("{e}"));
+        accepted.push(("faulty".into(), tick, running.clone()));
+        let n = faults.len() as u64 + 1;
+        let s = wait_status(&inst.name, &format!("the {kind} fault"), |s| {
+            s["faults"].as_u64() == Some(n) && s["law"]["name"] == "skyhook-nonlinear"
+        });
+        let record = s["recent_faults"]
+            .as_array()
+            .unwrap()
+            .last()
+            .unwrap()
+            .clone();
+        assert_eq!(record["law"], "faulty", "{record}");
+        faults.push((kind, record["tick"].as_u64().unwrap()));
+        std::thread::sleep(Duration::from_millis(100));
+    }
+
+    let plant_status = plant.wait().unwrap();
+    let commands = recorder.finish();
+    stop(observer);
+    stop(controller);
+    assert!(plant_status.success());
+    let run: Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    assert_eq!(run["ticks"], 25_000, "the plant kept ticking");
+
+    for (law, tick, old) in &accepted {
+        let at = &commands[tick];
+        assert_eq!(&at.law, law, "tick {tick} is the new law's");
+        assert!(at.flags & CommandStatus::LAW_SWAPPED != 0, "tick {tick}");
+        assert_eq!(
+            &commands[&(tick - 1)].law,
+            old,
+            "tick {} is the old law's",
+            tick - 1
+        );
+        for k in *tick..tick + SLEW_TICKS {
+            if let (Some(a), Some(b)) = (commands.get(&(k - 1)), commands.get(&k)) {
+                for d in 0..4 {
+                    let step = (b.current_a[d] - a.current_a[d]).abs();
+                    assert!(
+                        step <= SLEW_A_PER_TICK + 1e-12,
+                        "{law} tick {k} damper {d}: {step} A in one tick"
+                    );
+                }
+            }
+        }
+    }
+    for (kind, tick) in &faults {
+        let at = &commands[tick];
+        assert!(at.flags & CommandStatus::LAW_FAULT != 0, "{kind} at {tick}");
+        assert_eq!(
+            at.law, "skyhook-nonlinear",
+            "{kind}: the fallback computed tick {tick}"
+        );
+        assert!(at
+            .current_a
+            .iter()
+            .all(|c| c.is_finite() && (0.0..=2.0).contains(c)));
+        assert_eq!(commands[&(tick - 1)].law, "faulty", "{kind}");
+    }
+    let safe_state_entries = run["safe_state_entries"].as_u64().unwrap();
+    println!(
+        "{} commands recorded, {} swaps, {} faults, plant misses {}, safe-state entries {safe_state_entries}",
+        commands.len(),
+        accepted.len(),
+        faults.len(),
+        run["misses"]
+    );
+}
