@@ -22,7 +22,8 @@ pub struct Cli {
 pub enum Command {
     /// Simulate one scenario with one law (in process).
     Sim(SimArgs),
-    /// Reproduce the paper's experiments for all three laws: tables, figures, paper.json.
+    /// Reproduce the paper's experiments for its three laws (tables, figures, paper.json),
+    /// and the hybrid law beside them in a separate beyond-the-paper part.
     Paper(PaperArgs),
     /// The loop with realistic sensors and an observer, scored against the truth: RMSE of
     /// the law's inputs, NIS, closed-loop metrics (in process, bit for bit the lockstep
@@ -40,10 +41,11 @@ pub enum Command {
     /// or replace the law while the loop runs (`law swap`, `law status`).
     #[command(subcommand)]
     Law(LawCommand),
-    /// Print an embedded configuration (vehicle, loop, sensors, observer, or a scenario by
-    /// name).
+    /// Print an embedded configuration (vehicle, loop, sensors, observer, controller,
+    /// budgets, or a scenario by name).
     ShowConfig {
-        /// `vehicle`, `loop`, `sensors`, `observer` or a built-in scenario name.
+        /// `vehicle`, `loop`, `sensors`, `observer`, `controller`, `budgets` or a built-in
+        /// scenario name.
         #[arg(default_value = "vehicle")]
         name: String,
     },
@@ -56,7 +58,8 @@ pub struct ScenarioArgs {
     /// iso8608) or a path to a scenario RON file.
     #[arg(long, default_value = "bump")]
     pub scenario: String,
-    /// Control law.
+    /// Control law: passive, skyhook-linear, skyhook-nonlinear or hybrid (in the loop: the
+    /// controller loads the plugin of that name).
     #[arg(long, default_value = "skyhook-nonlinear")]
     pub law: LawKind,
     /// Vehicle speed, m/s (bump and iso8608 scenarios).

@@ -363,3 +363,36 @@ fn bench_prints_numbers_and_refuses_bad_input() {
     let o = skyloop(&["bench", "sim", "--seconds", "0"]);
     assert_eq!(o.status.code(), Some(1));
 }
+
+#[test]
+fn a_bad_controller_configuration_is_refused_before_the_loop_starts() {
+    let dir = TempDir::new("badcontroller");
+    let shown = skyloop(&["show-config", "controller"]);
+    assert!(shown.status.success());
+    let text = stdout(&shown).replace("step_budget_overruns: 3", "step_budget_overruns: 40");
+    let line = text
+        .lines()
+        .position(|l| l.contains("step_budget_overruns: 40"))
+        .unwrap()
+        + 1;
+    let path = dir.path().join("controller.ron");
+    std::fs::write(&path, text).unwrap();
+    let o = skyloop(&[
+        "run",
+        "--controller-config",
+        path.to_str().unwrap(),
+        "--instance",
+        &format!("badctl{}", std::process::id()),
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains(&format!(
+            "controller.ron:{line}: field `step_budget_overruns`"
+        )),
+        "{e}"
+    );
+    assert!(!dir.path().join("run.json").exists(), "nothing ran");
+}

@@ -65,6 +65,8 @@ fn show_config(name: &str) -> Result<()> {
         ("loop", embedded::LOOP),
         ("sensors", embedded::SENSORS),
         ("observer", embedded::OBSERVER),
+        ("controller", embedded::CONTROLLER),
+        ("budgets", embedded::BUDGETS),
     ];
     if let Some((_, text)) = files.iter().find(|(n, _)| *n == name) {
         print!("{text}");
