@@ -7,9 +7,10 @@
 
 mod common;
 
-use common::{bin_dir, skyloop, spawn, stop, text};
+use common::{bin_dir, skyloop, spawn, stop, text, Instance};
 
 use serde_json::Value;
+use skyloop_law_abi::PluginLibrary;
 use skyloop_runtime::ports::Ipc;
 use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::{Command, CommandStatus, Topic};
@@ -20,33 +21,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant};
 
-/// A unique instance and scratch directory, removed (with the instance's shared memory)
-/// on drop.
-struct Instance {
-    name: String,
-    dir: PathBuf,
-}
-
-impl Instance {
-    fn new(test: &str) -> Self {
-        let name = format!("t{}-{test}", std::process::id());
-        let dir = std::env::temp_dir().join(format!("skyloop-law-{name}"));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).unwrap();
-        Self { name, dir }
-    }
-}
-
-impl Drop for Instance {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.dir);
-        let _ = skyloop_runtime::ports::remove_instance_leftovers(&self.name);
-    }
-}
-
 fn plugin_file(law: &str) -> String {
-    format!("libskyloop_law_{}.so", law.replace('-', "_"))
+    PluginLibrary::file_for_name(law)
 }
 
 /// Copies the built plugin `law` to `dir/file` with `mode`.

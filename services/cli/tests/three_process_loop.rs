@@ -4,47 +4,10 @@
 
 mod common;
 
-use common::{bin_dir, skyloop, spawn, stop, text};
+use common::{bin_dir, skyloop, spawn, stop, text, Instance};
 
-use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-/// A unique instance name and output directory per test, cleaned up on drop.
-struct Instance {
-    name: String,
-    dir: PathBuf,
-}
-
-impl Instance {
-    fn new(test: &str) -> Self {
-        let name = format!("t{}-{test}", std::process::id());
-        let dir = std::env::temp_dir().join(format!("skyloop-loop-{name}"));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        Self { name, dir }
-    }
-    fn out(&self) -> String {
-        self.dir.display().to_string()
-    }
-    fn run_json(&self) -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(self.dir.join("run.json")).unwrap()).unwrap()
-    }
-}
-
-impl Drop for Instance {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.dir);
-        let prefix = format!("skyloop_{}_", self.name);
-        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
-            for e in entries.flatten() {
-                if e.file_name().to_string_lossy().starts_with(&prefix) {
-                    let _ = std::fs::remove_file(e.path());
-                }
-            }
-        }
-    }
-}
 
 fn sim_digest(extra: &[&str]) -> String {
     let mut args = vec!["sim", "--digest"];

@@ -2,6 +2,9 @@
 //! Command{k} ([`skyloop_controller`]). Event-driven: the loop blocks on the estimate event
 //! and never polls. A second, ordinary thread (the law manager) serves `skyloop law
 //! swap|status` and prepares new laws; it shares only wait-free channels with the loop.
+//! Under systemd the service notifies `READY=1` once its ports are up, `STATUS=` every
+//! second and `WATCHDOG=1` while the loop (not the law manager) turns, from a third,
+//! ordinary thread ([`skyloop_runtime::notify`]).
 //!
 //! Exit status: 0 on SIGINT/SIGTERM; 1 a start-up error (configuration, a law that does
 //! not load or fails its validation, ports) or a transfer error.
@@ -14,6 +17,7 @@ use skyloop_controller::law_loader::LawLoader;
 use skyloop_controller::manager::{LawManager, POLL};
 use skyloop_controller::{ControllerLoop, InjectedDelay, LawRunner};
 use skyloop_runtime::law_control::LawControlServer;
+use skyloop_runtime::notify::{Heartbeat, ServiceNotifier, Watchdog, WatchdogConfig};
 use skyloop_runtime::ports::Ipc;
 use skyloop_runtime::realtime::demote_to_default_scheduler;
 use skyloop_runtime::service::{exit_status, Role, ServiceArgs, ServiceContext};
@@ -22,7 +26,8 @@ use skyloop_shared_types::config::{embedded, ControllerConfig};
 use skyloop_shared_types::messages::Topic;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::mpsc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{mpsc, Arc};
 use std::time::Duration;
 
 /// Longest a wait blocks before the shutdown flag is checked again.
@@ -118,7 +123,33 @@ fn run(args: &Args) -> Result<()> {
         runner,
         inject,
     );
-    let result = serve(&mut lp, &ctx.shutdown);
+    // systemd: the loop beats the heartbeat (at least every WAIT, also when idle) and
+    // stores its counters; the watchdog thread sends WATCHDOG=1 (on the loop's progress
+    // only, never the law manager's) and STATUS=.
+    let notifier = ServiceNotifier::from_env_or_disabled();
+    let heartbeat = Heartbeat::new();
+    let live = Arc::new(LiveCounters::default());
+    let watchdog = {
+        let live = Arc::clone(&live);
+        Watchdog::start(
+            WatchdogConfig::from_env(&notifier),
+            heartbeat.clone(),
+            move || live.status(),
+        )
+        .context("cannot start the watchdog thread")?
+    };
+    match notifier.ready() {
+        Ok(()) if notifier.is_enabled() => tracing::info!("ready (notified systemd)"),
+        Ok(()) => {}
+        Err(e) => tracing::warn!("cannot send READY=1 to systemd: {e}"),
+    }
+    let result = serve(&mut lp, &ctx.shutdown, &heartbeat, &live);
+    if result.is_ok() {
+        if let Err(e) = notifier.stopping() {
+            tracing::warn!("cannot send STOPPING=1 to systemd: {e}");
+        }
+    }
+    drop(watchdog);
     // Whatever ended the loop, the manager stops with it.
     ctx.shutdown.request();
     if manager_thread.join().is_err() {
@@ -133,12 +164,45 @@ fn run(args: &Args) -> Result<()> {
     result
 }
 
-fn serve(lp: &mut ControllerLoop, shutdown: &Shutdown) -> Result<()> {
+fn serve(
+    lp: &mut ControllerLoop,
+    shutdown: &Shutdown,
+    heartbeat: &Heartbeat,
+    live: &LiveCounters,
+) -> Result<()> {
     while !shutdown.requested() {
         lp.input().wait(WAIT)?;
         lp.serve_pending()?;
+        live.store(lp);
+        heartbeat.beat();
     }
     Ok(())
+}
+
+/// The loop's counters for the watchdog thread's `STATUS=` line: the loop stores them
+/// with relaxed atomics after every wake, the thread reads them.
+#[derive(Debug, Default)]
+struct LiveCounters {
+    commands: AtomicU64,
+    swaps: AtomicU64,
+    faults: AtomicU64,
+}
+
+impl LiveCounters {
+    fn store(&self, lp: &ControllerLoop) {
+        self.commands.store(lp.handled, Ordering::Relaxed);
+        self.swaps.store(lp.laws().swaps, Ordering::Relaxed);
+        self.faults.store(lp.laws().faults, Ordering::Relaxed);
+    }
+
+    fn status(&self) -> String {
+        format!(
+            "commands {}, law swaps {}, law faults {}",
+            self.commands.load(Ordering::Relaxed),
+            self.swaps.load(Ordering::Relaxed),
+            self.faults.load(Ordering::Relaxed),
+        )
+    }
 }
 
 /// The initial law's parameters: `--law-params`, else the configuration's `params`

@@ -1,16 +1,21 @@
 //! `skyloop-observer`: turns Measurement{k} into Estimate{k} ([`skyloop_observer`]).
-//! Event-driven: it blocks on the measurement event and never polls.
+//! Event-driven: it blocks on the measurement event and never polls. Under systemd it
+//! notifies `READY=1` once its ports are up, `STATUS=` every second and `WATCHDOG=1` while
+//! its loop turns ([`skyloop_runtime::notify`]).
 //!
 //! Exit status: 0 on SIGINT/SIGTERM; 1 a start-up or transfer error.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Parser;
 use skyloop_model::VehicleModel;
 use skyloop_observer::{Estimator, ObserverLoop};
+use skyloop_runtime::notify::{Heartbeat, ServiceNotifier, Watchdog, WatchdogConfig};
 use skyloop_runtime::service::{exit_status, Role, ServiceArgs, ServiceContext};
 use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::Topic;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 use std::time::Duration;
 
 /// Longest a wait blocks before the shutdown flag is checked again.
@@ -53,10 +58,35 @@ fn run(args: &Args) -> Result<()> {
         ctx.ipc.sender(Topic::Estimate)?,
         estimator,
     );
+    // systemd: the loop beats the heartbeat (at least every WAIT, also when idle) and
+    // stores its counters; the watchdog thread sends WATCHDOG=1 (on progress) and STATUS=.
+    let notifier = ServiceNotifier::from_env_or_disabled();
+    let heartbeat = Heartbeat::new();
+    let live = Arc::new(LiveCounters::default());
+    let watchdog = {
+        let live = Arc::clone(&live);
+        Watchdog::start(
+            WatchdogConfig::from_env(&notifier),
+            heartbeat.clone(),
+            move || live.status(),
+        )
+        .context("cannot start the watchdog thread")?
+    };
+    match notifier.ready() {
+        Ok(()) if notifier.is_enabled() => tracing::info!("ready (notified systemd)"),
+        Ok(()) => {}
+        Err(e) => tracing::warn!("cannot send READY=1 to systemd: {e}"),
+    }
     while !ctx.shutdown.requested() {
         lp.input().wait(WAIT)?;
         lp.serve_pending()?;
+        live.store(&lp);
+        heartbeat.beat();
     }
+    if let Err(e) = notifier.stopping() {
+        tracing::warn!("cannot send STOPPING=1 to systemd: {e}");
+    }
+    drop(watchdog);
     tracing::info!(
         estimates = lp.handled,
         bad_measurements = lp.bad_inputs,
@@ -64,4 +94,31 @@ fn run(args: &Args) -> Result<()> {
         "stopped"
     );
     Ok(())
+}
+
+/// The loop's counters for the watchdog thread's `STATUS=` line: the loop stores them
+/// with relaxed atomics after every wake, the thread reads them.
+#[derive(Debug, Default)]
+struct LiveCounters {
+    estimates: AtomicU64,
+    bad_measurements: AtomicU64,
+    covariance_resets: AtomicU64,
+}
+
+impl LiveCounters {
+    fn store(&self, lp: &ObserverLoop) {
+        self.estimates.store(lp.handled, Ordering::Relaxed);
+        self.bad_measurements
+            .store(lp.bad_inputs, Ordering::Relaxed);
+        self.covariance_resets.store(lp.resets, Ordering::Relaxed);
+    }
+
+    fn status(&self) -> String {
+        format!(
+            "estimates {}, bad measurements {}, covariance resets {}",
+            self.estimates.load(Ordering::Relaxed),
+            self.bad_measurements.load(Ordering::Relaxed),
+            self.covariance_resets.load(Ordering::Relaxed),
+        )
+    }
 }

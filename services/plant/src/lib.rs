@@ -65,6 +65,9 @@ pub struct PlantLoop {
     timings: Vec<StepTiming>,
     /// `[entered, left)` tick intervals of the safe state (preallocated; bounded).
     safe_intervals: Vec<(u64, Option<u64>)>,
+    /// Most records each per-tick vector above keeps (its prefaulted capacity), so that
+    /// a run without end keeps its memory flat and never reallocates in the loop.
+    record_limit: usize,
 }
 
 /// An empty vector with room for `n` records whose memory is already touched, so that
@@ -82,8 +85,19 @@ fn prefaulted<T: Default + Clone>(n: u64) -> Vec<T> {
 /// Most safe-state intervals recorded (later ones are counted, not listed).
 const MAX_SAFE_INTERVALS: usize = 256;
 
+/// Appends `value` to a per-tick record while it is below `limit` (its prefaulted
+/// capacity): beyond that the record is dropped, never grown.
+fn record<T>(records: &mut Vec<T>, limit: usize, value: T) {
+    if records.len() < limit {
+        records.push(value);
+    }
+}
+
 impl PlantLoop {
-    /// A loop over `plant` read by `sensors` for up to `ticks` ticks.
+    /// A loop over `plant` read by `sensors` that keeps the per-tick records (timings,
+    /// latencies, missed ticks) of up to `ticks` ticks, prefaulted here. Ticks beyond
+    /// that still count in the counters, digest and metrics but are not recorded: a run
+    /// without end passes 0 and its memory stays flat.
     pub fn new(
         plant: Plant,
         sensors: Sensors,
@@ -116,6 +130,7 @@ impl PlantLoop {
             missed_ticks: prefaulted(ticks),
             timings: prefaulted(ticks),
             safe_intervals: Vec::with_capacity(MAX_SAFE_INTERVALS),
+            record_limit: ticks as usize,
         }
     }
 
@@ -139,8 +154,11 @@ impl PlantLoop {
     pub fn tick(&mut self, release_ns: u64, wake_ns: u64) -> Result<(), PortError> {
         let k = self.plant.tick();
         if release_ns > 0 {
-            self.release_lateness_ns
-                .push(wake_ns.saturating_sub(release_ns));
+            record(
+                &mut self.release_lateness_ns,
+                self.record_limit,
+                wake_ns.saturating_sub(release_ns),
+            );
         }
         self.take_command(k)?;
         if self.policy.in_safe_state() {
@@ -212,16 +230,25 @@ impl PlantLoop {
         }
         if let Some(c) = &fresh {
             if c.header.release_ns > 0 && arrival_ns >= c.header.release_ns {
-                self.end_to_end_ns.push(arrival_ns - c.header.release_ns);
-                self.timings.push(StepTiming {
-                    tick: c.header.tick,
-                    stamps: c.stamps,
-                    command_arrival_ns: arrival_ns,
-                });
+                let limit = self.record_limit;
+                record(
+                    &mut self.end_to_end_ns,
+                    limit,
+                    arrival_ns - c.header.release_ns,
+                );
+                record(
+                    &mut self.timings,
+                    limit,
+                    StepTiming {
+                        tick: c.header.tick,
+                        stamps: c.stamps,
+                        command_arrival_ns: arrival_ns,
+                    },
+                );
             }
         } else {
             self.counters.misses += 1;
-            self.missed_ticks.push(k);
+            record(&mut self.missed_ticks, self.record_limit, k);
         }
         let was_safe = self.policy.in_safe_state();
         match self.policy.on_tick(fresh.map(|c| DamperCurrents {

@@ -2,6 +2,9 @@
 //! 1 kHz on CLOCK_MONOTONIC (or in lockstep, as fast as the controller answers),
 //! publishes Measurement{k} and Truth{k}, applies Command{k} from tick k+1, and writes a
 //! summary (ticks, misses, late, safe-state ticks, trajectory digest, metrics, latency).
+//! `--forever` runs it as a service, until SIGTERM; under systemd it notifies `READY=1`
+//! after its first tick, `STATUS=` every second and `WATCHDOG=1` while it ticks
+//! ([`skyloop_runtime::notify`]).
 //!
 //! Exit status: 0 the run completed (or was stopped by SIGINT/SIGTERM); 1 a start-up,
 //! transfer or lockstep-timeout error.
@@ -12,13 +15,16 @@ use serde_json::json;
 use skyloop_model::sensors::Sensors;
 use skyloop_model::sim::tick_count;
 use skyloop_model::{Plant, Road, VehicleModel};
-use skyloop_plant::PlantLoop;
+use skyloop_plant::{LoopCounters, PlantLoop};
 use skyloop_runtime::clock::{now_ns, sleep_until_ns, TickSchedule};
+use skyloop_runtime::notify::{Heartbeat, ServiceNotifier, Watchdog, WatchdogConfig};
 use skyloop_runtime::service::{exit_status, Role, ServiceArgs, ServiceContext};
 use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::Topic;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 #[derive(Debug, Parser)]
@@ -39,6 +45,14 @@ struct Args {
     /// Simulated duration, s (overrides the scenario's).
     #[arg(long, value_name = "SECONDS")]
     duration: Option<f64>,
+    /// Run until SIGTERM/SIGINT instead of for the scenario's duration (a service under
+    /// systemd). The road is the scenario's, continued past its duration: `sine` and
+    /// `flat` go on for ever, a bump or step passes once, the `iso8608` profile covers the
+    /// scenario's duration and then stays level. Memory stays flat: no per-tick records
+    /// are kept (the summary has the counters, digest and metrics but no latency
+    /// percentiles or missed-tick list; no --timing).
+    #[arg(long, conflicts_with_all = ["duration", "timing"])]
+    forever: bool,
     /// Lockstep: no sleeping; wait for Command{k} before tick k+1.
     #[arg(long)]
     lockstep: bool,
@@ -71,21 +85,44 @@ fn run(args: &Args) -> Result<()> {
         ctx.ipc.sender(Topic::Truth)?,
         ctx.ipc.receiver(Topic::Command)?,
     );
-    let ticks = tick_count(scenario.duration_s, model.config.tick_period_s);
+    // For ever: u64::MAX ticks (5.8e8 years at 1 kHz), and no per-tick records.
+    let (ticks, recorded) = if args.forever {
+        (u64::MAX, 0)
+    } else {
+        let n = tick_count(scenario.duration_s, model.config.tick_period_s);
+        (n, n)
+    };
     let plant = Plant::new(model.clone(), Road::new(&scenario, &model));
     let mut lp = PlantLoop::new(
         plant,
         sensors,
         ports,
-        ticks,
+        recorded,
         cfg.miss_limit_ticks,
         cfg.safe_current_a,
     );
 
+    // systemd: the loop only beats the heartbeat and stores its counters; the watchdog
+    // thread sends WATCHDOG=1 (on progress) and STATUS=.
+    let notifier = ServiceNotifier::from_env_or_disabled();
+    let heartbeat = Heartbeat::new();
+    let live = Arc::new(LiveCounters::default());
+    let watchdog = {
+        let live = Arc::clone(&live);
+        Watchdog::start(
+            WatchdogConfig::from_env(&notifier),
+            heartbeat.clone(),
+            move || live.status(),
+        )
+        .context("cannot start the watchdog thread")?
+    };
+
     // Start only when the observer listens and the controller publishes.
     let waited = Instant::now();
     while lp.peers().0 < 1 || lp.peers().1 < 1 {
+        heartbeat.beat();
         if ctx.shutdown.requested() {
+            stopping(&notifier);
             return Ok(());
         }
         if waited.elapsed().as_secs_f64() > cfg.start_timeout_s {
@@ -103,7 +140,12 @@ fn run(args: &Args) -> Result<()> {
     } else {
         "real-time"
     };
-    tracing::info!(scenario = %scenario.name, ticks, mode, "running");
+    if args.forever {
+        tracing::info!(scenario = %scenario.name, mode, "running until stopped");
+    } else {
+        tracing::info!(scenario = %scenario.name, ticks, mode, "running");
+    }
+    live.running.store(true, Ordering::Relaxed);
     let started = Instant::now();
     let timeout = Duration::from_secs_f64(cfg.lockstep_timeout_s);
     if args.lockstep {
@@ -112,11 +154,16 @@ fn run(args: &Args) -> Result<()> {
                 break;
             }
             lp.tick(0, now_ns())?;
+            live.store(&lp.counters());
+            heartbeat.beat();
             if k + 1 < ticks && !lp.wait_for_command(timeout)? {
                 bail!(
                     "lockstep: no Command{{{k}}} within {} s; is the controller running?",
                     cfg.lockstep_timeout_s
                 );
+            }
+            if k == 0 {
+                ready(&notifier);
             }
         }
     } else {
@@ -128,14 +175,23 @@ fn run(args: &Args) -> Result<()> {
             }
             let wake = schedule.wait_for_tick_spinning(k, spin_ns);
             lp.tick(schedule.release_ns(k), wake)?;
+            live.store(&lp.counters());
+            heartbeat.beat();
             // Take Command{k} the moment it arrives (event-driven, until the next release
             // begins).
             if k + 1 < ticks {
                 lp.await_command(schedule.release_ns(k + 1).saturating_sub(spin_ns))?;
             }
+            if k == 0 {
+                // Once, after Measurement{0} is out and the wait for Command{0} ended: no
+                // system call between the publication and the command's arrival stamp.
+                ready(&notifier);
+            }
         }
     }
     let wall_s = started.elapsed().as_secs_f64();
+    stopping(&notifier);
+    let watchdog = watchdog.stop();
     let summary = lp.finish();
     let c = summary.counters;
     tracing::info!(
@@ -143,8 +199,19 @@ fn run(args: &Args) -> Result<()> {
         misses = c.misses,
         late = c.late,
         safe_state_ticks = c.safe_state_ticks,
+        watchdog_pings = watchdog.pets,
+        watchdog_withheld = watchdog.withheld,
         "finished"
     );
+    // For ever, no per-tick records were kept: no list (a replay must not take an empty
+    // one for "no misses") and no percentiles.
+    let records = |value: serde_json::Value| {
+        if args.forever {
+            serde_json::Value::Null
+        } else {
+            value
+        }
+    };
     let json = json!({
         "scenario": scenario.name,
         "clock": mode,
@@ -154,14 +221,15 @@ fn run(args: &Args) -> Result<()> {
         "safe_state_ticks": c.safe_state_ticks,
         "safe_state_entries": c.safe_state_entries,
         "foreign_commands": c.foreign,
-        "missed_ticks": summary.missed_ticks,
+        "forever": args.forever,
+        "missed_ticks": records(serde_json::to_value(&summary.missed_ticks)?),
         "safe_state_intervals": summary.safe_intervals,
         "miss_limit_ticks": cfg.miss_limit_ticks,
         "safe_current_a": cfg.safe_current_a,
         "trajectory_digest": summary.digest_hex,
         "metrics": serde_json::to_value(&summary.metrics)?,
-        "end_to_end_us": serde_json::to_value(summary.end_to_end)?,
-        "release_lateness_us": serde_json::to_value(summary.release_lateness)?,
+        "end_to_end_us": records(serde_json::to_value(summary.end_to_end)?),
+        "release_lateness_us": records(serde_json::to_value(summary.release_lateness)?),
         "wall_s": wall_s,
         "ticks_per_s": c.ticks as f64 / wall_s.max(1e-9),
         "realtime": {
@@ -187,6 +255,57 @@ fn run(args: &Args) -> Result<()> {
         None => print!("{text}"),
     }
     Ok(())
+}
+
+/// Sends `READY=1` (the first tick is published and the loop runs).
+fn ready(notifier: &ServiceNotifier) {
+    match notifier.ready() {
+        Ok(()) if notifier.is_enabled() => tracing::info!("ready (notified systemd)"),
+        Ok(()) => {}
+        Err(e) => tracing::warn!("cannot send READY=1 to systemd: {e}"),
+    }
+}
+
+/// Sends `STOPPING=1` (a clean stop: SIGTERM/SIGINT, or the end of a finite run).
+fn stopping(notifier: &ServiceNotifier) {
+    if let Err(e) = notifier.stopping() {
+        tracing::warn!("cannot send STOPPING=1 to systemd: {e}");
+    }
+}
+
+/// The loop's counters for the watchdog thread's `STATUS=` line: the loop stores them
+/// with relaxed atomics after every tick, the thread reads them.
+#[derive(Debug, Default)]
+struct LiveCounters {
+    running: AtomicBool,
+    ticks: AtomicU64,
+    misses: AtomicU64,
+    late: AtomicU64,
+    safe_state_ticks: AtomicU64,
+}
+
+impl LiveCounters {
+    fn store(&self, c: &LoopCounters) {
+        self.ticks.store(c.ticks, Ordering::Relaxed);
+        self.misses.store(c.misses, Ordering::Relaxed);
+        self.late.store(c.late, Ordering::Relaxed);
+        self.safe_state_ticks
+            .store(c.safe_state_ticks, Ordering::Relaxed);
+    }
+
+    fn status(&self) -> String {
+        if !self.running.load(Ordering::Relaxed) {
+            return "waiting for the observer and the controller".into();
+        }
+        let ticks = self.ticks.load(Ordering::Relaxed);
+        let misses = self.misses.load(Ordering::Relaxed);
+        format!(
+            "ticks {ticks}, misses {misses} ({:.2} %), late {}, safe-state ticks {}",
+            100.0 * misses as f64 / ticks.max(1) as f64,
+            self.late.load(Ordering::Relaxed),
+            self.safe_state_ticks.load(Ordering::Relaxed),
+        )
+    }
 }
 
 /// Writes `text` to `path` through a temporary file and a rename.

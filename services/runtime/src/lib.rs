@@ -7,6 +7,7 @@ pub mod alloc_count;
 pub mod clock;
 pub mod law_control;
 pub mod logging;
+pub mod notify;
 pub mod ports;
 pub mod realtime;
 pub mod service;

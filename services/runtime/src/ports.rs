@@ -7,6 +7,11 @@
 //! [`Receiver`] is a subscriber plus a listener, because a listener — not a subscriber — is
 //! what a process can block on (DESIGN.md §6). `send` publishes then notifies; `wait`
 //! blocks until a notification or a timeout, without spinning.
+//!
+//! iceoryx2 keeps its node and service files under its root path (`/tmp/iceoryx2/` by
+//! default) and the shared memory in /dev/shm. [`IPC_ROOT_ENV`] (`SKYLOOP_IPC_ROOT`)
+//! moves the root path, for every process that goes through [`instance_config`] — the
+//! services and the `skyloop` CLI — so that units with `PrivateTmp=yes` still meet.
 
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
@@ -15,7 +20,9 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use skyloop_shared_types::messages::{ServiceNames, Topic};
+use std::ffi::OsStr;
 use std::fmt::Debug;
+use std::path::PathBuf;
 use std::time::Duration;
 
 /// Subscribers a data service admits (observer or controller or plant, harness,
@@ -28,12 +35,30 @@ const MAX_PUBLISHERS: usize = 2;
 /// measurement would no longer be replayed exactly by the in-process simulator.
 const SUBSCRIBER_BUFFER: usize = 256;
 
+/// Environment variable naming the directory that replaces iceoryx2's root path
+/// (`/tmp/iceoryx2/`): an absolute path to an existing directory, e.g. `/run/skyloop`.
+/// iceoryx2 then keeps its node files in `$SKYLOOP_IPC_ROOT/nodes/`, the static service
+/// configurations in `$SKYLOOP_IPC_ROOT/services/` and the event services' sockets
+/// (`*.event`) in `$SKYLOOP_IPC_ROOT` itself; shared memory stays in /dev/shm. Unset or
+/// empty: iceoryx2's default. All processes of one loop must agree on it.
+pub const IPC_ROOT_ENV: &str = "SKYLOOP_IPC_ROOT";
+
 /// Errors setting up or using the ports.
 #[derive(Debug, thiserror::Error)]
 pub enum PortError {
     /// The instance name is not usable.
     #[error("{0}")]
     InvalidInstance(String),
+    /// The iceoryx2 root directory (`SKYLOOP_IPC_ROOT`) is not usable.
+    #[error("{variable}=`{value}`: {reason}")]
+    InvalidIpcRoot {
+        /// The environment variable, [`IPC_ROOT_ENV`].
+        variable: &'static str,
+        /// Its value.
+        value: String,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// The node could not be created.
     #[error("cannot create the iceoryx2 node `{node}`: {detail}")]
     Node {
@@ -91,9 +116,74 @@ pub struct Ipc {
     names: ServiceNames,
 }
 
-/// The iceoryx2 configuration of `instance`: its own file prefix, dead-node cleanup on.
+/// The iceoryx2 configuration of `instance`: its own file prefix, dead-node cleanup on,
+/// and the root directory of [`IPC_ROOT_ENV`] when it is set.
 pub fn instance_config(names: &ServiceNames) -> Result<Config, PortError> {
+    instance_config_in(names, ipc_root_from_env()?.as_deref())
+}
+
+/// The iceoryx2 root directory that [`IPC_ROOT_ENV`] asks for, validated; `None` when the
+/// variable is unset or empty.
+pub fn ipc_root_from_env() -> Result<Option<PathBuf>, PortError> {
+    ipc_root_from(std::env::var_os(IPC_ROOT_ENV).as_deref())
+}
+
+/// Validates a value of [`IPC_ROOT_ENV`]: `None` or empty is no override; anything else
+/// must be an absolute path to an existing directory.
+pub fn ipc_root_from(value: Option<&OsStr>) -> Result<Option<PathBuf>, PortError> {
+    match value {
+        None => Ok(None),
+        Some(v) if v.is_empty() => Ok(None),
+        Some(v) => {
+            let root = PathBuf::from(v);
+            check_ipc_root(&root)?;
+            Ok(Some(root))
+        }
+    }
+}
+
+fn ipc_root_error(root: &std::path::Path, reason: impl Into<String>) -> PortError {
+    PortError::InvalidIpcRoot {
+        variable: IPC_ROOT_ENV,
+        value: root.display().to_string(),
+        reason: reason.into(),
+    }
+}
+
+/// An iceoryx2 root must be absolute and an existing directory (iceoryx2 creates its
+/// `nodes/` and `services/` inside it, not the directory itself).
+fn check_ipc_root(root: &std::path::Path) -> Result<(), PortError> {
+    if !root.is_absolute() {
+        return Err(ipc_root_error(root, "must be an absolute path"));
+    }
+    match std::fs::metadata(root) {
+        Ok(m) if m.is_dir() => Ok(()),
+        Ok(_) => Err(ipc_root_error(root, "is not a directory")),
+        Err(e) => Err(ipc_root_error(
+            root,
+            format!("must be an existing directory ({e})"),
+        )),
+    }
+}
+
+/// [`instance_config`] with an explicit iceoryx2 root directory instead of the
+/// environment's (`None`: iceoryx2's default, `/tmp/iceoryx2/`).
+pub fn instance_config_in(
+    names: &ServiceNames,
+    root: Option<&std::path::Path>,
+) -> Result<Config, PortError> {
     let mut config = Config::default();
+    if let Some(root) = root {
+        check_ipc_root(root)?;
+        let text = root
+            .to_str()
+            .ok_or_else(|| ipc_root_error(root, "is not UTF-8"))?;
+        // With the trailing separator, as iceoryx2's own default is written.
+        let text = format!("{}/", text.trim_end_matches('/'));
+        let path = iceoryx2::prelude::Path::new(text.as_bytes())
+            .map_err(|e| ipc_root_error(root, format!("not accepted by iceoryx2: {e:?}")))?;
+        config.global.set_root_path(&path);
+    }
     let prefix = names.iceoryx_prefix();
     config.global.prefix = FileName::new(prefix.as_bytes())
         .map_err(|e| PortError::InvalidInstance(format!("{prefix}: {e:?}")))?;
@@ -104,11 +194,22 @@ pub fn instance_config(names: &ServiceNames) -> Result<Config, PortError> {
 }
 
 impl Ipc {
-    /// Creates the node `node_name` in `instance`.
+    /// Creates the node `node_name` in `instance` (iceoryx2's root directory from
+    /// [`IPC_ROOT_ENV`] when it is set).
     pub fn new(instance: &str, node_name: &str) -> Result<Self, PortError> {
+        Self::new_in(instance, node_name, ipc_root_from_env()?.as_deref())
+    }
+
+    /// Creates the node `node_name` in `instance` with an explicit iceoryx2 root directory
+    /// (`None`: iceoryx2's default), whatever the environment says.
+    pub fn new_in(
+        instance: &str,
+        node_name: &str,
+        root: Option<&std::path::Path>,
+    ) -> Result<Self, PortError> {
         set_log_level_from_env_or(LogLevel::Warn);
         let names = ServiceNames::new(instance).map_err(PortError::InvalidInstance)?;
-        let config = instance_config(&names)?;
+        let config = instance_config_in(&names, root)?;
         let node_err = |detail: String| PortError::Node {
             node: node_name.to_string(),
             detail,

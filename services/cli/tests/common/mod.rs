@@ -3,6 +3,7 @@
 
 #![allow(dead_code)] // Each test file uses its own subset.
 
+use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -73,4 +74,51 @@ pub fn stop(mut child: Child) {
     }
     let _ = child.kill();
     let _ = child.wait();
+}
+
+/// A unique instance name and scratch directory (0755) per test; on drop the directory
+/// and every shared-memory file of the instance are removed.
+pub struct Instance {
+    /// The instance name.
+    pub name: String,
+    /// The scratch directory.
+    pub dir: PathBuf,
+}
+
+impl Instance {
+    /// For the test called `test`.
+    pub fn new(test: &str) -> Self {
+        let name = format!("t{}-{test}", std::process::id());
+        let dir = std::env::temp_dir().join(format!("skyloop-loop-{name}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).unwrap();
+        Self { name, dir }
+    }
+
+    /// The scratch directory as an argument.
+    pub fn out(&self) -> String {
+        self.dir.display().to_string()
+    }
+
+    /// The run.json a `skyloop run --out` wrote there.
+    pub fn run_json(&self) -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(self.dir.join("run.json")).unwrap()).unwrap()
+    }
+}
+
+impl Drop for Instance {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+        let _ = skyloop_runtime::ports::remove_instance_leftovers(&self.name);
+        // Whatever a killed process left behind (its files are not reclaimable by node).
+        let prefix = format!("skyloop_{}_", self.name);
+        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+            for e in entries.flatten() {
+                if e.file_name().to_string_lossy().starts_with(&prefix) {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
+    }
 }
