@@ -41,6 +41,10 @@ pub enum Command {
     /// or replace the law while the loop runs (`law swap`, `law status`).
     #[command(subcommand)]
     Law(LawCommand),
+    /// Remove what a stopped loop left in /dev/shm and in iceoryx2's root directory (the
+    /// resources of dead processes, the instance's management file); nothing while a
+    /// process of the instance is alive. Run by the systemd units' `ExecStopPost=`.
+    Cleanup(CleanupArgs),
     /// Print an embedded configuration (vehicle, loop, sensors, observer, controller,
     /// budgets, or a scenario by name).
     ShowConfig {
@@ -191,6 +195,15 @@ pub struct PaperArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// `skyloop cleanup`. iceoryx2's root directory is `SKYLOOP_IPC_ROOT`'s when it is set,
+/// as for the services.
+#[derive(Debug, Args)]
+pub struct CleanupArgs {
+    /// Instance name (service namespace) of the stopped loop.
+    #[arg(long)]
+    pub instance: String,
 }
 
 /// `skyloop law …`: talks to the law manager of a running controller over iceoryx2

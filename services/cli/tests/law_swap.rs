@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{bin_dir, skyloop, spawn, stop, text, Instance};
+use common::{bin_dir, skyloop, text, Instance, Running};
 
 use serde_json::Value;
 use skyloop_law_abi::PluginLibrary;
@@ -218,11 +218,11 @@ fn laws_swap_at_tick_boundaries_refusals_keep_the_loop_and_faults_fall_back_with
     };
 
     let common = ["--instance", inst.name.as_str()];
-    let observer = spawn(
+    let observer = Running::spawn(
         "skyloop-observer",
         &["--instance", &inst.name, "--observer", "truth"],
     );
-    let controller = spawn(
+    let controller = Running::spawn(
         "skyloop-controller",
         &[
             "--instance",
@@ -245,7 +245,7 @@ fn laws_swap_at_tick_boundaries_refusals_keep_the_loop_and_faults_fall_back_with
         "--summary",
         &summary_arg,
     ]);
-    let mut plant = spawn("skyloop-plant", &plant_args);
+    let mut plant = Running::spawn("skyloop-plant", &plant_args);
     wait_status(&inst.name, "the loop to run", |s| last_tick(s) >= 600);
 
     // Accepted swaps: (law, tick it took over, the law before it).
@@ -325,10 +325,9 @@ fn laws_swap_at_tick_boundaries_refusals_keep_the_loop_and_faults_fall_back_with
         std::thread::sleep(Duration::from_millis(100));
     }
 
-    let plant_status = plant.wait().unwrap();
+    let plant_status = plant.wait();
     let commands = recorder.finish();
-    stop(observer);
-    stop(controller);
+    drop((observer, controller));
     assert!(plant_status.success());
     let run: Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
     assert_eq!(run["ticks"], 25_000, "the plant kept ticking");

@@ -3,6 +3,7 @@
 
 mod bench;
 mod bench_observer;
+mod cleanup;
 mod demo;
 mod estimate;
 mod figures;
@@ -50,6 +51,7 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Command::Law(LawCommand::Swap(args)) => law::swap(args),
         Command::Law(LawCommand::Status(args)) => law::status(args),
+        Command::Cleanup(args) => cleanup::run(args),
         Command::ShowConfig { name } => show_config(name),
     }
 }

@@ -122,3 +122,29 @@ impl Drop for Instance {
         }
     }
 }
+
+/// A started service binary that is stopped (SIGTERM, then SIGKILL) when dropped, so that
+/// a failing test leaves no process of its loop behind.
+pub struct Running(Option<Child>);
+
+impl Running {
+    /// Starts the service binary `name` with `args`.
+    pub fn spawn(name: &str, args: &[&str]) -> Self {
+        Self(Some(spawn(name, args)))
+    }
+
+    /// Waits for it to exit by itself.
+    pub fn wait(&mut self) -> std::process::ExitStatus {
+        let status = self.0.as_mut().expect("running").wait().unwrap();
+        self.0 = None;
+        status
+    }
+}
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        if let Some(child) = self.0.take() {
+            stop(child);
+        }
+    }
+}
