@@ -80,11 +80,11 @@ impl RealtimeEnd {
 
 /// The manager's ends.
 pub struct ManagerEnd {
-    pub(crate) slot: Arc<AtomicBoxSlot<ActiveLaw>>,
-    pub(crate) events: Consumer<LawEvent>,
-    pub(crate) retired: Consumer<Box<ActiveLaw>>,
-    pub(crate) history: Consumer<LawInput>,
-    pub(crate) events_lost: Arc<AtomicU64>,
+    slot: Arc<AtomicBoxSlot<ActiveLaw>>,
+    events: Consumer<LawEvent>,
+    retired: Consumer<Box<ActiveLaw>>,
+    history: Consumer<LawInput>,
+    events_lost: Arc<AtomicU64>,
 }
 
 impl ManagerEnd {

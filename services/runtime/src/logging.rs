@@ -1,5 +1,8 @@
 //! Logging through `tracing` to stderr (the journal under systemd). `RUST_LOG` filters;
-//! the default is `info`. Never called from inside a real-time loop body.
+//! the default is `info`. Colours only when stderr is a terminal (the journal and log
+//! files get plain text). Never called from inside a real-time loop body.
+
+use std::io::IsTerminal;
 
 /// Installs the stderr subscriber once; later calls are ignored.
 pub fn init(service: &str) {
@@ -8,6 +11,7 @@ pub fn init(service: &str) {
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
         .with_target(false)
         .try_init();
     tracing::debug!(service, "logging ready");
