@@ -17,7 +17,7 @@ use skyloop_controller::law_loader::LawLoader;
 use skyloop_controller::manager::{LawManager, POLL};
 use skyloop_controller::{ControllerLoop, InjectedDelay, LawRunner};
 use skyloop_runtime::law_control::LawControlServer;
-use skyloop_runtime::notify::{Heartbeat, ServiceNotifier, Watchdog, WatchdogConfig};
+use skyloop_runtime::notify::{Heartbeat, Supervision};
 use skyloop_runtime::ports::Ipc;
 use skyloop_runtime::realtime::demote_to_default_scheduler;
 use skyloop_runtime::service::{exit_status, Role, ServiceArgs, ServiceContext};
@@ -126,30 +126,18 @@ fn run(args: &Args) -> Result<()> {
     // systemd: the loop beats the heartbeat (at least every WAIT, also when idle) and
     // stores its counters; the watchdog thread sends WATCHDOG=1 (on the loop's progress
     // only, never the law manager's) and STATUS=.
-    let notifier = ServiceNotifier::from_env_or_disabled();
-    let heartbeat = Heartbeat::new();
     let live = Arc::new(LiveCounters::default());
-    let watchdog = {
+    let supervision = {
         let live = Arc::clone(&live);
-        Watchdog::start(
-            WatchdogConfig::from_env(&notifier),
-            heartbeat.clone(),
-            move || live.status(),
-        )
-        .context("cannot start the watchdog thread")?
+        Supervision::start(move || live.status()).context("cannot start the watchdog thread")?
     };
-    match notifier.ready() {
-        Ok(()) if notifier.is_enabled() => tracing::info!("ready (notified systemd)"),
-        Ok(()) => {}
-        Err(e) => tracing::warn!("cannot send READY=1 to systemd: {e}"),
-    }
+    let heartbeat = supervision.heartbeat().clone();
+    supervision.ready();
     let result = serve(&mut lp, &ctx.shutdown, &heartbeat, &live);
     if result.is_ok() {
-        if let Err(e) = notifier.stopping() {
-            tracing::warn!("cannot send STOPPING=1 to systemd: {e}");
-        }
+        supervision.stopping();
     }
-    drop(watchdog);
+    drop(supervision);
     // Whatever ended the loop, the manager stops with it.
     ctx.shutdown.request();
     if manager_thread.join().is_err() {

@@ -9,7 +9,7 @@ use anyhow::{Context, Result};
 use clap::Parser;
 use skyloop_model::VehicleModel;
 use skyloop_observer::{Estimator, ObserverLoop};
-use skyloop_runtime::notify::{Heartbeat, ServiceNotifier, Watchdog, WatchdogConfig};
+use skyloop_runtime::notify::Supervision;
 use skyloop_runtime::service::{exit_status, Role, ServiceArgs, ServiceContext};
 use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::Topic;
@@ -60,33 +60,21 @@ fn run(args: &Args) -> Result<()> {
     );
     // systemd: the loop beats the heartbeat (at least every WAIT, also when idle) and
     // stores its counters; the watchdog thread sends WATCHDOG=1 (on progress) and STATUS=.
-    let notifier = ServiceNotifier::from_env_or_disabled();
-    let heartbeat = Heartbeat::new();
     let live = Arc::new(LiveCounters::default());
-    let watchdog = {
+    let supervision = {
         let live = Arc::clone(&live);
-        Watchdog::start(
-            WatchdogConfig::from_env(&notifier),
-            heartbeat.clone(),
-            move || live.status(),
-        )
-        .context("cannot start the watchdog thread")?
+        Supervision::start(move || live.status()).context("cannot start the watchdog thread")?
     };
-    match notifier.ready() {
-        Ok(()) if notifier.is_enabled() => tracing::info!("ready (notified systemd)"),
-        Ok(()) => {}
-        Err(e) => tracing::warn!("cannot send READY=1 to systemd: {e}"),
-    }
+    let heartbeat = supervision.heartbeat().clone();
+    supervision.ready();
     while !ctx.shutdown.requested() {
         lp.input().wait(WAIT)?;
         lp.serve_pending()?;
         live.store(&lp);
         heartbeat.beat();
     }
-    if let Err(e) = notifier.stopping() {
-        tracing::warn!("cannot send STOPPING=1 to systemd: {e}");
-    }
-    drop(watchdog);
+    supervision.stopping();
+    drop(supervision);
     tracing::info!(
         estimates = lp.handled,
         bad_measurements = lp.bad_inputs,

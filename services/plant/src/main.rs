@@ -17,7 +17,7 @@ use skyloop_model::sim::tick_count;
 use skyloop_model::{Plant, Road, VehicleModel};
 use skyloop_plant::{LoopCounters, PlantLoop};
 use skyloop_runtime::clock::{now_ns, sleep_until_ns, TickSchedule};
-use skyloop_runtime::notify::{Heartbeat, ServiceNotifier, Watchdog, WatchdogConfig};
+use skyloop_runtime::notify::Supervision;
 use skyloop_runtime::service::{exit_status, Role, ServiceArgs, ServiceContext};
 use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::Topic;
@@ -104,25 +104,19 @@ fn run(args: &Args) -> Result<()> {
 
     // systemd: the loop only beats the heartbeat and stores its counters; the watchdog
     // thread sends WATCHDOG=1 (on progress) and STATUS=.
-    let notifier = ServiceNotifier::from_env_or_disabled();
-    let heartbeat = Heartbeat::new();
     let live = Arc::new(LiveCounters::default());
-    let watchdog = {
+    let supervision = {
         let live = Arc::clone(&live);
-        Watchdog::start(
-            WatchdogConfig::from_env(&notifier),
-            heartbeat.clone(),
-            move || live.status(),
-        )
-        .context("cannot start the watchdog thread")?
+        Supervision::start(move || live.status()).context("cannot start the watchdog thread")?
     };
+    let heartbeat = supervision.heartbeat().clone();
 
     // Start only when the observer listens and the controller publishes.
     let waited = Instant::now();
     while lp.peers().0 < 1 || lp.peers().1 < 1 {
         heartbeat.beat();
         if ctx.shutdown.requested() {
-            stopping(&notifier);
+            supervision.stopping();
             return Ok(());
         }
         if waited.elapsed().as_secs_f64() > cfg.start_timeout_s {
@@ -163,7 +157,7 @@ fn run(args: &Args) -> Result<()> {
                 );
             }
             if k == 0 {
-                ready(&notifier);
+                supervision.ready();
             }
         }
     } else {
@@ -185,13 +179,13 @@ fn run(args: &Args) -> Result<()> {
             if k == 0 {
                 // Once, after Measurement{0} is out and the wait for Command{0} ended: no
                 // system call between the publication and the command's arrival stamp.
-                ready(&notifier);
+                supervision.ready();
             }
         }
     }
     let wall_s = started.elapsed().as_secs_f64();
-    stopping(&notifier);
-    let watchdog = watchdog.stop();
+    supervision.stopping();
+    let watchdog = supervision.stop();
     let summary = lp.finish();
     let c = summary.counters;
     tracing::info!(
@@ -255,22 +249,6 @@ fn run(args: &Args) -> Result<()> {
         None => print!("{text}"),
     }
     Ok(())
-}
-
-/// Sends `READY=1` (the first tick is published and the loop runs).
-fn ready(notifier: &ServiceNotifier) {
-    match notifier.ready() {
-        Ok(()) if notifier.is_enabled() => tracing::info!("ready (notified systemd)"),
-        Ok(()) => {}
-        Err(e) => tracing::warn!("cannot send READY=1 to systemd: {e}"),
-    }
-}
-
-/// Sends `STOPPING=1` (a clean stop: SIGTERM/SIGINT, or the end of a finite run).
-fn stopping(notifier: &ServiceNotifier) {
-    if let Err(e) = notifier.stopping() {
-        tracing::warn!("cannot send STOPPING=1 to systemd: {e}");
-    }
 }
 
 /// The loop's counters for the watchdog thread's `STATUS=` line: the loop stores them

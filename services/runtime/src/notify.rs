@@ -479,6 +479,60 @@ fn run(
     }
 }
 
+/// The systemd side of one service in one place: the notifier from the environment, the
+/// heartbeat its loop beats, and the watchdog thread gated on that heartbeat (with
+/// `status` for the `STATUS=` line). What every service's `main` does with systemd.
+pub struct Supervision {
+    notifier: ServiceNotifier,
+    heartbeat: Heartbeat,
+    watchdog: Watchdog,
+}
+
+impl Supervision {
+    /// Connects to systemd if it started us (otherwise everything is a no-op) and starts
+    /// the watchdog thread.
+    pub fn start(status: impl FnMut() -> String + Send + 'static) -> io::Result<Self> {
+        let notifier = ServiceNotifier::from_env_or_disabled();
+        let heartbeat = Heartbeat::new();
+        let watchdog = Watchdog::start(
+            WatchdogConfig::from_env(&notifier),
+            heartbeat.clone(),
+            status,
+        )?;
+        Ok(Self {
+            notifier,
+            heartbeat,
+            watchdog,
+        })
+    }
+
+    /// The heartbeat the loop beats once per iteration.
+    pub fn heartbeat(&self) -> &Heartbeat {
+        &self.heartbeat
+    }
+
+    /// Sends `READY=1`; a failure is logged, not fatal.
+    pub fn ready(&self) {
+        match self.notifier.ready() {
+            Ok(()) if self.notifier.is_enabled() => tracing::info!("ready (notified systemd)"),
+            Ok(()) => {}
+            Err(e) => tracing::warn!("cannot send READY=1 to systemd: {e}"),
+        }
+    }
+
+    /// Sends `STOPPING=1` (a clean stop); a failure is logged.
+    pub fn stopping(&self) {
+        if let Err(e) = self.notifier.stopping() {
+            tracing::warn!("cannot send STOPPING=1 to systemd: {e}");
+        }
+    }
+
+    /// Stops the watchdog thread; returns what it did.
+    pub fn stop(self) -> WatchdogStats {
+        self.watchdog.stop()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
