@@ -581,14 +581,7 @@ fn beyond_markdown(
         );
         let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
         for (i, &v) in BUMP_SPEEDS_M_S.iter().enumerate() {
-            let pick = |law: LawKind| {
-                let m = &runs[&(i, law)].metrics;
-                match t {
-                    0 => (m.heave_acc_rms, m.heave_acc_max),
-                    1 => (m.pitch_acc_rms, m.pitch_acc_max),
-                    _ => (m.roll_acc_rms, m.roll_acc_max),
-                }
-            };
+            let pick = |law: LawKind| rms_and_max(&runs[&(i, law)].metrics, t);
             let [p, n, h] = BEYOND_COMPARISON.map(pick);
             let _ = writeln!(
                 md,
@@ -850,14 +843,7 @@ fn tables_markdown(
         );
         let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
         for (i, &v) in BUMP_SPEEDS_M_S.iter().enumerate() {
-            let pick = |law: LawKind| {
-                let m = &runs[&(i, law)].metrics;
-                match t {
-                    0 => (m.heave_acc_rms, m.heave_acc_max),
-                    1 => (m.pitch_acc_rms, m.pitch_acc_max),
-                    _ => (m.roll_acc_rms, m.roll_acc_max),
-                }
-            };
+            let pick = |law: LawKind| rms_and_max(&runs[&(i, law)].metrics, t);
             let (p, l, n) = (
                 pick(LawKind::Passive),
                 pick(LawKind::SkyhookLinear),
@@ -910,6 +896,15 @@ fn tables_markdown(
         );
     }
     md
+}
+
+/// RMS (Eq. 28) and peak of the bump table `axis`: 0 heave, 1 pitch, 2 roll.
+fn rms_and_max(m: &skyloop_model::metrics::RunMetrics, axis: usize) -> (f64, f64) {
+    match axis {
+        0 => (m.heave_acc_rms, m.heave_acc_max),
+        1 => (m.pitch_acc_rms, m.pitch_acc_max),
+        _ => (m.roll_acc_rms, m.roll_acc_max),
+    }
 }
 
 #[cfg(test)]
