@@ -22,9 +22,10 @@ use std::time::{Duration, Instant};
 
 /// Clients the service admits at once (a few `skyloop law` invocations in parallel).
 const MAX_CLIENTS: usize = 4;
-/// Servers the service admits: the controller and one restarting successor whose dead
-/// predecessor is not yet reclaimed.
-const MAX_SERVERS: usize = 2;
+/// Servers the service admits: one, the controller's law manager (one writer per topic,
+/// as for the loop's topics). A restarted controller gets its dead predecessor's slot,
+/// which iceoryx2 reclaims when the new node opens the service.
+const MAX_SERVERS: usize = 1;
 /// A client waits for one reply at a time.
 const ACTIVE_REQUESTS_PER_CLIENT: usize = 1;
 /// Replies a client buffers per server (one is expected).
@@ -118,12 +119,13 @@ impl LawControlServer {
                         type_name: std::any::type_name::<LawRequest>(),
                     }
                 } else {
-                    PortError::Service {
-                        service: name.clone(),
-                        detail,
-                    }
+                    ipc.unusable_service(&name, detail)
                 }
             })?;
+        let found = factory.static_config().max_servers();
+        if found != MAX_SERVERS {
+            return Err(ipc.foreign_service(&name, "servers", found, MAX_SERVERS));
+        }
         let server = factory
             .server_builder()
             // A client that stopped reading must never stall the law manager.

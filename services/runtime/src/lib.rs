@@ -1,14 +1,20 @@
 //! What every skyloop service shares: iceoryx2 node and ports with an explicit
 //! configuration ([`ports`]), the absolute-time tick on CLOCK_MONOTONIC ([`clock`]), the
 //! optional real-time settings ([`realtime`]), clean shutdown on SIGINT/SIGTERM
-//! ([`shutdown`]) and logging setup ([`logging`]).
+//! ([`shutdown`]), logging setup ([`logging`]), the guards that keep an instance to
+//! itself ([`guard`]: the IPC root's StrictModes check, the audit of the instance's files,
+//! one process per role, a start-up deadline) and result files written atomically
+//! ([`results`]).
 
 pub mod alloc_count;
 pub mod clock;
+pub mod guard;
 pub mod law_control;
+pub mod live;
 pub mod logging;
 pub mod notify;
 pub mod ports;
 pub mod realtime;
+pub mod results;
 pub mod service;
 pub mod shutdown;

@@ -214,6 +214,10 @@ pub struct WatchdogConfig {
     pub watchdog_timeout: Option<Duration>,
     /// How often `STATUS=` is sent; `None`: never.
     pub status_interval: Option<Duration>,
+    /// Run the thread (and make the status line every interval) also when no socket is
+    /// configured: the status closure is then the service's once-a-second look at its
+    /// loop (warnings logged off the loop thread), whether or not systemd listens.
+    pub status_without_socket: bool,
 }
 
 impl WatchdogConfig {
@@ -224,6 +228,7 @@ impl WatchdogConfig {
             notifier: notifier.clone(),
             watchdog_timeout: sd_notify::watchdog_enabled().filter(|d| !d.is_zero()),
             status_interval: Some(STATUS_INTERVAL),
+            status_without_socket: false,
         }
     }
 
@@ -317,7 +322,8 @@ pub struct Watchdog {
 impl Watchdog {
     /// Starts the thread for `config`, gated on `heartbeat`; `status` makes the `STATUS=`
     /// text (it runs on the watchdog thread: read atomics there, never lock the loop).
-    /// Starts no thread when the notifier is disabled or there is nothing to send.
+    /// Starts no thread when there is nothing to send, or when the notifier is disabled
+    /// unless `status_without_socket` asks for the status closure anyway.
     pub fn start(
         config: WatchdogConfig,
         heartbeat: Heartbeat,
@@ -326,9 +332,13 @@ impl Watchdog {
         let stats = Arc::new(SharedStats::default());
         let stop = Arc::new(StopSignal::default());
         let idle = config.check_interval().is_none() && config.status_interval.is_none();
-        let thread = if config.notifier.is_enabled() && !idle {
-            if let (Some(timeout), Some(check)) = (config.watchdog_timeout, config.check_interval())
-            {
+        let wanted = config.notifier.is_enabled() || config.status_without_socket;
+        let thread = if wanted && !idle {
+            if let (true, Some(timeout), Some(check)) = (
+                config.notifier.is_enabled(),
+                config.watchdog_timeout,
+                config.check_interval(),
+            ) {
                 tracing::info!(
                     "systemd watchdog {timeout:?}: checking the loop's progress every {check:?}"
                 );
@@ -489,16 +499,17 @@ pub struct Supervision {
 }
 
 impl Supervision {
-    /// Connects to systemd if it started us (otherwise everything is a no-op) and starts
-    /// the watchdog thread.
+    /// Connects to systemd if it started us (otherwise the notifications are no-ops) and
+    /// starts the supervision thread: the watchdog under systemd, and in every case the
+    /// once-a-second `status` closure (which may log what the loop counted).
     pub fn start(status: impl FnMut() -> String + Send + 'static) -> io::Result<Self> {
         let notifier = ServiceNotifier::from_env_or_disabled();
         let heartbeat = Heartbeat::new();
-        let watchdog = Watchdog::start(
-            WatchdogConfig::from_env(&notifier),
-            heartbeat.clone(),
-            status,
-        )?;
+        let config = WatchdogConfig {
+            status_without_socket: true,
+            ..WatchdogConfig::from_env(&notifier)
+        };
+        let watchdog = Watchdog::start(config, heartbeat.clone(), status)?;
         Ok(Self {
             notifier,
             heartbeat,
@@ -573,6 +584,7 @@ mod tests {
             notifier: ServiceNotifier::disabled(),
             watchdog_timeout: Some(Duration::from_secs(3)),
             status_interval: None,
+            status_without_socket: false,
         };
         assert_eq!(config.check_interval(), Some(Duration::from_millis(1500)));
     }

@@ -12,36 +12,47 @@
 //! default) and the shared memory in /dev/shm. [`IPC_ROOT_ENV`] (`SKYLOOP_IPC_ROOT`)
 //! moves the root path, for every process that goes through [`instance_config`] — the
 //! services and the `skyloop` CLI — so that units with `PrivateTmp=yes` still meet.
+//!
+//! One writer per topic (issue 12): every data service admits one publisher and its event
+//! service one notifier ([`MAX_WRITERS`]), and a service found with other limits is
+//! refused. A [`Receiver`] also checks each sample's origin (iceoryx2's unique publisher
+//! id in the sample header): it follows one writer, and a sample from another publisher
+//! while that writer is still connected is dropped and counted ([`Receiver::foreign`]).
+//! Before a node is created, the root and every file under the instance's names are
+//! audited ([`crate::guard`]).
 
+use crate::guard::file_audit;
+use crate::guard::ipc_root::IpcRoot;
+use crate::guard::GuardError;
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use skyloop_shared_types::messages::{ServiceNames, Topic};
+use std::cell::Cell;
 use std::ffi::OsStr;
 use std::fmt::Debug;
 use std::path::PathBuf;
 use std::time::Duration;
 
-/// Subscribers a data service admits (observer or controller or plant, harness,
-/// recorders, and one restarting process whose predecessor is not yet reclaimed).
-const MAX_SUBSCRIBERS: usize = 8;
-/// Publishers a data service admits (the producer and one restarting successor).
-const MAX_PUBLISHERS: usize = 2;
+pub use crate::guard::ipc_root::IPC_ROOT_ENV;
+
+/// Publishers a data service admits, and notifiers its event service: one. Every topic
+/// has exactly one writer; a second one fails at port creation. A restarted writer gets
+/// the slot of its dead predecessor, whose port iceoryx2 reclaims when the successor's
+/// node is created and when it opens the service.
+pub const MAX_WRITERS: usize = 1;
+/// Subscribers a data service admits, and listeners its event service: the loop's own
+/// reader, the readers beside it (recorder, telemetry bridge, harness, tests) and one
+/// restarting process whose predecessor is not yet reclaimed.
+pub const MAX_READERS: usize = 8;
 /// Samples a subscriber buffers; older ones are overwritten (safe overflow). 256 ms at
 /// 1 kHz: the VM's stalls reach tens of milliseconds, and a stateful observer that lost a
 /// measurement would no longer be replayed exactly by the in-process simulator.
 const SUBSCRIBER_BUFFER: usize = 256;
-
-/// Environment variable naming the directory that replaces iceoryx2's root path
-/// (`/tmp/iceoryx2/`): an absolute path to an existing directory, e.g. `/run/skyloop`.
-/// iceoryx2 then keeps its node files in `$SKYLOOP_IPC_ROOT/nodes/`, the static service
-/// configurations in `$SKYLOOP_IPC_ROOT/services/` and the event services' sockets
-/// (`*.event`) in `$SKYLOOP_IPC_ROOT` itself; shared memory stays in /dev/shm. Unset or
-/// empty: iceoryx2's default. All processes of one loop must agree on it.
-pub const IPC_ROOT_ENV: &str = "SKYLOOP_IPC_ROOT";
 
 /// Errors setting up or using the ports.
 #[derive(Debug, thiserror::Error)]
@@ -49,16 +60,10 @@ pub enum PortError {
     /// The instance name is not usable.
     #[error("{0}")]
     InvalidInstance(String),
-    /// The iceoryx2 root directory (`SKYLOOP_IPC_ROOT`) is not usable.
-    #[error("{variable}=`{value}`: {reason}")]
-    InvalidIpcRoot {
-        /// The environment variable, [`IPC_ROOT_ENV`].
-        variable: &'static str,
-        /// Its value.
-        value: String,
-        /// What is wrong with it.
-        reason: String,
-    },
+    /// The iceoryx2 root, a file under the instance's names or the instance's claim
+    /// cannot be used.
+    #[error(transparent)]
+    Guard(#[from] GuardError),
     /// The node could not be created.
     #[error("cannot create the iceoryx2 node `{node}`: {detail}")]
     Node {
@@ -77,6 +82,36 @@ pub enum PortError {
         service: String,
         /// Our type name.
         type_name: &'static str,
+    },
+    /// A service exists with limits other than the loop's (made by another program or an
+    /// older skyloop), so that it would admit a second writer.
+    #[error(
+        "service `{service}` admits {found} {what} where the loop allows {allowed}: it was \
+         created by another program or another skyloop version; stop every process of the \
+         instance and run `skyloop cleanup --instance {instance}`"
+    )]
+    ForeignService {
+        /// Service name.
+        service: String,
+        /// The instance.
+        instance: String,
+        /// What the limit counts (`publishers`, `notifiers`, `servers`).
+        what: &'static str,
+        /// The service's limit.
+        found: usize,
+        /// Ours.
+        allowed: usize,
+    },
+    /// The topic already has its one writer.
+    #[error(
+        "`{service}` already has its writer (one publisher per topic): another process of \
+         instance `{instance}` publishes it; refusing to become a second one"
+    )]
+    SecondWriter {
+        /// Service name.
+        service: String,
+        /// The instance.
+        instance: String,
     },
     /// A service could not be opened or created.
     #[error("cannot open service `{service}`: {detail}")]
@@ -114,12 +149,13 @@ impl<T: Debug + Copy + ZeroCopySend + 'static> Message for T {}
 pub struct Ipc {
     node: Node<ipc::Service>,
     names: ServiceNames,
+    root: IpcRoot,
 }
 
 /// The iceoryx2 configuration of `instance`: its own file prefix, dead-node cleanup on,
 /// and the root directory of [`IPC_ROOT_ENV`] when it is set.
 pub fn instance_config(names: &ServiceNames) -> Result<Config, PortError> {
-    instance_config_in(names, ipc_root_from_env()?.as_deref())
+    instance_config_for(names, &IpcRoot::from_env()?)
 }
 
 /// The iceoryx2 root directory that [`IPC_ROOT_ENV`] asks for, validated; `None` when the
@@ -131,39 +167,8 @@ pub fn ipc_root_from_env() -> Result<Option<PathBuf>, PortError> {
 /// Validates a value of [`IPC_ROOT_ENV`]: `None` or empty is no override; anything else
 /// must be an absolute path to an existing directory.
 pub fn ipc_root_from(value: Option<&OsStr>) -> Result<Option<PathBuf>, PortError> {
-    match value {
-        None => Ok(None),
-        Some(v) if v.is_empty() => Ok(None),
-        Some(v) => {
-            let root = PathBuf::from(v);
-            check_ipc_root(&root)?;
-            Ok(Some(root))
-        }
-    }
-}
-
-fn ipc_root_error(root: &std::path::Path, reason: impl Into<String>) -> PortError {
-    PortError::InvalidIpcRoot {
-        variable: IPC_ROOT_ENV,
-        value: root.display().to_string(),
-        reason: reason.into(),
-    }
-}
-
-/// An iceoryx2 root must be absolute and an existing directory (iceoryx2 creates its
-/// `nodes/` and `services/` inside it, not the directory itself).
-fn check_ipc_root(root: &std::path::Path) -> Result<(), PortError> {
-    if !root.is_absolute() {
-        return Err(ipc_root_error(root, "must be an absolute path"));
-    }
-    match std::fs::metadata(root) {
-        Ok(m) if m.is_dir() => Ok(()),
-        Ok(_) => Err(ipc_root_error(root, "is not a directory")),
-        Err(e) => Err(ipc_root_error(
-            root,
-            format!("must be an existing directory ({e})"),
-        )),
-    }
+    let root = IpcRoot::from_value(value)?;
+    Ok(root.is_explicit().then(|| root.path().to_path_buf()))
 }
 
 /// [`instance_config`] with an explicit iceoryx2 root directory instead of the
@@ -172,16 +177,20 @@ pub fn instance_config_in(
     names: &ServiceNames,
     root: Option<&std::path::Path>,
 ) -> Result<Config, PortError> {
+    instance_config_for(names, &IpcRoot::at(root)?)
+}
+
+fn instance_config_for(names: &ServiceNames, root: &IpcRoot) -> Result<Config, PortError> {
     let mut config = Config::default();
-    if let Some(root) = root {
-        check_ipc_root(root)?;
-        let text = root
-            .to_str()
-            .ok_or_else(|| ipc_root_error(root, "is not UTF-8"))?;
-        // With the trailing separator, as iceoryx2's own default is written.
-        let text = format!("{}/", text.trim_end_matches('/'));
-        let path = iceoryx2::prelude::Path::new(text.as_bytes())
-            .map_err(|e| ipc_root_error(root, format!("not accepted by iceoryx2: {e:?}")))?;
+    if root.is_explicit() {
+        let text = root.iceoryx_text()?;
+        let path = iceoryx2::prelude::Path::new(text.as_bytes()).map_err(|e| {
+            GuardError::InvalidRootVariable {
+                variable: IPC_ROOT_ENV,
+                value: root.path().display().to_string(),
+                reason: format!("not accepted by iceoryx2: {e:?}"),
+            }
+        })?;
         config.global.set_root_path(&path);
     }
     let prefix = names.iceoryx_prefix();
@@ -197,7 +206,7 @@ impl Ipc {
     /// Creates the node `node_name` in `instance` (iceoryx2's root directory from
     /// [`IPC_ROOT_ENV`] when it is set).
     pub fn new(instance: &str, node_name: &str) -> Result<Self, PortError> {
-        Self::new_in(instance, node_name, ipc_root_from_env()?.as_deref())
+        Self::new_at(instance, node_name, &IpcRoot::from_env()?)
     }
 
     /// Creates the node `node_name` in `instance` with an explicit iceoryx2 root directory
@@ -207,9 +216,17 @@ impl Ipc {
         node_name: &str,
         root: Option<&std::path::Path>,
     ) -> Result<Self, PortError> {
+        Self::new_at(instance, node_name, &IpcRoot::at(root)?)
+    }
+
+    /// Creates the node under `root`, after the root's StrictModes check and the audit of
+    /// every file under the instance's names ([`crate::guard`]).
+    pub fn new_at(instance: &str, node_name: &str, root: &IpcRoot) -> Result<Self, PortError> {
         set_log_level_from_env_or(LogLevel::Warn);
         let names = ServiceNames::new(instance).map_err(PortError::InvalidInstance)?;
-        let config = instance_config_in(&names, root)?;
+        root.prepare()?;
+        file_audit::audit(instance, root.path(), &names.iceoryx_prefix())?;
+        let config = instance_config_for(&names, root)?;
         let node_err = |detail: String| PortError::Node {
             node: node_name.to_string(),
             detail,
@@ -221,7 +238,12 @@ impl Ipc {
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
             .map_err(|e| node_err(format!("{e:?}")))?;
-        Ok(Self { node, names })
+        file_audit::tighten_global_management(&names.iceoryx_prefix());
+        Ok(Self {
+            node,
+            names,
+            root: root.clone(),
+        })
     }
 
     /// The instance's service names.
@@ -235,9 +257,27 @@ impl Ipc {
         &self.node
     }
 
+    /// A [`PortError::ForeignService`] for `service`.
+    pub(crate) fn foreign_service(
+        &self,
+        service: &str,
+        what: &'static str,
+        found: usize,
+        allowed: usize,
+    ) -> PortError {
+        PortError::ForeignService {
+            service: service.to_string(),
+            instance: self.names.instance().to_string(),
+            what,
+            found,
+            allowed,
+        }
+    }
+
     fn data_service<T: Message>(
         &self,
         topic: Topic,
+        max_publishers: usize,
     ) -> Result<(PubSubFactory<ipc::Service, T, ()>, String), PortError> {
         let name = self.names.data(topic);
         let service_name = ServiceName::new(&name).map_err(|e| PortError::Service {
@@ -248,8 +288,8 @@ impl Ipc {
             .node
             .service_builder(&service_name)
             .publish_subscribe::<T>()
-            .max_publishers(MAX_PUBLISHERS)
-            .max_subscribers(MAX_SUBSCRIBERS)
+            .max_publishers(max_publishers)
+            .max_subscribers(MAX_READERS)
             .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
             .history_size(0)
             .enable_safe_overflow(true)
@@ -262,25 +302,21 @@ impl Ipc {
                         type_name: std::any::type_name::<T>(),
                     }
                 } else {
-                    PortError::Service {
-                        service: name.clone(),
-                        detail,
-                    }
+                    self.unusable_service(&name, detail)
                 }
             })?;
+        let found = factory.static_config().max_publishers();
+        if found != max_publishers {
+            return Err(self.foreign_service(&name, "publishers", found, max_publishers));
+        }
         Ok((factory, name))
     }
 
     fn event_service(
         &self,
         topic: Topic,
-    ) -> Result<
-        (
-            iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
-            String,
-        ),
-        PortError,
-    > {
+        max_notifiers: usize,
+    ) -> Result<(EventFactory<ipc::Service>, String), PortError> {
         let name = self.names.event(topic);
         let service_name = ServiceName::new(&name).map_err(|e| PortError::Service {
             service: name.clone(),
@@ -290,76 +326,117 @@ impl Ipc {
             .node
             .service_builder(&service_name)
             .event()
+            .max_notifiers(max_notifiers)
+            .max_listeners(MAX_READERS)
             .open_or_create()
-            .map_err(|e| PortError::Service {
-                service: name.clone(),
-                detail: format!("{e:?}"),
-            })?;
+            .map_err(|e| self.unusable_service(&name, format!("{e:?}")))?;
+        let found = factory.static_config().max_notifiers();
+        if found != max_notifiers {
+            return Err(self.foreign_service(&name, "notifiers", found, max_notifiers));
+        }
         Ok((factory, name))
     }
 
-    /// The data and event services of `topic`, with the data service's name.
+    /// An iceoryx2 error opening `service`, with the files that carry the instance's
+    /// names (iceoryx2's corrupted-state and hangs-in-creation errors mean one of them is
+    /// stale or foreign).
+    pub(crate) fn unusable_service(&self, service: &str, detail: String) -> PortError {
+        let stale = [
+            "ServiceInCorruptedState",
+            "HangsInCreation",
+            "InsufficientPermissions",
+        ]
+        .iter()
+        .any(|k| detail.contains(k));
+        if !stale {
+            return PortError::Service {
+                service: service.to_string(),
+                detail,
+            };
+        }
+        let files = file_audit::instance_paths(self.root.path(), &self.names.iceoryx_prefix());
+        PortError::Service {
+            service: service.to_string(),
+            detail: format!(
+                "{detail}: a stale or foreign file under the instance's names ({} file(s), \
+                 e.g. {}); stop every process of instance `{}` and run `skyloop cleanup \
+                 --instance {}`",
+                files.len(),
+                files
+                    .first()
+                    .map(|p| p.display().to_string())
+                    .unwrap_or_else(|| "none listed".into()),
+                self.names.instance(),
+                self.names.instance()
+            ),
+        }
+    }
+
+    /// The data and event services of `topic`, with the data service's name, with the
+    /// loop's limits ([`MAX_WRITERS`], [`MAX_READERS`]).
     fn topic_services<T: Message>(&self, topic: Topic) -> Result<TopicServices<T>, PortError> {
-        let (data, name) = self.data_service::<T>(topic)?;
-        let (event, _) = self.event_service(topic)?;
+        self.topic_services_with::<T>(topic, MAX_WRITERS)
+    }
+
+    fn topic_services_with<T: Message>(
+        &self,
+        topic: Topic,
+        max_writers: usize,
+    ) -> Result<TopicServices<T>, PortError> {
+        let (data, name) = self.data_service::<T>(topic, max_writers)?;
+        let (event, _) = self.event_service(topic, max_writers)?;
         Ok(TopicServices { data, event, name })
     }
 
-    /// A sender of `T` on `topic`.
+    /// The sender of `T` on `topic`: the topic's one writer. Fails with
+    /// [`PortError::SecondWriter`] while another process writes the topic.
     pub fn sender<T: Message>(&self, topic: Topic) -> Result<Sender<T>, PortError> {
-        let t = self.topic_services::<T>(topic)?;
-        let publisher = t
-            .data
-            .publisher_builder()
-            .create()
-            .map_err(|e| t.port_error(e))?;
-        let notifier = t
-            .event
-            .notifier_builder()
-            .create()
-            .map_err(|e| t.port_error(e))?;
-        Ok(Sender {
-            publisher,
-            notifier,
-            data: t.data,
-            name: t.name,
-        })
+        Sender::on(self.topic_services::<T>(topic)?, self.names.instance())
     }
 
     /// A receiver of `T` on `topic`.
     pub fn receiver<T: Message>(&self, topic: Topic) -> Result<Receiver<T>, PortError> {
-        let t = self.topic_services::<T>(topic)?;
-        let subscriber = t
-            .data
-            .subscriber_builder()
-            .create()
-            .map_err(|e| t.port_error(e))?;
-        let listener = t
-            .event
-            .listener_builder()
-            .create()
-            .map_err(|e| t.port_error(e))?;
-        Ok(Receiver {
-            subscriber,
-            listener,
-            data: t.data,
-            name: t.name,
-        })
+        Receiver::on(self.topic_services::<T>(topic)?)
+    }
+
+    /// Test support: a receiver on a topic whose services admit `max_writers` writers,
+    /// so that a test can make two publishers and see [`Receiver::foreign`] count the
+    /// second one's samples. The loop's own ports never admit more than one.
+    #[doc(hidden)]
+    pub fn receiver_admitting_writers<T: Message>(
+        &self,
+        topic: Topic,
+        max_writers: usize,
+    ) -> Result<Receiver<T>, PortError> {
+        Receiver::on(self.topic_services_with::<T>(topic, max_writers)?)
+    }
+
+    /// Test support: a sender on such a topic (see [`Ipc::receiver_admitting_writers`]).
+    #[doc(hidden)]
+    pub fn sender_admitting_writers<T: Message>(
+        &self,
+        topic: Topic,
+        max_writers: usize,
+    ) -> Result<Sender<T>, PortError> {
+        Sender::on(
+            self.topic_services_with::<T>(topic, max_writers)?,
+            self.names.instance(),
+        )
     }
 }
 
 /// The two services of one topic.
 struct TopicServices<T: Message> {
     data: PubSubFactory<ipc::Service, T, ()>,
-    event: iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+    event: EventFactory<ipc::Service>,
     name: String,
 }
 
 impl<T: Message> TopicServices<T> {
-    fn port_error(&self, e: impl Debug) -> PortError {
+    fn port_error(&self, detail: String) -> PortError {
         PortError::Port {
             service: self.name.clone(),
-            detail: format!("{e:?}"),
+            detail,
         }
     }
 }
@@ -373,6 +450,38 @@ pub struct Sender<T: Message> {
 }
 
 impl<T: Message> Sender<T> {
+    /// The publisher and notifier on `t`; a writer beyond the services' limit is a
+    /// [`PortError::SecondWriter`] of `instance`.
+    fn on(t: TopicServices<T>, instance: &str) -> Result<Self, PortError> {
+        let second = |e: &dyn Debug| {
+            let detail = format!("{e:?}");
+            if detail.contains("ExceedsMaxSupported") {
+                PortError::SecondWriter {
+                    service: t.name.clone(),
+                    instance: instance.to_string(),
+                }
+            } else {
+                t.port_error(detail)
+            }
+        };
+        let publisher = t
+            .data
+            .publisher_builder()
+            .create()
+            .map_err(|e| second(&e))?;
+        let notifier = t
+            .event
+            .notifier_builder()
+            .create()
+            .map_err(|e| second(&e))?;
+        Ok(Self {
+            publisher,
+            notifier,
+            data: t.data,
+            name: t.name,
+        })
+    }
+
     /// Publishes `message` (zero-copy: written straight into shared memory) and wakes
     /// the listeners. Does not allocate.
     pub fn send(&self, message: T) -> Result<(), PortError> {
@@ -414,26 +523,103 @@ pub enum Wake {
     Interrupted,
 }
 
-/// Receives `T` and waits on the paired event.
+/// Receives `T` and waits on the paired event. It follows one writer: the publisher of the
+/// first sample it takes, and after that publisher has gone (a restarted process), the
+/// next one's. A sample from another publisher while the followed one is still connected
+/// is dropped and counted.
 pub struct Receiver<T: Message> {
     subscriber: Subscriber<ipc::Service, T, ()>,
     listener: Listener<ipc::Service>,
     data: PubSubFactory<ipc::Service, T, ()>,
     name: String,
+    /// The publisher followed (iceoryx2's unique publisher id).
+    writer: Cell<Option<u128>>,
+    /// Samples dropped because another publisher sent them.
+    foreign: Cell<u64>,
+    /// Times the followed writer was replaced by a successor after it had gone.
+    writer_changes: Cell<u64>,
 }
 
 impl<T: Message> Receiver<T> {
-    /// The oldest waiting message, copied out, if any.
+    fn on(t: TopicServices<T>) -> Result<Self, PortError> {
+        let subscriber = t
+            .data
+            .subscriber_builder()
+            .create()
+            .map_err(|e| t.port_error(format!("{e:?}")))?;
+        let listener = t
+            .event
+            .listener_builder()
+            .create()
+            .map_err(|e| t.port_error(format!("{e:?}")))?;
+        Ok(Self {
+            subscriber,
+            listener,
+            data: t.data,
+            name: t.name,
+            writer: Cell::new(None),
+            foreign: Cell::new(0),
+            writer_changes: Cell::new(0),
+        })
+    }
+
+    /// The oldest waiting message of the followed writer, copied out, if any. Samples of
+    /// another publisher on the way are dropped and counted (at most one buffer's worth
+    /// per call). Does not allocate.
     pub fn try_receive(&self) -> Result<Option<T>, PortError> {
-        match self.subscriber.receive() {
-            Ok(Some(sample)) => Ok(Some(*sample)),
-            Ok(None) => Ok(None),
-            Err(e) => Err(PortError::Transfer {
-                operation: "receive",
-                service: self.name.clone(),
-                detail: format!("{e:?}"),
-            }),
+        for _ in 0..=SUBSCRIBER_BUFFER {
+            let sample = match self.subscriber.receive() {
+                Ok(Some(sample)) => sample,
+                Ok(None) => return Ok(None),
+                Err(e) => {
+                    return Err(PortError::Transfer {
+                        operation: "receive",
+                        service: self.name.clone(),
+                        detail: format!("{e:?}"),
+                    })
+                }
+            };
+            let origin = sample.header().publisher_id().value();
+            match self.writer.get() {
+                Some(w) if w == origin => return Ok(Some(*sample)),
+                Some(w) if self.is_connected(w) => {
+                    self.foreign.set(self.foreign.get() + 1);
+                }
+                followed => {
+                    if followed.is_some() {
+                        self.writer_changes.set(self.writer_changes.get() + 1);
+                    }
+                    self.writer.set(Some(origin));
+                    return Ok(Some(*sample));
+                }
+            }
         }
+        Ok(None)
+    }
+
+    /// True while the publisher `id` is connected to the data service.
+    fn is_connected(&self, id: u128) -> bool {
+        let mut connected = false;
+        self.data.dynamic_config().list_publishers(|p| {
+            if p.publisher_id.value() == id {
+                connected = true;
+                CallbackProgression::Stop
+            } else {
+                CallbackProgression::Continue
+            }
+        });
+        connected
+    }
+
+    /// Samples dropped so far because they came from a publisher other than the followed
+    /// writer while it was connected.
+    pub fn foreign(&self) -> u64 {
+        self.foreign.get()
+    }
+
+    /// Times the followed writer was replaced by a successor after it had gone.
+    pub fn writer_changes(&self) -> u64 {
+        self.writer_changes.get()
     }
 
     /// Blocks until a notification or `timeout` (no busy polling).
@@ -526,7 +712,7 @@ pub fn instance_files(instance: &str) -> Vec<String> {
         return Vec::new();
     };
     let prefix = names.iceoryx_prefix();
-    std::fs::read_dir("/dev/shm")
+    std::fs::read_dir(crate::guard::ipc_root::SHM_DIR)
         .map(|dir| {
             dir.flatten()
                 .map(|e| e.file_name().to_string_lossy().into_owned())
@@ -537,12 +723,18 @@ pub fn instance_files(instance: &str) -> Vec<String> {
 }
 
 /// Removes what an instance leaves behind once none of its processes is alive: the
-/// resources of dead nodes, and the one global-management file that iceoryx2 keeps per
-/// prefix in /dev/shm. Returns the number of files removed; does nothing (returns 0) while
-/// a process of the instance is alive.
+/// resources of dead nodes, the instance's files in /dev/shm (iceoryx2 keeps one global
+/// management file per prefix there) and under the root, and the lock files of its
+/// claims. Only files of ours are removed. Returns the number of files removed; does
+/// nothing (returns 0) while a process of the instance is alive or holds a claim.
 pub fn remove_instance_leftovers(instance: &str) -> Result<usize, PortError> {
     let names = ServiceNames::new(instance).map_err(PortError::InvalidInstance)?;
-    let config = instance_config(&names)?;
+    let root = IpcRoot::from_env()?;
+    let prefix = names.iceoryx_prefix();
+    if crate::guard::claim::any_holder(root.path(), &prefix)?.is_some() {
+        return Ok(0);
+    }
+    let config = instance_config_for(&names, &root)?;
     let mut alive = 0usize;
     let listed = Node::<ipc::Service>::list(&config, |state| {
         match state {
@@ -557,16 +749,26 @@ pub fn remove_instance_leftovers(instance: &str) -> Result<usize, PortError> {
     if listed.is_err() || alive > 0 {
         return Ok(0);
     }
-    let prefix = names.iceoryx_prefix();
-    let mut removed = 0;
-    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
-        for entry in entries.flatten() {
-            let name = entry.file_name();
-            if name.to_string_lossy().starts_with(&prefix)
-                && std::fs::remove_file(entry.path()).is_ok()
-            {
-                removed += 1;
-            }
+    let mut removed = crate::guard::claim::remove_unheld(root.path(), &prefix);
+    let us = crate::guard::our_uid();
+    let mut paths = file_audit::instance_paths(root.path(), &prefix);
+    // Files before the directories that hold them.
+    paths.sort_by_key(|p| std::cmp::Reverse(p.components().count()));
+    for path in paths {
+        use std::os::unix::fs::MetadataExt;
+        let Ok(meta) = std::fs::symlink_metadata(&path) else {
+            continue;
+        };
+        if meta.uid() != us {
+            continue;
+        }
+        let gone = if meta.file_type().is_dir() {
+            std::fs::remove_dir(&path)
+        } else {
+            std::fs::remove_file(&path)
+        };
+        if gone.is_ok() {
+            removed += 1;
         }
     }
     Ok(removed)

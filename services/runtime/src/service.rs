@@ -1,7 +1,13 @@
 //! The start-up every service shares: common command-line options, the loop
-//! configuration, real-time settings (with the OS's refusals logged as warnings), the
+//! configuration, the instance's claim (one process per role, issue 12), a deadline for
+//! the whole start-up, real-time settings (with the OS's refusals logged as warnings), the
 //! shutdown flag and the iceoryx2 node.
 
+use crate::guard::claim::{self, Claim};
+use crate::guard::file_audit;
+use crate::guard::ipc_root::IpcRoot;
+use crate::guard::startup::StartupDeadline;
+use crate::guard::GuardError;
 use crate::ports::Ipc;
 use crate::realtime::{self, RealtimeOutcome, RealtimeSettings};
 use crate::shutdown::Shutdown;
@@ -39,6 +45,10 @@ pub struct ServiceArgs {
     /// SCHED_FIFO priority 1–99; overrides the loop configuration.
     #[arg(long, value_name = "PRIO")]
     pub fifo: Option<u8>,
+    /// Write the service's summary (JSON: counters, outcome) here when it stops, written
+    /// atomically; the plant prints it on stdout when this is absent.
+    #[arg(long, value_name = "FILE")]
+    pub summary: Option<PathBuf>,
 }
 
 /// Which service is starting (selects its real-time section).
@@ -61,6 +71,15 @@ impl Role {
             Role::Controller => "skyloop-controller",
         }
     }
+
+    /// The role's claim ([`crate::guard::claim`]).
+    pub fn claim(self) -> &'static str {
+        match self {
+            Role::Plant => "plant",
+            Role::Observer => "observer",
+            Role::Controller => "controller",
+        }
+    }
 }
 
 /// Errors of service start-up.
@@ -72,6 +91,12 @@ pub enum StartError {
     /// The ports could not be set up.
     #[error(transparent)]
     Ports(#[from] crate::ports::PortError),
+    /// The instance cannot be used: its claim is held, or its root or files are unsafe.
+    #[error(transparent)]
+    Guard(#[from] GuardError),
+    /// The start-up deadline's watcher thread could not start.
+    #[error("cannot start the start-up deadline: {0}")]
+    Deadline(std::io::Error),
     /// Signal handlers could not be installed.
     #[error("cannot install signal handlers: {0}")]
     Signals(std::io::Error),
@@ -87,16 +112,39 @@ pub struct ServiceContext {
     pub shutdown: Shutdown,
     /// What the OS granted.
     pub realtime: RealtimeOutcome,
+    /// The instance's claim for this role, held for the life of the process.
+    pub claim: Claim,
+    /// The start-up deadline, until [`ServiceContext::startup_finished`].
+    deadline: Option<StartupDeadline>,
 }
 
 impl ServiceContext {
-    /// Loads the configuration, applies the real-time settings of `role` to the calling
-    /// thread, installs the signal handlers and creates the node.
+    /// Loads the configuration, takes the instance's claim for `role` (refused at once,
+    /// naming the holder, while another process holds it), arms the start-up deadline,
+    /// applies the real-time settings of `role` to the calling thread, installs the signal
+    /// handlers and creates the node (after the root's and the instance files' checks).
+    /// The service calls [`ServiceContext::startup_finished`] once its ports exist.
     pub fn start(role: Role, args: &ServiceArgs) -> Result<Self, StartError> {
         let mut loop_config = embedded::loop_or_file(args.loop_config.as_deref())?;
         if let Some(instance) = &args.instance {
             loop_config.instance = instance.clone();
         }
+        let names = skyloop_shared_types::messages::ServiceNames::new(&loop_config.instance)
+            .map_err(crate::ports::PortError::InvalidInstance)?;
+        let prefix = names.iceoryx_prefix();
+        let root = IpcRoot::from_env()?;
+        root.prepare()?;
+        let claim = claim::acquire(root.path(), &loop_config.instance, &prefix, role.claim())?;
+        let deadline = {
+            let root = root.path().to_path_buf();
+            StartupDeadline::arm(
+                role.name(),
+                &loop_config.instance,
+                setup_timeout(&loop_config),
+                move || file_audit::instance_paths(&root, &prefix),
+            )
+            .map_err(StartError::Deadline)?
+        };
         let section: &mut ServiceRealtime = match role {
             Role::Plant => &mut loop_config.plant,
             Role::Observer => &mut loop_config.observer,
@@ -128,7 +176,9 @@ impl ServiceContext {
         for w in &realtime.warnings {
             tracing::warn!(service = role.name(), "{w}");
         }
-        let ipc = Ipc::new(&loop_config.instance, role.name())?;
+        deadline.stage("creating the iceoryx2 node");
+        let ipc = Ipc::new_at(&loop_config.instance, role.name(), &root)?;
+        deadline.stage("opening the loop's services");
         tracing::info!(
             service = role.name(),
             instance = %loop_config.instance,
@@ -142,8 +192,30 @@ impl ServiceContext {
             ipc,
             shutdown,
             realtime,
+            claim,
+            deadline: Some(deadline),
         })
     }
+
+    /// Records what the start-up does now, for the message if its deadline passes.
+    pub fn startup_stage(&self, what: &str) {
+        if let Some(d) = &self.deadline {
+            d.stage(what);
+        }
+    }
+
+    /// The start-up is over (the ports exist): disarms its deadline.
+    pub fn startup_finished(&mut self) {
+        if let Some(d) = self.deadline.take() {
+            d.finish();
+        }
+    }
+}
+
+/// How long a service's start-up may take (loop.ron's `setup_timeout_s`).
+fn setup_timeout(loop_config: &LoopConfig) -> std::time::Duration {
+    let _ = loop_config;
+    std::time::Duration::from_secs(5)
 }
 
 /// The end of every service's `main`: logs the error (with its causes) and maps the

@@ -167,6 +167,7 @@ fn the_watchdog_pings_only_while_the_loop_progresses() {
         // A check every 20 ms.
         watchdog_timeout: Some(Duration::from_millis(40)),
         status_interval: None,
+        status_without_socket: false,
     };
     let watchdog = Watchdog::start(config, heartbeat.clone(), String::new).unwrap();
     assert!(watchdog.is_running());
@@ -222,6 +223,7 @@ fn status_lines_carry_the_counters() {
         notifier: systemd.notifier(),
         watchdog_timeout: None,
         status_interval: Some(Duration::from_millis(10)),
+        status_without_socket: false,
     };
     let watchdog = {
         let (ticks, misses) = (Arc::clone(&ticks), Arc::clone(&misses));
@@ -270,6 +272,7 @@ fn without_a_socket_nothing_is_sent_and_nothing_fails() {
         notifier,
         watchdog_timeout: Some(Duration::from_millis(2)),
         status_interval: Some(Duration::from_millis(2)),
+        status_without_socket: false,
     };
     let watchdog = Watchdog::start(config, heartbeat.clone(), || unreachable!()).unwrap();
     assert!(!watchdog.is_running(), "no thread without a socket");
@@ -283,6 +286,7 @@ fn without_a_socket_nothing_is_sent_and_nothing_fails() {
         notifier: systemd.notifier(),
         watchdog_timeout: None,
         status_interval: None,
+        status_without_socket: false,
     };
     let watchdog = Watchdog::start(config, heartbeat.clone(), || unreachable!()).unwrap();
     assert!(!watchdog.is_running());
@@ -300,6 +304,7 @@ fn a_vanished_systemd_is_an_error_not_a_panic() {
         notifier: notifier.clone(),
         watchdog_timeout: None,
         status_interval: Some(Duration::from_millis(5)),
+        status_without_socket: false,
     };
     drop(systemd);
     assert!(notifier.ready().is_err());
