@@ -17,6 +17,7 @@ use skyloop_controller::law_loader::LawLoader;
 use skyloop_controller::manager::{LawManager, POLL};
 use skyloop_controller::{ControllerLoop, InjectedDelay, LawRunner};
 use skyloop_runtime::law_control::LawControlServer;
+use skyloop_runtime::live::{ForeignWatch, LiveCounters};
 use skyloop_runtime::notify::{Heartbeat, Supervision};
 use skyloop_runtime::ports::Ipc;
 use skyloop_runtime::realtime::demote_to_default_scheduler;
@@ -26,7 +27,6 @@ use skyloop_shared_types::config::{embedded, ControllerConfig};
 use skyloop_shared_types::messages::Topic;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{mpsc, Arc};
 use std::time::Duration;
 
@@ -70,7 +70,7 @@ fn main() -> ExitCode {
 fn run(args: &Args) -> Result<()> {
     let vehicle = embedded::vehicle_or_file(args.service.config.as_deref())?;
     let config = embedded::controller_or_file(args.controller_config.as_deref())?;
-    let ctx = ServiceContext::start(Role::Controller, &args.service)?;
+    let mut ctx = ServiceContext::start(Role::Controller, &args.service)?;
     let exe = std::env::current_exe().context("cannot find the controller's executable")?;
     let exe_dir = exe
         .parent()
@@ -123,13 +123,19 @@ fn run(args: &Args) -> Result<()> {
         runner,
         inject,
     );
-    // systemd: the loop beats the heartbeat (at least every WAIT, also when idle) and
-    // stores its counters; the watchdog thread sends WATCHDOG=1 (on the loop's progress
-    // only, never the law manager's) and STATUS=.
-    let live = Arc::new(LiveCounters::default());
+    ctx.startup_finished();
+    // The loop beats the heartbeat (at least every WAIT, also when idle) and stores its
+    // counters; the supervision thread sends WATCHDOG=1 (on the loop's progress only,
+    // never the law manager's) and STATUS= under systemd, and logs foreign estimates once.
+    let live = Arc::new(LiveCounters::new(&COUNTERS));
     let supervision = {
         let live = Arc::clone(&live);
-        Supervision::start(move || live.status()).context("cannot start the watchdog thread")?
+        let mut foreign = ForeignWatch::new(ctx.ipc.names().data(Topic::Estimate));
+        Supervision::start(move || {
+            foreign.check(live.load(FOREIGN));
+            live.line()
+        })
+        .context("cannot start the supervision thread")?
     };
     let heartbeat = supervision.heartbeat().clone();
     supervision.ready();
@@ -143,12 +149,28 @@ fn run(args: &Args) -> Result<()> {
     if manager_thread.join().is_err() {
         tracing::error!("the law manager panicked");
     }
+    let foreign = lp.input().foreign();
     tracing::info!(
         commands = lp.handled,
         swaps = lp.laws().swaps,
         law_faults = lp.laws().faults,
+        foreign_estimates = foreign,
         "stopped"
     );
+    if let Some(path) = &args.service.summary {
+        let summary = serde_json::json!({
+            "service": Role::Controller.name(),
+            "instance": ctx.loop_config.instance,
+            "outcome": if result.is_ok() { "stopped" } else { "failed" },
+            "commands": lp.handled,
+            "law_swaps": lp.laws().swaps,
+            "law_faults": lp.laws().faults,
+            "law_generation": lp.laws().current_generation(),
+            "foreign_estimates": foreign,
+            "estimate_writer_changes": lp.input().writer_changes(),
+        });
+        skyloop_runtime::results::write_json(path, &summary)?;
+    }
     result
 }
 
@@ -161,37 +183,26 @@ fn serve(
     while !shutdown.requested() {
         lp.input().wait(WAIT)?;
         lp.serve_pending()?;
-        live.store(lp);
+        for (i, value) in [
+            lp.handled,
+            lp.laws().swaps,
+            lp.laws().faults,
+            lp.input().foreign(),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            live.store(i, value);
+        }
         heartbeat.beat();
     }
     Ok(())
 }
 
-/// The loop's counters for the watchdog thread's `STATUS=` line: the loop stores them
-/// with relaxed atomics after every wake, the thread reads them.
-#[derive(Debug, Default)]
-struct LiveCounters {
-    commands: AtomicU64,
-    swaps: AtomicU64,
-    faults: AtomicU64,
-}
-
-impl LiveCounters {
-    fn store(&self, lp: &ControllerLoop) {
-        self.commands.store(lp.handled, Ordering::Relaxed);
-        self.swaps.store(lp.laws().swaps, Ordering::Relaxed);
-        self.faults.store(lp.laws().faults, Ordering::Relaxed);
-    }
-
-    fn status(&self) -> String {
-        format!(
-            "commands {}, law swaps {}, law faults {}",
-            self.commands.load(Ordering::Relaxed),
-            self.swaps.load(Ordering::Relaxed),
-            self.faults.load(Ordering::Relaxed),
-        )
-    }
-}
+/// The counters of `STATUS=`, in order.
+const COUNTERS: [&str; 4] = ["commands", "law swaps", "law faults", "foreign estimates"];
+/// Index of the foreign-estimate counter in [`COUNTERS`].
+const FOREIGN: usize = 3;
 
 /// The initial law's parameters: `--law-params`, else the configuration's `params`
 /// (relative to the configuration file), else the law's defaults (empty text).

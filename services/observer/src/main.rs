@@ -1,7 +1,8 @@
 //! `skyloop-observer`: turns Measurement{k} into Estimate{k} ([`skyloop_observer`]).
 //! Event-driven: it blocks on the measurement event and never polls. Under systemd it
 //! notifies `READY=1` once its ports are up, `STATUS=` every second and `WATCHDOG=1` while
-//! its loop turns ([`skyloop_runtime::notify`]).
+//! its loop turns ([`skyloop_runtime::notify`]). A measurement from a publisher other than
+//! the plant is dropped, counted and logged once; `--summary FILE` keeps the counters.
 //!
 //! Exit status: 0 on SIGINT/SIGTERM; 1 a start-up or transfer error.
 
@@ -9,12 +10,12 @@ use anyhow::{Context, Result};
 use clap::Parser;
 use skyloop_model::VehicleModel;
 use skyloop_observer::{Estimator, ObserverLoop};
+use skyloop_runtime::live::{ForeignWatch, LiveCounters};
 use skyloop_runtime::notify::Supervision;
 use skyloop_runtime::service::{exit_status, Role, ServiceArgs, ServiceContext};
 use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::Topic;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -46,7 +47,7 @@ fn run(args: &Args) -> Result<()> {
     }
     // Before the real-time settings: the fixed gain's Riccati iteration runs here.
     let estimator = Estimator::new(&model, &sensors, &config)?;
-    let ctx = ServiceContext::start(Role::Observer, &args.service)?;
+    let mut ctx = ServiceContext::start(Role::Observer, &args.service)?;
     let (kind, riccati_iterations) = estimator.describe();
     tracing::info!(
         observer = kind.name(),
@@ -58,55 +59,71 @@ fn run(args: &Args) -> Result<()> {
         ctx.ipc.sender(Topic::Estimate)?,
         estimator,
     );
-    // systemd: the loop beats the heartbeat (at least every WAIT, also when idle) and
-    // stores its counters; the watchdog thread sends WATCHDOG=1 (on progress) and STATUS=.
-    let live = Arc::new(LiveCounters::default());
+    ctx.startup_finished();
+    // The loop beats the heartbeat (at least every WAIT, also when idle) and stores its
+    // counters; the supervision thread sends WATCHDOG=1 (on progress) and STATUS= under
+    // systemd, and logs foreign measurements once.
+    let live = Arc::new(LiveCounters::new(&COUNTERS));
     let supervision = {
         let live = Arc::clone(&live);
-        Supervision::start(move || live.status()).context("cannot start the watchdog thread")?
+        let mut foreign = ForeignWatch::new(ctx.ipc.names().data(Topic::Measurement));
+        Supervision::start(move || {
+            foreign.check(live.load(FOREIGN));
+            live.line()
+        })
+        .context("cannot start the supervision thread")?
     };
     let heartbeat = supervision.heartbeat().clone();
     supervision.ready();
     while !ctx.shutdown.requested() {
         lp.input().wait(WAIT)?;
         lp.serve_pending()?;
-        live.store(&lp);
+        store(&live, &lp);
         heartbeat.beat();
     }
     supervision.stopping();
     drop(supervision);
+    let foreign = lp.input().foreign();
     tracing::info!(
         estimates = lp.handled,
         bad_measurements = lp.bad_inputs,
         covariance_resets = lp.resets,
+        foreign_measurements = foreign,
         "stopped"
     );
+    if let Some(path) = &args.service.summary {
+        let summary = serde_json::json!({
+            "service": Role::Observer.name(),
+            "instance": ctx.loop_config.instance,
+            "outcome": "stopped",
+            "observer": kind.name(),
+            "estimates": lp.handled,
+            "bad_measurements": lp.bad_inputs,
+            "covariance_resets": lp.resets,
+            "foreign_measurements": foreign,
+            "measurement_writer_changes": lp.input().writer_changes(),
+        });
+        skyloop_runtime::results::write_json(path, &summary)?;
+    }
     Ok(())
 }
 
-/// The loop's counters for the watchdog thread's `STATUS=` line: the loop stores them
-/// with relaxed atomics after every wake, the thread reads them.
-#[derive(Debug, Default)]
-struct LiveCounters {
-    estimates: AtomicU64,
-    bad_measurements: AtomicU64,
-    covariance_resets: AtomicU64,
-}
+/// The counters of `STATUS=`, in order.
+const COUNTERS: [&str; 4] = [
+    "estimates",
+    "bad measurements",
+    "covariance resets",
+    "foreign measurements",
+];
+/// Index of the foreign-measurement counter in [`COUNTERS`].
+const FOREIGN: usize = 3;
 
-impl LiveCounters {
-    fn store(&self, lp: &ObserverLoop) {
-        self.estimates.store(lp.handled, Ordering::Relaxed);
-        self.bad_measurements
-            .store(lp.bad_inputs, Ordering::Relaxed);
-        self.covariance_resets.store(lp.resets, Ordering::Relaxed);
-    }
-
-    fn status(&self) -> String {
-        format!(
-            "estimates {}, bad measurements {}, covariance resets {}",
-            self.estimates.load(Ordering::Relaxed),
-            self.bad_measurements.load(Ordering::Relaxed),
-            self.covariance_resets.load(Ordering::Relaxed),
-        )
+/// Stores the loop's counters for the supervision thread (relaxed atomics).
+fn store(live: &LiveCounters, lp: &ObserverLoop) {
+    for (i, value) in [lp.handled, lp.bad_inputs, lp.resets, lp.input().foreign()]
+        .into_iter()
+        .enumerate()
+    {
+        live.store(i, value);
     }
 }

@@ -34,7 +34,7 @@ pub struct LoopCounters {
     /// Times the safe state was entered.
     pub safe_state_entries: u64,
     /// Commands with a tick from the future (another run's), discarded.
-    pub foreign: u64,
+    pub future: u64,
 }
 
 /// The plant loop.
@@ -212,7 +212,7 @@ impl PlantLoop {
             } else if c.header.tick < k {
                 counters.late += 1;
             } else {
-                counters.foreign += 1;
+                counters.future += 1;
             }
         };
         if let Some(c) = self.stash.take() {
@@ -293,7 +293,7 @@ impl PlantLoop {
                 if c.header.tick < k {
                     self.counters.late += 1;
                 } else {
-                    self.counters.foreign += 1;
+                    self.counters.future += 1;
                 }
             }
             match self.commands.wait_until_ns(deadline_ns)? {
@@ -313,6 +313,16 @@ impl PlantLoop {
             }
         }
         Ok(false)
+    }
+
+    /// Commands dropped because a publisher other than the controller sent them.
+    pub fn foreign_commands(&self) -> u64 {
+        self.commands.foreign()
+    }
+
+    /// Times the command writer was replaced by a successor (a restarted controller).
+    pub fn command_writer_changes(&self) -> u64 {
+        self.commands.writer_changes()
     }
 
     /// Subscribers of Measurement and publishers of Command connected now.
