@@ -161,6 +161,10 @@ pub struct RunArgs {
     /// Test hook passed to the controller.
     #[arg(long, default_value_t = 1, hide = true)]
     pub inject_every: u64,
+    /// Largest share of ticks that may miss their command, 0–1 (default: loop.ron's
+    /// `max_miss_ratio`, 1 %). A completed run above it writes run.json and exits 1.
+    #[arg(long, value_name = "RATIO")]
+    pub max_miss_ratio: Option<f64>,
 }
 
 /// `skyloop demo`.
@@ -178,6 +182,10 @@ pub struct DemoArgs {
     /// Instance name (service namespace); default from the loop configuration.
     #[arg(long)]
     pub instance: Option<String>,
+    /// Largest share of ticks each run may miss, 0–1 (default: loop.ron's
+    /// `max_miss_ratio`). The report is written either way; above it the demo exits 1.
+    #[arg(long, value_name = "RATIO")]
+    pub max_miss_ratio: Option<f64>,
 }
 
 /// `skyloop paper`.

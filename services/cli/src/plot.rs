@@ -101,9 +101,7 @@ pub struct Panel {
 pub fn write_svg(path: &Path, title: &str, panels: &[Panel], columns: usize) -> Result<()> {
     let context = || format!("cannot draw figure {}", path.display());
     let svg = render_svg(title, panels, columns).with_context(context)?;
-    std::fs::write(path, svg)
-        .context("writing the file failed")
-        .with_context(context)
+    crate::output::write_atomically(path, svg.as_bytes())
 }
 
 /// Draws the figure described by [`write_svg`] and returns the SVG text.

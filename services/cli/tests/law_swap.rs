@@ -238,6 +238,9 @@ fn laws_swap_at_tick_boundaries_refusals_keep_the_loop_and_faults_fall_back_with
     let mut plant_args = common.to_vec();
     let summary_arg = summary.display().to_string();
     plant_args.extend([
+        // Faulty laws and a loaded VM may cost ticks; this test is about the swaps.
+        "--max-miss-ratio",
+        "1",
         "--scenario",
         "iso8608",
         "--duration",

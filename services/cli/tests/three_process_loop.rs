@@ -95,6 +95,9 @@ fn real_time_run_equals_the_simulator_when_nothing_was_missed_and_its_replay_alw
     let out = inst.out();
     let o = skyloop(&[
         "run",
+        // A stall of the shared VM must not fail the run: this test is about exactness.
+        "--max-miss-ratio",
+        "1",
         "--scenario",
         "bump",
         "--duration",
@@ -129,6 +132,9 @@ fn every_applied_command_carries_the_timing_of_its_whole_step() {
     let out = inst.out();
     let o = skyloop(&[
         "run",
+        // A stall of the shared VM must not fail the run: this test is about exactness.
+        "--max-miss-ratio",
+        "1",
         "--scenario",
         "bump",
         "--duration",
@@ -171,6 +177,9 @@ fn injected_controller_delays_are_counted_as_misses_and_change_the_digest() {
     let out = inst.out();
     let o = skyloop(&[
         "run",
+        // A stall of the shared VM must not fail the run: this test is about exactness.
+        "--max-miss-ratio",
+        "1",
         "--scenario",
         "bump",
         "--duration",
@@ -212,6 +221,9 @@ fn kill_and_restart(victim: &str) {
     let mut controller = Some(spawn("skyloop-controller", &common));
     let mut plant_args = common.to_vec();
     plant_args.extend([
+        // The outage misses ~1000 ticks on purpose.
+        "--max-miss-ratio",
+        "1",
         "--scenario",
         "flat",
         "--duration",
@@ -371,7 +383,16 @@ fn a_process_with_another_message_version_is_refused() {
 fn demo_runs_both_laws_in_the_loop_and_writes_the_report() {
     let inst = Instance::new("demo");
     let out = inst.out();
-    let o = skyloop(&["demo", "--out", &out, "--instance", &inst.name]);
+    let o = skyloop(&[
+        "demo",
+        "--out",
+        &out,
+        "--instance",
+        &inst.name,
+        // A stall of the shared VM must not fail the demo here: it is about the report.
+        "--max-miss-ratio",
+        "1",
+    ]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let report = std::fs::read_to_string(inst.dir.join("report.md")).unwrap();
     assert!(

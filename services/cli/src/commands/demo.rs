@@ -28,6 +28,9 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
         .map_err(anyhow::Error::msg)?;
     ensure_dir(&args.out)?;
     let mut runs: Vec<(LawKind, Value, RunOutput)> = Vec::new();
+    // Runs that missed more ticks than loop.ron's `max_miss_ratio`: the report is still
+    // written (its trajectories replay the loop's misses exactly), then the demo fails.
+    let mut failures: Vec<String> = Vec::new();
     for law in [LawKind::Passive, LawKind::SkyhookNonlinear] {
         println!(
             "demo: bump at {} m/s, {law}, three-process loop at 1 kHz …",
@@ -52,8 +55,13 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
                 controller_config: None,
                 inject_delay_us: None,
                 inject_every: 1,
+                max_miss_ratio: args.max_miss_ratio,
             },
         )?;
+        if let Some(reason) = &run.failure {
+            failures.push(format!("{law}: {reason}"));
+        }
+        let run = run.json;
         let (ticks, limit, safe) = misses_of(&run, &out_dir.join("run.json"))?;
         let replay = ObserverSetup::from_args(&Default::default())?.simulate(
             &model,
@@ -76,6 +84,9 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
     write_atomically(&args.out.join("report.md"), report.as_bytes())?;
     print!("{report}");
     println!("wrote {}/report.md and demo-bump.svg", args.out.display());
+    if !failures.is_empty() {
+        bail!("{}", failures.join("; "));
+    }
     Ok(())
 }
 

@@ -252,8 +252,11 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
             controller_config: None,
             inject_delay_us: args.inject_delay_us,
             inject_every: args.inject_every,
+            // The harness judges the loop's timing by its budgets (misses included).
+            max_miss_ratio: Some(1.0),
         },
-    );
+    )
+    .map(|r| r.json);
     let swaps = swapper.map(Swapper::finish);
     let run = run?;
     drop(hogs);

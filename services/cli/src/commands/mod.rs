@@ -28,7 +28,9 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Estimate(args) => {
             estimate::run(&load_model(cli.config.as_deref())?, args).map(|_| ())
         }
-        Command::Run(args) => run::run(cli.config.as_deref(), args).map(|_| ()),
+        Command::Run(args) => run::run(cli.config.as_deref(), args)
+            .and_then(run::RunResult::into_checked)
+            .map(|_| ()),
         Command::Demo(args) => demo::run(cli.config.as_deref(), args),
         Command::Bench(BenchCommand::Sim(args)) => {
             bench::run_sim(&load_model(cli.config.as_deref())?, args)

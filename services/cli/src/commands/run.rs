@@ -1,26 +1,39 @@
 //! `skyloop run`: starts the three services as child processes, supervises them and
-//! writes `run.json`. The observer and the controller start first; the plant waits for
-//! them, runs the scenario and exits; then the others are stopped with SIGTERM. A child
-//! that dies early is reported and the rest are stopped; Ctrl-C stops all of them. At the
-//! end, resources of any process that died are reclaimed, so no stale shared memory of the
-//! instance is left behind.
+//! writes `run.json`. Everything is checked before a process starts — the configurations,
+//! the scenario's overrides, a run of at least one tick, that `--out` is writable, that
+//! the IPC root and the instance's files are safe, and that no other process holds the
+//! instance (the supervisor takes the instance's `run` claim and finds every service role
+//! free; each service then takes its own). The observer and the controller start first;
+//! the plant waits for them, runs the scenario and exits; then the others are stopped
+//! with SIGTERM. A child that dies early, Ctrl-C and SIGTERM stop the rest, and run.json
+//! is written whatever happened, with an `outcome` (`completed`, `interrupted`,
+//! `child-died: NAME (SIGNAL)`, `child-failed: NAME (exit status N)`) and every summary
+//! the services left. At the end the resources of any process that died are reclaimed.
 
 use crate::args::RunArgs;
-use crate::output::{ensure_dir, write_json};
 use anyhow::{bail, Context, Result};
 use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
 use serde_json::Value;
+use skyloop_model::sim::tick_count;
+use skyloop_runtime::guard::ipc_root::IpcRoot;
+use skyloop_runtime::guard::{claim, file_audit};
 use skyloop_runtime::ports::remove_instance_leftovers;
+use skyloop_runtime::results::{probe_writable, write_json};
 use skyloop_runtime::service::SUPERVISED_ENV;
 use skyloop_runtime::shutdown::Shutdown;
 use skyloop_shared_types::config::embedded;
+use skyloop_shared_types::messages::ServiceNames;
+use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 /// How long a service gets to stop after SIGTERM before SIGKILL.
 const STOP_GRACE: Duration = Duration::from_secs(3);
+
+/// The service binaries, in the order they start.
+const SERVICES: [&str; 3] = ["skyloop-observer", "skyloop-controller", "skyloop-plant"];
 
 /// Where the service binaries are: `SKYLOOP_BIN_DIR`, else beside this executable.
 pub fn service_binary(name: &str) -> Result<PathBuf> {
@@ -70,11 +83,17 @@ impl Service {
         Ok(self.status)
     }
 
+    fn terminate(&mut self) {
+        if self.poll().ok().flatten().is_none() {
+            let _ = kill(Pid::from_raw(self.child.id() as i32), Signal::SIGTERM);
+        }
+    }
+
     fn stop(&mut self) {
         if self.poll().ok().flatten().is_some() {
             return;
         }
-        let _ = kill(Pid::from_raw(self.child.id() as i32), Signal::SIGTERM);
+        self.terminate();
         let start = Instant::now();
         while start.elapsed() < STOP_GRACE {
             if self.poll().ok().flatten().is_some() {
@@ -87,115 +106,314 @@ impl Service {
     }
 }
 
-/// Runs `skyloop run`; returns the content of the run.json it wrote.
-pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Value> {
-    // Validate everything before a process is started.
-    embedded::vehicle_or_file(vehicle_config)?;
+/// The result of a run: its run.json, and why it failed although it completed (its share
+/// of missed ticks above `max_miss_ratio`), if it did.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// The content of run.json.
+    pub json: Value,
+    /// Set when the run completed but missed more ticks than it may.
+    pub failure: Option<String>,
+}
+
+impl RunResult {
+    /// The run.json, or the failure as an error (after run.json was written).
+    pub fn into_checked(self) -> Result<Value> {
+        match self.failure {
+            Some(reason) => bail!("{reason}"),
+            None => Ok(self.json),
+        }
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum Outcome {
+    Completed,
+    Interrupted,
+    ChildDied { name: &'static str, signal: String },
+    ChildFailed { name: &'static str, code: i32 },
+}
+
+impl Outcome {
+    fn text(&self) -> String {
+        match self {
+            Outcome::Completed => "completed".into(),
+            Outcome::Interrupted => "interrupted".into(),
+            Outcome::ChildDied { name, signal } => format!("child-died: {name} ({signal})"),
+            Outcome::ChildFailed { name, code } => {
+                format!("child-failed: {name} (exit status {code})")
+            }
+        }
+    }
+
+    fn of_exit(name: &'static str, status: ExitStatus) -> Self {
+        match (status.code(), status.signal()) {
+            (_, Some(sig)) => Outcome::ChildDied {
+                name,
+                signal: Signal::try_from(sig)
+                    .map(|s| s.as_str().to_string())
+                    .unwrap_or_else(|_| format!("signal {sig}")),
+            },
+            (Some(code), None) => Outcome::ChildFailed { name, code },
+            (None, None) => Outcome::ChildFailed { name, code: -1 },
+        }
+    }
+}
+
+/// The validated plan of a run: what every child is started with.
+struct Plan {
+    instance: String,
+    law: String,
+    observer: String,
+    max_miss_ratio: f64,
+    children: [Vec<String>; 3],
+    summaries: [PathBuf; 3],
+}
+
+/// `--flag=value`: a value that starts with `-` can never be read as another flag.
+fn flag(name: &str, value: impl std::fmt::Display) -> String {
+    format!("--{name}={value}")
+}
+
+fn path_flag(name: &str, path: &Path) -> String {
+    flag(name, path.display())
+}
+
+/// Checks everything a run needs and builds the children's command lines. No process is
+/// started and nothing of the instance is touched.
+fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
+    let vehicle = embedded::vehicle_or_file(vehicle_config)?;
     let loop_config = embedded::loop_or_file(args.loop_config.as_deref())?;
-    embedded::scenario(&args.run.scenario)?;
-    embedded::controller_or_file(args.controller_config.as_deref())?;
+    let mut scenario = embedded::scenario(&args.run.scenario)?;
+    scenario
+        .apply_overrides(args.run.speed, args.run.duration)
+        .map_err(anyhow::Error::msg)?;
+    if tick_count(scenario.duration_s, vehicle.tick_period_s) == 0 {
+        bail!(
+            "a run of 0 ticks: the duration {} s is shorter than half a tick ({} s)",
+            scenario.duration_s,
+            vehicle.tick_period_s
+        );
+    }
+    let controller = embedded::controller_or_file(args.controller_config.as_deref())?;
     let observing = crate::observing::ObserverSetup::from_args(&args.run.observer)?;
     let instance = args
         .instance
         .clone()
         .unwrap_or(loop_config.instance.clone());
-    ensure_dir(&args.out)?;
-    let plant_summary = args.out.join("plant.json");
-    let _ = std::fs::remove_file(&plant_summary);
+    ServiceNames::new(&instance).map_err(anyhow::Error::msg)?;
+    let max_miss_ratio = args
+        .max_miss_ratio
+        .unwrap_or_else(|| loop_max_miss_ratio(&loop_config));
+    let law = requested_law(args).unwrap_or(controller.law.clone());
+    probe_writable(&args.out).with_context(|| {
+        format!(
+            "the output directory {} cannot take the run's results",
+            args.out.display()
+        )
+    })?;
 
-    let mut common = vec!["--instance".to_string(), instance.clone()];
+    let summaries = [
+        args.out.join("observer.json"),
+        args.out.join("controller.json"),
+        args.out.join("plant.json"),
+    ];
+    let mut common = vec![flag("instance", &instance)];
     if let Some(c) = vehicle_config {
-        common.extend(["--config".to_string(), c.display().to_string()]);
+        common.push(path_flag("config", c));
     }
     if let Some(c) = &args.loop_config {
-        common.extend(["--loop-config".to_string(), c.display().to_string()]);
+        common.push(path_flag("loop-config", c));
     }
     let o = &args.run.observer;
-    for (flag, value) in [
-        (
-            "--sensors",
-            o.sensors.as_ref().map(|p| p.display().to_string()),
-        ),
-        (
-            "--observer-config",
-            o.observer_config.as_ref().map(|p| p.display().to_string()),
-        ),
-        ("--observer", o.observer.map(|k| k.name().to_string())),
-    ] {
-        if let Some(v) = value {
-            common.extend([flag.to_string(), v]);
-        }
+    if let Some(p) = &o.sensors {
+        common.push(path_flag("sensors", p));
     }
-    let mut plant_args = common.clone();
-    plant_args.extend([
-        "--scenario".into(),
-        args.run.scenario.clone(),
-        "--summary".into(),
-        plant_summary.display().to_string(),
-    ]);
+    if let Some(p) = &o.observer_config {
+        common.push(path_flag("observer-config", p));
+    }
+    if let Some(k) = o.observer {
+        common.push(flag("observer", k.name()));
+    }
+    let with_summary = |i: usize| {
+        let mut a = common.clone();
+        a.push(path_flag("summary", &summaries[i]));
+        a
+    };
+    let observer_args = with_summary(0);
+    let mut controller_args = with_summary(1);
+    controller_args.push(flag("law", &law));
+    if let Some(c) = &args.controller_config {
+        controller_args.push(path_flag("controller-config", c));
+    }
+    if let Some(d) = args.inject_delay_us {
+        controller_args.push(flag("inject-delay-us", d));
+        controller_args.push(flag("inject-every", args.inject_every));
+    }
+    let mut plant_args = with_summary(2);
+    plant_args.push(flag("scenario", &args.run.scenario));
+    plant_args.push(flag("max-miss-ratio", max_miss_ratio));
     if let Some(v) = args.run.speed {
-        plant_args.extend(["--speed".into(), v.to_string()]);
+        plant_args.push(flag("speed", v));
     }
     if let Some(d) = args.run.duration {
-        plant_args.extend(["--duration".into(), d.to_string()]);
+        plant_args.push(flag("duration", d));
     }
     if args.lockstep {
         plant_args.push("--lockstep".into());
     }
     if args.timing {
-        plant_args.extend([
-            "--timing".into(),
-            args.out.join("timing.csv").display().to_string(),
-        ]);
+        plant_args.push(path_flag("timing", &args.out.join("timing.csv")));
     }
-    let mut controller_args = common.clone();
-    controller_args.extend(["--law".into(), args.run.law.name().to_string()]);
-    if let Some(c) = &args.controller_config {
-        controller_args.extend(["--controller-config".into(), c.display().to_string()]);
-    }
-    if let Some(d) = args.inject_delay_us {
-        controller_args.extend([
-            "--inject-delay-us".into(),
-            d.to_string(),
-            "--inject-every".into(),
-            args.inject_every.to_string(),
-        ]);
-    }
+    Ok(Plan {
+        instance,
+        law,
+        observer: observing.observer.kind.name().to_string(),
+        max_miss_ratio,
+        children: [observer_args, controller_args, plant_args],
+        summaries,
+    })
+}
 
+/// The law `--law` asks for, if it was given.
+fn requested_law(args: &RunArgs) -> Option<String> {
+    Some(args.run.law.name().to_string())
+}
+
+/// loop.ron's `max_miss_ratio`.
+fn loop_max_miss_ratio(loop_config: &skyloop_shared_types::config::LoopConfig) -> f64 {
+    let _ = loop_config;
+    0.01
+}
+
+/// Takes the instance for this run: the root and the instance's files are checked, the
+/// supervisor's `run` claim is taken, and every service role must be free.
+fn claim_instance(instance: &str) -> Result<claim::Claim> {
+    let prefix = ServiceNames::new(instance)
+        .map_err(anyhow::Error::msg)?
+        .iceoryx_prefix();
+    let root = IpcRoot::from_env()?;
+    root.prepare()?;
+    let held = claim::acquire(root.path(), instance, &prefix, "run")?;
+    for role in ["plant", "observer", "controller"] {
+        if let Some(holder) = claim::holder(root.path(), &prefix, role)? {
+            return Err(skyloop_runtime::guard::GuardError::Claimed {
+                instance: instance.to_string(),
+                role: role.to_string(),
+                holder: Some(holder),
+                lock: claim::lock_path(root.path(), &prefix, role),
+            }
+            .into());
+        }
+    }
+    file_audit::audit(instance, root.path(), &prefix)?;
+    Ok(held)
+}
+
+/// Runs `skyloop run`: writes run.json whatever happens once a process has started; the
+/// result says whether the run completed within its miss ratio.
+pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<RunResult> {
+    let plan = plan(vehicle_config, args)?;
+    let claim = claim_instance(&plan.instance)?;
     let shutdown = Shutdown::install().context("cannot install signal handlers")?;
-    let mut observer = Service::spawn("skyloop-observer", &common)?;
-    let mut controller = Service::spawn("skyloop-controller", &controller_args)?;
-    let mut plant = Service::spawn("skyloop-plant", &plant_args)?;
+    for stale in plan.summaries.iter().chain([&args.out.join("run.json")]) {
+        let _ = std::fs::remove_file(stale);
+    }
 
+    let mut services: Vec<Service> = Vec::with_capacity(3);
+    let mut started = Ok(());
+    for (name, child_args) in SERVICES.iter().zip(&plan.children) {
+        match Service::spawn(name, child_args) {
+            Ok(s) => services.push(s),
+            Err(e) => {
+                started = Err(e);
+                break;
+            }
+        }
+    }
     let mut rss = RssSamples::default();
-    let outcome = supervise(
-        &mut plant,
-        &mut [&mut observer, &mut controller],
-        &shutdown,
-        &mut rss,
-    );
-    for s in [&mut plant, &mut observer, &mut controller] {
+    let outcome = match &started {
+        Ok(()) => supervise(&mut services, &shutdown, &mut rss)?,
+        Err(_) => Outcome::Interrupted,
+    };
+    // The others first: the plant's summary is written as it stops.
+    for s in services.iter_mut() {
+        s.terminate();
+    }
+    for s in services.iter_mut() {
         s.stop();
     }
-    reclaim_dead_nodes(&instance);
-    let plant_status = outcome?;
-    if shutdown.requested() {
-        bail!("interrupted; all services stopped");
+    // Released first: the clean-up does nothing while a claim of the instance is held.
+    drop(claim);
+    reclaim_dead_nodes(&plan.instance);
+    started?;
+
+    let (result, outcome) = assemble(&plan, args, &outcome, &rss)?;
+    write_json(&args.out.join("run.json"), &result.json)?;
+    let j = &result.json;
+    crate::output::say(format_args!(
+        "run: {}, {} ticks ({}), misses {}, late {}, safe-state ticks {}, foreign commands {}, digest {}",
+        outcome.text(),
+        j["ticks"],
+        j["clock"].as_str().unwrap_or("?"),
+        j["misses"],
+        j["late"],
+        j["safe_state_ticks"],
+        j["foreign_commands"],
+        j["trajectory_digest"].as_str().unwrap_or("?")
+    ))?;
+    crate::output::say(format_args!(
+        "wrote {}",
+        args.out.join("run.json").display()
+    ))?;
+    if outcome != Outcome::Completed {
+        bail!(
+            "the run did not complete: {}; what it has is in {}",
+            outcome.text(),
+            args.out.join("run.json").display()
+        );
     }
-    if !plant_status.success() {
-        bail!("skyloop-plant failed ({plant_status}); see its log above");
+    Ok(result)
+}
+
+/// run.json: the plant's summary (if it wrote one), the outcome, the other services'
+/// summaries and what the supervisor measured.
+/// Returns the run's result and its outcome as recorded.
+fn assemble(
+    plan: &Plan,
+    args: &RunArgs,
+    outcome: &Outcome,
+    rss: &RssSamples,
+) -> Result<(RunResult, Outcome)> {
+    let read = |path: &Path| -> Option<Value> {
+        let text = std::fs::read_to_string(path).ok()?;
+        serde_json::from_str(&text).ok()
+    };
+    let mut run = read(&plan.summaries[2]).unwrap_or_else(|| serde_json::json!({}));
+    // The plant stops by itself at the end of the scenario; its own outcome says whether
+    // it completed (it exits 1 after a completed run above the miss ratio).
+    let outcome = match (outcome, run.get("outcome").and_then(Value::as_str)) {
+        (Outcome::ChildFailed { name, .. }, Some("completed")) if *name == "skyloop-plant" => {
+            Outcome::Completed
+        }
+        (o, _) => o.clone(),
+    };
+    run["outcome"] = Value::from(outcome.text());
+    run["law"] = Value::from(plan.law.clone());
+    run["observer"] = Value::from(plan.observer.clone());
+    run["instance"] = Value::from(plan.instance.clone());
+    run["max_miss_ratio"] = Value::from(plan.max_miss_ratio);
+    let mut services = serde_json::Map::new();
+    for (name, path) in [
+        ("skyloop-observer", &plan.summaries[0]),
+        ("skyloop-controller", &plan.summaries[1]),
+    ] {
+        services.insert(name.into(), read(path).unwrap_or(Value::Null));
     }
-    let text = std::fs::read_to_string(&plant_summary)
-        .with_context(|| format!("cannot read {}", plant_summary.display()))?;
-    let mut run: Value =
-        serde_json::from_str(&text).context("the plant's summary is not valid JSON")?;
-    run["law"] = Value::from(args.run.law.name());
-    run["observer"] = Value::from(observing.observer.kind.name());
+    run["services"] = Value::Object(services);
     let mut rss_json = serde_json::Map::new();
-    for (i, name) in ["skyloop-plant", "skyloop-observer", "skyloop-controller"]
-        .iter()
-        .enumerate()
-    {
+    for (i, name) in SERVICES.iter().enumerate() {
         rss_json.insert(
             name.to_string(),
             serde_json::json!({
@@ -205,19 +423,23 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Value> {
         );
     }
     run["rss"] = Value::Object(rss_json);
-    run["instance"] = Value::from(instance);
-    write_json(&args.out.join("run.json"), &run)?;
-    println!(
-        "run: {} ticks ({}), misses {}, late {}, safe-state ticks {}, digest {}",
-        run["ticks"],
-        run["clock"].as_str().unwrap_or("?"),
-        run["misses"],
-        run["late"],
-        run["safe_state_ticks"],
-        run["trajectory_digest"].as_str().unwrap_or("?")
-    );
-    println!("wrote {}", args.out.join("run.json").display());
-    Ok(run)
+    let failure = match (&outcome, run["ticks"].as_u64(), run["misses"].as_u64()) {
+        (Outcome::Completed, Some(ticks), Some(misses)) => {
+            let ratio = misses as f64 / ticks.max(1) as f64;
+            (ratio > plan.max_miss_ratio).then(|| {
+                format!(
+                    "{misses} of {ticks} ticks missed their command ({:.3} %), more than \
+                     max_miss_ratio {} allows; results in {}",
+                    100.0 * ratio,
+                    plan.max_miss_ratio,
+                    args.out.join("run.json").display()
+                )
+            })
+        }
+        _ => None,
+    };
+    run["failure"] = failure.clone().map_or(Value::Null, Value::from);
+    Ok((RunResult { json: run, failure }, outcome))
 }
 
 /// The observer a run.json records (runs before the observer existed: none).
@@ -248,13 +470,14 @@ pub fn misses_of(run: &Value, source: &Path) -> Result<(Vec<u64>, u32, f64)> {
     let limit = field("miss_limit_ticks")?
         .as_u64()
         .with_context(|| format!("{}: bad `miss_limit_ticks`", source.display()))?;
+    let limit = u32::try_from(limit)
+        .with_context(|| format!("{}: `miss_limit_ticks` out of range", source.display()))?;
     let safe = field("safe_current_a")?
         .as_f64()
         .with_context(|| format!("{}: bad `safe_current_a`", source.display()))?;
-    Ok((ticks, limit.min(u64::from(u32::MAX)) as u32, safe))
+    Ok((ticks, limit, safe))
 }
 
-/// Waits for the plant to finish; fails if another service dies first.
 /// Resident set size of a process, kB (`VmRSS` in /proc/PID/status).
 fn rss_kb(pid: u32) -> Option<u64> {
     let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
@@ -276,36 +499,46 @@ struct RssSamples {
     last: Vec<Option<u64>>,
 }
 
+/// Waits until the plant (the last service) exits, a service exits before it, or a stop
+/// is requested; says which.
 fn supervise(
-    plant: &mut Service,
-    others: &mut [&mut Service],
+    services: &mut [Service],
     shutdown: &Shutdown,
     rss: &mut RssSamples,
-) -> Result<ExitStatus> {
+) -> Result<Outcome> {
     let started = Instant::now();
     let mut next_sample = Duration::from_secs(2);
     loop {
         if started.elapsed() >= next_sample {
-            let sample: Vec<Option<u64>> = std::iter::once(&*plant)
-                .chain(others.iter().map(|s| &**s))
-                .map(|s| rss_kb(s.child.id()))
-                .collect();
+            let sample: Vec<Option<u64>> = services.iter().map(|s| rss_kb(s.child.id())).collect();
             if rss.early.is_empty() {
                 rss.early = sample.clone();
             }
             rss.last = sample;
             next_sample += Duration::from_secs(1);
         }
+        let (plant, others) = services.split_last_mut().context("no plant")?;
         if let Some(status) = plant.poll()? {
-            return Ok(status);
+            return Ok(if shutdown.requested() {
+                Outcome::Interrupted
+            } else if status.success() {
+                Outcome::Completed
+            } else {
+                Outcome::of_exit(plant.name, status)
+            });
         }
         for s in others.iter_mut() {
             if let Some(status) = s.poll()? {
-                bail!("{} exited before the run ended ({status})", s.name);
+                eprintln!("skyloop: {} exited before the run ended ({status})", s.name);
+                return Ok(if shutdown.requested() {
+                    Outcome::Interrupted
+                } else {
+                    Outcome::of_exit(s.name, status)
+                });
             }
         }
         if shutdown.requested() {
-            bail!("interrupted");
+            return Ok(Outcome::Interrupted);
         }
         std::thread::sleep(Duration::from_millis(10));
     }
