@@ -101,6 +101,20 @@ impl Instance {
         self.dir.display().to_string()
     }
 
+    /// Runs `skyloop run --instance NAME --out DIR` with `extra` arguments and waits.
+    pub fn run(&self, extra: &[&str]) -> Output {
+        let out = self.out();
+        let mut args = vec![
+            "run",
+            "--instance",
+            self.name.as_str(),
+            "--out",
+            out.as_str(),
+        ];
+        args.extend_from_slice(extra);
+        skyloop(&args)
+    }
+
     /// The run.json a `skyloop run --out` wrote there.
     pub fn run_json(&self) -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(self.dir.join("run.json")).unwrap()).unwrap()
