@@ -1,9 +1,10 @@
 //! The latency harness's library: per-stage latency histograms, budgets, the baselines
 //! measured in the same invocation (cyclictest, an iceoryx2 ping-pong floor) and the
 //! report. The `skyloop-latency` binary drives it; its logic is tested here without a
-//! wall-clock bound.
+//! wall-clock bound. [`console`] is the panic-free standard output both binaries share.
 
 pub mod budgets;
+pub mod console;
 pub mod cyclictest;
 pub mod histograms;
 pub mod ipc_floor;
