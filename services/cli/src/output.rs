@@ -1,5 +1,11 @@
 //! Writing results: files appear whole or not at all (written beside the target, then
-//! renamed), so an interrupted run never leaves a truncated CSV or JSON behind.
+//! renamed), so an interrupted run never leaves a truncated CSV or JSON behind. Standard
+//! output and error go through `say!`, `say_raw!` and `say_err!` (shared with the
+//! `skyloop-latency` binary, see `skyloop_latency::console`), never `println!`, which
+//! panics when standard output is full or closed.
+
+pub use skyloop_latency::console::StdoutError;
+pub use skyloop_latency::{say, say_err, say_raw};
 
 use anyhow::{Context, Result};
 use std::io::Write;

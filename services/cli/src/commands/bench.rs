@@ -4,6 +4,7 @@
 //! how close the integrator settings come to a much finer solution of the same model.
 
 use crate::args::{BenchAccuracyArgs, BenchSimArgs};
+use crate::output::say;
 use anyhow::{bail, Context, Result};
 use skyloop_model::sim::{run_ticks, tick_count};
 use skyloop_model::{simulate, LawKind, LawParams, Plant, Road, VehicleModel};
@@ -21,19 +22,23 @@ pub fn run_sim(model: &VehicleModel, args: &BenchSimArgs) -> Result<()> {
     if let Some(cpu) = args.cpu {
         let ids = core_affinity::get_core_ids().unwrap_or_default();
         match ids.into_iter().find(|c| c.id == cpu) {
-            Some(id) if core_affinity::set_for_current(id) => println!("pinned to CPU {cpu}"),
-            _ => println!("warning: could not pin to CPU {cpu}; running unpinned"),
+            Some(id) if core_affinity::set_for_current(id) => say!("pinned to CPU {cpu}")?,
+            _ => say!("warning: could not pin to CPU {cpu}; running unpinned")?,
         }
     }
     let tick_s = model.config.tick_period_s;
-    println!(
+    say!(
         "simulation speed, law {}, {} s simulated per run, median of {} runs, integrator steps {}–{} per tick",
         args.law, args.seconds, args.repeats, model.config.integrator.min_substeps, model.config.integrator.max_substeps
-    );
-    println!(
+    )?;
+    say!(
         "{:<10} {:>14} {:>14} {:>12} {:>12}",
-        "scenario", "sim s / wall s", "µs per tick", "steps/tick", "wall s"
-    );
+        "scenario",
+        "sim s / wall s",
+        "µs per tick",
+        "steps/tick",
+        "wall s"
+    )?;
     for name in ["bump", "iso8608"] {
         let mut scenario = embedded::scenario(name)?;
         scenario.duration_s = args.seconds;
@@ -52,14 +57,14 @@ pub fn run_sim(model: &VehicleModel, args: &BenchSimArgs) -> Result<()> {
         }
         walls.sort_by(f64::total_cmp);
         let wall = walls[walls.len() / 2];
-        println!(
+        say!(
             "{:<10} {:>14.0} {:>14.3} {:>12.2} {:>12.3}",
             name,
             args.seconds / wall,
             wall / ticks as f64 * 1e6,
             steps as f64 / ticks as f64,
             wall
-        );
+        )?;
     }
     Ok(())
 }
@@ -99,17 +104,24 @@ pub fn run_accuracy(config: &VehicleConfig, args: &BenchAccuracyArgs) -> Result<
         ("tolerances ÷ 10".to_string(), tighter),
     ];
     let reference_model = with(fixed(args.reference_substeps))?;
-    println!(
+    say!(
         "integrator accuracy on the bump at {} m/s against fixed {} steps/tick; relative errors",
-        args.speed, args.reference_substeps
-    );
+        args.speed,
+        args.reference_substeps
+    )?;
     for law in [LawKind::Passive, LawKind::SkyhookNonlinear] {
         let reference = simulate(&reference_model, &scenario, law);
-        println!("\nlaw {law}");
-        println!(
+        say!("\nlaw {law}")?;
+        say!(
             "{:<24} {:>10} {:>10} {:>10} {:>10} {:>12} {:>11}",
-            "integrator", "heave RMS", "roll RMS", "heave max", "z(t) max", "steps/tick", "µs/tick"
-        );
+            "integrator",
+            "heave RMS",
+            "roll RMS",
+            "heave max",
+            "z(t) max",
+            "steps/tick",
+            "µs/tick"
+        )?;
         for (name, integrator) in &settings {
             let model = with(integrator.clone())?;
             let t = Instant::now();
@@ -133,7 +145,7 @@ pub fn run_accuracy(config: &VehicleConfig, args: &BenchAccuracyArgs) -> Result<
                 .iter()
                 .map(|s| u64::from(s.integrator_steps))
                 .sum();
-            println!(
+            say!(
                 "{:<24} {:>10.1e} {:>10.1e} {:>10.1e} {:>10.1e} {:>12.2} {:>11.2}",
                 name,
                 rel(m.heave_acc_rms, r.heave_acc_rms),
@@ -142,7 +154,7 @@ pub fn run_accuracy(config: &VehicleConfig, args: &BenchAccuracyArgs) -> Result<
                 z_err / z_max,
                 steps as f64 / run.samples.len() as f64,
                 us_per_tick
-            );
+            )?;
         }
     }
     Ok(())

@@ -6,6 +6,7 @@
 
 use crate::args::BenchObserverArgs;
 use crate::observing::ObserverSetup;
+use crate::output::say;
 use anyhow::{bail, Context, Result};
 use skyloop_model::{LawKind, VehicleModel};
 use skyloop_observer::Estimator;
@@ -66,17 +67,17 @@ pub fn run(model: &VehicleModel, args: &BenchObserverArgs) -> Result<()> {
     if let Some(cpu) = args.cpu {
         let ids = core_affinity::get_core_ids().unwrap_or_default();
         match ids.into_iter().find(|c| c.id == cpu) {
-            Some(id) if core_affinity::set_for_current(id) => println!("pinned to CPU {cpu}"),
-            _ => println!("warning: could not pin to CPU {cpu}; running unpinned"),
+            Some(id) if core_affinity::set_for_current(id) => say!("pinned to CPU {cpu}")?,
+            _ => say!("warning: could not pin to CPU {cpu}; running unpinned")?,
         }
     }
     let mut setup = ObserverSetup::from_args(&args.observer)?;
     setup.observer.kind = ObserverKind::Ekf;
-    println!(
+    say!(
         "observer step cost on recorded closed-loop measurements ({} s per scenario)",
         args.seconds
-    );
-    println!(
+    )?;
+    say!(
         "{:<10} {:<6} {:>8} {:>9} {:>9} {:>10} {:>9} {:>8} {:>12}",
         "scenario",
         "kind",
@@ -87,7 +88,7 @@ pub fn run(model: &VehicleModel, args: &BenchObserverArgs) -> Result<()> {
         "max µs",
         "aim µs",
         "p99 / aim"
-    );
+    )?;
     for scenario in ["iso8608", "bump"] {
         let stream = record(model, &setup, scenario, args.seconds)
             .with_context(|| format!("cannot record the {scenario} measurements"))?;
@@ -111,7 +112,7 @@ pub fn run(model: &VehicleModel, args: &BenchObserverArgs) -> Result<()> {
             std::hint::black_box(sink);
             ns.sort_unstable();
             let p99 = percentile_us(&ns, 0.99);
-            println!(
+            say!(
                 "{:<10} {:<6} {:>8} {:>9.2} {:>9.2} {:>10.2} {:>9.1} {:>8} {:>12}",
                 scenario,
                 kind.name(),
@@ -130,7 +131,7 @@ pub fn run(model: &VehicleModel, args: &BenchObserverArgs) -> Result<()> {
                 } else {
                     format!("{:.2}", p99 / aim_us)
                 },
-            );
+            )?;
         }
     }
     Ok(())

@@ -6,6 +6,7 @@
 //! live one and leave everything alone (exit status 0 in both cases).
 
 use crate::args::CleanupArgs;
+use crate::output::say;
 use anyhow::{Context, Result};
 use skyloop_runtime::ports::{instance_files, remove_instance_leftovers};
 
@@ -16,14 +17,12 @@ pub fn run(args: &CleanupArgs) -> Result<()> {
         .with_context(|| format!("cannot clean up instance `{instance}`"))?;
     let left = instance_files(instance);
     if left.is_empty() {
-        println!(
-            "cleanup: instance `{instance}`: removed {removed} file(s) from /dev/shm; none left"
-        );
+        say!("cleanup: instance `{instance}`: removed {removed} file(s) from /dev/shm; none left")?;
     } else {
-        println!(
+        say!(
             "cleanup: instance `{instance}`: a process of the instance is alive; {} file(s) in /dev/shm left as they are",
             left.len()
-        );
+        )?;
     }
     Ok(())
 }

@@ -9,7 +9,7 @@ use super::figures;
 use super::run::{misses_of, run as run_loop};
 use crate::args::{DemoArgs, RunArgs, ScenarioArgs};
 use crate::observing::ObserverSetup;
-use crate::output::{ensure_dir, write_atomically};
+use crate::output::{ensure_dir, say, say_raw, write_atomically};
 use anyhow::{bail, Result};
 use serde_json::Value;
 use skyloop_model::command_policy::CommandPolicy;
@@ -29,10 +29,10 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
     ensure_dir(&args.out)?;
     let mut runs: Vec<(LawKind, Value, RunOutput)> = Vec::new();
     for law in [LawKind::Passive, LawKind::SkyhookNonlinear] {
-        println!(
+        say!(
             "demo: bump at {} m/s, {law}, three-process loop at 1 kHz …",
             args.speed
-        );
+        )?;
         let out_dir = args.out.join("demo").join(law.name());
         let run = run_loop(
             vehicle_config,
@@ -74,8 +74,8 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
     let plotted: Vec<(&str, &RunOutput)> = runs.iter().map(|(l, _, r)| (l.name(), r)).collect();
     figures::time_response(&args.out.join("demo-bump.svg"), &scenario, &plotted)?;
     write_atomically(&args.out.join("report.md"), report.as_bytes())?;
-    print!("{report}");
-    println!("wrote {}/report.md and demo-bump.svg", args.out.display());
+    say_raw!("{report}")?;
+    say!("wrote {}/report.md and demo-bump.svg", args.out.display())?;
     Ok(())
 }
 

@@ -6,7 +6,7 @@
 
 use crate::args::EstimateArgs;
 use crate::observing::ObserverSetup;
-use crate::output::{ensure_dir, write_atomically, write_figure, write_json};
+use crate::output::{ensure_dir, say, write_atomically, write_figure, write_json};
 use crate::plot::{Panel, Scale, Series};
 use anyhow::Result;
 use serde_json::json;
@@ -84,10 +84,10 @@ pub fn run(model: &VehicleModel, args: &EstimateArgs) -> Result<serde_json::Valu
         "metrics": serde_json::to_value(&out.metrics)?,
         "trajectory_digest": out.digest_hex,
     });
-    println!(
+    say!(
         "{}",
         summary_text(&scenario.name, args.run.law.name(), kind, &report)
-    );
+    )?;
     if let Some(dir) = &args.out {
         ensure_dir(dir)?;
         write_json(&dir.join("estimate.json"), &value)?;
@@ -125,10 +125,10 @@ pub fn run(model: &VehicleModel, args: &EstimateArgs) -> Result<serde_json::Valu
             &panels,
             2,
         )?;
-        println!(
+        say!(
             "wrote {}/estimate.json, estimate.csv and estimate.svg",
             dir.display()
-        );
+        )?;
     }
     Ok(value)
 }

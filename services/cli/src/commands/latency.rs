@@ -11,7 +11,7 @@
 
 use crate::args::{LatencyArgs, RunArgs, ScenarioArgs};
 use crate::commands::swapper::{SwapPlan, Swapper};
-use crate::output::{ensure_dir, write_atomically, write_figure, write_json};
+use crate::output::{ensure_dir, say, write_atomically, write_figure, write_json};
 use crate::plot::{Panel, Scale, Series};
 use anyhow::{bail, Context, Result};
 use serde_json::{json, Value};
@@ -146,15 +146,16 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
         .map(|_| Helper::spawn(&["bench", "hog"]))
         .collect::<Result<_>>()?;
     if args.load > 0 {
-        println!("latency: {} CPU hog(s) running", hogs.len());
+        say!("latency: {} CPU hog(s) running", hogs.len())?;
     }
 
     // Baseline 1: cyclictest on the plant's core, same priority and duration.
     let fifo = (args.fifo > 0).then_some(args.fifo);
-    println!(
+    say!(
         "latency: cyclictest on CPU {} for {} s …",
-        args.plant_cpu, args.duration
-    );
+        args.plant_cpu,
+        args.duration
+    )?;
     // Its histogram in ns, like the stages'.
     let cyclic = cyclictest::run(&CyclictestRun {
         cpu: Some(args.plant_cpu),
@@ -170,16 +171,17 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
             "overflows": overflows,
         }),
         Err(e) => {
-            println!("latency: cyclictest baseline unavailable: {e}");
+            say!("latency: cyclictest baseline unavailable: {e}")?;
             json!({"available": false, "reason": e.to_string()})
         }
     };
 
     // Baseline 2: the IPC floor between the plant's and the observer's cores.
-    println!(
+    say!(
         "latency: iceoryx2 ping-pong floor, CPUs {} ↔ {} …",
-        args.plant_cpu, args.observer_cpu
-    );
+        args.plant_cpu,
+        args.observer_cpu
+    )?;
     let floor_instance = ipc_floor::floor_instance();
     let samples = args.floor_samples;
     let floor = {
@@ -214,26 +216,32 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
     let floor_summary = StageSummary::of(&floor.one_way_ns);
 
     // The loop itself.
-    println!(
+    say!(
         "latency: the loop for {} s, plant on CPU {}, observer {}, controller {}, FIFO {:?} …",
-        args.duration, args.plant_cpu, args.observer_cpu, args.controller_cpu, fifo
-    );
+        args.duration,
+        args.plant_cpu,
+        args.observer_cpu,
+        args.controller_cpu,
+        fifo
+    )?;
     let run_dir = args.out.join("run");
-    let swapper = (args.swap_every_ms > 0).then(|| {
-        println!(
+    let swapper = if args.swap_every_ms > 0 {
+        say!(
             "latency: swapping the law every {} ms ({}) …",
             args.swap_every_ms,
             args.swap_laws.join(" ↔ ")
-        );
-        Swapper::start(
+        )?;
+        Some(Swapper::start(
             &args.instance,
             SwapPlan {
                 every_ms: args.swap_every_ms,
                 laws: args.swap_laws.clone(),
                 last_tick: (args.duration * 1000.0) as u64,
             },
-        )
-    });
+        ))
+    } else {
+        None
+    };
     let run = crate::commands::run::run(
         vehicle_config,
         &RunArgs {
@@ -258,12 +266,12 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
     let run = run?;
     drop(hogs);
     if let Some(s) = &swaps {
-        println!(
+        say!(
             "latency: swaps every {} ms: {} requested, {} accepted, {} refused, {} failed; reply p50 {:.1} / p99 {:.1} / max {:.1} ms",
             s.every_ms, s.requested, s.accepted, s.rejected, s.failed, s.reply_ms.p50, s.reply_ms.p99, s.reply_ms.max
-        );
+        )?;
         for r in &s.reasons {
-            println!("latency:   {r}");
+            say!("latency:   {r}")?;
         }
     }
 
@@ -355,11 +363,11 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
         cyclic.as_ref().ok().map(|c| &c.0),
         &floor_summary,
         &results,
-    );
-    println!(
+    )?;
+    say!(
         "wrote {}/latency.json, latency.svg and one .hgrm per stage",
         args.out.display()
-    );
+    )?;
     Ok(report)
 }
 
@@ -432,47 +440,62 @@ fn print_summary(
     cyclictest_ns: Option<&hdrhistogram::Histogram<u64>>,
     floor: &StageSummary,
     results: &[skyloop_latency::budgets::BudgetResult],
-) {
-    println!(
+) -> Result<()> {
+    say!(
         "\n{:<26} {:>9} {:>9} {:>9} {:>10} {:>10} {:>8}",
-        "stage", "p50 µs", "p99 µs", "p99.9 µs", "p99.99 µs", "max µs", "count"
-    );
+        "stage",
+        "p50 µs",
+        "p99 µs",
+        "p99.9 µs",
+        "p99.99 µs",
+        "max µs",
+        "count"
+    )?;
     let row = |name: &str, s: &StageSummary| {
-        println!(
+        say!(
             "{:<26} {:>9.1} {:>9.1} {:>9.1} {:>10.1} {:>10.1} {:>8}",
-            name, s.p50_us, s.p99_us, s.p999_us, s.p9999_us, s.max_us, s.count
-        );
+            name,
+            s.p50_us,
+            s.p99_us,
+            s.p999_us,
+            s.p9999_us,
+            s.max_us,
+            s.count
+        )
     };
     for stage in LatencyStage::ALL {
-        row(stage.name(), &h.summary(stage));
+        row(stage.name(), &h.summary(stage))?;
     }
     match cyclictest_ns {
-        Some(c) => row("cyclictest (baseline)", &StageSummary::of(c)),
-        None => println!(
+        Some(c) => row("cyclictest (baseline)", &StageSummary::of(c))?,
+        None => say!(
             "cyclictest (baseline)      unavailable: {}",
             report["baseline"]["cyclictest"]["reason"]
                 .as_str()
                 .unwrap_or("?")
-        ),
+        )?,
     }
-    row("ipc floor, one hop", floor);
-    println!(
+    row("ipc floor, one hop", floor)?;
+    say!(
         "\nticks {}, misses {}, late {}",
-        report["ticks"], report["misses"], report["late"]
-    );
+        report["ticks"],
+        report["misses"],
+        report["late"]
+    )?;
     if let Some(r) = report["ratios"].as_object() {
         for (k, v) in r {
-            println!("ratio {k}: {:.2}", v.as_f64().unwrap_or(f64::NAN));
+            say!("ratio {k}: {:.2}", v.as_f64().unwrap_or(f64::NAN))?;
         }
     }
     for r in results {
-        println!(
+        say!(
             "budget {:<24} {:>10.3} {} (limit {:.3}) {}",
             r.name,
             r.measured_us,
             r.unit,
             r.limit_us,
             if r.pass { "PASS" } else { "FAIL" }
-        );
+        )?;
     }
+    Ok(())
 }

@@ -6,6 +6,7 @@
 //! anything is sent.
 
 use crate::args::{LawStatusArgs, LawSwapArgs, LawTargetArgs};
+use crate::output::{say, say_err, say_raw};
 use anyhow::{bail, Context, Result};
 use serde_json::Value;
 use skyloop_runtime::law_control::{ControlError, LawControlClient};
@@ -31,11 +32,11 @@ pub fn swap(args: &LawSwapArgs) -> Result<()> {
     let text = reply_text(&reply)?;
     match reply.outcome {
         LawOutcome::Accepted => {
-            println!("accepted: {text} took over at tick {}", reply.tick);
+            say!("accepted: {text} took over at tick {}", reply.tick)?;
             Ok(())
         }
         LawOutcome::Rejected => {
-            eprintln!("rejected: {text}");
+            say_err!("rejected: {text}");
             Err(Reported.into())
         }
         LawOutcome::BadRequest => {
@@ -71,9 +72,9 @@ pub fn status(args: &LawStatusArgs) -> Result<()> {
         format!("the status of instance `{instance}` is not JSON; it reads: {text}")
     })?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&status)?);
+        say!("{}", serde_json::to_string_pretty(&status)?)?;
     } else {
-        print!("{}", summary(&status, reply.tick));
+        say_raw!("{}", summary(&status, reply.tick))?;
     }
     Ok(())
 }

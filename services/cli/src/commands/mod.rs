@@ -11,6 +11,7 @@ pub mod latency;
 pub mod law;
 mod paper;
 mod run;
+mod show_config;
 mod sim;
 mod swapper;
 
@@ -52,40 +53,11 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Law(LawCommand::Swap(args)) => law::swap(args),
         Command::Law(LawCommand::Status(args)) => law::status(args),
         Command::Cleanup(args) => cleanup::run(args),
-        Command::ShowConfig { name } => show_config(name),
+        Command::ShowConfig { name } => show_config::run(name),
     }
 }
 
 /// The vehicle model from `--config` or the embedded default.
 fn load_model(config: Option<&Path>) -> Result<VehicleModel> {
     Ok(VehicleModel::load(config)?)
-}
-
-fn show_config(name: &str) -> Result<()> {
-    let files = [
-        ("vehicle", embedded::VEHICLE_2S1),
-        ("loop", embedded::LOOP),
-        ("sensors", embedded::SENSORS),
-        ("observer", embedded::OBSERVER),
-        ("controller", embedded::CONTROLLER),
-        ("budgets", embedded::BUDGETS),
-    ];
-    if let Some((_, text)) = files.iter().find(|(n, _)| *n == name) {
-        print!("{text}");
-        return Ok(());
-    }
-    match embedded::SCENARIOS.iter().find(|(n, _)| *n == name) {
-        Some((_, text)) => {
-            print!("{text}");
-            Ok(())
-        }
-        None => anyhow::bail!(
-            "no embedded configuration `{name}`; choose vehicle, loop, sensors, observer or one of: {}",
-            embedded::SCENARIOS
-                .iter()
-                .map(|(n, _)| *n)
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-    }
 }

@@ -10,7 +10,7 @@
 
 use super::figures::{self, Curve};
 use crate::args::PaperArgs;
-use crate::output::{ensure_dir, write_atomically, write_json};
+use crate::output::{ensure_dir, say, say_raw, write_atomically, write_json};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Value};
@@ -317,17 +317,17 @@ pub fn run(model: &VehicleModel, args: &PaperArgs) -> Result<()> {
         )?;
     }
     let unconverged = points.values().filter(|p| !p.converged).count();
-    println!(
+    say!(
         "paper: {} simulations on {workers} threads in {:.1} s; wrote {}",
         jobs.len(),
         started.elapsed().as_secs_f64(),
         args.out.display()
-    );
+    )?;
     if unconverged > 0 {
-        println!("note: {unconverged} of {} transmissibility points reached the time limit before steady state (their last window is reported; see `converged` in paper.json)", points.len());
+        say!("note: {unconverged} of {} transmissibility points reached the time limit before steady state (their last window is reported; see `converged` in paper.json)", points.len())?;
     }
-    print!("{}", tables_markdown(model, &bump_runs, &modes));
-    print!("{beyond_md}");
+    say_raw!("{}", tables_markdown(model, &bump_runs, &modes))?;
+    say_raw!("{beyond_md}")?;
     Ok(())
 }
 

@@ -5,7 +5,7 @@
 use super::figures;
 use crate::args::SimArgs;
 use crate::observing::ObserverSetup;
-use crate::output::{ensure_dir, write_atomically, write_json};
+use crate::output::{ensure_dir, say, write_atomically, write_json};
 use anyhow::{bail, Context, Result};
 use serde_json::json;
 use skyloop_model::command_policy::CommandPolicy;
@@ -33,18 +33,18 @@ pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
                 ticks: &ticks,
                 policy: CommandPolicy::new(limit, safe),
             };
-            println!(
+            say!(
                 "replaying {} missed commands from {}",
                 ticks.len(),
                 path.display()
-            );
+            )?;
             setup.simulate(model, &scenario, args.run.law, Some(misses), |_, _| {})?
         }
     };
     let summary = summary_json(model, &scenario, args, &out);
-    println!("{}", summary_text(&scenario, args, &out));
+    say!("{}", summary_text(&scenario, args, &out))?;
     if args.digest {
-        println!("digest {}", out.digest_hex);
+        say!("digest {}", out.digest_hex)?;
     }
     if let Some(dir) = &args.out {
         ensure_dir(dir)?;
@@ -55,10 +55,10 @@ pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
             &scenario,
             &[(args.run.law.name(), &out)],
         )?;
-        println!(
+        say!(
             "wrote {}/timeseries.csv, summary.json, plot.svg",
             dir.display()
-        );
+        )?;
     }
     Ok(())
 }

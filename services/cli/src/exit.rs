@@ -1,0 +1,44 @@
+//! How `skyloop` ends: the exit status of an outcome and the one error line on stderr.
+//!
+//! - 0: done; also when standard output's reader has gone (EPIPE, `skyloop … | head`),
+//!   quietly, as ripgrep does.
+//! - 1: the run failed (bad configuration, unwritable output, standard output full, …),
+//!   with `skyloop: error: <reason>` on stderr; `law swap`: the controller rejected the
+//!   swap (its `rejected: <reason>` already on stderr).
+//! - 2: the command line is invalid (clap's message, printed before anything runs).
+//! - `bench latency`: 0 every budget passed, 1 a budget failed, 2 the run itself failed
+//!   (including a failure to write standard output, a closed pipe too: it gives no
+//!   verdict).
+
+use crate::commands::latency::LatencyOutcome;
+use crate::commands::law::Reported;
+use crate::output::{say_err, StdoutError};
+use std::process::ExitCode;
+
+/// The exit status of `outcome`, after reporting its error on stderr.
+pub fn status(outcome: anyhow::Result<()>) -> ExitCode {
+    let Err(e) = outcome else {
+        return ExitCode::SUCCESS;
+    };
+    if let Some(latency) = e.downcast_ref::<LatencyOutcome>() {
+        say_err!("skyloop: error: {e:#}");
+        return match latency {
+            LatencyOutcome::BudgetFailed(_) => ExitCode::from(1),
+            LatencyOutcome::RunFailed(_) => ExitCode::from(2),
+        };
+    }
+    if e.is::<Reported>() {
+        return ExitCode::from(1);
+    }
+    match StdoutError::find(e.as_ref()) {
+        Some(StdoutError::Closed) => ExitCode::SUCCESS,
+        Some(failed) => {
+            say_err!("skyloop: error: {failed}");
+            ExitCode::from(1)
+        }
+        None => {
+            say_err!("skyloop: error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}

@@ -1,0 +1,131 @@
+//! The `skyloop` binary keeps its exit-status contract at the edges (issue 12): a full
+//! standard output is exit 1 with one error line, never a panic; a closed pipe ends
+//! quietly with 0; `show-config` lists every name it knows.
+
+mod common;
+
+use common::{skyloop, stderr, stdout, Instance};
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+
+/// Runs `program` with `args`, its standard output `out`, its standard error captured.
+fn run_with_stdout(program: &Path, args: &[&str], out: Stdio) -> Output {
+    Command::new(program)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(out)
+        .stderr(Stdio::piped())
+        .output()
+        .expect("run the binary")
+}
+
+fn skyloop_exe() -> &'static Path {
+    Path::new(env!("CARGO_BIN_EXE_skyloop"))
+}
+
+/// /dev/full: every write fails with ENOSPC.
+fn dev_full() -> Stdio {
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .expect("open /dev/full")
+        .into()
+}
+
+/// The write end of a pipe whose read end is already closed: every write fails with
+/// EPIPE. (std's pipe is close-on-exec, so no other test's child holds the read end.)
+fn closed_pipe() -> Stdio {
+    let (reader, writer) = std::io::pipe().expect("create a pipe");
+    drop(reader);
+    writer.into()
+}
+
+/// Checks that `o` is the one-line stdout error, exit status 1.
+fn assert_stdout_full(o: &Output, what: &str) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(1), "{what}: {err}");
+    assert!(!err.contains("panicked"), "{what}: {err}");
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 1, "{what}: {err}");
+    assert!(
+        lines[0].starts_with("skyloop: error: cannot write to standard output: ")
+            && lines[0].contains("No space left on device"),
+        "{what}: {err}"
+    );
+}
+
+/// Command lines that print (words; `INST` stands for the test's instance): embedded
+/// text, a simulation's summary, cleanup's report.
+const PRINTING: [&str; 4] = [
+    "show-config",
+    "show-config budgets",
+    "sim --scenario bump --duration 0.05 --digest",
+    "cleanup --instance INST",
+];
+
+/// The words of `line`, `INST` replaced by `instance`.
+fn words(line: &str, instance: &str) -> Vec<String> {
+    line.split_whitespace()
+        .map(|w| w.replace("INST", instance))
+        .collect()
+}
+
+/// Runs `skyloop` with the words of `line` and standard output `out`.
+fn skyloop_with_stdout(line: &str, inst: &Instance, out: Stdio) -> Output {
+    let args = words(line, &inst.name);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    run_with_stdout(skyloop_exe(), &args, out)
+}
+
+#[test]
+fn a_full_standard_output_is_exit_1_with_one_line_and_no_panic() {
+    let inst = Instance::new("devfull");
+    let with_files = format!(
+        "sim --scenario flat --duration 0.05 --out {}",
+        inst.dir.join("sim").display()
+    );
+    for line in PRINTING.iter().copied().chain([with_files.as_str()]) {
+        let o = skyloop_with_stdout(line, &inst, dev_full());
+        assert_stdout_full(&o, line);
+    }
+}
+
+#[test]
+fn a_closed_pipe_ends_quietly_with_exit_0() {
+    let inst = Instance::new("closedpipe");
+    for line in PRINTING {
+        let o = skyloop_with_stdout(line, &inst, closed_pipe());
+        assert_eq!(o.status.code(), Some(0), "{line}: {}", stderr(&o));
+        assert_eq!(stderr(&o), "", "{line}");
+    }
+}
+
+#[test]
+fn show_config_answers_an_unknown_name_with_every_name() {
+    let o = skyloop(&["show-config", "nosuch"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    for name in [
+        "vehicle",
+        "loop",
+        "sensors",
+        "observer",
+        "controller",
+        "budgets",
+        "flat",
+        "step-heave",
+        "step-pitch",
+        "step-roll",
+        "bump",
+        "sine",
+        "iso8608",
+    ] {
+        assert!(err.contains(name), "{name}: {err}");
+    }
+    // And each of them is shown.
+    for name in ["controller", "budgets"] {
+        let o = skyloop(&["show-config", name]);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        assert!(!stdout(&o).is_empty());
+    }
+}
