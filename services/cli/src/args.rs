@@ -1,5 +1,12 @@
-//! The command line, declared with clap's derive API. Every option names its unit.
+//! The command line, declared with clap's derive API. Every option names its unit, and
+//! every numeric option with a range has a value parser from [`crate::ranges`], so that
+//! clap refuses a value out of range (exit status 2, naming the option).
 
+use crate::ranges::{
+    BENCH_OBSERVER_S, BENCH_SIM_S, COUNT, DURATION_S, FIFO_OR_NONE, FREQUENCY_HZ, INJECT_DELAY_US,
+    JOBS, LATENCY_DURATION_S, LOAD_HOGS, PERIOD, REFERENCE_SUBSTEPS, RELEASE_SPIN_US, SPEED_M_S,
+    SWAP_EVERY_MS, SWEEP_COUNT,
+};
 use clap::{Args, Parser, Subcommand};
 use skyloop_model::LawKind;
 use skyloop_shared_types::config::ObserverKind;
@@ -66,11 +73,13 @@ pub struct ScenarioArgs {
     /// controller loads the plugin of that name).
     #[arg(long, default_value = "skyhook-nonlinear")]
     pub law: LawKind,
-    /// Vehicle speed, m/s (bump and iso8608 scenarios).
-    #[arg(long, value_name = "M_PER_S")]
+    /// Vehicle speed, m/s, in (0, 50] (bump and iso8608 scenarios only).
+    #[arg(long, value_name = "M_PER_S", allow_negative_numbers = true,
+          value_parser = SPEED_M_S.parser())]
     pub speed: Option<f64>,
-    /// Simulated duration, s (overrides the scenario's).
-    #[arg(long, value_name = "SECONDS")]
+    /// Simulated duration, s, in (0, 3600] (overrides the scenario's).
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true,
+          value_parser = DURATION_S.parser())]
     pub duration: Option<f64>,
     /// Sensors and observer.
     #[command(flatten)]
@@ -98,10 +107,11 @@ pub struct SimArgs {
     /// What to simulate.
     #[command(flatten)]
     pub run: ScenarioArgs,
-    /// Excitation frequency, Hz (sine scenario).
-    #[arg(long, value_name = "HZ")]
+    /// Excitation frequency, Hz, in (0, 100] (sine scenarios only).
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true,
+          value_parser = FREQUENCY_HZ.parser())]
     pub frequency: Option<f64>,
-    /// Random-road seed (iso8608 scenario).
+    /// Random-road seed (iso8608 scenarios only).
     #[arg(long)]
     pub seed: Option<u64>,
     /// Write timeseries.csv, summary.json and plot.svg here.
@@ -156,10 +166,11 @@ pub struct RunArgs {
     #[arg(long, value_name = "FILE")]
     pub controller_config: Option<PathBuf>,
     /// Test hook passed to the controller: delay every `--inject-every`-th command, µs.
-    #[arg(long, value_name = "MICROSECONDS", hide = true)]
+    #[arg(long, value_name = "MICROSECONDS", hide = true,
+          value_parser = INJECT_DELAY_US.parser::<u64>())]
     pub inject_delay_us: Option<u64>,
     /// Test hook passed to the controller.
-    #[arg(long, default_value_t = 1, hide = true)]
+    #[arg(long, default_value_t = 1, hide = true, value_parser = COUNT.parser::<u64>())]
     pub inject_every: u64,
 }
 
@@ -172,8 +183,9 @@ pub struct DemoArgs {
     /// Loop configuration (RON). Default: the embedded configs/loop.ron.
     #[arg(long, value_name = "FILE")]
     pub loop_config: Option<PathBuf>,
-    /// Vehicle speed, m/s.
-    #[arg(long, default_value_t = 12.0, value_name = "M_PER_S")]
+    /// Vehicle speed, m/s, in (0, 50].
+    #[arg(long, default_value_t = 12.0, value_name = "M_PER_S", allow_negative_numbers = true,
+          value_parser = SPEED_M_S.parser())]
     pub speed: f64,
     /// Instance name (service namespace); default from the loop configuration.
     #[arg(long)]
@@ -186,11 +198,12 @@ pub struct PaperArgs {
     /// Output directory.
     #[arg(long, default_value = "skyloop-out", value_name = "DIR")]
     pub out: PathBuf,
-    /// Worker threads (default: the available cores).
-    #[arg(long)]
+    /// Worker threads, 1–1024 (default: the available cores).
+    #[arg(long, allow_negative_numbers = true, value_parser = JOBS.parser::<usize>())]
     pub jobs: Option<usize>,
-    /// Frequencies per transmissibility curve (default: the sine scenario's sweep count).
-    #[arg(long)]
+    /// Frequencies per transmissibility curve, 2–1000 (default: the sine scenario's sweep
+    /// count).
+    #[arg(long, allow_negative_numbers = true, value_parser = SWEEP_COUNT.parser::<u32>())]
     pub frequencies: Option<u32>,
     /// No progress bar.
     #[arg(long)]
@@ -230,8 +243,9 @@ pub struct LawTargetArgs {
     /// configs/loop.ron.
     #[arg(long, value_name = "FILE")]
     pub loop_config: Option<PathBuf>,
-    /// How long to wait for the controller's reply, ms.
-    #[arg(long, default_value_t = 5000, value_name = "MILLISECONDS")]
+    /// How long to wait for the controller's reply, ms, at least 1.
+    #[arg(long, default_value_t = 5000, value_name = "MILLISECONDS",
+          allow_negative_numbers = true, value_parser = PERIOD.parser::<u64>())]
     pub timeout_ms: u64,
 }
 
@@ -287,11 +301,11 @@ pub enum BenchCommand {
         /// Pin to this CPU.
         #[arg(long)]
         cpu: Option<usize>,
-        /// Round trips to answer (after the warm-up).
-        #[arg(long)]
+        /// Round trips to answer (after the warm-up), at least 1.
+        #[arg(long, value_parser = COUNT.parser::<u64>())]
         samples: u64,
-        /// Period of the pings, µs.
-        #[arg(long)]
+        /// Period of the pings, µs, at least 1.
+        #[arg(long, value_parser = PERIOD.parser::<u64>())]
         period_us: u64,
     },
 }
@@ -299,8 +313,9 @@ pub enum BenchCommand {
 /// `skyloop bench latency`.
 #[derive(Debug, Args)]
 pub struct LatencyArgs {
-    /// Seconds of the loop run, and of the cyclictest baseline.
-    #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
+    /// Seconds of the loop run, and of the cyclictest baseline, in [1, 3600].
+    #[arg(long, default_value_t = 60.0, value_name = "SECONDS", allow_negative_numbers = true,
+          value_parser = LATENCY_DURATION_S.parser())]
     pub duration: f64,
     /// Output directory: latency.json, latency.svg, one .hgrm per stage, run/.
     #[arg(long, default_value = "skyloop-out/latency", value_name = "DIR")]
@@ -326,35 +341,45 @@ pub struct LatencyArgs {
     /// CPU of the controller.
     #[arg(long, default_value_t = 1)]
     pub controller_cpu: usize,
-    /// SCHED_FIFO priority of the services and the baselines (0: none).
-    #[arg(long, default_value_t = 80, value_name = "PRIO")]
+    /// SCHED_FIFO priority of the services and the baselines, 1–99 (0: none).
+    #[arg(long, default_value_t = 80, value_name = "PRIO", allow_negative_numbers = true,
+          value_parser = FIFO_OR_NONE.parser::<u8>())]
     pub fifo: u8,
     /// Do not lock the services' memory.
     #[arg(long)]
     pub no_mlock: bool,
-    /// Hybrid release: spin this long before each tick, µs (0: sleep).
-    #[arg(long, default_value_t = 0, value_name = "MICROSECONDS")]
+    /// Hybrid release: spin this long before each tick, µs, 0–500 (0: sleep).
+    #[arg(long, default_value_t = 0, value_name = "MICROSECONDS", allow_negative_numbers = true,
+          value_parser = RELEASE_SPIN_US.parser::<u32>())]
     pub release_spin_us: u32,
-    /// CPU hogs to run during the whole measurement (0–8).
-    #[arg(long, default_value_t = 0)]
+    /// CPU hogs to run during the whole measurement, 0–8.
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true,
+          value_parser = LOAD_HOGS.parser::<u32>())]
     pub load: u32,
-    /// Round trips of the IPC floor.
-    #[arg(long, default_value_t = 10_000)]
+    /// Round trips of the IPC floor, at least 1.
+    #[arg(long, default_value_t = 10_000, allow_negative_numbers = true,
+          value_parser = COUNT.parser::<u64>())]
     pub floor_samples: u64,
-    /// Period of the IPC floor's pings, µs (short, so that neither side idles deeply:
-    /// the floor of a hop, not of a wake-up from idle).
-    #[arg(long, default_value_t = 100, value_name = "MICROSECONDS")]
+    /// Period of the IPC floor's pings, µs, at least 1 (short, so that neither side idles
+    /// deeply: the floor of a hop, not of a wake-up from idle).
+    #[arg(long, default_value_t = 100, value_name = "MICROSECONDS", allow_negative_numbers = true,
+          value_parser = PERIOD.parser::<u64>())]
     pub floor_period_us: u64,
-    /// Test hook passed to the controller: delay every `--inject-every`-th command, µs.
-    #[arg(long, value_name = "MICROSECONDS")]
+    /// Test hook passed to the controller: delay every `--inject-every`-th command, µs,
+    /// 1–1000000.
+    #[arg(long, value_name = "MICROSECONDS", allow_negative_numbers = true,
+          value_parser = INJECT_DELAY_US.parser::<u64>())]
     pub inject_delay_us: Option<u64>,
-    /// Test hook passed to the controller.
-    #[arg(long, default_value_t = 1)]
+    /// Test hook passed to the controller, at least 1.
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true,
+          value_parser = COUNT.parser::<u64>())]
     pub inject_every: u64,
-    /// Hot-swap the control law every N ms while the loop runs (0: never), alternating
-    /// through `--swap-laws`; latency.json reports the swaps beside the loop's timing.
-    #[arg(long, default_value_t = 0, value_name = "MILLISECONDS")]
-    pub swap_every_ms: u64,
+    /// Hot-swap the control law every N ms while the loop runs, 1–3600000 (default:
+    /// never), alternating through `--swap-laws`; latency.json reports the swaps beside
+    /// the loop's timing.
+    #[arg(long, value_name = "MILLISECONDS", allow_negative_numbers = true,
+          value_parser = SWAP_EVERY_MS.parser::<u64>())]
+    pub swap_every_ms: Option<u64>,
     /// The laws `--swap-every-ms` alternates through (plugin names or paths).
     #[arg(
         long,
@@ -368,8 +393,9 @@ pub struct LatencyArgs {
 /// `skyloop bench observer`.
 #[derive(Debug, Args)]
 pub struct BenchObserverArgs {
-    /// Simulated seconds of measurements per scenario.
-    #[arg(long, default_value_t = 20.0, value_name = "SECONDS")]
+    /// Simulated seconds of measurements per scenario, in [1, 600].
+    #[arg(long, default_value_t = 20.0, value_name = "SECONDS", allow_negative_numbers = true,
+          value_parser = BENCH_OBSERVER_S.parser())]
     pub seconds: f64,
     /// Pin the benchmark thread to this CPU.
     #[arg(long)]
@@ -382,11 +408,13 @@ pub struct BenchObserverArgs {
 /// `skyloop bench accuracy`.
 #[derive(Debug, Args)]
 pub struct BenchAccuracyArgs {
-    /// Bump speed, m/s.
-    #[arg(long, default_value_t = 12.0, value_name = "M_PER_S")]
+    /// Bump speed, m/s, in (0, 50].
+    #[arg(long, default_value_t = 12.0, value_name = "M_PER_S", allow_negative_numbers = true,
+          value_parser = SPEED_M_S.parser())]
     pub speed: f64,
-    /// Fixed sub-steps per tick of the reference solution.
-    #[arg(long, default_value_t = 256)]
+    /// Fixed sub-steps per tick of the reference solution, 1–4096.
+    #[arg(long, default_value_t = 256, allow_negative_numbers = true,
+          value_parser = REFERENCE_SUBSTEPS.parser::<u32>())]
     pub reference_substeps: u32,
 }
 
@@ -396,11 +424,13 @@ pub struct BenchSimArgs {
     /// Control law.
     #[arg(long, default_value = "skyhook-nonlinear")]
     pub law: LawKind,
-    /// Simulated seconds per measured run.
-    #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
+    /// Simulated seconds per measured run, in (0, 3600].
+    #[arg(long, default_value_t = 60.0, value_name = "SECONDS", allow_negative_numbers = true,
+          value_parser = BENCH_SIM_S.parser())]
     pub seconds: f64,
-    /// Measured repetitions per scenario (the median is reported).
-    #[arg(long, default_value_t = 3)]
+    /// Measured repetitions per scenario (the median is reported), at least 1.
+    #[arg(long, default_value_t = 3, allow_negative_numbers = true,
+          value_parser = COUNT.parser::<u32>())]
     pub repeats: u32,
     /// Pin the benchmark thread to this CPU.
     #[arg(long)]

@@ -4,7 +4,7 @@
 //!
 //! Exit status (see [`exit`]): 0 success (or standard output's reader has gone); 1 a run
 //! failed (bad configuration, unwritable output, …), with the reason on stderr; 2 the
-//! command line was invalid (from clap). `bench latency`: 0 every budget passed, 1 a
+//! command line was invalid (clap's errors, values out of range). `bench latency`: 0 every budget passed, 1 a
 //! budget failed, 2 the run itself failed. `law swap`: 1 the controller rejected the swap
 //! (its reason already on stderr).
 
@@ -14,6 +14,7 @@ mod exit;
 mod observing;
 mod output;
 mod plot;
+mod ranges;
 
 use clap::Parser;
 use std::process::ExitCode;

@@ -264,8 +264,9 @@ fn options_that_do_not_fit_the_scenario_are_refused() {
     assert!(stderr(&o).contains("no vehicle speed"), "{}", stderr(&o));
     let o = skyloop(&["sim", "--scenario", "bump", "--frequency", "3"]);
     assert_eq!(o.status.code(), Some(1));
+    // A value out of range is a usage error (exit 2), as clap's own.
     let o = skyloop(&["sim", "--scenario", "bump", "--duration=-1"]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     let o = skyloop(&["sim", "--scenario", "no-such-file.ron"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(
@@ -361,7 +362,7 @@ fn bench_prints_numbers_and_refuses_bad_input() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains("sim s / wall s") && stdout(&o).contains("iso8608"));
     let o = skyloop(&["bench", "sim", "--seconds", "0"]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
 }
 
 #[test]

@@ -1,10 +1,11 @@
 //! The `skyloop` binary keeps its exit-status contract at the edges (issue 12): a full
 //! standard output is exit 1 with one error line, never a panic; a closed pipe ends
-//! quietly with 0; `show-config` lists every name it knows.
+//! quietly with 0; a value out of range is a usage error (exit 2) naming the option;
+//! `show-config` lists every name it knows.
 
 mod common;
 
-use common::{skyloop, stderr, stdout, Instance};
+use common::{skyloop, skyloop_in, stderr, stdout, Instance};
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
@@ -98,6 +99,93 @@ fn a_closed_pipe_ends_quietly_with_exit_0() {
         assert_eq!(o.status.code(), Some(0), "{line}: {}", stderr(&o));
         assert_eq!(stderr(&o), "", "{line}");
     }
+}
+
+/// Runs each command line of `cases` (words; `INST` stands for a unique instance) in a
+/// scratch directory and checks that it is clap's usage error (exit 2, no panic, nothing
+/// on stdout) with `expected` in its message; then that nothing was written.
+fn assert_usage_errors(test: &str, cases: &[(&str, &[&str])]) {
+    let inst = Instance::new(test);
+    for (line, expected) in cases {
+        let args = words(line, &inst.name);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = skyloop_in(&inst.dir, &args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{line}: {err}");
+        assert!(err.starts_with("error: "), "{line}: {err}");
+        assert!(!err.contains("panicked"), "{line}: {err}");
+        for e in *expected {
+            assert!(err.contains(e), "{line}: should say {e}: {err}");
+        }
+        assert_eq!(stdout(&o), "", "{line}");
+    }
+    let made: Vec<_> = std::fs::read_dir(&inst.dir).unwrap().collect();
+    assert!(
+        made.is_empty(),
+        "nothing runs, nothing is written: {made:?}"
+    );
+}
+
+#[test]
+fn a_value_out_of_range_is_a_usage_error_naming_the_option() {
+    const SPEED: &[&str] = &["invalid value", "'--speed <M_PER_S>'"];
+    const DURATION: &[&str] = &["invalid value", "'--duration <SECONDS>'"];
+    const FREQUENCY: &[&str] = &["invalid value", "'--frequency <HZ>'"];
+    const SECONDS: &[&str] = &["invalid value", "'--seconds <SECONDS>'"];
+    const FIFO: &[&str] = &["invalid value", "'--fifo <PRIO>'"];
+    assert_usage_errors(
+        "ranges",
+        &[
+            ("sim --speed 0", SPEED),
+            ("sim --speed 50.5", SPEED),
+            ("sim --duration NaN", DURATION),
+            ("sim --duration=-1", DURATION),
+            ("sim --duration -1", DURATION),
+            ("sim --duration inf", DURATION),
+            ("sim --duration 3601", DURATION),
+            ("sim --scenario sine --frequency 0", FREQUENCY),
+            ("sim --scenario sine --frequency 101", FREQUENCY),
+            ("estimate --duration 0", DURATION),
+            ("run --instance INST --speed -12", SPEED),
+            (
+                "run --instance INST --inject-delay-us 0",
+                &["'--inject-delay-us"],
+            ),
+            ("demo --instance INST --speed 0", SPEED),
+            ("paper --jobs 0", &["invalid value", "'--jobs <JOBS>'"]),
+            ("paper --frequencies 1", &["'--frequencies <FREQUENCIES>'"]),
+            ("bench sim --seconds 0", SECONDS),
+            ("bench sim --repeats 0", &["'--repeats <REPEATS>'"]),
+            ("bench observer --seconds 0.5", SECONDS),
+            ("bench accuracy --speed NaN", SPEED),
+            (
+                "bench accuracy --reference-substeps 0",
+                &["'--reference-substeps"],
+            ),
+            ("bench latency --duration 0.5", DURATION),
+            ("bench latency --fifo 100", FIFO),
+            ("bench latency --fifo -1", FIFO),
+            (
+                "bench latency --release-spin-us 501",
+                &["'--release-spin-us"],
+            ),
+            (
+                "bench latency --load 9",
+                &["invalid value", "'--load <LOAD>'"],
+            ),
+            ("bench latency --floor-samples 0", &["'--floor-samples"]),
+            ("bench latency --floor-period-us 0", &["'--floor-period-us"]),
+            ("bench latency --swap-every-ms 0", &["'--swap-every-ms"]),
+            (
+                "bench latency --inject-delay-us 1 --inject-every 0",
+                &["'--inject-every"],
+            ),
+            (
+                "law status --instance INST --timeout-ms 0",
+                &["'--timeout-ms"],
+            ),
+        ],
+    );
 }
 
 #[test]

@@ -5,7 +5,7 @@
 
 use crate::args::{BenchAccuracyArgs, BenchSimArgs};
 use crate::output::say;
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use skyloop_model::sim::{run_ticks, tick_count};
 use skyloop_model::{simulate, LawKind, LawParams, Plant, Road, VehicleModel};
 use skyloop_shared_types::config::{embedded, IntegratorConfig, VehicleConfig};
@@ -13,12 +13,6 @@ use std::time::Instant;
 
 /// Runs `skyloop bench sim`.
 pub fn run_sim(model: &VehicleModel, args: &BenchSimArgs) -> Result<()> {
-    if !(args.seconds.is_finite() && args.seconds > 0.0 && args.seconds <= 3600.0) {
-        bail!("--seconds must be within (0, 3600], got {}", args.seconds);
-    }
-    if args.repeats == 0 {
-        bail!("--repeats must be at least 1");
-    }
     if let Some(cpu) = args.cpu {
         let ids = core_affinity::get_core_ids().unwrap_or_default();
         match ids.into_iter().find(|c| c.id == cpu) {
@@ -75,9 +69,6 @@ pub fn run_accuracy(config: &VehicleConfig, args: &BenchAccuracyArgs) -> Result<
     scenario
         .set_speed_m_s(args.speed)
         .map_err(anyhow::Error::msg)?;
-    if !(1..=4096).contains(&args.reference_substeps) {
-        bail!("--reference-substeps must be within [1, 4096]");
-    }
     let with = |integrator: IntegratorConfig| -> Result<VehicleModel> {
         let mut c = config.clone();
         c.integrator = integrator;

@@ -7,7 +7,7 @@
 use crate::args::BenchObserverArgs;
 use crate::observing::ObserverSetup;
 use crate::output::say;
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use skyloop_model::{LawKind, VehicleModel};
 use skyloop_observer::Estimator;
 use skyloop_runtime::clock::now_ns;
@@ -61,9 +61,6 @@ fn percentile_us(sorted_ns: &[u64], q: f64) -> f64 {
 
 /// Runs `skyloop bench observer`.
 pub fn run(model: &VehicleModel, args: &BenchObserverArgs) -> Result<()> {
-    if !(args.seconds.is_finite() && args.seconds >= 1.0 && args.seconds <= 600.0) {
-        bail!("--seconds must be within [1, 600], got {}", args.seconds);
-    }
     if let Some(cpu) = args.cpu {
         let ids = core_affinity::get_core_ids().unwrap_or_default();
         match ids.into_iter().find(|c| c.id == cpu) {

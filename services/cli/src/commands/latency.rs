@@ -121,16 +121,8 @@ pub fn run(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<(), Late
 }
 
 fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
-    if !(args.duration.is_finite() && args.duration >= 1.0 && args.duration <= 3600.0) {
-        bail!(
-            "--duration must be within [1, 3600] s, got {}",
-            args.duration
-        );
-    }
-    if args.load > 8 {
-        bail!("--load must be at most 8 hogs, got {}", args.load);
-    }
-    if args.swap_every_ms > 0 && args.swap_laws.iter().all(|l| l.trim().is_empty()) {
+    // The value ranges are clap's (`crate::ranges`).
+    if args.swap_every_ms.is_some() && args.swap_laws.iter().all(|l| l.trim().is_empty()) {
         bail!("--swap-every-ms needs at least one law in --swap-laws");
     }
     let budgets = embedded::budgets_or_file(args.budgets.as_deref())?;
@@ -195,13 +187,13 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
             "--samples",
             &samples.to_string(),
             "--period-us",
-            &args.floor_period_us.max(1).to_string(),
+            &args.floor_period_us.to_string(),
         ])?;
         // On its own thread: pinning and FIFO must not stick to the supervising thread.
         let config = FloorConfig {
             ping_cpu: Some(args.plant_cpu),
             samples,
-            period_ns: args.floor_period_us.max(1) * 1000,
+            period_ns: args.floor_period_us * 1000,
             fifo_priority: fifo,
             ..FloorConfig::new(floor_instance.clone())
         };
@@ -225,22 +217,22 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
         fifo
     )?;
     let run_dir = args.out.join("run");
-    let swapper = if args.swap_every_ms > 0 {
-        say!(
-            "latency: swapping the law every {} ms ({}) …",
-            args.swap_every_ms,
-            args.swap_laws.join(" ↔ ")
-        )?;
-        Some(Swapper::start(
-            &args.instance,
-            SwapPlan {
-                every_ms: args.swap_every_ms,
-                laws: args.swap_laws.clone(),
-                last_tick: (args.duration * 1000.0) as u64,
-            },
-        ))
-    } else {
-        None
+    let swapper = match args.swap_every_ms {
+        Some(every_ms) => {
+            say!(
+                "latency: swapping the law every {every_ms} ms ({}) …",
+                args.swap_laws.join(" ↔ ")
+            )?;
+            Some(Swapper::start(
+                &args.instance,
+                SwapPlan {
+                    every_ms,
+                    laws: args.swap_laws.clone(),
+                    last_tick: (args.duration * 1000.0) as u64,
+                },
+            ))
+        }
+        None => None,
     };
     let run = crate::commands::run::run(
         vehicle_config,

@@ -150,10 +150,8 @@ pub fn run(model: &VehicleModel, args: &PaperArgs) -> Result<()> {
         RoadConfig::Sine(s) => s,
         _ => bail!("the embedded sine scenario is not a sine road"),
     };
+    // Within [2, 1000]: `--frequencies` by clap, the sweep's count by the configuration.
     let count = args.frequencies.unwrap_or(sine.sweep.count);
-    if !(2..=1000).contains(&count) {
-        bail!("--frequencies must be within [2, 1000], got {count}");
-    }
     let freqs = log_spaced_hz(sine.sweep.min_hz, sine.sweep.max_hz, count as usize);
 
     let wheel_hop_hz: Vec<f64> = (0..WHEEL_HOP_POINTS)
@@ -192,8 +190,7 @@ pub fn run(model: &VehicleModel, args: &PaperArgs) -> Result<()> {
     }
     let workers = args
         .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-        .max(1);
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let results = run_parallel(&jobs, workers, args.quiet, |job| match job {
         Job::Step { index, law } => JobResult::Run(Box::new(simulate(model, &steps[*index], *law))),
         Job::Bump { index, law } => JobResult::Run(Box::new(simulate(model, &bumps[*index], *law))),

@@ -82,12 +82,8 @@ fn scenario_from_args(args: &SimArgs) -> Result<ScenarioConfig> {
         .apply_overrides(args.run.speed, args.run.duration)
         .map_err(anyhow::Error::msg)?;
     match (&mut scenario.road, args.frequency, args.seed) {
-        (RoadConfig::Sine(s), Some(f), _) => {
-            if !(f.is_finite() && f > 0.0 && f <= 100.0) {
-                bail!("--frequency must be within (0, 100] Hz, got {f}");
-            }
-            s.frequency_hz = f;
-        }
+        // Within (0, 100] Hz: clap's value parser checked it.
+        (RoadConfig::Sine(s), Some(f), _) => s.frequency_hz = f,
         (_, Some(_), _) => bail!("--frequency applies only to the sine scenario"),
         _ => {}
     }
