@@ -1,6 +1,8 @@
 //! The command line, declared with clap's derive API. Every option names its unit, and
 //! every numeric option with a range has a value parser from [`crate::ranges`], so that
-//! clap refuses a value out of range (exit status 2, naming the option).
+//! clap refuses a value out of range (exit status 2, naming the option). What clap cannot
+//! check here (an option the subcommand or its scenario does not use) is checked in
+//! [`crate::usage`].
 
 use crate::ranges::{
     BENCH_OBSERVER_S, BENCH_SIM_S, COUNT, DURATION_S, FIFO_OR_NONE, FREQUENCY_HZ, INJECT_DELAY_US,
@@ -16,7 +18,8 @@ use std::path::PathBuf;
 #[derive(Debug, Parser)]
 #[command(name = "skyloop", version, about, long_about = None)]
 pub struct Cli {
-    /// Vehicle configuration (RON). Default: the embedded configs/vehicle-2s1.ron.
+    /// Vehicle configuration (RON). Default: the embedded configs/vehicle-2s1.ron. Not
+    /// for `show-config`, `cleanup` and `law`, which do not read it.
     #[arg(long, global = true, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// What to do.
@@ -69,10 +72,11 @@ pub struct ScenarioArgs {
     /// iso8608) or a path to a scenario RON file.
     #[arg(long, default_value = "bump")]
     pub scenario: String,
-    /// Control law: passive, skyhook-linear, skyhook-nonlinear or hybrid (in the loop: the
-    /// controller loads the plugin of that name).
-    #[arg(long, default_value = "skyhook-nonlinear")]
-    pub law: LawKind,
+    /// Control law: passive, skyhook-linear, skyhook-nonlinear or hybrid. Default for
+    /// `sim` and `estimate`: skyhook-nonlinear. In the loop (`run`) the controller loads
+    /// the plugin of that name; default: the controller configuration's `law`.
+    #[arg(long)]
+    pub law: Option<LawKind>,
     /// Vehicle speed, m/s, in (0, 50] (bump and iso8608 scenarios only).
     #[arg(long, value_name = "M_PER_S", allow_negative_numbers = true,
           value_parser = SPEED_M_S.parser())]
@@ -84,6 +88,16 @@ pub struct ScenarioArgs {
     /// Sensors and observer.
     #[command(flatten)]
     pub observer: ObserverArgs,
+}
+
+/// The law `sim` and `estimate` run without `--law`.
+pub const DEFAULT_LAW: LawKind = LawKind::SkyhookNonlinear;
+
+impl ScenarioArgs {
+    /// `--law`, else [`DEFAULT_LAW`] (the default of `sim` and `estimate`).
+    pub fn law_or_default(&self) -> LawKind {
+        self.law.unwrap_or(DEFAULT_LAW)
+    }
 }
 
 /// Which observer feeds the law, and the configurations of sensors and observer.
@@ -158,8 +172,9 @@ pub struct RunArgs {
     /// Write run.json and the services' summaries here.
     #[arg(long, default_value = "skyloop-out/run", value_name = "DIR")]
     pub out: PathBuf,
-    /// Also write every control step's timing to DIR/timing.csv (real time).
-    #[arg(long)]
+    /// Also write every control step's timing to DIR/timing.csv (real time only: not with
+    /// `--lockstep`).
+    #[arg(long, conflicts_with = "lockstep")]
     pub timing: bool,
     /// Controller configuration (RON): plugin directories, pins, swap rules. Default: the
     /// embedded configs/controller.ron (plugins beside the binaries). `--law` picks the law.
@@ -169,8 +184,9 @@ pub struct RunArgs {
     #[arg(long, value_name = "MICROSECONDS", hide = true,
           value_parser = INJECT_DELAY_US.parser::<u64>())]
     pub inject_delay_us: Option<u64>,
-    /// Test hook passed to the controller.
-    #[arg(long, default_value_t = 1, hide = true, value_parser = COUNT.parser::<u64>())]
+    /// Test hook passed to the controller (with `--inject-delay-us`).
+    #[arg(long, default_value_t = 1, hide = true, requires = "inject_delay_us",
+          value_parser = COUNT.parser::<u64>())]
     pub inject_every: u64,
 }
 
@@ -239,9 +255,9 @@ pub struct LawTargetArgs {
     /// configuration, as for `skyloop run`.
     #[arg(long)]
     pub instance: Option<String>,
-    /// Loop configuration (RON) that supplies the default instance. Default: the embedded
-    /// configs/loop.ron.
-    #[arg(long, value_name = "FILE")]
+    /// Loop configuration (RON) that supplies the default instance (so not with
+    /// `--instance`). Default: the embedded configs/loop.ron.
+    #[arg(long, value_name = "FILE", conflicts_with = "instance")]
     pub loop_config: Option<PathBuf>,
     /// How long to wait for the controller's reply, ms, at least 1.
     #[arg(long, default_value_t = 5000, value_name = "MILLISECONDS",
@@ -370,8 +386,8 @@ pub struct LatencyArgs {
     #[arg(long, value_name = "MICROSECONDS", allow_negative_numbers = true,
           value_parser = INJECT_DELAY_US.parser::<u64>())]
     pub inject_delay_us: Option<u64>,
-    /// Test hook passed to the controller, at least 1.
-    #[arg(long, default_value_t = 1, allow_negative_numbers = true,
+    /// Test hook passed to the controller (with `--inject-delay-us`), at least 1.
+    #[arg(long, default_value_t = 1, requires = "inject_delay_us", allow_negative_numbers = true,
           value_parser = COUNT.parser::<u64>())]
     pub inject_every: u64,
     /// Hot-swap the control law every N ms while the loop runs, 1–3600000 (default:
@@ -385,7 +401,8 @@ pub struct LatencyArgs {
         long,
         value_delimiter = ',',
         default_value = "skyhook-linear,skyhook-nonlinear",
-        value_name = "LAW,LAW"
+        value_name = "LAW,LAW",
+        requires = "swap_every_ms"
     )]
     pub swap_laws: Vec<String>,
 }
@@ -400,7 +417,7 @@ pub struct BenchObserverArgs {
     /// Pin the benchmark thread to this CPU.
     #[arg(long)]
     pub cpu: Option<usize>,
-    /// Sensors and observer tuning.
+    /// Sensors and observer tuning (every observer kind is measured: not `--observer`).
     #[command(flatten)]
     pub observer: ObserverArgs,
 }

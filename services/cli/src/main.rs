@@ -4,9 +4,10 @@
 //!
 //! Exit status (see [`exit`]): 0 success (or standard output's reader has gone); 1 a run
 //! failed (bad configuration, unwritable output, …), with the reason on stderr; 2 the
-//! command line was invalid (clap's errors, values out of range). `bench latency`: 0 every budget passed, 1 a
-//! budget failed, 2 the run itself failed. `law swap`: 1 the controller rejected the swap
-//! (its reason already on stderr).
+//! command line was invalid (clap's errors, values out of range, options the subcommand
+//! does not use). `bench latency`: 0 every budget passed, 1 a budget failed, 2 the run
+//! itself failed. `law swap`: 1 the controller rejected the swap (its reason already on
+//! stderr).
 
 mod args;
 mod commands;
@@ -15,10 +16,13 @@ mod observing;
 mod output;
 mod plot;
 mod ranges;
+mod usage;
 
-use clap::Parser;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    exit::status(commands::run(args::Cli::parse()))
+    let outcome = usage::parse()
+        .map_err(anyhow::Error::from)
+        .and_then(|cli| cli.map_or(Ok(()), commands::run));
+    exit::status(outcome)
 }

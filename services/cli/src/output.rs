@@ -4,7 +4,7 @@
 //! `skyloop-latency` binary, see `skyloop_latency::console`), never `println!`, which
 //! panics when standard output is full or closed.
 
-pub use skyloop_latency::console::StdoutError;
+pub use skyloop_latency::console::{flush_stdout, StdoutError};
 pub use skyloop_latency::{say, say_err, say_raw};
 
 use anyhow::{Context, Result};

@@ -259,12 +259,12 @@ fn unknown_law_is_a_usage_error_listing_the_laws() {
 
 #[test]
 fn options_that_do_not_fit_the_scenario_are_refused() {
+    // Usage errors (exit 2), as clap's own; a missing scenario file is a failed run (1).
     let o = skyloop(&["sim", "--scenario", "step-roll", "--speed", "12"]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("no vehicle speed"), "{}", stderr(&o));
     let o = skyloop(&["sim", "--scenario", "bump", "--frequency", "3"]);
-    assert_eq!(o.status.code(), Some(1));
-    // A value out of range is a usage error (exit 2), as clap's own.
+    assert_eq!(o.status.code(), Some(2));
     let o = skyloop(&["sim", "--scenario", "bump", "--duration=-1"]);
     assert_eq!(o.status.code(), Some(2));
     let o = skyloop(&["sim", "--scenario", "no-such-file.ron"]);

@@ -1,11 +1,11 @@
 //! The `skyloop` binary keeps its exit-status contract at the edges (issue 12): a full
 //! standard output is exit 1 with one error line, never a panic; a closed pipe ends
-//! quietly with 0; a value out of range is a usage error (exit 2) naming the option;
-//! `show-config` lists every name it knows.
+//! quietly with 0; a value out of range and an option the subcommand does not use are
+//! usage errors (exit 2) naming the option; `show-config` lists every name it knows.
 
 mod common;
 
-use common::{skyloop, skyloop_in, stderr, stdout, Instance};
+use common::{bin_dir, skyloop, skyloop_in, stderr, stdout, Instance};
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
@@ -56,10 +56,13 @@ fn assert_stdout_full(o: &Output, what: &str) {
 }
 
 /// Command lines that print (words; `INST` stands for the test's instance): embedded
-/// text, a simulation's summary, cleanup's report.
-const PRINTING: [&str; 4] = [
+/// text, clap's help and version, a simulation's summary, cleanup's report.
+const PRINTING: [&str; 7] = [
     "show-config",
     "show-config budgets",
+    "--help",
+    "sim --help",
+    "--version",
     "sim --scenario bump --duration 0.05 --digest",
     "cleanup --instance INST",
 ];
@@ -99,6 +102,23 @@ fn a_closed_pipe_ends_quietly_with_exit_0() {
         assert_eq!(o.status.code(), Some(0), "{line}: {}", stderr(&o));
         assert_eq!(stderr(&o), "", "{line}");
     }
+}
+
+#[test]
+fn the_latency_binary_passes_a_full_standard_output_through() {
+    let latency = bin_dir().join("skyloop-latency");
+    if !latency.is_file() {
+        println!(
+            "skipped: {} is not built (cargo build --workspace --profile test)",
+            latency.display()
+        );
+        return;
+    }
+    let o = run_with_stdout(&latency, &["--help"], dev_full());
+    assert_stdout_full(&o, "skyloop-latency --help");
+    let o = run_with_stdout(&latency, &["--help"], closed_pipe());
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(stderr(&o), "");
 }
 
 /// Runs each command line of `cases` (words; `INST` stands for a unique instance) in a
@@ -189,6 +209,79 @@ fn a_value_out_of_range_is_a_usage_error_naming_the_option() {
 }
 
 #[test]
+fn an_option_the_subcommand_does_not_use_is_a_usage_error() {
+    const CONFIG: &str = "'--config <FILE>'";
+    const SPEED: &str = "'--speed <M_PER_S>'";
+    assert_usage_errors(
+        "unused",
+        &[
+            ("--config x show-config", &[CONFIG, "'skyloop show-config'"]),
+            (
+                "--config x cleanup --instance INST",
+                &[CONFIG, "'skyloop cleanup'"],
+            ),
+            (
+                "cleanup --instance INST --config x",
+                &[CONFIG, "'skyloop cleanup'"],
+            ),
+            (
+                "law swap --instance INST --law passive --config x",
+                &[CONFIG, "'skyloop law swap'"],
+            ),
+            (
+                "--config x law status --instance INST",
+                &[CONFIG, "'skyloop law status'"],
+            ),
+            (
+                "sim --frequency 5 --scenario bump",
+                &["'--frequency <HZ>'", "'skyloop sim'", "not a sine"],
+            ),
+            (
+                "sim --seed 7 --scenario sine",
+                &["'--seed <SEED>'", "'skyloop sim'"],
+            ),
+            (
+                "sim --scenario step-roll --speed 12",
+                &[SPEED, "'skyloop sim'", "no vehicle speed"],
+            ),
+            (
+                "estimate --scenario flat --speed 12",
+                &[SPEED, "'skyloop estimate'"],
+            ),
+            (
+                "run --instance INST --scenario sine --speed 12",
+                &[SPEED, "'skyloop run'"],
+            ),
+            (
+                "bench observer --observer fixed",
+                &["'--observer <KIND>'", "'skyloop bench observer'"],
+            ),
+            // clap's own conflicts and requirements (a hidden option is not in the usage).
+            (
+                "run --instance INST --timing --lockstep",
+                &["'--timing'", "'--lockstep'"],
+            ),
+            (
+                "run --instance INST --inject-every 5",
+                &["--inject-delay-us", "Usage: skyloop run"],
+            ),
+            (
+                "law status --instance INST --loop-config x",
+                &["'--instance <INSTANCE>'", "'--loop-config <FILE>'"],
+            ),
+            (
+                "bench latency --swap-laws passive",
+                &["--swap-every-ms", "--swap-laws"],
+            ),
+            (
+                "bench latency --inject-every 5",
+                &["--inject-delay-us", "--inject-every"],
+            ),
+        ],
+    );
+}
+
+#[test]
 fn show_config_answers_an_unknown_name_with_every_name() {
     let o = skyloop(&["show-config", "nosuch"]);
     assert_eq!(o.status.code(), Some(1));
@@ -215,5 +308,18 @@ fn show_config_answers_an_unknown_name_with_every_name() {
         let o = skyloop(&["show-config", name]);
         assert!(o.status.success(), "{name}: {}", stderr(&o));
         assert!(!stdout(&o).is_empty());
+    }
+}
+
+#[test]
+fn sim_and_estimate_run_skyhook_nonlinear_without_law() {
+    for command in ["sim", "estimate"] {
+        let o = skyloop(&[command, "--scenario", "bump", "--duration", "0.05"]);
+        assert!(o.status.success(), "{command}: {}", stderr(&o));
+        assert!(
+            stdout(&o).contains("skyhook-nonlinear"),
+            "{command}: {}",
+            stdout(&o)
+        );
     }
 }

@@ -39,7 +39,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
             &RunArgs {
                 run: ScenarioArgs {
                     scenario: "bump".into(),
-                    law,
+                    law: Some(law),
                     speed: Some(args.speed),
                     duration: None,
                     observer: Default::default(),

@@ -25,6 +25,7 @@ pub fn run(model: &VehicleModel, args: &EstimateArgs) -> Result<serde_json::Valu
     scenario
         .apply_overrides(args.run.speed, args.run.duration)
         .map_err(anyhow::Error::msg)?;
+    let law = args.run.law_or_default();
     let mut setup = ObserverSetup::from_args(&args.run.observer)?;
     if let Some(seed) = args.sensor_seed {
         setup.sensors.seed = seed;
@@ -46,7 +47,7 @@ pub fn run(model: &VehicleModel, args: &EstimateArgs) -> Result<serde_json::Valu
         "time_s,heave_rate_m_s,est_heave_rate_m_s,pitch_rate_rad_s,est_pitch_rate_rad_s,\
          roll_rate_rad_s,est_roll_rate_rad_s,damper_left1_m_s,est_damper_left1_m_s,nis,nis_dof,flags\n",
     );
-    let out = setup.simulate(model, &scenario, args.run.law, None, |s, e| {
+    let out = setup.simulate(model, &scenario, law, None, |s, e| {
         accuracy.push(&s.state, e);
         if args.out.is_some() {
             let (t, x) = (plotted(&s.state), plotted(&e.state));
@@ -75,7 +76,7 @@ pub fn run(model: &VehicleModel, args: &EstimateArgs) -> Result<serde_json::Valu
     let kind = setup.observer.kind.name();
     let value = json!({
         "scenario": scenario.name,
-        "law": args.run.law.name(),
+        "law": law.name(),
         "observer": kind,
         "speed_m_s": args.run.speed,
         "duration_s": scenario.duration_s,
@@ -86,7 +87,7 @@ pub fn run(model: &VehicleModel, args: &EstimateArgs) -> Result<serde_json::Valu
     });
     say!(
         "{}",
-        summary_text(&scenario.name, args.run.law.name(), kind, &report)
+        summary_text(&scenario.name, law.name(), kind, &report)
     )?;
     if let Some(dir) = &args.out {
         ensure_dir(dir)?;
@@ -121,7 +122,7 @@ pub fn run(model: &VehicleModel, args: &EstimateArgs) -> Result<serde_json::Valu
         .collect::<Vec<_>>();
         write_figure(
             &dir.join("estimate.svg"),
-            &format!("{} — {} fed by {kind}", scenario.name, args.run.law.name()),
+            &format!("{} — {} fed by {kind}", scenario.name, law.name()),
             &panels,
             2,
         )?;

@@ -239,7 +239,7 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
         &RunArgs {
             run: ScenarioArgs {
                 scenario: args.scenario.clone(),
-                law: skyloop_model::LawKind::SkyhookNonlinear,
+                law: Some(skyloop_model::LawKind::SkyhookNonlinear),
                 speed: None,
                 duration: Some(args.duration),
                 observer: Default::default(),

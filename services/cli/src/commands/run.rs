@@ -149,7 +149,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Value> {
         ]);
     }
     let mut controller_args = common.clone();
-    controller_args.extend(["--law".into(), args.run.law.name().to_string()]);
+    controller_args.extend(["--law".into(), args.run.law_or_default().name().to_string()]);
     if let Some(c) = &args.controller_config {
         controller_args.extend(["--controller-config".into(), c.display().to_string()]);
     }
@@ -189,7 +189,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Value> {
         .with_context(|| format!("cannot read {}", plant_summary.display()))?;
     let mut run: Value =
         serde_json::from_str(&text).context("the plant's summary is not valid JSON")?;
-    run["law"] = Value::from(args.run.law.name());
+    run["law"] = Value::from(args.run.law_or_default().name());
     run["observer"] = Value::from(observing.observer.kind.name());
     let mut rss_json = serde_json::Map::new();
     for (i, name) in ["skyloop-plant", "skyloop-observer", "skyloop-controller"]

@@ -11,7 +11,7 @@ use serde_json::json;
 use skyloop_model::command_policy::CommandPolicy;
 use skyloop_model::metrics::exposure_times_s;
 use skyloop_model::sim::Misses;
-use skyloop_model::{RunOutput, VehicleModel};
+use skyloop_model::{LawKind, RunOutput, VehicleModel};
 use skyloop_shared_types::config::{embedded, RoadConfig, ScenarioConfig};
 use skyloop_shared_types::stations::{DAMPER_NAMES, NUM_AXLES};
 use std::fmt::Write as _;
@@ -19,6 +19,7 @@ use std::fmt::Write as _;
 /// Runs `skyloop sim`.
 pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
     let scenario = scenario_from_args(args)?;
+    let law = args.run.law_or_default();
     let mut observer_args = args.run.observer.clone();
     if let (Some(path), None) = (&args.misses_from, observer_args.observer) {
         // Replay with the observer the run had.
@@ -26,7 +27,7 @@ pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
     }
     let setup = ObserverSetup::from_args(&observer_args)?;
     let out = match &args.misses_from {
-        None => setup.simulate(model, &scenario, args.run.law, None, |_, _| {})?,
+        None => setup.simulate(model, &scenario, law, None, |_, _| {})?,
         Some(path) => {
             let (ticks, limit, safe) = read_misses(path)?;
             let misses = Misses {
@@ -38,11 +39,11 @@ pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
                 ticks.len(),
                 path.display()
             )?;
-            setup.simulate(model, &scenario, args.run.law, Some(misses), |_, _| {})?
+            setup.simulate(model, &scenario, law, Some(misses), |_, _| {})?
         }
     };
-    let summary = summary_json(model, &scenario, args, &out);
-    say!("{}", summary_text(&scenario, args, &out))?;
+    let summary = summary_json(model, &scenario, law, &out);
+    say!("{}", summary_text(&scenario, law, &out))?;
     if args.digest {
         say!("digest {}", out.digest_hex)?;
     }
@@ -50,11 +51,7 @@ pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
         ensure_dir(dir)?;
         write_atomically(&dir.join("timeseries.csv"), timeseries_csv(&out).as_bytes())?;
         write_json(&dir.join("summary.json"), &summary)?;
-        figures::time_response(
-            &dir.join("plot.svg"),
-            &scenario,
-            &[(args.run.law.name(), &out)],
-        )?;
+        figures::time_response(&dir.join("plot.svg"), &scenario, &[(law.name(), &out)])?;
         say!(
             "wrote {}/timeseries.csv, summary.json, plot.svg",
             dir.display()
@@ -75,22 +72,19 @@ fn read_misses(path: &std::path::Path) -> Result<(Vec<u64>, u32, f64)> {
     super::run::misses_of(&read_run_json(path)?, path)
 }
 
-/// The scenario with the command line's overrides applied and checked.
+/// The scenario with the command line's overrides applied. The command line has been
+/// checked already: the values' ranges by clap, and that the scenario has a speed, a
+/// frequency or a seed where one is given by `crate::usage`.
 fn scenario_from_args(args: &SimArgs) -> Result<ScenarioConfig> {
     let mut scenario = embedded::scenario(&args.run.scenario)?;
     scenario
         .apply_overrides(args.run.speed, args.run.duration)
         .map_err(anyhow::Error::msg)?;
     match (&mut scenario.road, args.frequency, args.seed) {
-        // Within (0, 100] Hz: clap's value parser checked it.
-        (RoadConfig::Sine(s), Some(f), _) => s.frequency_hz = f,
-        (_, Some(_), _) => bail!("--frequency applies only to the sine scenario"),
-        _ => {}
-    }
-    match (&mut scenario.road, args.seed) {
-        (RoadConfig::Iso8608(r), Some(seed)) => r.seed = seed,
-        (_, Some(_)) => bail!("--seed applies only to the iso8608 scenario"),
-        _ => {}
+        (RoadConfig::Sine(s), Some(f), None) => s.frequency_hz = f,
+        (RoadConfig::Iso8608(r), None, Some(seed)) => r.seed = seed,
+        (_, None, None) => {}
+        _ => bail!("--frequency needs a sine scenario and --seed an iso8608 one"),
     }
     Ok(scenario)
 }
@@ -98,13 +92,13 @@ fn scenario_from_args(args: &SimArgs) -> Result<ScenarioConfig> {
 fn summary_json(
     model: &VehicleModel,
     scenario: &ScenarioConfig,
-    args: &SimArgs,
+    law: LawKind,
     out: &RunOutput,
 ) -> serde_json::Value {
     let mut summary = json!({
         "scenario": scenario.name,
         "description": scenario.description,
-        "law": args.run.law.name(),
+        "law": law.name(),
         "duration_s": scenario.duration_s,
         "tick_s": model.config.tick_period_s,
         "ticks": out.samples.len(),
@@ -122,7 +116,7 @@ fn summary_json(
     summary
 }
 
-fn summary_text(scenario: &ScenarioConfig, args: &SimArgs, out: &RunOutput) -> String {
+fn summary_text(scenario: &ScenarioConfig, law: LawKind, out: &RunOutput) -> String {
     let m = &out.metrics;
     let mut s = String::new();
     let speed = scenario
@@ -134,7 +128,7 @@ fn summary_text(scenario: &ScenarioConfig, args: &SimArgs, out: &RunOutput) -> S
         "{} ({}){speed}, law {}, {} ticks",
         scenario.name,
         scenario.description,
-        args.run.law,
+        law,
         out.samples.len()
     );
     let _ = writeln!(
