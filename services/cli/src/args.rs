@@ -1,5 +1,14 @@
-//! The command line, declared with clap's derive API. Every option names its unit.
+//! The command line, declared with clap's derive API. Every option names its unit, and
+//! every numeric option with a range has a value parser from [`crate::ranges`], so that
+//! clap refuses a value out of range (exit status 2, naming the option). What clap cannot
+//! check here (an option the subcommand or its scenario does not use) is checked in
+//! [`crate::usage`].
 
+use crate::ranges::{
+    BENCH_OBSERVER_S, BENCH_SIM_S, COUNT, DURATION_S, FIFO_OR_NONE, FREQUENCY_HZ, INJECT_DELAY_US,
+    JOBS, LATENCY_DURATION_S, LOAD_HOGS, PERIOD, REFERENCE_SUBSTEPS, RELEASE_SPIN_US, SPEED_M_S,
+    SWAP_EVERY_MS, SWEEP_COUNT,
+};
 use clap::{Args, Parser, Subcommand};
 use skyloop_model::LawKind;
 use skyloop_shared_types::config::ObserverKind;
@@ -9,7 +18,8 @@ use std::path::PathBuf;
 #[derive(Debug, Parser)]
 #[command(name = "skyloop", version, about, long_about = None)]
 pub struct Cli {
-    /// Vehicle configuration (RON). Default: the embedded configs/vehicle-2s1.ron.
+    /// Vehicle configuration (RON). Default: the embedded configs/vehicle-2s1.ron. Not
+    /// for `show-config`, `cleanup` and `law`, which do not read it.
     #[arg(long, global = true, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// What to do.
@@ -62,19 +72,32 @@ pub struct ScenarioArgs {
     /// iso8608) or a path to a scenario RON file.
     #[arg(long, default_value = "bump")]
     pub scenario: String,
-    /// Control law: passive, skyhook-linear, skyhook-nonlinear or hybrid (in the loop: the
-    /// controller loads the plugin of that name).
-    #[arg(long, default_value = "skyhook-nonlinear")]
-    pub law: LawKind,
-    /// Vehicle speed, m/s (bump and iso8608 scenarios).
-    #[arg(long, value_name = "M_PER_S")]
+    /// Control law: passive, skyhook-linear, skyhook-nonlinear or hybrid. Default for
+    /// `sim` and `estimate`: skyhook-nonlinear. In the loop (`run`) the controller loads
+    /// the plugin of that name; default: the controller configuration's `law`.
+    #[arg(long)]
+    pub law: Option<LawKind>,
+    /// Vehicle speed, m/s, in (0, 50] (bump and iso8608 scenarios only).
+    #[arg(long, value_name = "M_PER_S", allow_negative_numbers = true,
+          value_parser = SPEED_M_S.parser())]
     pub speed: Option<f64>,
-    /// Simulated duration, s (overrides the scenario's).
-    #[arg(long, value_name = "SECONDS")]
+    /// Simulated duration, s, in (0, 3600] (overrides the scenario's).
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true,
+          value_parser = DURATION_S.parser())]
     pub duration: Option<f64>,
     /// Sensors and observer.
     #[command(flatten)]
     pub observer: ObserverArgs,
+}
+
+/// The law `sim` and `estimate` run without `--law`.
+pub const DEFAULT_LAW: LawKind = LawKind::SkyhookNonlinear;
+
+impl ScenarioArgs {
+    /// `--law`, else [`DEFAULT_LAW`] (the default of `sim` and `estimate`).
+    pub fn law_or_default(&self) -> LawKind {
+        self.law.unwrap_or(DEFAULT_LAW)
+    }
 }
 
 /// Which observer feeds the law, and the configurations of sensors and observer.
@@ -98,10 +121,11 @@ pub struct SimArgs {
     /// What to simulate.
     #[command(flatten)]
     pub run: ScenarioArgs,
-    /// Excitation frequency, Hz (sine scenario).
-    #[arg(long, value_name = "HZ")]
+    /// Excitation frequency, Hz, in (0, 100] (sine scenarios only).
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true,
+          value_parser = FREQUENCY_HZ.parser())]
     pub frequency: Option<f64>,
-    /// Random-road seed (iso8608 scenario).
+    /// Random-road seed (iso8608 scenarios only).
     #[arg(long)]
     pub seed: Option<u64>,
     /// Write timeseries.csv, summary.json and plot.svg here.
@@ -148,18 +172,21 @@ pub struct RunArgs {
     /// Write run.json and the services' summaries here.
     #[arg(long, default_value = "skyloop-out/run", value_name = "DIR")]
     pub out: PathBuf,
-    /// Also write every control step's timing to DIR/timing.csv (real time).
-    #[arg(long)]
+    /// Also write every control step's timing to DIR/timing.csv (real time only: not with
+    /// `--lockstep`).
+    #[arg(long, conflicts_with = "lockstep")]
     pub timing: bool,
     /// Controller configuration (RON): plugin directories, pins, swap rules. Default: the
     /// embedded configs/controller.ron (plugins beside the binaries). `--law` picks the law.
     #[arg(long, value_name = "FILE")]
     pub controller_config: Option<PathBuf>,
     /// Test hook passed to the controller: delay every `--inject-every`-th command, µs.
-    #[arg(long, value_name = "MICROSECONDS", hide = true)]
+    #[arg(long, value_name = "MICROSECONDS", hide = true,
+          value_parser = INJECT_DELAY_US.parser::<u64>())]
     pub inject_delay_us: Option<u64>,
-    /// Test hook passed to the controller.
-    #[arg(long, default_value_t = 1, hide = true)]
+    /// Test hook passed to the controller (with `--inject-delay-us`).
+    #[arg(long, default_value_t = 1, hide = true, requires = "inject_delay_us",
+          value_parser = COUNT.parser::<u64>())]
     pub inject_every: u64,
     /// Largest share of ticks that may miss their command, 0–1 (default: loop.ron's
     /// `max_miss_ratio`, 1 %). A completed run above it writes run.json and exits 1.
@@ -176,8 +203,9 @@ pub struct DemoArgs {
     /// Loop configuration (RON). Default: the embedded configs/loop.ron.
     #[arg(long, value_name = "FILE")]
     pub loop_config: Option<PathBuf>,
-    /// Vehicle speed, m/s.
-    #[arg(long, default_value_t = 12.0, value_name = "M_PER_S")]
+    /// Vehicle speed, m/s, in (0, 50].
+    #[arg(long, default_value_t = 12.0, value_name = "M_PER_S", allow_negative_numbers = true,
+          value_parser = SPEED_M_S.parser())]
     pub speed: f64,
     /// Instance name (service namespace); default from the loop configuration.
     #[arg(long)]
@@ -194,11 +222,12 @@ pub struct PaperArgs {
     /// Output directory.
     #[arg(long, default_value = "skyloop-out", value_name = "DIR")]
     pub out: PathBuf,
-    /// Worker threads (default: the available cores).
-    #[arg(long)]
+    /// Worker threads, 1–1024 (default: the available cores).
+    #[arg(long, allow_negative_numbers = true, value_parser = JOBS.parser::<usize>())]
     pub jobs: Option<usize>,
-    /// Frequencies per transmissibility curve (default: the sine scenario's sweep count).
-    #[arg(long)]
+    /// Frequencies per transmissibility curve, 2–1000 (default: the sine scenario's sweep
+    /// count).
+    #[arg(long, allow_negative_numbers = true, value_parser = SWEEP_COUNT.parser::<u32>())]
     pub frequencies: Option<u32>,
     /// No progress bar.
     #[arg(long)]
@@ -234,12 +263,13 @@ pub struct LawTargetArgs {
     /// configuration, as for `skyloop run`.
     #[arg(long)]
     pub instance: Option<String>,
-    /// Loop configuration (RON) that supplies the default instance. Default: the embedded
-    /// configs/loop.ron.
-    #[arg(long, value_name = "FILE")]
+    /// Loop configuration (RON) that supplies the default instance (so not with
+    /// `--instance`). Default: the embedded configs/loop.ron.
+    #[arg(long, value_name = "FILE", conflicts_with = "instance")]
     pub loop_config: Option<PathBuf>,
-    /// How long to wait for the controller's reply, ms.
-    #[arg(long, default_value_t = 5000, value_name = "MILLISECONDS")]
+    /// How long to wait for the controller's reply, ms, at least 1.
+    #[arg(long, default_value_t = 5000, value_name = "MILLISECONDS",
+          allow_negative_numbers = true, value_parser = PERIOD.parser::<u64>())]
     pub timeout_ms: u64,
 }
 
@@ -295,11 +325,11 @@ pub enum BenchCommand {
         /// Pin to this CPU.
         #[arg(long)]
         cpu: Option<usize>,
-        /// Round trips to answer (after the warm-up).
-        #[arg(long)]
+        /// Round trips to answer (after the warm-up), at least 1.
+        #[arg(long, value_parser = COUNT.parser::<u64>())]
         samples: u64,
-        /// Period of the pings, µs.
-        #[arg(long)]
+        /// Period of the pings, µs, at least 1.
+        #[arg(long, value_parser = PERIOD.parser::<u64>())]
         period_us: u64,
     },
 }
@@ -307,8 +337,9 @@ pub enum BenchCommand {
 /// `skyloop bench latency`.
 #[derive(Debug, Args)]
 pub struct LatencyArgs {
-    /// Seconds of the loop run, and of the cyclictest baseline.
-    #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
+    /// Seconds of the loop run, and of the cyclictest baseline, in [1, 3600].
+    #[arg(long, default_value_t = 60.0, value_name = "SECONDS", allow_negative_numbers = true,
+          value_parser = LATENCY_DURATION_S.parser())]
     pub duration: f64,
     /// Output directory: latency.json, latency.svg, one .hgrm per stage, run/.
     #[arg(long, default_value = "skyloop-out/latency", value_name = "DIR")]
@@ -334,41 +365,52 @@ pub struct LatencyArgs {
     /// CPU of the controller.
     #[arg(long, default_value_t = 1)]
     pub controller_cpu: usize,
-    /// SCHED_FIFO priority of the services and the baselines (0: none).
-    #[arg(long, default_value_t = 80, value_name = "PRIO")]
+    /// SCHED_FIFO priority of the services and the baselines, 1–99 (0: none).
+    #[arg(long, default_value_t = 80, value_name = "PRIO", allow_negative_numbers = true,
+          value_parser = FIFO_OR_NONE.parser::<u8>())]
     pub fifo: u8,
     /// Do not lock the services' memory.
     #[arg(long)]
     pub no_mlock: bool,
-    /// Hybrid release: spin this long before each tick, µs (0: sleep).
-    #[arg(long, default_value_t = 0, value_name = "MICROSECONDS")]
+    /// Hybrid release: spin this long before each tick, µs, 0–500 (0: sleep).
+    #[arg(long, default_value_t = 0, value_name = "MICROSECONDS", allow_negative_numbers = true,
+          value_parser = RELEASE_SPIN_US.parser::<u32>())]
     pub release_spin_us: u32,
-    /// CPU hogs to run during the whole measurement (0–8).
-    #[arg(long, default_value_t = 0)]
+    /// CPU hogs to run during the whole measurement, 0–8.
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true,
+          value_parser = LOAD_HOGS.parser::<u32>())]
     pub load: u32,
-    /// Round trips of the IPC floor.
-    #[arg(long, default_value_t = 10_000)]
+    /// Round trips of the IPC floor, at least 1.
+    #[arg(long, default_value_t = 10_000, allow_negative_numbers = true,
+          value_parser = COUNT.parser::<u64>())]
     pub floor_samples: u64,
-    /// Period of the IPC floor's pings, µs (short, so that neither side idles deeply:
-    /// the floor of a hop, not of a wake-up from idle).
-    #[arg(long, default_value_t = 100, value_name = "MICROSECONDS")]
+    /// Period of the IPC floor's pings, µs, at least 1 (short, so that neither side idles
+    /// deeply: the floor of a hop, not of a wake-up from idle).
+    #[arg(long, default_value_t = 100, value_name = "MICROSECONDS", allow_negative_numbers = true,
+          value_parser = PERIOD.parser::<u64>())]
     pub floor_period_us: u64,
-    /// Test hook passed to the controller: delay every `--inject-every`-th command, µs.
-    #[arg(long, value_name = "MICROSECONDS")]
+    /// Test hook passed to the controller: delay every `--inject-every`-th command, µs,
+    /// 1–1000000.
+    #[arg(long, value_name = "MICROSECONDS", allow_negative_numbers = true,
+          value_parser = INJECT_DELAY_US.parser::<u64>())]
     pub inject_delay_us: Option<u64>,
-    /// Test hook passed to the controller.
-    #[arg(long, default_value_t = 1)]
+    /// Test hook passed to the controller (with `--inject-delay-us`), at least 1.
+    #[arg(long, default_value_t = 1, requires = "inject_delay_us", allow_negative_numbers = true,
+          value_parser = COUNT.parser::<u64>())]
     pub inject_every: u64,
-    /// Hot-swap the control law every N ms while the loop runs (0: never), alternating
-    /// through `--swap-laws`; latency.json reports the swaps beside the loop's timing.
-    #[arg(long, default_value_t = 0, value_name = "MILLISECONDS")]
-    pub swap_every_ms: u64,
+    /// Hot-swap the control law every N ms while the loop runs, 1–3600000 (default:
+    /// never), alternating through `--swap-laws`; latency.json reports the swaps beside
+    /// the loop's timing.
+    #[arg(long, value_name = "MILLISECONDS", allow_negative_numbers = true,
+          value_parser = SWAP_EVERY_MS.parser::<u64>())]
+    pub swap_every_ms: Option<u64>,
     /// The laws `--swap-every-ms` alternates through (plugin names or paths).
     #[arg(
         long,
         value_delimiter = ',',
         default_value = "skyhook-linear,skyhook-nonlinear",
-        value_name = "LAW,LAW"
+        value_name = "LAW,LAW",
+        requires = "swap_every_ms"
     )]
     pub swap_laws: Vec<String>,
 }
@@ -376,13 +418,14 @@ pub struct LatencyArgs {
 /// `skyloop bench observer`.
 #[derive(Debug, Args)]
 pub struct BenchObserverArgs {
-    /// Simulated seconds of measurements per scenario.
-    #[arg(long, default_value_t = 20.0, value_name = "SECONDS")]
+    /// Simulated seconds of measurements per scenario, in [1, 600].
+    #[arg(long, default_value_t = 20.0, value_name = "SECONDS", allow_negative_numbers = true,
+          value_parser = BENCH_OBSERVER_S.parser())]
     pub seconds: f64,
     /// Pin the benchmark thread to this CPU.
     #[arg(long)]
     pub cpu: Option<usize>,
-    /// Sensors and observer tuning.
+    /// Sensors and observer tuning (every observer kind is measured: not `--observer`).
     #[command(flatten)]
     pub observer: ObserverArgs,
 }
@@ -390,11 +433,13 @@ pub struct BenchObserverArgs {
 /// `skyloop bench accuracy`.
 #[derive(Debug, Args)]
 pub struct BenchAccuracyArgs {
-    /// Bump speed, m/s.
-    #[arg(long, default_value_t = 12.0, value_name = "M_PER_S")]
+    /// Bump speed, m/s, in (0, 50].
+    #[arg(long, default_value_t = 12.0, value_name = "M_PER_S", allow_negative_numbers = true,
+          value_parser = SPEED_M_S.parser())]
     pub speed: f64,
-    /// Fixed sub-steps per tick of the reference solution.
-    #[arg(long, default_value_t = 256)]
+    /// Fixed sub-steps per tick of the reference solution, 1–4096.
+    #[arg(long, default_value_t = 256, allow_negative_numbers = true,
+          value_parser = REFERENCE_SUBSTEPS.parser::<u32>())]
     pub reference_substeps: u32,
 }
 
@@ -404,11 +449,13 @@ pub struct BenchSimArgs {
     /// Control law.
     #[arg(long, default_value = "skyhook-nonlinear")]
     pub law: LawKind,
-    /// Simulated seconds per measured run.
-    #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
+    /// Simulated seconds per measured run, in (0, 3600].
+    #[arg(long, default_value_t = 60.0, value_name = "SECONDS", allow_negative_numbers = true,
+          value_parser = BENCH_SIM_S.parser())]
     pub seconds: f64,
-    /// Measured repetitions per scenario (the median is reported).
-    #[arg(long, default_value_t = 3)]
+    /// Measured repetitions per scenario (the median is reported), at least 1.
+    #[arg(long, default_value_t = 3, allow_negative_numbers = true,
+          value_parser = COUNT.parser::<u32>())]
     pub repeats: u32,
     /// Pin the benchmark thread to this CPU.
     #[arg(long)]

@@ -1,21 +1,15 @@
 //! Writing results: files appear whole or not at all (through the one helper every
 //! skyloop program uses, [`skyloop_runtime::results`]: temporary file, fsync, rename), so
 //! an interrupted run or a full disk never leaves a truncated CSV or JSON, nor a
-//! temporary file, behind. Standard output goes through [`say`], which returns an error
-//! instead of panicking.
+//! temporary file, behind. Standard output and error go through `say!`, `say_raw!` and
+//! `say_err!` (shared with the `skyloop-latency` binary, see `skyloop_latency::console`),
+//! never `println!`, which panics when standard output is full or closed.
+
+pub use skyloop_latency::console::{flush_stdout, StdoutError};
+pub use skyloop_latency::{say, say_err, say_raw};
 
 use anyhow::{Context, Result};
-use std::io::Write;
 use std::path::Path;
-
-/// Writes one line to standard output; an error (a closed pipe, a full disk) is returned,
-/// never a panic.
-pub fn say(line: std::fmt::Arguments<'_>) -> Result<()> {
-    let mut out = std::io::stdout().lock();
-    writeln!(out, "{line}")
-        .and_then(|()| out.flush())
-        .context("cannot write to standard output")
-}
 
 /// Creates `dir` (and parents) with a clear error.
 pub fn ensure_dir(dir: &Path) -> Result<()> {

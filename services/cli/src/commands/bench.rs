@@ -4,7 +4,8 @@
 //! how close the integrator settings come to a much finer solution of the same model.
 
 use crate::args::{BenchAccuracyArgs, BenchSimArgs};
-use anyhow::{bail, Context, Result};
+use crate::output::say;
+use anyhow::{Context, Result};
 use skyloop_model::sim::{run_ticks, tick_count};
 use skyloop_model::{simulate, LawKind, LawParams, Plant, Road, VehicleModel};
 use skyloop_shared_types::config::{embedded, IntegratorConfig, VehicleConfig};
@@ -12,28 +13,26 @@ use std::time::Instant;
 
 /// Runs `skyloop bench sim`.
 pub fn run_sim(model: &VehicleModel, args: &BenchSimArgs) -> Result<()> {
-    if !(args.seconds.is_finite() && args.seconds > 0.0 && args.seconds <= 3600.0) {
-        bail!("--seconds must be within (0, 3600], got {}", args.seconds);
-    }
-    if args.repeats == 0 {
-        bail!("--repeats must be at least 1");
-    }
     if let Some(cpu) = args.cpu {
         let ids = core_affinity::get_core_ids().unwrap_or_default();
         match ids.into_iter().find(|c| c.id == cpu) {
-            Some(id) if core_affinity::set_for_current(id) => println!("pinned to CPU {cpu}"),
-            _ => println!("warning: could not pin to CPU {cpu}; running unpinned"),
+            Some(id) if core_affinity::set_for_current(id) => say!("pinned to CPU {cpu}")?,
+            _ => say!("warning: could not pin to CPU {cpu}; running unpinned")?,
         }
     }
     let tick_s = model.config.tick_period_s;
-    println!(
+    say!(
         "simulation speed, law {}, {} s simulated per run, median of {} runs, integrator steps {}–{} per tick",
         args.law, args.seconds, args.repeats, model.config.integrator.min_substeps, model.config.integrator.max_substeps
-    );
-    println!(
+    )?;
+    say!(
         "{:<10} {:>14} {:>14} {:>12} {:>12}",
-        "scenario", "sim s / wall s", "µs per tick", "steps/tick", "wall s"
-    );
+        "scenario",
+        "sim s / wall s",
+        "µs per tick",
+        "steps/tick",
+        "wall s"
+    )?;
     for name in ["bump", "iso8608"] {
         let mut scenario = embedded::scenario(name)?;
         scenario.duration_s = args.seconds;
@@ -52,14 +51,14 @@ pub fn run_sim(model: &VehicleModel, args: &BenchSimArgs) -> Result<()> {
         }
         walls.sort_by(f64::total_cmp);
         let wall = walls[walls.len() / 2];
-        println!(
+        say!(
             "{:<10} {:>14.0} {:>14.3} {:>12.2} {:>12.3}",
             name,
             args.seconds / wall,
             wall / ticks as f64 * 1e6,
             steps as f64 / ticks as f64,
             wall
-        );
+        )?;
     }
     Ok(())
 }
@@ -70,9 +69,6 @@ pub fn run_accuracy(config: &VehicleConfig, args: &BenchAccuracyArgs) -> Result<
     scenario
         .set_speed_m_s(args.speed)
         .map_err(anyhow::Error::msg)?;
-    if !(1..=4096).contains(&args.reference_substeps) {
-        bail!("--reference-substeps must be within [1, 4096]");
-    }
     let with = |integrator: IntegratorConfig| -> Result<VehicleModel> {
         let mut c = config.clone();
         c.integrator = integrator;
@@ -99,17 +95,24 @@ pub fn run_accuracy(config: &VehicleConfig, args: &BenchAccuracyArgs) -> Result<
         ("tolerances ÷ 10".to_string(), tighter),
     ];
     let reference_model = with(fixed(args.reference_substeps))?;
-    println!(
+    say!(
         "integrator accuracy on the bump at {} m/s against fixed {} steps/tick; relative errors",
-        args.speed, args.reference_substeps
-    );
+        args.speed,
+        args.reference_substeps
+    )?;
     for law in [LawKind::Passive, LawKind::SkyhookNonlinear] {
         let reference = simulate(&reference_model, &scenario, law);
-        println!("\nlaw {law}");
-        println!(
+        say!("\nlaw {law}")?;
+        say!(
             "{:<24} {:>10} {:>10} {:>10} {:>10} {:>12} {:>11}",
-            "integrator", "heave RMS", "roll RMS", "heave max", "z(t) max", "steps/tick", "µs/tick"
-        );
+            "integrator",
+            "heave RMS",
+            "roll RMS",
+            "heave max",
+            "z(t) max",
+            "steps/tick",
+            "µs/tick"
+        )?;
         for (name, integrator) in &settings {
             let model = with(integrator.clone())?;
             let t = Instant::now();
@@ -133,7 +136,7 @@ pub fn run_accuracy(config: &VehicleConfig, args: &BenchAccuracyArgs) -> Result<
                 .iter()
                 .map(|s| u64::from(s.integrator_steps))
                 .sum();
-            println!(
+            say!(
                 "{:<24} {:>10.1e} {:>10.1e} {:>10.1e} {:>10.1e} {:>12.2} {:>11.2}",
                 name,
                 rel(m.heave_acc_rms, r.heave_acc_rms),
@@ -142,7 +145,7 @@ pub fn run_accuracy(config: &VehicleConfig, args: &BenchAccuracyArgs) -> Result<
                 z_err / z_max,
                 steps as f64 / run.samples.len() as f64,
                 us_per_tick
-            );
+            )?;
         }
     }
     Ok(())

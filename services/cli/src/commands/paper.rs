@@ -10,7 +10,7 @@
 
 use super::figures::{self, Curve};
 use crate::args::PaperArgs;
-use crate::output::{ensure_dir, write_atomically, write_json};
+use crate::output::{ensure_dir, say, say_raw, write_atomically, write_json};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Value};
@@ -150,10 +150,8 @@ pub fn run(model: &VehicleModel, args: &PaperArgs) -> Result<()> {
         RoadConfig::Sine(s) => s,
         _ => bail!("the embedded sine scenario is not a sine road"),
     };
+    // Within [2, 1000]: `--frequencies` by clap, the sweep's count by the configuration.
     let count = args.frequencies.unwrap_or(sine.sweep.count);
-    if !(2..=1000).contains(&count) {
-        bail!("--frequencies must be within [2, 1000], got {count}");
-    }
     let freqs = log_spaced_hz(sine.sweep.min_hz, sine.sweep.max_hz, count as usize);
 
     let wheel_hop_hz: Vec<f64> = (0..WHEEL_HOP_POINTS)
@@ -192,8 +190,7 @@ pub fn run(model: &VehicleModel, args: &PaperArgs) -> Result<()> {
     }
     let workers = args
         .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-        .max(1);
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let results = run_parallel(&jobs, workers, args.quiet, |job| match job {
         Job::Step { index, law } => JobResult::Run(Box::new(simulate(model, &steps[*index], *law))),
         Job::Bump { index, law } => JobResult::Run(Box::new(simulate(model, &bumps[*index], *law))),
@@ -317,17 +314,17 @@ pub fn run(model: &VehicleModel, args: &PaperArgs) -> Result<()> {
         )?;
     }
     let unconverged = points.values().filter(|p| !p.converged).count();
-    println!(
+    say!(
         "paper: {} simulations on {workers} threads in {:.1} s; wrote {}",
         jobs.len(),
         started.elapsed().as_secs_f64(),
         args.out.display()
-    );
+    )?;
     if unconverged > 0 {
-        println!("note: {unconverged} of {} transmissibility points reached the time limit before steady state (their last window is reported; see `converged` in paper.json)", points.len());
+        say!("note: {unconverged} of {} transmissibility points reached the time limit before steady state (their last window is reported; see `converged` in paper.json)", points.len())?;
     }
-    print!("{}", tables_markdown(model, &bump_runs, &modes));
-    print!("{beyond_md}");
+    say_raw!("{}", tables_markdown(model, &bump_runs, &modes))?;
+    say_raw!("{beyond_md}")?;
     Ok(())
 }
 

@@ -11,6 +11,7 @@
 //! the services left. At the end the resources of any process that died are reclaimed.
 
 use crate::args::RunArgs;
+use crate::output::{say, say_err};
 use anyhow::{bail, Context, Result};
 use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
@@ -278,7 +279,7 @@ fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
 
 /// The law `--law` asks for, if it was given.
 fn requested_law(args: &RunArgs) -> Option<String> {
-    Some(args.run.law.name().to_string())
+    args.run.law.map(|l| l.name().to_string())
 }
 
 /// loop.ron's `max_miss_ratio`.
@@ -352,7 +353,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<RunResult> {
     let (result, outcome) = assemble(&plan, args, &outcome, &rss)?;
     write_json(&args.out.join("run.json"), &result.json)?;
     let j = &result.json;
-    crate::output::say(format_args!(
+    say!(
         "run: {}, {} ticks ({}), misses {}, late {}, safe-state ticks {}, foreign commands {}, digest {}",
         outcome.text(),
         j["ticks"],
@@ -362,11 +363,8 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<RunResult> {
         j["safe_state_ticks"],
         j["foreign_commands"],
         j["trajectory_digest"].as_str().unwrap_or("?")
-    ))?;
-    crate::output::say(format_args!(
-        "wrote {}",
-        args.out.join("run.json").display()
-    ))?;
+    )?;
+    say!("wrote {}", args.out.join("run.json").display())?;
     if outcome != Outcome::Completed {
         bail!(
             "the run did not complete: {}; what it has is in {}",
@@ -529,7 +527,7 @@ fn supervise(
         }
         for s in others.iter_mut() {
             if let Some(status) = s.poll()? {
-                eprintln!("skyloop: {} exited before the run ended ({status})", s.name);
+                say_err!("skyloop: {} exited before the run ended ({status})", s.name);
                 return Ok(if shutdown.requested() {
                     Outcome::Interrupted
                 } else {
@@ -548,6 +546,6 @@ fn supervise(
 /// instance's last shared-memory file.
 fn reclaim_dead_nodes(instance: &str) {
     if let Err(e) = remove_instance_leftovers(instance) {
-        eprintln!("skyloop: warning: cannot clean up instance `{instance}`: {e}");
+        say_err!("skyloop: warning: cannot clean up instance `{instance}`: {e}");
     }
 }
