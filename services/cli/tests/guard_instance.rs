@@ -77,8 +77,9 @@ fn second_writer<T: skyloop_runtime::ports::Message>(ipc: &Ipc, topic: Topic) ->
 fn a_second_loop_service_or_writer_is_refused_and_the_running_loop_is_undisturbed() {
     let inst = Instance::new("dup");
     let out = inst.out();
-    // Long enough (≈ 60 000 lockstep ticks, several seconds) for the intruders below.
-    let scenario = ["--scenario", "iso8608", "--duration", "60"];
+    // Long enough (30 000 lockstep ticks, seconds) for the intruders below, which all
+    // come once commands flow.
+    let scenario = ["--scenario", "iso8608", "--duration", "30"];
     // The running loop: lockstep, so that its digest is exactly the simulator's.
     let mut first_args = vec!["run", "--lockstep", "--instance", &inst.name, "--out", &out];
     first_args.extend(scenario);
@@ -92,6 +93,8 @@ fn a_second_loop_service_or_writer_is_refused_and_the_running_loop_is_undisturbe
     let supervisor = wait_for_claim(&inst.name, "run");
     let plant = wait_for_claim(&inst.name, "plant");
     assert_eq!(supervisor.pid, first.id());
+    // Every writer of the loop exists once commands flow.
+    common::wait_for_commands(&inst.name, 10);
 
     // A second `skyloop run` of the same instance.
     let second_out = inst.dir.join("second");

@@ -10,8 +10,7 @@ mod common;
 use common::{skyloop, stderr, Instance};
 use skyloop_runtime::guard::claim;
 use skyloop_runtime::guard::ipc_root::DEFAULT_IPC_ROOT;
-use skyloop_runtime::ports::Ipc;
-use skyloop_shared_types::messages::{ServiceNames, Topic, Truth};
+use skyloop_shared_types::messages::ServiceNames;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -176,7 +175,7 @@ fn start_run(inst: &Instance, extra: &[&str]) -> Child {
 }
 
 /// The PIDs of the plant, observer and controller of `instance` once the loop ticks:
-/// waits (bounded) for their claims, then for a Truth sample of tick 100 or later.
+/// waits (bounded) for their claims, then for a command of tick 100 or later.
 fn wait_running(instance: &str) -> [u32; 3] {
     let prefix = ServiceNames::new(instance).unwrap().iceoryx_prefix();
     let mut pids = [0u32; 3];
@@ -192,19 +191,8 @@ fn wait_running(instance: &str) -> [u32; 3] {
         }
         assert_ne!(pids[i], 0, "no {role}");
     }
-    let probe = Ipc::new(instance, "probe").unwrap();
-    let truth = probe.receiver::<Truth>(Topic::Truth).unwrap();
-    for _ in 0..600 {
-        truth.wait(Duration::from_millis(100)).unwrap();
-        let mut last = None;
-        while let Some(t) = truth.try_receive().unwrap() {
-            last = Some(t.header.tick);
-        }
-        if last.is_some_and(|k| k >= 100) {
-            return pids;
-        }
-    }
-    panic!("the loop of {instance} did not tick");
+    common::wait_for_commands(instance, 100);
+    pids
 }
 
 fn finish(child: Child) -> (Option<i32>, String) {

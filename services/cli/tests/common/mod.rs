@@ -162,3 +162,22 @@ impl Drop for Running {
         }
     }
 }
+
+/// Waits (bounded: a minute) until the loop of `instance` has published a command for
+/// tick `tick` or later: then every port of the loop exists and it ticks.
+pub fn wait_for_commands(instance: &str, tick: u64) {
+    use skyloop_shared_types::messages::{Command, Topic};
+    let probe = skyloop_runtime::ports::Ipc::new(instance, "probe").unwrap();
+    let commands = probe.receiver::<Command>(Topic::Command).unwrap();
+    for _ in 0..600 {
+        commands.wait(Duration::from_millis(100)).unwrap();
+        let mut last = None;
+        while let Some(c) = commands.try_receive().unwrap() {
+            last = Some(c.header.tick);
+        }
+        if last.is_some_and(|k| k >= tick) {
+            return;
+        }
+    }
+    panic!("the loop of {instance} did not reach tick {tick}");
+}
