@@ -152,6 +152,15 @@ fn a_second_loop_service_or_writer_is_refused_and_the_running_loop_is_undisturbe
         }
     }
 
+    // A clean-up while the loop runs leaves everything alone and says why.
+    let o = skyloop(&["cleanup", "--instance", &inst.name]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("is in use (its run is held by PID"),
+        "{}",
+        stdout(&o)
+    );
+
     let o = first.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let run = inst.run_json();

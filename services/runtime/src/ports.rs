@@ -722,17 +722,40 @@ pub fn instance_files(instance: &str) -> Vec<String> {
         .unwrap_or_default()
 }
 
+/// What [`clean_instance`] did.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Cleanup {
+    /// Files and directories removed.
+    pub removed: usize,
+    /// Why nothing was removed: a process of the instance is alive or holds a claim.
+    pub busy: Option<String>,
+    /// Files under the instance's names that belong to another user (left in place).
+    pub foreign: Vec<PathBuf>,
+}
+
 /// Removes what an instance leaves behind once none of its processes is alive: the
 /// resources of dead nodes, the instance's files in /dev/shm (iceoryx2 keeps one global
 /// management file per prefix there) and under the root, and the lock files of its
 /// claims. Only files of ours are removed. Returns the number of files removed; does
 /// nothing (returns 0) while a process of the instance is alive or holds a claim.
 pub fn remove_instance_leftovers(instance: &str) -> Result<usize, PortError> {
+    Ok(clean_instance(instance)?.removed)
+}
+
+/// [`remove_instance_leftovers`], saying why it left something.
+pub fn clean_instance(instance: &str) -> Result<Cleanup, PortError> {
     let names = ServiceNames::new(instance).map_err(PortError::InvalidInstance)?;
     let root = IpcRoot::from_env()?;
     let prefix = names.iceoryx_prefix();
-    if crate::guard::claim::any_holder(root.path(), &prefix)?.is_some() {
-        return Ok(0);
+    if let Some((role, holder)) = crate::guard::claim::any_holder(root.path(), &prefix)? {
+        return Ok(Cleanup {
+            busy: Some(format!(
+                "its {role} is held by PID {} ({})",
+                holder.pid,
+                holder.describe()
+            )),
+            ..Cleanup::default()
+        });
     }
     let config = instance_config_for(&names, &root)?;
     let mut alive = 0usize;
@@ -746,10 +769,22 @@ pub fn remove_instance_leftovers(instance: &str) -> Result<usize, PortError> {
         }
         CallbackProgression::Continue
     });
-    if listed.is_err() || alive > 0 {
-        return Ok(0);
+    if let Err(e) = listed {
+        return Ok(Cleanup {
+            busy: Some(format!("its nodes cannot be listed: {e:?}")),
+            ..Cleanup::default()
+        });
     }
-    let mut removed = crate::guard::claim::remove_unheld(root.path(), &prefix);
+    if alive > 0 {
+        return Ok(Cleanup {
+            busy: Some(format!("{alive} of its iceoryx2 nodes are alive")),
+            ..Cleanup::default()
+        });
+    }
+    let mut done = Cleanup {
+        removed: crate::guard::claim::remove_unheld(root.path(), &prefix),
+        ..Cleanup::default()
+    };
     let us = crate::guard::our_uid();
     let mut paths = file_audit::instance_paths(root.path(), &prefix);
     // Files before the directories that hold them.
@@ -760,6 +795,7 @@ pub fn remove_instance_leftovers(instance: &str) -> Result<usize, PortError> {
             continue;
         };
         if meta.uid() != us {
+            done.foreign.push(path);
             continue;
         }
         let gone = if meta.file_type().is_dir() {
@@ -768,8 +804,8 @@ pub fn remove_instance_leftovers(instance: &str) -> Result<usize, PortError> {
             std::fs::remove_file(&path)
         };
         if gone.is_ok() {
-            removed += 1;
+            done.removed += 1;
         }
     }
-    Ok(removed)
+    Ok(done)
 }
