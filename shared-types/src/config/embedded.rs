@@ -1,8 +1,28 @@
 //! The reference configuration files, compiled in so that every binary runs with no files
 //! on disk. `configs/` in the repository is the single source; these are its bytes.
+//!
+//! Each kind has a loader that keeps the origin and the text ([`Loaded`], for the checks
+//! that span files: `vehicle_loaded`, `loop_loaded`, …, `scenario_loaded`) and a thin
+//! wrapper that returns the bare value (`vehicle_or_file`, …, `scenario`).
 
-use super::{from_ron_file, from_ron_str, ConfigError, LoopConfig, ScenarioConfig, VehicleConfig};
+use super::{
+    load_file, load_str, BudgetConfig, ConfigError, ControllerConfig, LoadableConfig, Loaded,
+    LoopConfig, ObserverConfig, ScenarioConfig, SensorConfig, VehicleConfig,
+};
 use std::path::Path;
+
+/// The configuration at `path`, or the embedded `text` (named `embedded:configs/{name}`)
+/// when `None`.
+fn file_or_embedded<T: LoadableConfig>(
+    path: Option<&Path>,
+    text: &'static str,
+    name: &str,
+) -> Result<Loaded<T>, ConfigError> {
+    match path {
+        Some(p) => load_file(p),
+        None => load_str(text, &format!("embedded:configs/{name}")),
+    }
+}
 
 /// `configs/vehicle-2s1.ron`.
 pub const VEHICLE_2S1: &str = include_str!("../../../configs/vehicle-2s1.ron");
@@ -11,44 +31,52 @@ pub const VEHICLE_2S1: &str = include_str!("../../../configs/vehicle-2s1.ron");
 pub const SENSORS: &str = include_str!("../../../configs/sensors.ron");
 
 /// The sensor configuration from `path`, or the embedded default when `None`.
-pub fn sensors_or_file(path: Option<&Path>) -> Result<super::SensorConfig, ConfigError> {
-    match path {
-        Some(p) => from_ron_file(p),
-        None => from_ron_str(SENSORS, "embedded:configs/sensors.ron"),
-    }
+pub fn sensors_loaded(path: Option<&Path>) -> Result<Loaded<SensorConfig>, ConfigError> {
+    file_or_embedded(path, SENSORS, "sensors.ron")
+}
+
+/// [`sensors_loaded`] without the origin.
+pub fn sensors_or_file(path: Option<&Path>) -> Result<SensorConfig, ConfigError> {
+    sensors_loaded(path).map(Loaded::into_inner)
 }
 
 /// `configs/observer.ron`.
 pub const OBSERVER: &str = include_str!("../../../configs/observer.ron");
 
 /// The observer configuration from `path`, or the embedded default when `None`.
-pub fn observer_or_file(path: Option<&Path>) -> Result<super::ObserverConfig, ConfigError> {
-    match path {
-        Some(p) => from_ron_file(p),
-        None => from_ron_str(OBSERVER, "embedded:configs/observer.ron"),
-    }
+pub fn observer_loaded(path: Option<&Path>) -> Result<Loaded<ObserverConfig>, ConfigError> {
+    file_or_embedded(path, OBSERVER, "observer.ron")
+}
+
+/// [`observer_loaded`] without the origin.
+pub fn observer_or_file(path: Option<&Path>) -> Result<ObserverConfig, ConfigError> {
+    observer_loaded(path).map(Loaded::into_inner)
 }
 
 /// `configs/budgets.ron`.
 pub const BUDGETS: &str = include_str!("../../../configs/budgets.ron");
 
 /// The latency budgets from `path`, or the embedded default when `None`.
-pub fn budgets_or_file(path: Option<&Path>) -> Result<super::BudgetConfig, ConfigError> {
-    match path {
-        Some(p) => from_ron_file(p),
-        None => from_ron_str(BUDGETS, "embedded:configs/budgets.ron"),
-    }
+pub fn budgets_loaded(path: Option<&Path>) -> Result<Loaded<BudgetConfig>, ConfigError> {
+    file_or_embedded(path, BUDGETS, "budgets.ron")
+}
+
+/// [`budgets_loaded`] without the origin.
+pub fn budgets_or_file(path: Option<&Path>) -> Result<BudgetConfig, ConfigError> {
+    budgets_loaded(path).map(Loaded::into_inner)
 }
 
 /// `configs/controller.ron`.
 pub const CONTROLLER: &str = include_str!("../../../configs/controller.ron");
 
 /// The controller configuration from `path`, or the embedded default when `None`.
-pub fn controller_or_file(path: Option<&Path>) -> Result<super::ControllerConfig, ConfigError> {
-    match path {
-        Some(p) => from_ron_file(p),
-        None => from_ron_str(CONTROLLER, "embedded:configs/controller.ron"),
-    }
+pub fn controller_loaded(path: Option<&Path>) -> Result<Loaded<ControllerConfig>, ConfigError> {
+    file_or_embedded(path, CONTROLLER, "controller.ron")
+}
+
+/// [`controller_loaded`] without the origin.
+pub fn controller_or_file(path: Option<&Path>) -> Result<ControllerConfig, ConfigError> {
+    controller_loaded(path).map(Loaded::into_inner)
 }
 
 /// `configs/loop.ron`.
@@ -79,30 +107,35 @@ pub const SCENARIOS: &[(&str, &str)] = &[
 
 /// The default vehicle configuration.
 pub fn vehicle() -> VehicleConfig {
-    from_ron_str(VEHICLE_2S1, "embedded:configs/vehicle-2s1.ron")
+    vehicle_loaded(None)
         .expect("the embedded vehicle configuration is validated by the test suite")
+        .into_inner()
 }
 
 /// The loop configuration from `path`, or the embedded default when `None`.
+pub fn loop_loaded(path: Option<&Path>) -> Result<Loaded<LoopConfig>, ConfigError> {
+    file_or_embedded(path, LOOP, "loop.ron")
+}
+
+/// [`loop_loaded`] without the origin.
 pub fn loop_or_file(path: Option<&Path>) -> Result<LoopConfig, ConfigError> {
-    match path {
-        Some(p) => from_ron_file(p),
-        None => from_ron_str(LOOP, "embedded:configs/loop.ron"),
-    }
+    loop_loaded(path).map(Loaded::into_inner)
 }
 
 /// The vehicle configuration from `path`, or the embedded default when `None`.
+pub fn vehicle_loaded(path: Option<&Path>) -> Result<Loaded<VehicleConfig>, ConfigError> {
+    file_or_embedded(path, VEHICLE_2S1, "vehicle-2s1.ron")
+}
+
+/// [`vehicle_loaded`] without the origin.
 pub fn vehicle_or_file(path: Option<&Path>) -> Result<VehicleConfig, ConfigError> {
-    match path {
-        Some(p) => from_ron_file(p),
-        None => Ok(vehicle()),
-    }
+    vehicle_loaded(path).map(Loaded::into_inner)
 }
 
 /// A scenario by built-in name, or else by path to a RON file.
-pub fn scenario(name_or_path: &str) -> Result<ScenarioConfig, ConfigError> {
+pub fn scenario_loaded(name_or_path: &str) -> Result<Loaded<ScenarioConfig>, ConfigError> {
     if let Some((name, text)) = SCENARIOS.iter().find(|(n, _)| *n == name_or_path) {
-        return from_ron_str(text, &format!("embedded:configs/scenarios/{name}.ron"));
+        return load_str(text, &format!("embedded:configs/scenarios/{name}.ron"));
     }
     let path = Path::new(name_or_path);
     if !path.exists() {
@@ -115,5 +148,10 @@ pub fn scenario(name_or_path: &str) -> Result<ScenarioConfig, ConfigError> {
                 .join(", "),
         });
     }
-    from_ron_file(path)
+    load_file(path)
+}
+
+/// [`scenario_loaded`] without the origin.
+pub fn scenario(name_or_path: &str) -> Result<ScenarioConfig, ConfigError> {
+    scenario_loaded(name_or_path).map(Loaded::into_inner)
 }

@@ -3,7 +3,10 @@
 //! serde does not keep source positions, so semantic errors (a negative mass, a NaN) find
 //! their line by looking the field path up in the source text ([`super::locate`]). Parse
 //! errors come with ron's position; the field is recovered from the text at that position.
+//! Whatever an error echoes (a file name, a token, a value) is cut to runs of at most 80
+//! characters when it is shown ([`super::cut_long_runs`]).
 
+use super::cut::cut_long_runs;
 use super::locate::{field_before, locate_field};
 
 /// An error in a configuration file. Every variant names the file; all but `Read` name the
@@ -11,7 +14,7 @@ use super::locate::{field_before, locate_field};
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
     /// The file could not be read.
-    #[error("{file}: cannot read the file")]
+    #[error("{}: cannot read the file", cut_long_runs(.file))]
     Read {
         /// Path of the file.
         file: String,
@@ -19,7 +22,11 @@ pub enum ConfigError {
         source: std::io::Error,
     },
     /// A scenario name that is neither built in nor an existing file.
-    #[error("{name}: not a built-in scenario ({known}) and no such file")]
+    #[error(
+        "{}: not a built-in scenario ({}) and no such file",
+        cut_long_runs(.name),
+        cut_long_runs(.known)
+    )]
     UnknownScenario {
         /// What was asked for.
         name: String,
@@ -28,7 +35,12 @@ pub enum ConfigError {
     },
     /// The file is not valid RON for the schema: a syntax error, a missing or unknown
     /// field, or a value of the wrong type.
-    #[error("{file}:{line}:{column}: {}{message}", field_prefix(field))]
+    #[error(
+        "{}:{line}:{column}: {}{}",
+        cut_long_runs(.file),
+        field_prefix(.field),
+        cut_long_runs(.message)
+    )]
     Parse {
         /// Path of the file.
         file: String,
@@ -42,7 +54,12 @@ pub enum ConfigError {
         message: String,
     },
     /// The file parsed but a value breaks a rule (range, finiteness, consistency).
-    #[error("{file}:{line}: field `{field}`: {message}")]
+    #[error(
+        "{}:{line}: field `{}`: {}",
+        cut_long_runs(.file),
+        cut_long_runs(.field),
+        cut_long_runs(.message)
+    )]
     Invalid {
         /// Path of the file.
         file: String,
@@ -57,7 +74,7 @@ pub enum ConfigError {
 
 fn field_prefix(field: &Option<String>) -> String {
     match field {
-        Some(f) => format!("field `{f}`: "),
+        Some(f) => format!("field `{}`: ", cut_long_runs(f)),
         None => String::new(),
     }
 }
@@ -89,14 +106,34 @@ impl ConfigError {
             ron::Error::NoSuchStructField { found, .. } => Some(found.clone()),
             _ => field_before(source, line, column),
         };
+        // ron echoes identifiers and strings whole; keep no more than a message shows.
         ConfigError::Parse {
             file: file.to_string(),
             line,
             column,
-            field,
-            message: e.code.to_string(),
+            field: field.map(|f| cut_long_runs(&f).into_owned()),
+            message: cut_long_runs(&e.code.to_string()).into_owned(),
         }
     }
+
+    /// The error for the value at dotted field `path` of the configuration `source` read
+    /// from `file`: its line is looked up in the text (the line of the deepest enclosing
+    /// field found when the field itself is absent; 1 when nothing is found).
+    pub(super) fn invalid_at(file: &str, source: &str, path: &str, message: String) -> Self {
+        ConfigError::Invalid {
+            file: file.to_string(),
+            line: line_of_field(source, path).unwrap_or(1),
+            field: path.to_string(),
+            message,
+        }
+    }
+}
+
+/// 1-based line of the dotted field `path` (`road.amplitude_m`, `faults[1].until_s`) in
+/// `source`, or of its deepest enclosing field that is present.
+pub(super) fn line_of_field(source: &str, path: &str) -> Option<usize> {
+    let parts: Vec<&str> = path.split('.').collect();
+    locate_field(source, &parts)
 }
 
 /// Collects the first semantic error while a config walks its rules.
@@ -127,14 +164,12 @@ impl<'a> Validator<'a> {
         if self.first_error.is_some() {
             return;
         }
-        let parts: Vec<&str> = path.split('.').collect();
-        let line = locate_field(self.source, &parts).unwrap_or(1);
-        self.first_error = Some(ConfigError::Invalid {
-            file: self.file.to_string(),
-            line,
-            field: path.to_string(),
-            message: message.into(),
-        });
+        self.first_error = Some(ConfigError::invalid_at(
+            self.file,
+            self.source,
+            path,
+            message.into(),
+        ));
     }
 
     /// `value` must be finite.
@@ -157,6 +192,16 @@ impl<'a> Validator<'a> {
     pub fn non_negative(&mut self, path: &str, value: f64) {
         if self.finite(path, value) && value < 0.0 {
             self.fail(path, format!("must not be negative, got {value}"));
+        }
+    }
+
+    /// `value` must be finite, > 0 and ≤ `max`; `why` says where the bound comes from.
+    pub fn positive_up_to(&mut self, path: &str, value: f64, max: f64, why: &str) {
+        if self.finite(path, value) && !(value > 0.0 && value <= max) {
+            self.fail(
+                path,
+                format!("must be within (0, {max}] ({why}), got {value}"),
+            );
         }
     }
 

@@ -2,6 +2,10 @@
 //! (extended Kalman filter, fixed-gain filter, or the true state passed through) and the
 //! tuning the filters share: the road prior, process noise, initial uncertainty, the
 //! fixed gain's linearisation and the bad-data rules.
+//!
+//! Every tuning value has an upper bound beyond which it no longer describes a vehicle, a
+//! road or a sensor (a 1e308 process noise is not a tuning but an observer that ignores
+//! its model); each field's doc says the bound and why.
 
 use super::error::Validator;
 use super::LoadableConfig;
@@ -58,15 +62,17 @@ pub struct ObserverConfig {
     /// flips with every noise sample.
     pub sign_smoothing_m_s: f64,
     /// Model error of the body: white acceleration, standard deviation of the velocity
-    /// change it causes over one tick, m/s (rad/s at 1 m lever for pitch and roll), > 0.
+    /// change it causes over one tick, m/s (rad/s at 1 m lever for pitch and roll), in
+    /// (0, 1] (1 m/s in one tick is 100 g: no model error is that large).
     pub body_velocity_noise_m_s: f64,
-    /// Model error of each road wheel, as above, m/s, > 0.
+    /// Model error of each road wheel, as above, m/s, in (0, 1].
     pub wheel_velocity_noise_m_s: f64,
     /// Body disturbance accelerations (what the model cannot know, chiefly the force of a
     /// stuck friction package): stationary standard deviation of heave m/s², pitch
-    /// rad/s², roll rad/s², each > 0.
+    /// rad/s², roll rad/s², each in (0, 100] (≈ 10 g, more than any road gives the body).
     pub body_disturbance_sigma: (f64, f64, f64),
-    /// Correlation time of the body disturbances, s, > 0.
+    /// Correlation time of the body disturbances, s, in (0, 3600] (a longer one is a
+    /// constant bias).
     pub body_disturbance_correlation_time_s: f64,
     /// IMU turn-on biases the filter estimates: prior standard deviation.
     pub imu_bias_sigma: ImuBiasSigma,
@@ -76,11 +82,14 @@ pub struct ObserverConfig {
     /// max ≤ 64.
     pub prediction_substeps: (u32, u32),
     /// Fixed gain: relative velocity across every spring and damper at the linearisation
-    /// point, m/s (a sliding, not a stuck, friction state), > 0.
+    /// point, m/s (a sliding, not a stuck, friction state), in (0, 10] (no road drives a
+    /// suspension element faster).
     pub fixed_gain_linearisation_velocity_m_s: f64,
-    /// Fixed gain: damper current at the linearisation point, A, ≥ 0.
+    /// Fixed gain: damper current at the linearisation point, A, within [0, 100] on its
+    /// own and within the vehicle's damper current range when the loop starts.
     pub fixed_gain_current_a: f64,
-    /// Fixed gain: most Riccati iterations at start-up, ≥ 10.
+    /// Fixed gain: most Riccati iterations at start-up, in 10..=1,000,000 (a start-up
+    /// bounded by `setup_timeout_s` cannot afford more).
     pub fixed_gain_max_iterations: u32,
     /// A road event (a bump, a pothole) that the road prior cannot follow: when a
     /// deflection's innovation exceeds this many standard deviations, the EKF widens the
@@ -98,31 +107,39 @@ pub struct ObserverConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RoadPrior {
-    /// G_d(n₀) of the design road, m³ (ISO 8608 class C: 256e-6), > 0.
+    /// G_d(n₀) of the design road, m³ (ISO 8608 class C: 256e-6), in
+    /// (0, [`ISO8608_CLASS_H_M3`]] (class H, the roughest class ISO 8608 defines).
     pub roughness_m3: f64,
-    /// Design speed, m/s, > 0.
+    /// Design speed, m/s, in (0, 50] (the scenarios' speed limit).
     pub speed_m_s: f64,
     /// Correlation length of the road height (how far the road mean is remembered), m,
-    /// > 0.
+    /// in (0, 1000] (ten times ISO 8608's longest wavelength, 100 m).
     pub correlation_length_m: f64,
-    /// Shortest wavelength the tyre follows, as a spatial frequency, cycle/m, > 0: the
-    /// road rate is white up to `V·n_max` and modelled as a Gauss–Markov rate with that
-    /// bandwidth.
+    /// Shortest wavelength the tyre follows, as a spatial frequency, cycle/m, in (0, 10]
+    /// (ISO 8608 ends at 10 cycle/m; shorter wavelengths are enveloped): the road rate is
+    /// white up to `V·n_max` and modelled as a Gauss–Markov rate with that bandwidth.
     pub max_cycles_per_m: f64,
 }
+
+/// G_d(n₀) of ISO 8608 class H, the roughest class the standard defines, m³
+/// (16e-6 · 4⁷).
+pub const ISO8608_CLASS_H_M3: f64 = 0.262_144;
 
 /// Prior standard deviations of the IMU biases, and how fast they wander (a random walk:
 /// the in-run bias instability).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ImuBiasSigma {
-    /// Accelerometer, m/s², > 0.
+    /// Accelerometer, m/s², in (0, 2] (0.2 g: above the turn-on bias of consumer-grade
+    /// MEMS accelerometers, ±150 mg; the tactical-grade IMU of `sensors.ron` has 1 mg).
     pub acceleration_m_s2: f64,
-    /// Gyroscopes, rad/s, > 0.
+    /// Gyroscopes, rad/s, in (0, 0.5] (≈ 29 °/s: above the zero-rate offset of
+    /// consumer-grade MEMS gyroscopes, ±20 °/s).
     pub rate_rad_s: f64,
-    /// Accelerometer bias random walk, m/s² per √s, > 0.
+    /// Accelerometer bias random walk, m/s² per √s, in (0, 2] (the bias may not wander
+    /// further in a second than the prior allows in all).
     pub acceleration_drift_m_s2_per_sqrt_s: f64,
-    /// Gyroscope bias random walk, rad/s per √s, > 0.
+    /// Gyroscope bias random walk, rad/s per √s, in (0, 0.5] (as above).
     pub rate_drift_rad_s_per_sqrt_s: f64,
 }
 
@@ -130,11 +147,12 @@ pub struct ImuBiasSigma {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InitialSigma {
-    /// Positions, m (rad for pitch and roll), > 0.
+    /// Positions, m (rad for pitch and roll), in (0, 1] (the filter starts at the static
+    /// equilibrium; the whole wheel travel is ≈ 0.3 m).
     pub position_m: f64,
-    /// Velocities, m/s (rad/s), > 0.
+    /// Velocities, m/s (rad/s), in (0, 10] (the vehicle starts at rest).
     pub velocity_m_s: f64,
-    /// Road heights, m, > 0.
+    /// Road heights, m, in (0, 1] (the scenarios' largest road step).
     pub road_m: f64,
 }
 
@@ -157,40 +175,86 @@ impl RoadPrior {
 
 impl LoadableConfig for ObserverConfig {
     fn validate(&self, v: &mut Validator<'_>) {
-        v.positive("road.roughness_m3", self.road.roughness_m3);
-        v.positive("road.speed_m_s", self.road.speed_m_s);
-        v.positive("road.correlation_length_m", self.road.correlation_length_m);
-        v.positive("road.max_cycles_per_m", self.road.max_cycles_per_m);
+        let r = &self.road;
+        v.positive_up_to(
+            "road.roughness_m3",
+            r.roughness_m3,
+            ISO8608_CLASS_H_M3,
+            "ISO 8608 class H, the roughest class",
+        );
+        v.positive_up_to(
+            "road.speed_m_s",
+            r.speed_m_s,
+            50.0,
+            "the scenarios' speed limit",
+        );
+        v.positive_up_to(
+            "road.correlation_length_m",
+            r.correlation_length_m,
+            1000.0,
+            "ten times ISO 8608's longest wavelength",
+        );
+        v.positive_up_to(
+            "road.max_cycles_per_m",
+            r.max_cycles_per_m,
+            10.0,
+            "ISO 8608 ends at 10 cycle/m",
+        );
         v.within("sign_smoothing_m_s", self.sign_smoothing_m_s, 1e-6, 1.0);
-        v.positive("body_velocity_noise_m_s", self.body_velocity_noise_m_s);
-        v.positive("wheel_velocity_noise_m_s", self.wheel_velocity_noise_m_s);
-        let (h, p, r) = self.body_disturbance_sigma;
-        for (name, value) in [("heave", h), ("pitch", p), ("roll", r)] {
-            v.positive(&format!("body_disturbance_sigma.{name}"), value);
+        let per_tick = "1 m/s in one tick is 100 g";
+        v.positive_up_to(
+            "body_velocity_noise_m_s",
+            self.body_velocity_noise_m_s,
+            1.0,
+            per_tick,
+        );
+        v.positive_up_to(
+            "wheel_velocity_noise_m_s",
+            self.wheel_velocity_noise_m_s,
+            1.0,
+            per_tick,
+        );
+        let (h, p, roll) = self.body_disturbance_sigma;
+        for (name, value) in [("heave", h), ("pitch", p), ("roll", roll)] {
+            v.positive_up_to(
+                &format!("body_disturbance_sigma.{name}"),
+                value,
+                100.0,
+                "≈ 10 g, more than any road gives the body",
+            );
         }
-        v.positive(
+        v.positive_up_to(
             "body_disturbance_correlation_time_s",
             self.body_disturbance_correlation_time_s,
+            3600.0,
+            "an hour; a longer correlation is a constant bias",
         );
-        v.positive(
-            "imu_bias_sigma.acceleration_m_s2",
-            self.imu_bias_sigma.acceleration_m_s2,
-        );
-        v.positive("imu_bias_sigma.rate_rad_s", self.imu_bias_sigma.rate_rad_s);
-        v.positive(
-            "imu_bias_sigma.acceleration_drift_m_s2_per_sqrt_s",
-            self.imu_bias_sigma.acceleration_drift_m_s2_per_sqrt_s,
-        );
-        v.positive(
-            "imu_bias_sigma.rate_drift_rad_s_per_sqrt_s",
-            self.imu_bias_sigma.rate_drift_rad_s_per_sqrt_s,
-        );
-        v.positive("initial_sigma.position_m", self.initial_sigma.position_m);
-        v.positive(
-            "initial_sigma.velocity_m_s",
-            self.initial_sigma.velocity_m_s,
-        );
-        v.positive("initial_sigma.road_m", self.initial_sigma.road_m);
+        let b = &self.imu_bias_sigma;
+        let accelerometer = "0.2 g, above a consumer MEMS accelerometer's turn-on bias";
+        let gyroscope = "≈ 29 °/s, above a consumer MEMS gyroscope's zero-rate offset";
+        for (name, value, max, why) in [
+            ("acceleration_m_s2", b.acceleration_m_s2, 2.0, accelerometer),
+            ("rate_rad_s", b.rate_rad_s, 0.5, gyroscope),
+            (
+                "acceleration_drift_m_s2_per_sqrt_s",
+                b.acceleration_drift_m_s2_per_sqrt_s,
+                2.0,
+                accelerometer,
+            ),
+            (
+                "rate_drift_rad_s_per_sqrt_s",
+                b.rate_drift_rad_s_per_sqrt_s,
+                0.5,
+                gyroscope,
+            ),
+        ] {
+            v.positive_up_to(&format!("imu_bias_sigma.{name}"), value, max, why);
+        }
+        let i = &self.initial_sigma;
+        let start = "the filter starts at rest at the static equilibrium";
+        v.positive_up_to("initial_sigma.position_m", i.position_m, 1.0, start);
+        v.positive_up_to("initial_sigma.velocity_m_s", i.velocity_m_s, 10.0, start);
+        v.positive_up_to("initial_sigma.road_m", i.road_m, 1.0, start);
         let (lo, hi) = self.prediction_substeps;
         if !(1..=64).contains(&lo) || !(lo..=64).contains(&hi) {
             v.fail(
@@ -198,13 +262,26 @@ impl LoadableConfig for ObserverConfig {
                 format!("must be (min, max) with 1 ≤ min ≤ max ≤ 64, got ({lo}, {hi})"),
             );
         }
-        v.positive(
+        v.positive_up_to(
             "fixed_gain_linearisation_velocity_m_s",
             self.fixed_gain_linearisation_velocity_m_s,
+            10.0,
+            "no road drives a suspension element faster",
         );
-        v.non_negative("fixed_gain_current_a", self.fixed_gain_current_a);
-        if self.fixed_gain_max_iterations < 10 {
-            v.fail("fixed_gain_max_iterations", "must be at least 10");
+        v.within(
+            "fixed_gain_current_a",
+            self.fixed_gain_current_a,
+            0.0,
+            100.0,
+        );
+        if !(10..=1_000_000).contains(&self.fixed_gain_max_iterations) {
+            v.fail(
+                "fixed_gain_max_iterations",
+                format!(
+                    "must be within 10..=1000000, got {}",
+                    self.fixed_gain_max_iterations
+                ),
+            );
         }
         v.positive("road_event_gate_sigma", self.road_event_gate_sigma);
         if self.frozen_after_samples < 2 {

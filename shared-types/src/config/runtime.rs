@@ -1,5 +1,9 @@
 //! Schema of the loop configuration (`configs/loop.ron`): the instance, the plant's
-//! command-miss policy, the lockstep timeout and each service's real-time settings.
+//! command-miss policy, the share of misses a run may have, the lockstep, start and
+//! set-up timeouts and each service's real-time settings.
+//!
+//! The safe current's real limit is the vehicle's i_max, a rule across two files: see
+//! [`super::cross::check_safe_current`].
 
 use super::error::Validator;
 use super::LoadableConfig;
@@ -12,10 +16,22 @@ pub struct LoopConfig {
     /// Instance name: the namespace of every service and the iceoryx2 file prefix.
     pub instance: String,
     /// Consecutive ticks without a fresh command after which the plant drives the
-    /// dampers at `safe_current_a`, ≥ 1.
+    /// dampers at `safe_current_a`, in 1..=[`MAX_MISS_LIMIT_TICKS`] (10 s at 1 kHz: a
+    /// longer limit leaves the dampers at a stale command for longer than any start-up
+    /// or hot swap takes, which is the safe state switched off).
     pub miss_limit_ticks: u32,
-    /// Current of the safe state, A (not 0 A: at 0 A the dampers give almost no damping).
+    /// Current of the safe state, A (not 0 A: at 0 A the dampers give almost no damping),
+    /// within [0, 100] on its own and within [0, i_max] of the vehicle
+    /// (`control.max_current_a`) when the loop starts.
     pub safe_current_a: f64,
+    /// Largest share of ticks whose command may be missing (missed or late) before a run
+    /// that finished counts as failed, in [0, 1]; default 0.01.
+    #[serde(default = "default_max_miss_ratio")]
+    pub max_miss_ratio: f64,
+    /// Longest a service's start-up (IPC root checks, the iceoryx2 node and its ports) may
+    /// take before it exits with an error, s, in [0.1, 600]; default 5.
+    #[serde(default = "default_setup_timeout_s")]
+    pub setup_timeout_s: f64,
     /// Lockstep: how long the plant waits for Command{k} before ending the run with an
     /// error, s, in (0, 600].
     pub lockstep_timeout_s: f64,
@@ -30,6 +46,23 @@ pub struct LoopConfig {
     pub observer: ServiceRealtime,
     /// Controller process.
     pub controller: ServiceRealtime,
+}
+
+/// Most consecutive missing commands before the safe state that a loop file may ask for.
+pub const MAX_MISS_LIMIT_TICKS: u32 = 10_000;
+
+/// `max_miss_ratio` of a loop file that does not set it.
+pub const DEFAULT_MAX_MISS_RATIO: f64 = 0.01;
+
+/// `setup_timeout_s` of a loop file that does not set it, s.
+pub const DEFAULT_SETUP_TIMEOUT_S: f64 = 5.0;
+
+fn default_max_miss_ratio() -> f64 {
+    DEFAULT_MAX_MISS_RATIO
+}
+
+fn default_setup_timeout_s() -> f64 {
+    DEFAULT_SETUP_TIMEOUT_S
 }
 
 /// Real-time settings of one service; each is optional and degrades to a warning when
@@ -50,10 +83,20 @@ impl LoadableConfig for LoopConfig {
         if let Err(e) = crate::messages::ServiceNames::new(&self.instance) {
             v.fail("instance", e);
         }
-        if self.miss_limit_ticks == 0 {
-            v.fail("miss_limit_ticks", "must be at least 1");
+        if !(1..=MAX_MISS_LIMIT_TICKS).contains(&self.miss_limit_ticks) {
+            v.fail(
+                "miss_limit_ticks",
+                format!(
+                    "must be within 1..={MAX_MISS_LIMIT_TICKS} ticks, got {} (0 would fall \
+                     into the safe state at the first miss; more than {MAX_MISS_LIMIT_TICKS} \
+                     switches the safe state off in practice)",
+                    self.miss_limit_ticks
+                ),
+            );
         }
         v.within("safe_current_a", self.safe_current_a, 0.0, 100.0);
+        v.within("max_miss_ratio", self.max_miss_ratio, 0.0, 1.0);
+        v.within("setup_timeout_s", self.setup_timeout_s, 0.1, 600.0);
         v.within("lockstep_timeout_s", self.lockstep_timeout_s, 1e-3, 600.0);
         v.within("start_timeout_s", self.start_timeout_s, 1e-3, 600.0);
         if self.release_spin_us > 500 {

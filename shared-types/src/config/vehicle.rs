@@ -25,13 +25,22 @@ pub struct VehicleConfig {
     pub gravity_m_s2: f64,
     /// ε of the smooth sign `tanh(v/ε)` used by the plant and the laws, m/s, in (0, 1].
     pub sign_smoothing_m_s: f64,
-    /// Control period (the tick), s, in [1e-5, 0.1]; 0.001 for the 1 kHz loop.
+    /// Control period (the tick), s, within [[`MIN_TICK_PERIOD_S`], [`MAX_TICK_PERIOD_S`]]
+    /// = [1e-5, 0.1] for the offline simulator and within
+    /// [[`super::cross::MIN_REAL_TIME_TICK_PERIOD_S`], 0.1] = [0.0005, 0.1] for the
+    /// three-process loop in real time; 0.001 for the 1 kHz loop.
     pub tick_period_s: f64,
     /// Numerical integration of the plant.
     pub integrator: IntegratorConfig,
     /// Control-law parameters.
     pub control: ControlConfig,
 }
+
+/// Shortest tick the offline simulator accepts, s.
+pub const MIN_TICK_PERIOD_S: f64 = 1e-5;
+
+/// Longest tick, s (10 Hz: slower than the body's own modes, ≈ 1–2 Hz, can be controlled).
+pub const MAX_TICK_PERIOD_S: f64 = 0.1;
 
 /// Sprung mass and inertias about the centre of gravity.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -245,7 +254,12 @@ impl LoadableConfig for VehicleConfig {
             f64::MIN_POSITIVE,
             1.0,
         );
-        v.within("tick_period_s", self.tick_period_s, 1e-5, 0.1);
+        v.within(
+            "tick_period_s",
+            self.tick_period_s,
+            MIN_TICK_PERIOD_S,
+            MAX_TICK_PERIOD_S,
+        );
         let i = &self.integrator;
         if !(1..=4096).contains(&i.min_substeps) {
             v.fail(
