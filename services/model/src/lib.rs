@@ -8,7 +8,10 @@
 //! equilibrium) → [`integrator`] (ROS2, O(n) implicit solve) → [`plant`] (tick-wise
 //! stepping with held currents) → [`sim`] (plant + law in one loop). [`laws`] sits beside
 //! the plant and sees only a state and parameters. [`metrics`] and [`modes`] evaluate.
+//! [`checks`] refuses configurations that only mean nothing together (a road deeper than
+//! the wheels' travel, a safe current above i_max): [`checks::check_loop_setup`].
 
+pub mod checks;
 pub mod command_policy;
 pub mod damper;
 pub mod digest;

@@ -6,15 +6,19 @@
 //! Coordinates are measured from the static equilibrium under gravity, which is solved for
 //! at construction ([`VehicleModel::new`]); gravity and the static preloads stay in the
 //! equations, so that "at rest stays at rest" is a property of the model, not of the
-//! coordinates.
+//! coordinates. A vehicle without a static equilibrium, or whose springs would be
+//! deflected beyond a plausible travel to carry it ([`MAX_STATIC_DEFLECTION_M`]), is
+//! refused, naming the file and the fields most likely at fault ([`ModelError`]).
 
 use crate::damper::BinghamDamper;
 use crate::kinematics::StationGeometry;
 use crate::spring::SpiralSpring;
 use nalgebra::{Matrix3, Vector3};
-use skyloop_shared_types::config::VehicleConfig;
+use skyloop_shared_types::config::{cut_long_runs, embedded, Loaded, VehicleConfig};
 use skyloop_shared_types::state::{DamperCurrents, VehicleState, HEAVE, PITCH, ROLL, WHEEL0};
-use skyloop_shared_types::stations::{damper_at_station, NUM_DAMPERS, NUM_DOF, NUM_STATIONS};
+use skyloop_shared_types::stations::{
+    damper_at_station, station_axle, station_side, Side, NUM_DAMPERS, NUM_DOF, NUM_STATIONS,
+};
 
 /// Road height and vertical velocity under each of the 14 wheels.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -68,9 +72,116 @@ pub enum ModelError {
     /// The vehicle configuration could not be loaded.
     #[error(transparent)]
     Config(#[from] skyloop_shared_types::ConfigError),
-    /// The static equilibrium could not be found (the springs cannot carry the body).
-    #[error("no static equilibrium: {0}")]
-    NoEquilibrium(String),
+    /// The static equilibrium could not be found (the springs cannot carry the body, or
+    /// the numbers overflow).
+    #[error(
+        "{}: no static equilibrium ({reason}); the fields most likely at fault: {suspects}",
+        cut_long_runs(&.suspects.file)
+    )]
+    NoEquilibrium {
+        /// What failed.
+        reason: String,
+        /// The file and the fields that set the equilibrium.
+        suspects: Suspects,
+    },
+    /// The equilibrium was found but a spring package carries the body at rest with a
+    /// deflection no package has: outside (0, [`MAX_STATIC_DEFLECTION_M`]].
+    #[error(
+        "{}: a vehicle too heavy (or too light) for its springs: at rest the spring package \
+         of station {} is deflected {deflection_m:.4} m, outside (0, {max_m}] m (a road-arm \
+         suspension travels ≈ 0.3 m in all; the 2S1's deflection sensors span 0.3 m); the \
+         fields most likely at fault: {suspects}",
+        cut_long_runs(&.suspects.file),
+        station_name(*.station)
+    )]
+    StaticDeflection {
+        /// Station index `0..14`.
+        station: usize,
+        /// Its static spring deflection, m.
+        deflection_m: f64,
+        /// The plausible limit, m ([`MAX_STATIC_DEFLECTION_M`]).
+        max_m: f64,
+        /// The file and the fields that set the equilibrium.
+        suspects: Suspects,
+    },
+}
+
+/// Largest static spring deflection a vehicle may have at rest, m. A road-arm suspension
+/// of a tracked vehicle travels about 0.3 m in all (the 2S1's deflection sensors span
+/// 0.3 m, `configs/sensors.ron`); a package that needs more than that just to carry the
+/// body at rest has bottomed out, even where the polynomial of Eq. (1) still balances.
+pub const MAX_STATIC_DEFLECTION_M: f64 = 0.3;
+
+/// A configuration field that sets the static equilibrium, with its value and line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Suspect {
+    /// Dotted field path, e.g. `body.sprung_mass_kg`.
+    pub field: &'static str,
+    /// Its value in the configuration.
+    pub value: f64,
+    /// Its 1-based line in the file, when the text is known.
+    pub line: Option<usize>,
+}
+
+/// The fields most likely at fault when a vehicle has no (plausible) static equilibrium.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Suspects {
+    /// The vehicle file (or `embedded:` name; `vehicle configuration` when unknown).
+    pub file: String,
+    /// Sprung mass, spring polynomial, tyre stiffness and gravity, in that order.
+    pub fields: Vec<Suspect>,
+}
+
+impl Suspects {
+    /// The six fields of `config` that set the static equilibrium, their lines looked up
+    /// by `line_of`.
+    fn of(config: &VehicleConfig, file: &str, line_of: &dyn Fn(&str) -> Option<usize>) -> Self {
+        let fields = [
+            ("body.sprung_mass_kg", config.body.sprung_mass_kg),
+            ("spring.p1_n_m5", config.spring.p1_n_m5),
+            ("spring.p2_n_m3", config.spring.p2_n_m3),
+            ("spring.p3_n_m", config.spring.p3_n_m),
+            (
+                "wheel.ground_stiffness_n_m",
+                config.wheel.ground_stiffness_n_m,
+            ),
+            ("gravity_m_s2", config.gravity_m_s2),
+        ]
+        .into_iter()
+        .map(|(field, value)| Suspect {
+            field,
+            value,
+            line: line_of(field),
+        })
+        .collect();
+        Self {
+            file: file.to_string(),
+            fields,
+        }
+    }
+}
+
+impl std::fmt::Display for Suspects {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let file = cut_long_runs(&self.file);
+        for (i, s) in self.fields.iter().enumerate() {
+            let sep = if i == 0 { "" } else { ", " };
+            match s.line {
+                Some(line) => write!(f, "{sep}{file}:{line}: `{}` = {}", s.field, s.value)?,
+                None => write!(f, "{sep}`{}` = {}", s.field, s.value)?,
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `right-1` … `left-7`.
+pub fn station_name(station: usize) -> String {
+    let side = match station_side(station) {
+        Side::Right => "right",
+        Side::Left => "left",
+    };
+    format!("{side}-{}", station_axle(station) + 1)
 }
 
 /// The vehicle model with its static equilibrium.
@@ -101,14 +212,30 @@ pub struct VehicleModel {
 }
 
 impl VehicleModel {
-    /// The model of the vehicle configuration at `path`, or of the embedded default.
+    /// The model of the vehicle configuration at `path`, or of the embedded default. An
+    /// error names the file (and the lines of the fields most likely at fault).
     pub fn load(path: Option<&std::path::Path>) -> Result<Self, ModelError> {
-        let config = skyloop_shared_types::config::embedded::vehicle_or_file(path)?;
-        Self::new(&config)
+        Self::from_loaded(&embedded::vehicle_loaded(path)?)
     }
 
-    /// Builds the model and solves its static equilibrium.
+    /// The model of a loaded vehicle configuration; an error names its file and the lines
+    /// of the fields most likely at fault.
+    pub fn from_loaded(vehicle: &Loaded<VehicleConfig>) -> Result<Self, ModelError> {
+        Self::build(vehicle, &|| {
+            Suspects::of(vehicle, vehicle.origin(), &|f| vehicle.line_of(f))
+        })
+    }
+
+    /// Builds the model and solves its static equilibrium (an error names the fields
+    /// most likely at fault, without a file).
     pub fn new(config: &VehicleConfig) -> Result<Self, ModelError> {
+        Self::build(config, &|| {
+            Suspects::of(config, "vehicle configuration", &|_| None)
+        })
+    }
+
+    /// `suspects` names the file and fields for an error.
+    fn build(config: &VehicleConfig, suspects: &dyn Fn() -> Suspects) -> Result<Self, ModelError> {
         let eps = config.sign_smoothing_m_s;
         let geometry = StationGeometry::new(config);
         let spring = SpiralSpring::new(&config.spring, eps);
@@ -130,8 +257,28 @@ impl VehicleModel {
             ground_damping_n_s_m: config.wheel.ground_damping_n_s_m,
             gravity_m_s2: config.gravity_m_s2,
         };
-        model.solve_static_equilibrium()?;
+        if let Err(reason) = model.solve_static_equilibrium() {
+            return Err(ModelError::NoEquilibrium {
+                reason: reason.into(),
+                suspects: suspects(),
+            });
+        }
+        model.check_static_deflection(suspects)?;
         Ok(model)
+    }
+
+    /// Every station's static spring deflection within (0, [`MAX_STATIC_DEFLECTION_M`]].
+    fn check_static_deflection(&self, suspects: &dyn Fn() -> Suspects) -> Result<(), ModelError> {
+        let plausible = |z: f64| z > 0.0 && z <= MAX_STATIC_DEFLECTION_M;
+        match (0..NUM_STATIONS).find(|&j| !plausible(self.static_deflection_m[j])) {
+            None => Ok(()),
+            Some(station) => Err(ModelError::StaticDeflection {
+                station,
+                deflection_m: self.static_deflection_m[station],
+                max_m: MAX_STATIC_DEFLECTION_M,
+                suspects: suspects(),
+            }),
+        }
     }
 
     /// Static equilibrium of a rigid body on 14 series (spring + ground) elements whose
@@ -139,7 +286,8 @@ impl VehicleModel {
     /// body pose `q = (z, φ, θ)` gives each station a series compression `−(z + xφ + yθ)`;
     /// Newton's method on `q` balances gravity, and each station's compression is split
     /// into spring deflection and ground compression by a 1-D Newton solve.
-    fn solve_static_equilibrium(&mut self) -> Result<(), ModelError> {
+    /// Fails with the reason.
+    fn solve_static_equilibrium(&mut self) -> Result<(), &'static str> {
         let g = self.gravity_m_s2;
         let m_u = self.config.wheel.unsprung_mass_kg;
         let k_t = self.ground_stiffness_n_m;
@@ -177,9 +325,7 @@ impl VehicleModel {
                 jac -= lever * lever.transpose() * k_series;
             }
             let Some(inv) = jac.try_inverse() else {
-                return Err(ModelError::NoEquilibrium(
-                    "singular support stiffness".into(),
-                ));
+                return Err("singular support stiffness");
             };
             let dq = inv * residual;
             q -= dq;
@@ -189,9 +335,7 @@ impl VehicleModel {
             }
         }
         if !converged || !q.iter().all(|v| v.is_finite()) {
-            return Err(ModelError::NoEquilibrium(
-                "Newton iteration on the body pose did not converge".into(),
-            ));
+            return Err("Newton's iteration on the body pose did not converge");
         }
         for j in 0..NUM_STATIONS {
             let lever = Vector3::from(self.geometry.lever(j));
