@@ -5,6 +5,7 @@
 
 use crate::args::{BenchAccuracyArgs, BenchSimArgs};
 use anyhow::{bail, Context, Result};
+use skyloop_model::checks::check_scenario;
 use skyloop_model::sim::{run_ticks, tick_count};
 use skyloop_model::{simulate, LawKind, LawParams, Plant, Road, VehicleModel};
 use skyloop_shared_types::config::{embedded, IntegratorConfig, VehicleConfig};
@@ -35,8 +36,9 @@ pub fn run_sim(model: &VehicleModel, args: &BenchSimArgs) -> Result<()> {
         "scenario", "sim s / wall s", "µs per tick", "steps/tick", "wall s"
     );
     for name in ["bump", "iso8608"] {
-        let mut scenario = embedded::scenario(name)?;
+        let mut scenario = embedded::scenario_loaded(name)?;
         scenario.duration_s = args.seconds;
+        check_scenario(model, &scenario, None)?;
         let ticks = tick_count(args.seconds, tick_s);
         let mut walls = Vec::new();
         let mut steps = 0u64;

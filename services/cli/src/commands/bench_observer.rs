@@ -20,8 +20,9 @@ fn record(
     scenario: &str,
     seconds: f64,
 ) -> Result<Vec<Measurement>> {
-    let mut s = embedded::scenario(scenario)?;
+    let mut s = embedded::scenario_loaded(scenario)?;
     s.duration_s = seconds;
+    skyloop_model::checks::check_scenario(model, &s, None)?;
     let mut recorded = Vec::new();
     let mut sensors =
         skyloop_model::sensors::Sensors::new(&setup.sensors, model).map_err(anyhow::Error::msg)?;

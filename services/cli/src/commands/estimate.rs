@@ -10,6 +10,7 @@ use crate::output::{ensure_dir, write_atomically, write_figure, write_json};
 use crate::plot::{Panel, Scale, Series};
 use anyhow::Result;
 use serde_json::json;
+use skyloop_model::checks::check_simulation;
 use skyloop_model::VehicleModel;
 use skyloop_observer::accuracy::{AccuracyAccumulator, AccuracyReport};
 use skyloop_shared_types::config::embedded;
@@ -21,10 +22,12 @@ const MAX_POINTS: usize = 4000;
 
 /// Runs `skyloop estimate`; returns the written estimate.json value.
 pub fn run(model: &VehicleModel, args: &EstimateArgs) -> Result<serde_json::Value> {
-    let mut scenario = embedded::scenario(&args.run.scenario)?;
+    let mut scenario = embedded::scenario_loaded(&args.run.scenario)?;
     scenario
         .apply_overrides(args.run.speed, args.run.duration)
         .map_err(anyhow::Error::msg)?;
+    let sensors = embedded::sensors_loaded(args.run.observer.sensors.as_deref())?;
+    check_simulation(model, &scenario, Some(&sensors))?;
     let mut setup = ObserverSetup::from_args(&args.run.observer)?;
     if let Some(seed) = args.sensor_seed {
         setup.sensors.seed = seed;

@@ -14,6 +14,7 @@ use crate::output::{ensure_dir, write_atomically, write_json};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Value};
+use skyloop_model::checks::check_scenario;
 use skyloop_model::laws::{groundhook_damping_n_s_m, HybridGains};
 use skyloop_model::metrics::exposure_times_s;
 use skyloop_model::metrics::transmissibility::{
@@ -134,19 +135,25 @@ struct WheelHopPoint {
 pub fn run(model: &VehicleModel, args: &PaperArgs) -> Result<()> {
     let started = Instant::now();
     ensure_dir(&args.out)?;
+    // The paper's roads on this vehicle (`--config`): none may lift a wheel off.
+    let checked = |name: &str| -> Result<ScenarioConfig> {
+        let s = embedded::scenario_loaded(name)?;
+        check_scenario(model, &s, None)?;
+        Ok(s.into_inner())
+    };
     let steps: Vec<ScenarioConfig> = STEP_SCENARIOS
         .iter()
-        .map(|(name, _)| embedded::scenario(name))
-        .collect::<Result<_, _>>()?;
+        .map(|(name, _)| checked(name))
+        .collect::<Result<_>>()?;
     let bumps: Vec<ScenarioConfig> = BUMP_SPEEDS_M_S
         .iter()
         .map(|&v| {
-            let mut s = embedded::scenario("bump")?;
+            let mut s = checked("bump")?;
             s.set_speed_m_s(v).map_err(anyhow::Error::msg)?;
             Ok(s)
         })
         .collect::<Result<_>>()?;
-    let sine = match embedded::scenario("sine")?.road {
+    let sine = match checked("sine")?.road {
         RoadConfig::Sine(s) => s,
         _ => bail!("the embedded sine scenario is not a sine road"),
     };

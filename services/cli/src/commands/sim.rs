@@ -8,17 +8,20 @@ use crate::observing::ObserverSetup;
 use crate::output::{ensure_dir, write_atomically, write_json};
 use anyhow::{bail, Context, Result};
 use serde_json::json;
+use skyloop_model::checks::check_simulation;
 use skyloop_model::command_policy::CommandPolicy;
 use skyloop_model::metrics::exposure_times_s;
 use skyloop_model::sim::Misses;
 use skyloop_model::{RunOutput, VehicleModel};
-use skyloop_shared_types::config::{embedded, RoadConfig, ScenarioConfig};
+use skyloop_shared_types::config::{embedded, Loaded, RoadConfig, ScenarioConfig};
 use skyloop_shared_types::stations::{DAMPER_NAMES, NUM_AXLES};
 use std::fmt::Write as _;
 
 /// Runs `skyloop sim`.
 pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
     let scenario = scenario_from_args(args)?;
+    let sensors = embedded::sensors_loaded(args.run.observer.sensors.as_deref())?;
+    check_simulation(model, &scenario, Some(&sensors))?;
     let mut observer_args = args.run.observer.clone();
     if let (Some(path), None) = (&args.misses_from, observer_args.observer) {
         // Replay with the observer the run had.
@@ -75,9 +78,9 @@ fn read_misses(path: &std::path::Path) -> Result<(Vec<u64>, u32, f64)> {
     super::run::misses_of(&read_run_json(path)?, path)
 }
 
-/// The scenario with the command line's overrides applied and checked.
-fn scenario_from_args(args: &SimArgs) -> Result<ScenarioConfig> {
-    let mut scenario = embedded::scenario(&args.run.scenario)?;
+/// The scenario with the command line's overrides applied and checked on its own.
+fn scenario_from_args(args: &SimArgs) -> Result<Loaded<ScenarioConfig>> {
+    let mut scenario = embedded::scenario_loaded(&args.run.scenario)?;
     scenario
         .apply_overrides(args.run.speed, args.run.duration)
         .map_err(anyhow::Error::msg)?;
