@@ -14,7 +14,7 @@ use crate::damper::BinghamDamper;
 use crate::kinematics::StationGeometry;
 use crate::spring::SpiralSpring;
 use nalgebra::{Matrix3, Vector3};
-use skyloop_shared_types::config::{cut_long_runs, embedded, Loaded, VehicleConfig};
+use skyloop_shared_types::config::{cut_long_runs, embedded, short_number, Loaded, VehicleConfig};
 use skyloop_shared_types::state::{DamperCurrents, VehicleState, HEAVE, PITCH, ROLL, WHEEL0};
 use skyloop_shared_types::stations::{
     damper_at_station, station_axle, station_side, Side, NUM_DAMPERS, NUM_DOF, NUM_STATIONS,
@@ -87,8 +87,8 @@ pub enum ModelError {
     /// The equilibrium was found but a spring package carries the body at rest with a
     /// deflection no package has: outside (0, [`MAX_STATIC_DEFLECTION_M`]].
     #[error(
-        "{}: a vehicle too heavy (or too light) for its springs: at rest the spring package \
-         of station {} is deflected {deflection_m:.4} m, outside (0, {max_m}] m (a road-arm \
+        "{}: the springs cannot carry the body at rest: the spring package of station {} \
+         would be deflected {deflection_m:.4} m, outside (0, {max_m}] m (a road-arm \
          suspension travels ≈ 0.3 m in all; the 2S1's deflection sensors span 0.3 m); the \
          fields most likely at fault: {suspects}",
         cut_long_runs(&.suspects.file),
@@ -167,8 +167,13 @@ impl std::fmt::Display for Suspects {
         for (i, s) in self.fields.iter().enumerate() {
             let sep = if i == 0 { "" } else { ", " };
             match s.line {
-                Some(line) => write!(f, "{sep}{file}:{line}: `{}` = {}", s.field, s.value)?,
-                None => write!(f, "{sep}`{}` = {}", s.field, s.value)?,
+                Some(line) => write!(
+                    f,
+                    "{sep}{file}:{line}: `{}` = {}",
+                    s.field,
+                    short_number(s.value)
+                )?,
+                None => write!(f, "{sep}`{}` = {}", s.field, short_number(s.value))?,
             }
         }
         Ok(())

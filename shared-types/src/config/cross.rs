@@ -8,6 +8,7 @@
 //! that runs all of them (with the rules that need the vehicle model) is
 //! `skyloop_model::checks::check_loop_setup`.
 
+use super::cut::short_number as n;
 use super::{ConfigError, Loaded, LoopConfig, ObserverConfig, SensorConfig, VehicleConfig};
 
 /// Shortest tick the three-process loop runs in real time, s. One tick carries three
@@ -32,8 +33,9 @@ pub fn check_safe_current(
     Err(loop_config.invalid(
         "safe_current_a",
         format!(
-            "{safe} A is outside [0, i_max] = [0, {i_max}] A; i_max is `control.max_current_a` \
+            "{} A is outside [0, i_max] = [0, {i_max}] A; i_max is `control.max_current_a` \
              of the vehicle ({}), the largest current a law may command",
+            n(safe),
             field_at(vehicle, "control.max_current_a")
         ),
     ))
@@ -50,10 +52,11 @@ pub fn check_real_time_tick(vehicle: &Loaded<VehicleConfig>) -> Result<(), Confi
     Err(vehicle.invalid(
         "tick_period_s",
         format!(
-            "{tick} s is shorter than the real-time loop can hold: within \
+            "{} s is shorter than the real-time loop can hold: within \
              [{MIN_REAL_TIME_TICK_PERIOD_S}, {}] s, because a tick carries three process \
              hops and the EKF step, ≈ 0.5 ms at p99 (README, the latency harness); the \
              offline simulator (`skyloop sim`) accepts down to {} s",
+            n(tick),
             super::MAX_TICK_PERIOD_S,
             super::MIN_TICK_PERIOD_S
         ),
@@ -75,12 +78,15 @@ pub fn check_sensor_noise(
             return Err(sensors.invalid(
                 &format!("{name}.noise_density_per_sqrt_hz"),
                 format!(
-                    "{}/√Hz gives a per-sample σ of {sigma:e} at the vehicle's tick of \
+                    "{}/√Hz gives a per-sample σ of {} at the vehicle's tick of \
                      {tick_period_s} s (σ = density·√(f_s/2), f_s = {sample_rate_hz} Hz), \
-                     wider than the channel's range {:?}, width {width}: must be at most {:e}",
-                    channel.noise_density_per_sqrt_hz,
-                    channel.range,
-                    width / (0.5 * sample_rate_hz).sqrt()
+                     wider than the channel's range ({}, {}), width {}: must be at most {}/√Hz",
+                    n(channel.noise_density_per_sqrt_hz),
+                    n(sigma),
+                    n(channel.range.0),
+                    n(channel.range.1),
+                    n(width),
+                    n(four_digits(width / (0.5 * sample_rate_hz).sqrt()))
                 ),
             ));
         }
@@ -103,11 +109,21 @@ pub fn check_observer_current(
     Err(observer.invalid(
         "fixed_gain_current_a",
         format!(
-            "{current} A is outside the dampers' current range [{lo}, {hi}] A \
+            "{} A is outside the dampers' current range [{lo}, {hi}] A \
              (`damper.current_range_a` of the vehicle, {})",
+            n(current),
             field_at(vehicle, "damper.current_range_a")
         ),
     ))
+}
+
+/// `value` rounded to four significant digits.
+fn four_digits(value: f64) -> f64 {
+    if value == 0.0 || !value.is_finite() {
+        return value;
+    }
+    let scale = 10f64.powi(3 - value.abs().log10().floor() as i32);
+    (value * scale).round() / scale
 }
 
 /// `file:line` of `field` in `loaded`, for naming where a limit comes from.

@@ -1,9 +1,10 @@
-//! Cutting long runs of text for error messages.
+//! Keeping what an error message echoes short.
 //!
 //! A configuration error echoes what it found: ron's messages quote identifiers and
 //! strings, an unknown scenario repeats its name, every error names its file. A 50 MB
 //! single-token file would otherwise come back whole on stderr. Every [`super::ConfigError`]
-//! message passes its echoed parts through [`cut_long_runs`].
+//! message passes its echoed parts through [`cut_long_runs`]; numbers are written by
+//! [`short_number`] (1e308 as `1e308`, not as 309 digits).
 
 use std::borrow::Cow;
 
@@ -34,6 +35,17 @@ pub fn cut_long_runs(text: &str) -> Cow<'_, str> {
         rest = &after[space_end..];
     }
     Cow::Owned(out)
+}
+
+/// `value` as a message shows it: plain between 1e-6 and 1e9 in magnitude (`13600`,
+/// `0.001`), in exponent form outside (`1e308`, `2.5e-9`).
+pub fn short_number(value: f64) -> String {
+    let magnitude = value.abs();
+    if value == 0.0 || !value.is_finite() || (1e-6..1e9).contains(&magnitude) {
+        format!("{value}")
+    } else {
+        format!("{value:e}")
+    }
 }
 
 fn has_long_run(text: &str) -> bool {
@@ -98,6 +110,16 @@ mod tests {
             cut_long_runs(&longer),
             format!("{}…(81 bytes)", &longer[..60])
         );
+    }
+
+    #[test]
+    fn numbers_are_short() {
+        assert_eq!(short_number(1e308), "1e308");
+        assert_eq!(short_number(-2.5e-9), "-2.5e-9");
+        assert_eq!(short_number(13600.0), "13600");
+        assert_eq!(short_number(0.001), "0.001");
+        assert_eq!(short_number(0.0), "0");
+        assert_eq!(short_number(f64::NAN), "NaN");
     }
 
     #[test]

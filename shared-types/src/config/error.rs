@@ -6,7 +6,7 @@
 //! Whatever an error echoes (a file name, a token, a value) is cut to runs of at most 80
 //! characters when it is shown ([`super::cut_long_runs`]).
 
-use super::cut::cut_long_runs;
+use super::cut::{cut_long_runs, short_number as n};
 use super::locate::{field_before, locate_field};
 
 /// An error in a configuration file. Every variant names the file; all but `Read` name the
@@ -175,7 +175,7 @@ impl<'a> Validator<'a> {
     /// `value` must be finite.
     pub fn finite(&mut self, path: &str, value: f64) -> bool {
         if !value.is_finite() {
-            self.fail(path, format!("must be a finite number, got {value}"));
+            self.fail(path, format!("must be a finite number, got {}", n(value)));
             return false;
         }
         true
@@ -184,14 +184,14 @@ impl<'a> Validator<'a> {
     /// `value` must be finite and > 0.
     pub fn positive(&mut self, path: &str, value: f64) {
         if self.finite(path, value) && value <= 0.0 {
-            self.fail(path, format!("must be positive, got {value}"));
+            self.fail(path, format!("must be positive, got {}", n(value)));
         }
     }
 
     /// `value` must be finite and ≥ 0.
     pub fn non_negative(&mut self, path: &str, value: f64) {
         if self.finite(path, value) && value < 0.0 {
-            self.fail(path, format!("must not be negative, got {value}"));
+            self.fail(path, format!("must not be negative, got {}", n(value)));
         }
     }
 
@@ -200,7 +200,7 @@ impl<'a> Validator<'a> {
         if self.finite(path, value) && !(value > 0.0 && value <= max) {
             self.fail(
                 path,
-                format!("must be within (0, {max}] ({why}), got {value}"),
+                format!("must be within (0, {}] ({why}), got {}", n(max), n(value)),
             );
         }
     }
@@ -208,7 +208,10 @@ impl<'a> Validator<'a> {
     /// `value` must be finite and within `[lo, hi]`.
     pub fn within(&mut self, path: &str, value: f64, lo: f64, hi: f64) {
         if self.finite(path, value) && !(lo..=hi).contains(&value) {
-            self.fail(path, format!("must be within [{lo}, {hi}], got {value}"));
+            self.fail(
+                path,
+                format!("must be within [{}, {}], got {}", n(lo), n(hi), n(value)),
+            );
         }
     }
 }

@@ -29,7 +29,7 @@ pub use budgets::{BudgetConfig, LatencyBudget, LatencyStage};
 pub use controller::{
     ControllerConfig, LawFallback, SwapConfig, EXE_DIR_PLACEHOLDER, MAX_SHADOW_ESTIMATES,
 };
-pub use cut::{cut_long_runs, MAX_RUN_CHARS};
+pub use cut::{cut_long_runs, short_number, MAX_RUN_CHARS};
 pub use error::ConfigError;
 pub use loaded::Loaded;
 pub use observer::{

@@ -7,6 +7,7 @@
 //! no wider than the range at the sample rate it runs at (the vehicle's tick, checked
 //! when both are known: [`super::cross::check_sensor_noise`]).
 
+use super::cut::short_number as n;
 use super::error::Validator;
 use super::LoadableConfig;
 use crate::stations::NUM_STATIONS;
@@ -108,7 +109,11 @@ impl ChannelConfig {
         if !(lo.is_finite() && hi.is_finite() && lo < hi && width.is_finite()) {
             v.fail(
                 &format!("{path}.range"),
-                format!("must be finite with min < max and a finite width, got ({lo}, {hi})"),
+                format!(
+                    "must be finite with min < max and a finite width, got ({}, {})",
+                    n(lo),
+                    n(hi)
+                ),
             );
             return;
         }
@@ -119,7 +124,7 @@ impl ChannelConfig {
                 format!(
                     "|bias| = {} is wider than the channel's range ({lo}, {hi}), width {width}: \
                      every reading would saturate",
-                    self.bias.abs()
+                    n(self.bias.abs())
                 ),
             );
         }
@@ -131,7 +136,7 @@ impl ChannelConfig {
                 format!(
                     "quantisation step {} is wider than the channel's range ({lo}, {hi}), \
                      width {width}: the channel could not resolve anything",
-                    self.lsb
+                    n(self.lsb)
                 ),
             );
         }

@@ -300,7 +300,10 @@ impl LoadableConfig for VehicleConfig {
             if v.finite(name, value) && lo <= hi && !(lo..=hi).contains(&value) {
                 v.fail(
                     name,
-                    format!("{value} A is outside the damper's current range [{lo}, {hi}] A"),
+                    format!(
+                        "{} A is outside the damper's current range [{lo}, {hi}] A",
+                        super::cut::short_number(value)
+                    ),
                 );
             }
         }
