@@ -502,3 +502,33 @@ fn a_loaded_configuration_names_its_origin_and_lines() {
         assert!(loaded.unwrap().starts_with("embedded:configs/"));
     }
 }
+
+#[test]
+fn every_file_in_configs_loads_as_its_kind() {
+    use skyloop_shared_types::config::{BudgetConfig, ControllerConfig, ScenarioConfig};
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
+    let mut loaded = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            continue;
+        }
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        let result = match name.as_str() {
+            "vehicle-2s1.ron" => from_ron_file::<VehicleConfig>(&path).map(drop),
+            "sensors.ron" => from_ron_file::<SensorConfig>(&path).map(drop),
+            "observer.ron" => from_ron_file::<ObserverConfig>(&path).map(drop),
+            "controller.ron" => from_ron_file::<ControllerConfig>(&path).map(drop),
+            "budgets.ron" => from_ron_file::<BudgetConfig>(&path).map(drop),
+            n if n.starts_with("loop") => from_ron_file::<LoopConfig>(&path).map(drop),
+            other => panic!("configs/{other}: name its kind in this test"),
+        };
+        result.unwrap_or_else(|e| panic!("{e}"));
+        loaded += 1;
+    }
+    for entry in std::fs::read_dir(dir.join("scenarios")).unwrap() {
+        from_ron_file::<ScenarioConfig>(&entry.unwrap().path()).unwrap();
+        loaded += 1;
+    }
+    assert_eq!(loaded, 8 + embedded::SCENARIOS.len());
+}

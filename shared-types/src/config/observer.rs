@@ -88,8 +88,8 @@ pub struct ObserverConfig {
     /// Fixed gain: damper current at the linearisation point, A, within [0, 100] on its
     /// own and within the vehicle's damper current range when the loop starts.
     pub fixed_gain_current_a: f64,
-    /// Fixed gain: most Riccati iterations at start-up, in 10..=1,000,000 (a start-up
-    /// bounded by `setup_timeout_s` cannot afford more).
+    /// Fixed gain: most Riccati iterations at start-up, in 10..=1,000,000 (bounds the
+    /// start-up's work; the iteration stops earlier once it converges).
     pub fixed_gain_max_iterations: u32,
     /// A road event (a bump, a pothole) that the road prior cannot follow: when a
     /// deflection's innovation exceeds this many standard deviations, the EKF widens the
