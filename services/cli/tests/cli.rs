@@ -284,7 +284,7 @@ fn scenario_file_by_path_runs() {
     std::fs::write(
         &path,
         stdout(&shown)
-            .replace("class: C", "class: E")
+            .replace("class: C", "class: D")
             .replace("duration_s: 20.0", "duration_s: 2.0"),
     )
     .unwrap();

@@ -16,6 +16,7 @@ use skyloop_controller::hand_over::hand_over;
 use skyloop_controller::law_loader::LawLoader;
 use skyloop_controller::manager::{LawManager, POLL};
 use skyloop_controller::{ControllerLoop, InjectedDelay, LawRunner};
+use skyloop_model::checks::{check_loop_setup, LoopSetup};
 use skyloop_runtime::law_control::LawControlServer;
 use skyloop_runtime::live::{ForeignWatch, LiveCounters};
 use skyloop_runtime::notify::{Heartbeat, Supervision};
@@ -68,7 +69,18 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<()> {
-    let vehicle = embedded::vehicle_or_file(args.service.config.as_deref())?;
+    let vehicle = embedded::vehicle_loaded(args.service.config.as_deref())?;
+    // The safe law runs at loop.ron's `safe_current_a`: within the damper's i_max.
+    check_loop_setup(&LoopSetup {
+        vehicle: &vehicle,
+        loop_config: Some(&embedded::loop_loaded(args.service.loop_config.as_deref())?),
+        scenario: None,
+        sensors: None,
+        observer: None,
+        road: None,
+        real_time: false,
+    })?;
+    let vehicle = vehicle.into_inner();
     let config = embedded::controller_or_file(args.controller_config.as_deref())?;
     let mut ctx = ServiceContext::start(Role::Controller, &args.service)?;
     let exe = std::env::current_exe().context("cannot find the controller's executable")?;

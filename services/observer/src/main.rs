@@ -8,6 +8,7 @@
 
 use anyhow::{Context, Result};
 use clap::Parser;
+use skyloop_model::checks::{check_loop_setup, LoopSetup};
 use skyloop_model::VehicleModel;
 use skyloop_observer::{Estimator, ObserverLoop};
 use skyloop_runtime::live::{ForeignWatch, LiveCounters};
@@ -39,12 +40,22 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<()> {
-    let model = VehicleModel::load(args.service.config.as_deref())?;
-    let sensors = embedded::sensors_or_file(args.service.sensors.as_deref())?;
-    let mut config = embedded::observer_or_file(args.service.observer_config.as_deref())?;
+    let vehicle = embedded::vehicle_loaded(args.service.config.as_deref())?;
+    let sensors = embedded::sensors_loaded(args.service.sensors.as_deref())?;
+    let mut config = embedded::observer_loaded(args.service.observer_config.as_deref())?;
     if let Some(kind) = args.service.observer {
         config.kind = kind;
     }
+    check_loop_setup(&LoopSetup {
+        vehicle: &vehicle,
+        loop_config: Some(&embedded::loop_loaded(args.service.loop_config.as_deref())?),
+        scenario: None,
+        sensors: Some(&sensors),
+        observer: Some(&config),
+        road: None,
+        real_time: false,
+    })?;
+    let model = VehicleModel::from_loaded(&vehicle)?;
     // Before the real-time settings: the fixed gain's Riccati iteration runs here.
     let estimator = Estimator::new(&model, &sensors, &config)?;
     let mut ctx = ServiceContext::start(Role::Observer, &args.service)?;

@@ -13,6 +13,7 @@
 use anyhow::{bail, Context, Result};
 use clap::Parser;
 use serde_json::json;
+use skyloop_model::checks::{check_loop_setup, LoopSetup};
 use skyloop_model::sensors::Sensors;
 use skyloop_model::sim::tick_count;
 use skyloop_model::{Plant, Road, VehicleModel};
@@ -91,12 +92,25 @@ impl Ending {
 }
 
 fn run(args: &Args) -> Result<()> {
-    let model = VehicleModel::load(args.service.config.as_deref())?;
-    let mut scenario = embedded::scenario(&args.scenario)?;
+    let vehicle = embedded::vehicle_loaded(args.service.config.as_deref())?;
+    let model = VehicleModel::from_loaded(&vehicle)?;
+    let mut scenario = embedded::scenario_loaded(&args.scenario)?;
     scenario
         .apply_overrides(args.speed, args.duration)
         .map_err(anyhow::Error::msg)?;
-    let sensor_config = embedded::sensors_or_file(args.service.sensors.as_deref())?;
+    let sensor_config = embedded::sensors_loaded(args.service.sensors.as_deref())?;
+    let loop_config = embedded::loop_loaded(args.service.loop_config.as_deref())?;
+    let road = Road::new(&scenario, &model);
+    // Every rule that spans the files, before the instance is touched.
+    check_loop_setup(&LoopSetup {
+        vehicle: &vehicle,
+        loop_config: Some(&loop_config),
+        scenario: Some(&scenario),
+        sensors: Some(&sensor_config),
+        observer: None,
+        road: Some(&road),
+        real_time: !args.lockstep,
+    })?;
     let sensors = Sensors::new(&sensor_config, &model).map_err(anyhow::Error::msg)?;
     let tick_s = model.config.tick_period_s;
     // For ever: u64::MAX ticks (5.8e8 years at 1 kHz), and no per-tick records.
@@ -115,14 +129,14 @@ fn run(args: &Args) -> Result<()> {
     };
     let mut ctx = ServiceContext::start(Role::Plant, &args.service)?;
     let cfg = ctx.loop_config.clone();
-    let max_miss_ratio = args.max_miss_ratio.unwrap_or(max_miss_ratio_of(&cfg));
+    let max_miss_ratio = args.max_miss_ratio.unwrap_or(cfg.max_miss_ratio);
     let ports = (
         ctx.ipc.sender(Topic::Measurement)?,
         ctx.ipc.sender(Topic::Truth)?,
         ctx.ipc.receiver(Topic::Command)?,
     );
     ctx.startup_finished();
-    let plant = Plant::new(model.clone(), Road::new(&scenario, &model));
+    let plant = Plant::new(model.clone(), road);
     let mut lp = PlantLoop::new(
         plant,
         sensors,
@@ -357,12 +371,6 @@ fn status_line(live: &LiveCounters) -> String {
         live.load(3),
         live.load(FOREIGN),
     )
-}
-
-/// loop.ron's `max_miss_ratio`.
-fn max_miss_ratio_of(cfg: &LoopConfig) -> f64 {
-    let _ = cfg;
-    0.01
 }
 
 /// What the summary says beside the loop's own results.

@@ -214,8 +214,7 @@ impl ServiceContext {
 
 /// How long a service's start-up may take (loop.ron's `setup_timeout_s`).
 fn setup_timeout(loop_config: &LoopConfig) -> std::time::Duration {
-    let _ = loop_config;
-    std::time::Duration::from_secs(5)
+    std::time::Duration::from_secs_f64(loop_config.setup_timeout_s)
 }
 
 /// The end of every service's `main`: logs the error (with its causes) and maps the

@@ -16,6 +16,7 @@ use anyhow::{bail, Context, Result};
 use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
 use serde_json::Value;
+use skyloop_model::checks::{check_loop_setup, LoopSetup};
 use skyloop_model::sim::tick_count;
 use skyloop_runtime::guard::ipc_root::IpcRoot;
 use skyloop_runtime::guard::{claim, file_audit};
@@ -184,12 +185,22 @@ fn path_flag(name: &str, path: &Path) -> String {
 /// Checks everything a run needs and builds the children's command lines. No process is
 /// started and nothing of the instance is touched.
 fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
-    let vehicle = embedded::vehicle_or_file(vehicle_config)?;
-    let loop_config = embedded::loop_or_file(args.loop_config.as_deref())?;
-    let mut scenario = embedded::scenario(&args.run.scenario)?;
+    let vehicle = embedded::vehicle_loaded(vehicle_config)?;
+    let loop_config = embedded::loop_loaded(args.loop_config.as_deref())?;
+    let mut scenario = embedded::scenario_loaded(&args.run.scenario)?;
     scenario
         .apply_overrides(args.run.speed, args.run.duration)
         .map_err(anyhow::Error::msg)?;
+    let o = &args.run.observer;
+    check_loop_setup(&LoopSetup {
+        vehicle: &vehicle,
+        loop_config: Some(&loop_config),
+        scenario: Some(&scenario),
+        sensors: Some(&embedded::sensors_loaded(o.sensors.as_deref())?),
+        observer: Some(&embedded::observer_loaded(o.observer_config.as_deref())?),
+        road: None,
+        real_time: !args.lockstep,
+    })?;
     if tick_count(scenario.duration_s, vehicle.tick_period_s) == 0 {
         bail!(
             "a run of 0 ticks: the duration {} s is shorter than half a tick ({} s)",
@@ -204,9 +215,7 @@ fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
         .clone()
         .unwrap_or(loop_config.instance.clone());
     ServiceNames::new(&instance).map_err(anyhow::Error::msg)?;
-    let max_miss_ratio = args
-        .max_miss_ratio
-        .unwrap_or_else(|| loop_max_miss_ratio(&loop_config));
+    let max_miss_ratio = args.max_miss_ratio.unwrap_or(loop_config.max_miss_ratio);
     let law = requested_law(args).unwrap_or(controller.law.clone());
     probe_writable(&args.out).with_context(|| {
         format!(
@@ -227,7 +236,6 @@ fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
     if let Some(c) = &args.loop_config {
         common.push(path_flag("loop-config", c));
     }
-    let o = &args.run.observer;
     if let Some(p) = &o.sensors {
         common.push(path_flag("sensors", p));
     }
@@ -280,12 +288,6 @@ fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
 /// The law `--law` asks for, if it was given.
 fn requested_law(args: &RunArgs) -> Option<String> {
     args.run.law.map(|l| l.name().to_string())
-}
-
-/// loop.ron's `max_miss_ratio`.
-fn loop_max_miss_ratio(loop_config: &skyloop_shared_types::config::LoopConfig) -> f64 {
-    let _ = loop_config;
-    0.01
 }
 
 /// Takes the instance for this run: the root and the instance's files are checked, the

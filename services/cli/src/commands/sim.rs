@@ -8,11 +8,12 @@ use crate::observing::ObserverSetup;
 use crate::output::{ensure_dir, say, write_atomically, write_json};
 use anyhow::{bail, Context, Result};
 use serde_json::json;
+use skyloop_model::checks::check_simulation;
 use skyloop_model::command_policy::CommandPolicy;
 use skyloop_model::metrics::exposure_times_s;
 use skyloop_model::sim::Misses;
 use skyloop_model::{LawKind, RunOutput, VehicleModel};
-use skyloop_shared_types::config::{embedded, RoadConfig, ScenarioConfig};
+use skyloop_shared_types::config::{embedded, Loaded, RoadConfig, ScenarioConfig};
 use skyloop_shared_types::stations::{DAMPER_NAMES, NUM_AXLES};
 use std::fmt::Write as _;
 
@@ -20,6 +21,8 @@ use std::fmt::Write as _;
 pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
     let scenario = scenario_from_args(args)?;
     let law = args.run.law_or_default();
+    let sensors = embedded::sensors_loaded(args.run.observer.sensors.as_deref())?;
+    check_simulation(model, &scenario, Some(&sensors))?;
     let mut observer_args = args.run.observer.clone();
     if let (Some(path), None) = (&args.misses_from, observer_args.observer) {
         // Replay with the observer the run had.
@@ -72,11 +75,11 @@ fn read_misses(path: &std::path::Path) -> Result<(Vec<u64>, u32, f64)> {
     super::run::misses_of(&read_run_json(path)?, path)
 }
 
-/// The scenario with the command line's overrides applied. The command line has been
-/// checked already: the values' ranges by clap, and that the scenario has a speed, a
-/// frequency or a seed where one is given by `crate::usage`.
-fn scenario_from_args(args: &SimArgs) -> Result<ScenarioConfig> {
-    let mut scenario = embedded::scenario(&args.run.scenario)?;
+/// The scenario with the command line's overrides applied and checked on its own. The
+/// command line has been checked already: the values' ranges by clap, and that the
+/// scenario has a speed, a frequency or a seed where one is given by `crate::usage`.
+fn scenario_from_args(args: &SimArgs) -> Result<Loaded<ScenarioConfig>> {
+    let mut scenario = embedded::scenario_loaded(&args.run.scenario)?;
     scenario
         .apply_overrides(args.run.speed, args.run.duration)
         .map_err(anyhow::Error::msg)?;
