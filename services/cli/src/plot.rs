@@ -899,9 +899,10 @@ mod tests {
         .expect_err("missing directory");
         let msg = format!("{err:#}");
         assert!(
-            msg.starts_with(&format!("cannot draw figure {}", path.display())),
+            msg.starts_with(&format!("cannot write {}", path.display())),
             "{msg}"
         );
+        assert!(msg.contains("No such file or directory"), "{msg}");
     }
 
     #[test]

@@ -45,7 +45,8 @@ impl ServiceNames {
                 .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
         if !ok {
             return Err(format!(
-                "invalid instance name `{instance}`: use 1–64 characters of A–Z, a–z, 0–9, '_' or '-'"
+                "invalid instance name `{}`: use 1–64 characters of A–Z, a–z, 0–9, '_' or '-'",
+                crate::config::cut_long_runs(instance)
             ));
         }
         Ok(Self {
@@ -98,5 +99,8 @@ mod tests {
         for bad in ["", "a/b", "x y", &"z".repeat(65)] {
             assert!(ServiceNames::new(bad).is_err(), "{bad}");
         }
+        // A huge name is not echoed whole.
+        let e = ServiceNames::new(&"z".repeat(1_000_000)).unwrap_err();
+        assert!(e.len() < 300, "{} bytes", e.len());
     }
 }
