@@ -24,7 +24,10 @@
 //! The macro expands to thin `#[no_mangle] extern "C"` functions that forward to the
 //! generic, panic-catching implementations in [`crate::__private`], and installs a counting
 //! global allocator in the plugin (a `cdylib` has its own allocator, which the host's
-//! counting allocator cannot see), whose count `skyloop_law_allocations` exports.
+//! counting allocator cannot see), whose count `skyloop_law_allocations` exports. The
+//! plugin's first `skyloop_law_create` installs a quiet panic hook in the plugin's own
+//! std: a panic in the law builds no backtrace and prints nothing, and its message names
+//! its location, `panicked at src/lib.rs:120:27: <payload>`.
 
 use crate::abi::LawInput;
 
@@ -91,6 +94,8 @@ macro_rules! export_law {
             params_origin: $crate::abi::AbiStr,
             error: *mut $crate::abi::MessageBuffer,
         ) -> *mut ::std::ffi::c_void {
+            // The first create of the plugin silences its panics (see `__private`).
+            $crate::__private::install_quiet_panic_hook();
             // SAFETY: the host's guarantees for this call are exactly those of `create`.
             unsafe {
                 $crate::__private::create::<$law>(vehicle_ron, params_ron, params_origin, error)

@@ -1,7 +1,26 @@
 //! What [`export_law!`](crate::export_law) expands to, written once and generic over the
-//! [`Law`]: the panic-catching bodies of the exported functions and the plugin's counting
-//! global allocator. Not an API: public only so that the macro can name it from the
-//! plugin crate.
+//! [`Law`]: the panic-catching bodies of the exported functions, the plugin's quiet panic
+//! hook and its counting global allocator. Not an API: public only so that the macro can
+//! name it from the plugin crate.
+//!
+//! **Panics.** A `cdylib` links its own copy of std, with its own panic hook. std's
+//! default hook writes `thread '…' panicked at …` to stderr and, under `RUST_BACKTRACE=1`
+//! or `full`, captures and symbolises a backtrace first (reading the plugin's debug
+//! information: 10⁵ allocations and hundreds of milliseconds on the first panic,
+//! milliseconds on each later one) — on the controller's real-time thread. So the first
+//! `skyloop_law_create` of a plugin (on the law manager's thread, before any instance of
+//! it can be stepped) replaces that hook with [`quiet_panic_hook`], which neither
+//! captures a backtrace nor writes anything nor reads the environment: it copies the
+//! panic's location (`file:line:column`) into a fixed thread-local buffer, and the
+//! boundary that catches the panic reads it back into the fault message,
+//! `panicked at src/lib.rs:120:27: <payload>`. What a panic still costs the stepping
+//! thread is std's own: the payload is boxed (one allocation for a literal message, two or
+//! three for a formatted one) and so is the unwinder's exception object (one more), the
+//! unwinder walks the frames between the panic and `catch_unwind` (a few µs; glibc ≥ 2.35
+//! finds their unwind tables without the loader's lock), and the first panic of a plugin
+//! on a thread makes glibc allocate that thread's block of the plugin's thread-local
+//! storage (std's panic count lives there too). No other thread-local storage is touched
+//! by a step that does not panic.
 // The exported functions receive raw pointers from the host and hand an instance to it as
 // a raw pointer; the counting allocator implements `GlobalAlloc`. Every unsafe block says
 // which part of the ABI contract makes it sound.
@@ -13,9 +32,12 @@ use skyloop_model::{LawParams, VehicleModel};
 use skyloop_shared_types::config::{from_ron_str, VehicleConfig};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::any::Any;
+use std::cell::Cell;
 use std::ffi::c_void;
-use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::fmt::Write;
+use std::panic::{catch_unwind, AssertUnwindSafe, PanicHookInfo};
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Once;
 
 /// The origin used in messages when the host passes an empty `params_origin`.
 const DEFAULT_PARAMS_ORIGIN: &str = "parameters";
@@ -53,6 +75,44 @@ unsafe impl GlobalAlloc for CountingSystemAllocator {
 /// that does not install it, such as the host).
 pub fn allocations() -> u64 {
     ALLOCATIONS.load(Ordering::Relaxed)
+}
+
+thread_local! {
+    /// Where the last panic on this thread happened (`file:line:column`), from
+    /// [`quiet_panic_hook`] to [`write_panic`]; empty when unknown. Touched only while
+    /// panicking.
+    static PANIC_LOCATION: Cell<MessageBuffer> = const { Cell::new(MessageBuffer::new()) };
+}
+
+/// Installs [`quiet_panic_hook`] as this binary's panic hook, once. Called by
+/// `skyloop_law_create` before anything else (so on the law manager's thread, before any
+/// instance of the plugin exists), never by a step.
+pub fn install_quiet_panic_hook() {
+    static INSTALLED: Once = Once::new();
+    INSTALLED.call_once(|| std::panic::set_hook(Box::new(quiet_panic_hook)));
+}
+
+/// The plugin's panic hook: records where the panic happened, without allocating, and
+/// does nothing else — no backtrace, no output, no environment lookup. The boundary
+/// that catches the panic reports it (see the module's documentation).
+pub fn quiet_panic_hook(info: &PanicHookInfo<'_>) {
+    if let Some(location) = info.location() {
+        record_panic_location(location.file(), location.line(), location.column());
+    }
+}
+
+/// Keeps `file:line:column` for the next [`write_panic`] on this thread.
+fn record_panic_location(file: &str, line: u32, column: u32) {
+    let mut text = MessageBuffer::new();
+    // Formatting into the fixed buffer cannot fail and does not allocate.
+    let _ = write!(text, "{file}:{line}:{column}");
+    // During thread teardown the slot may be gone; the location is then simply unknown.
+    let _ = PANIC_LOCATION.try_with(|slot| slot.set(text));
+}
+
+/// Takes the location [`record_panic_location`] kept (empty if none).
+fn take_panic_location() -> MessageBuffer {
+    PANIC_LOCATION.try_with(Cell::take).unwrap_or_default()
 }
 
 /// Body of `skyloop_law_create`.
@@ -173,12 +233,15 @@ pub unsafe fn destroy<L: Law>(instance: *mut c_void) {
     // SAFETY: made by `Box::into_raw` in `create::<L>` and given back exactly once.
     let law = unsafe { Box::from_raw(instance.cast::<L>()) };
     if let Err(payload) = catch_unwind(AssertUnwindSafe(move || drop(law))) {
+        take_panic_location();
         drop_payload(payload);
     }
 }
 
-/// Writes `panicked: <payload>` without allocating.
+/// Writes `panicked at <file:line:column>: <payload>` (`panicked: <payload>` when the
+/// location is unknown) without allocating.
 fn write_panic(error: Option<&mut MessageBuffer>, payload: Box<dyn Any + Send>) {
+    let location = take_panic_location();
     if let Some(e) = error {
         let text = payload
             .downcast_ref::<&'static str>()
@@ -186,7 +249,13 @@ fn write_panic(error: Option<&mut MessageBuffer>, payload: Box<dyn Any + Send>) 
             .or_else(|| payload.downcast_ref::<String>().map(String::as_str))
             .unwrap_or("(a panic payload that is not a string)");
         e.clear();
-        e.push_str("panicked: ");
+        if location.as_str().is_empty() {
+            e.push_str("panicked: ");
+        } else {
+            e.push_str("panicked at ");
+            e.push_str(location.as_str());
+            e.push_str(": ");
+        }
         e.push_str(text);
     }
     drop_payload(payload);
@@ -288,6 +357,29 @@ mod tests {
         let status = unsafe { step::<Fragile>(instance, &input, &mut output, &mut error) };
         assert_eq!(status, STEP_PANIC);
         assert_eq!(error.as_str(), "panicked: boom in step at tick 42");
+        // SAFETY: made by `create::<Fragile>`, destroyed once.
+        unsafe { destroy::<Fragile>(instance) };
+    }
+
+    #[test]
+    fn a_recorded_location_leads_the_panic_message() {
+        // This test binary keeps std's hook (only a plugin's create installs the quiet
+        // one), so the location is recorded by hand, as the quiet hook would.
+        let mut error = MessageBuffer::new();
+        let instance = create_fragile("(in_step: true)", &mut error);
+        let input = LawInput::new(7, 0.007, &VehicleState::AT_REST);
+        let mut output = LawOutput {
+            current_a: [0.0; 4],
+        };
+        record_panic_location("src/lib.rs", 120, 27);
+        // SAFETY: a live instance of `Fragile` and live input, output and buffer.
+        let status = unsafe { step::<Fragile>(instance, &input, &mut output, &mut error) };
+        assert_eq!(status, STEP_PANIC);
+        assert_eq!(
+            error.as_str(),
+            "panicked at src/lib.rs:120:27: boom in step at tick 7"
+        );
+        assert_eq!(take_panic_location().as_str(), "", "taken by the message");
         // SAFETY: made by `create::<Fragile>`, destroyed once.
         unsafe { destroy::<Fragile>(instance) };
     }

@@ -1,8 +1,8 @@
 //! Every fault of the `faulty` fixture through a real plugin boundary: bad numbers come
 //! back as they are (judging them is the controller's job), an error and a panic become
-//! [`StepFault`]s with the plugin's message, a panic does not unwind into the host, an
-//! overrun returns late but normally, and an allocation inside the plugin shows in the
-//! plugin's own allocation count.
+//! [`StepFault`]s with the plugin's message (a panic's names its location), a panic does
+//! not unwind into the host, an overrun returns late but normally, and an allocation
+//! inside the plugin shows in the plugin's own allocation count.
 
 mod common;
 
@@ -56,9 +56,7 @@ fn a_panic_is_caught_in_the_plugin_and_the_host_goes_on() {
         .unwrap();
     for tick in 0..3 {
         match law.step(&input(tick)) {
-            Err(StepFault::Panic(m)) => {
-                assert_eq!(m.as_str(), "panicked: faulty: injected panic")
-            }
+            Err(StepFault::Panic(m)) => assert_faulty_panic_message(m.as_str()),
             other => panic!("expected a panic fault, got {other:?}"),
         }
     }

@@ -115,6 +115,31 @@ pub fn set_mode(path: &Path, mode: u32) {
     std::fs::set_permissions(path, std::fs::Permissions::from_mode(mode)).unwrap();
 }
 
+/// Where the `faulty` fixture's injected panic is in its source: the path's tail, line
+/// and column, as its panic hook reports them (`panicked at …/src/lib.rs:L:C: …`).
+pub fn faulty_panic_location() -> (&'static str, usize, usize) {
+    let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("../laws/fixtures/faulty/src/lib.rs");
+    let text = std::fs::read_to_string(&source).unwrap();
+    let needle = "panic!(\"faulty: injected panic\")";
+    let (index, line) = text
+        .lines()
+        .enumerate()
+        .find(|(_, l)| l.contains(needle))
+        .expect("the fixture's panic");
+    let column = line[..line.find(needle).unwrap()].chars().count() + 1;
+    ("faulty/src/lib.rs", index + 1, column)
+}
+
+/// The fault message of the `faulty` fixture's injected panic.
+pub fn assert_faulty_panic_message(message: &str) {
+    let (file, line, column) = faulty_panic_location();
+    let tail = format!("{file}:{line}:{column}: faulty: injected panic");
+    assert!(
+        message.starts_with("panicked at ") && message.ends_with(&tail),
+        "expected `panicked at …{tail}`, got `{message}`"
+    );
+}
+
 /// The embedded vehicle configuration as the controller passes it: `ron::to_string`.
 pub fn vehicle_ron() -> String {
     ron::to_string(&embedded::vehicle()).unwrap()
