@@ -9,7 +9,8 @@
 //!   panic never unwinds into the host.
 //! - [`host`]: the controller's loader — allowlisted directories, owner and mode checks,
 //!   SHA-256 pins, `dlopen` of exactly the file checked, ABI version and symbol checks —
-//!   and the allocation-free step.
+//!   and the allocation-free step, observed (CPU time, voluntary context switches, the
+//!   plugin's allocations) for the controller to judge.
 
 pub mod abi;
 pub mod export;
@@ -21,4 +22,7 @@ pub mod __private;
 
 pub use abi::{LawInput, LawOutput, ABI_VERSION};
 pub use export::Law;
-pub use host::{FaultMessage, PluginError, PluginLaw, PluginLibrary, PluginPolicy, StepFault};
+pub use host::{
+    FaultMessage, ObservedStep, PluginError, PluginLaw, PluginLibrary, PluginPolicy, StepFault,
+    StepSide, StepUsage,
+};

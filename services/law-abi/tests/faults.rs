@@ -1,14 +1,17 @@
 //! Every fault of the `faulty` fixture through a real plugin boundary: bad numbers come
 //! back as they are (judging them is the controller's job), an error and a panic become
 //! [`StepFault`]s with the plugin's message (a panic's names its location), a panic does
-//! not unwind into the host, an overrun returns late but normally, and an allocation
-//! inside the plugin shows in the plugin's own allocation count.
+//! not unwind into the host, an overrun returns late but normally, an allocation inside
+//! the plugin shows in the plugin's own allocation count and in the observed step, a
+//! blocking step shows as a voluntary context switch, and another thread's calls into
+//! the same library are never charged to a loop step.
 
 mod common;
 
 use common::*;
-use skyloop_law_abi::{LawInput, PluginError, PluginLibrary, StepFault};
+use skyloop_law_abi::{LawInput, PluginError, PluginLibrary, StepFault, StepSide};
 use skyloop_shared_types::state::VehicleState;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -134,4 +137,112 @@ fn fail_create_is_refused_with_the_reason() {
         }
         other => panic!("expected a create error, got {other:?}"),
     }
+}
+
+#[test]
+fn an_observed_step_counts_the_allocations_of_its_own_step() {
+    let dir = TempDir::with_plugins(&[FAULTY]);
+    let library = faulty(&dir);
+    let v = vehicle_ron();
+    let mut normal = library.instantiate(&v, "", "p").unwrap();
+    let mut allocating = library
+        .instantiate(&v, "(fault: Allocate, after_steps: 2)", "p")
+        .unwrap();
+    for side in [StepSide::Loop, StepSide::Announced] {
+        let observed = normal.step_observed(&input(0), side);
+        assert_eq!(observed.result, Ok([0.5; 4]));
+        assert_eq!(observed.allocations, Some(0), "{side:?}");
+    }
+    let counts: Vec<_> = (0..4)
+        .map(|tick| {
+            allocating
+                .step_observed(&input(tick), StepSide::Loop)
+                .allocations
+        })
+        .collect();
+    assert_eq!(counts, [Some(0), Some(0), Some(1), Some(1)]);
+}
+
+#[test]
+fn a_blocking_step_is_a_voluntary_context_switch_and_a_normal_one_is_not() {
+    let dir = TempDir::with_plugins(&[FAULTY]);
+    let library = faulty(&dir);
+    let mut law = library
+        .instantiate(
+            &vehicle_ron(),
+            "(fault: Block, after_steps: 100, block_us: 500)",
+            "p",
+        )
+        .unwrap();
+    for tick in 0..100 {
+        let observed = law.step_observed(&input(tick), StepSide::Loop);
+        assert_eq!(observed.result, Ok([0.5; 4]));
+        assert_eq!(
+            observed.usage.voluntary_switches, 0,
+            "tick {tick}: {observed:?}"
+        );
+    }
+    let blocked = law.step_observed(&input(100), StepSide::Loop);
+    assert_eq!(blocked.result, Ok([0.5; 4]));
+    assert!(blocked.usage.voluntary_switches >= 1, "{blocked:?}");
+    // A sleep's lower bound holds on any machine; no upper bound is asserted.
+    assert!(blocked.usage.wall_ns >= 500_000, "{blocked:?}");
+    assert_eq!(blocked.allocations, Some(0));
+}
+
+#[test]
+fn another_threads_creates_and_destroys_are_never_charged_to_a_loop_step() {
+    /// Loop steps to make while the other thread works (2000 × 50 µs of busy step).
+    const LOOP_STEPS: u64 = 2000;
+    let dir = TempDir::with_plugins(&[FAULTY]);
+    let library = faulty(&dir);
+    // A second handle of the same file: the same loaded library and counter.
+    let same_file = faulty(&dir);
+    let shared_before = library.allocations();
+    drop(same_file.instantiate(&vehicle_ron(), "", "p").unwrap());
+    assert!(
+        library.allocations() > shared_before,
+        "one counter for both handles"
+    );
+    // Each loop step busy-waits 50 µs (the window in which the other thread's
+    // allocations could be charged to it), allocating nothing.
+    let mut law = library
+        .instantiate(&vehicle_ron(), "(fault: Overrun, overrun_us: 50)", "p")
+        .unwrap();
+    let enough = Arc::new(AtomicBool::new(false));
+    let manager = {
+        let enough = Arc::clone(&enough);
+        std::thread::spawn(move || {
+            let v = vehicle_ron();
+            let (before, mut cycles) = (same_file.allocations(), 0u64);
+            // Creating allocates, and so does every step of this law: 21 allocations a
+            // cycle, interleaved with the loop's steps, until the loop has made its steps.
+            while !enough.load(Ordering::SeqCst) {
+                let mut shadow = same_file.instantiate(&v, "(fault: Allocate)", "p").unwrap();
+                for tick in 0..20 {
+                    let observed = shadow.step_observed(&input(tick), StepSide::Announced);
+                    assert_eq!(observed.allocations, Some(1));
+                }
+                cycles += 1;
+            }
+            (cycles, same_file.allocations() - before)
+        })
+    };
+    let (mut judged, mut unknown) = (0u64, 0u64);
+    while judged + unknown < LOOP_STEPS {
+        let observed = law.step_observed(&input(judged + unknown), StepSide::Loop);
+        assert_eq!(observed.result, Ok([0.5; 4]));
+        match observed.allocations {
+            Some(0) => judged += 1,
+            None => unknown += 1,
+            Some(n) => panic!("a loop step was charged {n} allocations of the other thread"),
+        }
+    }
+    enough.store(true, Ordering::SeqCst);
+    let (cycles, manager_allocations) = manager.join().unwrap();
+    assert!(manager_allocations >= 21 * cycles, "{manager_allocations}");
+    println!(
+        "loop steps judged {judged}, not judged (overlapping) {unknown}; the other thread's \
+         cycles {cycles}, allocations {manager_allocations}"
+    );
 }

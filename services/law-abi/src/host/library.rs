@@ -5,6 +5,8 @@
 // their declared types; both are inherently unsafe. Each block says what makes it sound.
 #![allow(unsafe_code)]
 
+use super::activity::Activity;
+use super::probe::{StepProbe, StepUsage};
 use super::security::{resolve_spec, verify};
 use super::{FaultMessage, PluginError, PluginPolicy, StepFault};
 use crate::abi::{
@@ -34,6 +36,8 @@ pub struct PluginLibrary {
     step: StepFn,
     destroy: DestroyFn,
     allocations: AllocationsFn,
+    /// Announced calls into this library, shared by every handle of the same loaded file.
+    activity: Arc<Activity>,
     // Declared last: the function pointers above point into it, and every `PluginLaw`
     // holds an `Arc<PluginLibrary>`, so it is closed only after the last instance.
     _library: Library,
@@ -107,6 +111,8 @@ impl PluginLibrary {
             step,
             destroy,
             allocations,
+            // The address of a symbol identifies the loaded file in this process.
+            activity: Activity::of_library(allocations as usize),
             _library: library,
         }))
     }
@@ -140,7 +146,9 @@ impl PluginLibrary {
 
     /// Creates an instance of the law for the vehicle `vehicle_ron` (a
     /// `VehicleConfig` as RON) with the parameters `params_ron` (RON; empty for the law's
-    /// defaults) that came from `params_origin` (a path, named in error messages).
+    /// defaults) that came from `params_origin` (a path, named in error messages). An
+    /// announced call (see [`StepSide`]): a loop step of another instance meanwhile is
+    /// not charged its allocations.
     pub fn instantiate(
         self: &Arc<Self>,
         vehicle_ron: &str,
@@ -148,6 +156,7 @@ impl PluginLibrary {
         params_origin: &str,
     ) -> Result<PluginLaw, PluginError> {
         let mut error = MessageBuffer::new();
+        self.activity.enter();
         // SAFETY: the three strings are borrowed for the duration of the call and
         // `error` is a valid buffer we own, which is the contract of `CreateFn`.
         let instance = unsafe {
@@ -158,6 +167,7 @@ impl PluginLibrary {
                 &mut error,
             )
         };
+        self.activity.leave();
         if instance.is_null() {
             let message = match error.as_str() {
                 "" => "the plugin gave no reason".to_string(),
@@ -185,6 +195,32 @@ impl fmt::Debug for PluginLibrary {
             .field("sha256_hex", &self.sha256_hex)
             .finish_non_exhaustive()
     }
+}
+
+/// Which thread steps an instance, for telling its allocations apart (the `activity`
+/// module of the host explains the protocol).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StepSide {
+    /// The real-time loop: the step is not announced (the loop only reads), and its
+    /// allocations are counted only when no announced call into the same library
+    /// overlapped it; otherwise they are unknown.
+    Loop,
+    /// Any other thread (the law manager's shadow run): the step is announced, like
+    /// create and destroy, so that loop steps meanwhile are not charged for it; its own
+    /// count is always known (the manager is the only announcing thread).
+    Announced,
+}
+
+/// A step and what it cost.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObservedStep {
+    /// The currents, or why there are none.
+    pub result: Result<[f64; 4], StepFault>,
+    /// CPU time, wall time and voluntary context switches of the calling thread.
+    pub usage: StepUsage,
+    /// Heap allocations the plugin made during the step; `None` when another thread's
+    /// announced call overlapped a [`StepSide::Loop`] step.
+    pub allocations: Option<u64>,
 }
 
 /// An instance of a plugin's law.
@@ -228,6 +264,40 @@ impl PluginLaw {
         }
     }
 
+    /// One tick of the law, observed: [`PluginLaw::step`] between the two ends of a
+    /// [`StepProbe`], with the plugin's allocation counter read around it as `side`
+    /// requires. Allocates nothing, takes no lock, and makes no system call but the
+    /// probe's.
+    #[allow(clippy::result_large_err)] // The fault inline: see `step`.
+    pub fn step_observed(&mut self, input: &LawInput, side: StepSide) -> ObservedStep {
+        let probe = StepProbe::start();
+        let (result, allocations) = match side {
+            StepSide::Loop => {
+                let quiet = self.library.activity.quiet_since();
+                let before = self.library.allocations();
+                let result = self.step(input);
+                let after = self.library.allocations();
+                let counted = quiet
+                    .filter(|&since| self.library.activity.still_quiet(since))
+                    .map(|_| after.saturating_sub(before));
+                (result, counted)
+            }
+            StepSide::Announced => {
+                self.library.activity.enter();
+                let before = self.library.allocations();
+                let result = self.step(input);
+                let after = self.library.allocations();
+                self.library.activity.leave();
+                (result, Some(after.saturating_sub(before)))
+            }
+        };
+        ObservedStep {
+            result,
+            usage: probe.finish(),
+            allocations,
+        }
+    }
+
     /// The library this instance belongs to.
     pub fn library(&self) -> &Arc<PluginLibrary> {
         &self.library
@@ -240,10 +310,13 @@ impl PluginLaw {
 }
 
 impl Drop for PluginLaw {
+    /// Destroys the instance: an announced call, like create.
     fn drop(&mut self) {
+        self.library.activity.enter();
         // SAFETY: `instance` came from this library's `create`, is destroyed only here,
         // and the library is still loaded (we hold an `Arc` to it).
         unsafe { (self.library.destroy)(self.instance) }
+        self.library.activity.leave();
     }
 }
 

@@ -1,15 +1,21 @@
 //! The host's side of the plugin ABI, used by the controller: the [`PluginPolicy`] that
-//! says where plugins may come from, [`PluginLibrary`] (a verified, loaded plugin) and
-//! [`PluginLaw`] (an instance of its law, stepped on the real-time path).
+//! says where plugins may come from, [`PluginLibrary`] (a verified, loaded plugin),
+//! [`PluginLaw`] (an instance of its law, stepped on the real-time path) and
+//! [`PluginLaw::step_observed`], a step with what it cost ([`StepProbe`]: CPU time,
+//! voluntary context switches) and how often it allocated, told apart from other threads'
+//! calls into the same library (the `activity` module).
 
+mod activity;
 mod error;
 mod fault;
 mod library;
+mod probe;
 mod security;
 
 pub use error::PluginError;
 pub use fault::{FaultMessage, StepFault};
-pub use library::{PluginLaw, PluginLibrary};
+pub use library::{ObservedStep, PluginLaw, PluginLibrary, StepSide};
+pub use probe::{clock_ns, voluntary_switches, StepProbe, StepUsage};
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
