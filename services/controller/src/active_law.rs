@@ -1,19 +1,26 @@
 //! A law as the real-time thread runs it: a loaded plugin instance or the compiled-in safe
 //! law, with its generation number (which install it came from) and its name as the
-//! commands carry it. [`ActiveLaw::step`] is where every run-time fault is recognised —
-//! an error or a panic reported by the plugin boundary, a non-finite or out-of-range
-//! current, steps over their budget — so that the caller only decides who takes over.
+//! commands carry it. [`StepGuard`] is where every fault of a step is recognised, for the
+//! loop ([`ActiveLaw::step`]) and the shadow run (`law_loader`) alike, so that the
+//! caller only decides who takes over:
 //!
-//! A step's time is the loop thread's CPU time (CLOCK_THREAD_CPUTIME_ID), not the wall
+//! 1. an error or a panic reported by the plugin boundary;
+//! 2. an allocation in the plugin during the step (its own allocator's counter, read
+//!    around every step; steps that another thread's calls into the same library
+//!    overlapped are not judged — see `skyloop_law_abi::StepSide`);
+//! 3. blocking: a voluntary context switch of the stepping thread during the step
+//!    (`getrusage(RUSAGE_THREAD).ru_nvcsw`) — a law step makes no system call, so it
+//!    slept, waited for a lock or did I/O; preemption and VM stalls are involuntary;
+//! 4. a non-finite current or one outside `[0, i_max]`;
+//! 5. overruns: `overruns` of its last [`OVERRUN_WINDOW`] steps over the budget.
+//!
+//! Each is judged on the step it happens in, so the law is taken out at that tick. A
+//! step's time is the stepping thread's CPU time (CLOCK_THREAD_CPUTIME_ID), not the wall
 //! clock: being preempted, or the VM stalling, during a 2 µs law step is not the law's
-//! overrun. And one slow step is not yet a fault: the law is taken out when
-//! `overruns` of its last [`OVERRUN_WINDOW`] steps were over budget (a law that really
-//! overruns does so on every step; a single interrupted step on a shared machine must not
-//! swap the law). A law that blocks without using CPU is not caught here; its commands
-//! arrive late and the plant counts them as misses.
+//! overrun. And one slow step is not yet a fault (a law that really overruns does so on
+//! every step; a single interrupted step on a shared machine must not swap the law).
 
-use skyloop_law_abi::{FaultMessage, LawInput, PluginLaw, StepFault};
-use skyloop_runtime::clock::thread_cpu_ns;
+use skyloop_law_abi::{FaultMessage, LawInput, PluginLaw, StepFault, StepSide};
 use skyloop_shared_types::messages::{Command, LAW_NAME_BYTES};
 
 /// Generation of the safe law (laws installed from plugins count from 1).
@@ -59,6 +66,18 @@ pub enum LawFault {
     Error(FaultMessage),
     /// The law panicked (caught at the plugin boundary).
     Panic(FaultMessage),
+    /// The plugin allocated on the heap during the step.
+    Allocated {
+        /// Allocations the plugin's allocator counted during the step.
+        allocations: u64,
+    },
+    /// The step blocked: the stepping thread switched out voluntarily during it.
+    Blocked {
+        /// Voluntary context switches during the step.
+        voluntary_switches: u64,
+        /// Wall time of the step, ns.
+        wall_ns: u64,
+    },
     /// Too many steps took longer than the budget.
     Overrun {
         /// How long the last one took, ns of CPU.
@@ -78,6 +97,8 @@ impl LawFault {
             LawFault::OutOfRange { .. } => "out-of-range",
             LawFault::Error(_) => "error",
             LawFault::Panic(_) => "panic",
+            LawFault::Allocated { .. } => "allocation",
+            LawFault::Blocked { .. } => "blocked",
             LawFault::Overrun { .. } => "overrun",
         }
     }
@@ -99,6 +120,21 @@ impl std::fmt::Display for LawFault {
             ),
             LawFault::Error(m) => write!(f, "the law returned an error: {m}"),
             LawFault::Panic(m) => write!(f, "the law panicked: {m}"),
+            LawFault::Allocated { allocations } => write!(
+                f,
+                "the law allocated on the heap in its step ({allocations} allocation{})",
+                if *allocations == 1 { "" } else { "s" }
+            ),
+            LawFault::Blocked {
+                voluntary_switches,
+                wall_ns,
+            } => write!(
+                f,
+                "the law blocked in its step ({voluntary_switches} voluntary context \
+                 switch{}, {:.1} µs of wall time): it slept, waited for a lock or did I/O",
+                if *voluntary_switches == 1 { "" } else { "es" },
+                *wall_ns as f64 / 1e3
+            ),
             LawFault::Overrun {
                 took_ns,
                 budget_ns,
@@ -124,13 +160,72 @@ enum LawBody {
     Safe { current_a: [f64; 4] },
 }
 
+/// The checks of every plugin step (the module's list), with the overrun window they
+/// keep: one guard per stepped instance and thread (the loop's [`ActiveLaw`], the shadow
+/// run's own).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StepGuard {
+    side: StepSide,
+    /// Bit i set: the step i steps ago was over budget.
+    overrun_bits: u16,
+}
+
+impl StepGuard {
+    /// A guard for steps made from `side` (the loop: [`StepSide::Loop`]; the shadow run:
+    /// [`StepSide::Announced`]), with an empty overrun window.
+    pub fn new(side: StepSide) -> Self {
+        Self {
+            side,
+            overrun_bits: 0,
+        }
+    }
+
+    /// Steps `law` once and judges the step: the currents, or the fault that takes the
+    /// law out at this step. Allocates nothing.
+    // The fault carries its message inline (≈ 260 bytes): boxing it would allocate on the
+    // real-time thread.
+    #[allow(clippy::result_large_err)]
+    pub fn step(
+        &mut self,
+        law: &mut PluginLaw,
+        input: &LawInput,
+        limits: &StepLimits,
+    ) -> Result<[f64; 4], LawFault> {
+        let observed = law.step_observed(input, self.side);
+        let currents = observed.result.map_err(|fault| match fault {
+            StepFault::Error(m) => LawFault::Error(m),
+            StepFault::Panic(m) => LawFault::Panic(m),
+        })?;
+        if let Some(allocations) = observed.allocations.filter(|&n| n > 0) {
+            return Err(LawFault::Allocated { allocations });
+        }
+        let usage = observed.usage;
+        if usage.voluntary_switches > 0 {
+            return Err(LawFault::Blocked {
+                voluntary_switches: usage.voluntary_switches,
+                wall_ns: usage.wall_ns,
+            });
+        }
+        check_currents(&currents, limits.max_current_a)?;
+        self.overrun_bits = (self.overrun_bits << 1) | u16::from(usage.cpu_ns > limits.budget_ns);
+        let overruns = self.overrun_bits.count_ones();
+        if overruns >= limits.overruns.max(1) {
+            return Err(LawFault::Overrun {
+                took_ns: usage.cpu_ns,
+                budget_ns: limits.budget_ns,
+                overruns,
+            });
+        }
+        Ok(currents)
+    }
+}
+
 /// A law ready for the real-time thread.
 pub struct ActiveLaw {
     generation: u64,
     name: [u8; LAW_NAME_BYTES],
     body: LawBody,
-    /// Bit i set: the step i steps ago was over budget.
-    overrun_bits: u16,
+    guard: StepGuard,
 }
 
 impl ActiveLaw {
@@ -140,7 +235,7 @@ impl ActiveLaw {
             generation,
             name: Command::encode_law_name(law.name()),
             body: LawBody::Plugin(law),
-            overrun_bits: 0,
+            guard: StepGuard::new(StepSide::Loop),
         }
     }
 
@@ -152,7 +247,7 @@ impl ActiveLaw {
             body: LawBody::Safe {
                 current_a: [current_a; 4],
             },
-            overrun_bits: 0,
+            guard: StepGuard::new(StepSide::Loop),
         }
     }
 
@@ -179,33 +274,14 @@ impl ActiveLaw {
         }
     }
 
-    /// One step: the currents, or the fault that takes this law out. Allocates nothing.
-    // The fault carries its message inline (≈ 260 bytes): boxing it would allocate on the
-    // real-time thread.
-    #[allow(clippy::result_large_err)]
+    /// One step on the loop thread: the currents, or the fault that takes this law out
+    /// at this tick ([`StepGuard::step`]). Allocates nothing.
+    #[allow(clippy::result_large_err)] // As `StepGuard::step`: no allocation for a fault.
     pub fn step(&mut self, input: &LawInput, limits: &StepLimits) -> Result<[f64; 4], LawFault> {
-        let law = match &mut self.body {
-            LawBody::Safe { current_a } => return Ok(*current_a),
-            LawBody::Plugin(law) => law,
-        };
-        let start_ns = thread_cpu_ns();
-        let result = law.step(input);
-        let took_ns = thread_cpu_ns().saturating_sub(start_ns);
-        let currents = result.map_err(|fault| match fault {
-            StepFault::Error(m) => LawFault::Error(m),
-            StepFault::Panic(m) => LawFault::Panic(m),
-        })?;
-        check_currents(&currents, limits.max_current_a)?;
-        self.overrun_bits = (self.overrun_bits << 1) | u16::from(took_ns > limits.budget_ns);
-        let overruns = self.overrun_bits.count_ones();
-        if overruns >= limits.overruns.max(1) {
-            return Err(LawFault::Overrun {
-                took_ns,
-                budget_ns: limits.budget_ns,
-                overruns,
-            });
+        match &mut self.body {
+            LawBody::Safe { current_a } => Ok(*current_a),
+            LawBody::Plugin(law) => self.guard.step(law, input, limits),
         }
-        Ok(currents)
     }
 }
 

@@ -1,22 +1,22 @@
 //! Loading and validating a law, off the real-time thread: the plugin policy (allowlisted
 //! directories, permissions, SHA-256 pins, ABI version and symbol set — checked by
 //! `skyloop_law_abi::PluginLibrary::open`), instantiation from the vehicle and the law's
-//! parameters, then a shadow run on the most recent estimates: every output must be
-//! finite and within `[0, i_max]`, at most one step in ten may take longer than the step
-//! budget (in the manager thread's CPU time, so that being preempted by the loop is not
-//! counted; the odd interrupted step on a shared machine is not the law's) and no step may
-//! allocate. Only a law that passes all of it reaches the install slot.
+//! parameters, then a shadow run on the most recent estimates, each step judged by the
+//! very checks the loop applies ([`StepGuard`]: no error or panic, no allocation, no
+//! blocking, every current finite and within `[0, i_max]`, fewer than
+//! `step_budget_overruns` of the last 16 steps over the budget in the manager thread's
+//! CPU time). The run stops at the first step that fails, which the refusal names, so an
+//! overrunning law costs at most `step_budget_overruns` overrunning steps before it is
+//! refused. The shadow steps are announced to the library (`StepSide::Announced`), so
+//! that a loop step of another instance of the same file meanwhile is not charged their
+//! allocations. Only a law that passes all of it reaches the install slot.
 
-use crate::active_law::{check_currents, ActiveLaw, StepLimits};
+use crate::active_law::{ActiveLaw, StepGuard, StepLimits};
 use serde::Serialize;
-use skyloop_law_abi::{LawInput, PluginLibrary, PluginPolicy};
-use skyloop_runtime::clock::thread_cpu_ns;
+use skyloop_law_abi::{LawInput, PluginLibrary, PluginPolicy, StepSide};
 use skyloop_shared_types::config::{ControllerConfig, EXE_DIR_PLACEHOLDER};
 use skyloop_shared_types::VehicleState;
 use std::path::{Path, PathBuf};
-
-/// A shadow run fails on time when more than one step in this many is over budget.
-const OVERRUN_SHARE_DENOMINATOR: usize = 10;
 
 /// What the controller knows about an installed law (status, logs, replies).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -127,47 +127,18 @@ impl LawLoader {
         } else {
             recent
         };
-        let allocations_before = library.allocations();
-        let mut over_budget = 0usize;
-        let mut slowest_ns = 0u64;
+        let mut guard = StepGuard::new(StepSide::Announced);
         for (i, input) in inputs.iter().enumerate() {
-            let at = || {
-                format!(
-                    "shadow run, estimate {} of {} (tick {})",
-                    i + 1,
-                    inputs.len(),
-                    input.tick
-                )
-            };
-            let start_ns = thread_cpu_ns();
-            let result = instance.step(input);
-            let took_ns = thread_cpu_ns().saturating_sub(start_ns);
-            let currents = result.map_err(|fault| format!("{}: {fault}", at()))?;
-            check_currents(&currents, self.limits.max_current_a)
-                .map_err(|fault| format!("{}: {fault}", at()))?;
-            slowest_ns = slowest_ns.max(took_ns);
-            if took_ns > self.limits.budget_ns {
-                over_budget += 1;
-            }
-        }
-        // A law that overruns does so on most steps; a single slow step here is this
-        // (non-real-time) thread being interrupted on a shared machine, not the law.
-        if over_budget * OVERRUN_SHARE_DENOMINATOR > inputs.len() {
-            return Err(format!(
-                "shadow run: {over_budget} of {} steps over the budget of {:.1} µs of CPU \
-                 (slowest {:.1} µs)",
-                inputs.len(),
-                self.limits.budget_ns as f64 / 1e3,
-                slowest_ns as f64 / 1e3
-            ));
-        }
-        let allocated = library.allocations().saturating_sub(allocations_before);
-        if allocated > 0 {
-            return Err(format!(
-                "shadow run: the law allocated {allocated} times in {} steps; a law must \
-                 not allocate in its step",
-                inputs.len()
-            ));
+            guard
+                .step(&mut instance, input, &self.limits)
+                .map_err(|fault| {
+                    format!(
+                        "shadow run, estimate {} of {} (tick {}): {fault}",
+                        i + 1,
+                        inputs.len(),
+                        input.tick
+                    )
+                })?;
         }
         let description = LawDescription {
             generation,

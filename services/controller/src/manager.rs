@@ -30,7 +30,8 @@ pub struct FaultRecord {
     pub law: String,
     /// Its generation.
     pub generation: u64,
-    /// Fault kind (`non-finite`, `out-of-range`, `error`, `panic`, `overrun`).
+    /// Fault kind ([`LawFault::kind`](crate::active_law::LawFault::kind): `non-finite`,
+    /// `out-of-range`, `error`, `panic`, `allocation`, `blocked`, `overrun`).
     pub kind: &'static str,
     /// What happened.
     pub detail: String,
@@ -210,7 +211,13 @@ impl LawManager {
                     .live
                     .get(&generation)
                     .map_or("?".to_string(), |d| d.name.clone());
-                tracing::error!(tick, law = %law, generation, "law taken out: {fault}");
+                tracing::error!(
+                    tick,
+                    law = %law,
+                    generation,
+                    kind = fault.kind(),
+                    "law taken out: {fault}"
+                );
                 self.status.faults += 1;
                 if self.status.recent_faults.len() == RECENT_EVENTS {
                     self.status.recent_faults.pop_front();

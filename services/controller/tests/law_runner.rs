@@ -1,93 +1,20 @@
 //! The real-time side of hot swap with real plugins, in process: a law offered through the
 //! slot computes the very next command; the slew limit holds over the hand-over; every
-//! fault kind of the `faulty` fixture is replaced within the same tick by the warm
-//! previous law (or by the safe law); and none of it allocates on the loop's thread.
+//! fault kind of the `faulty` fixture (allocation and blocking included) is replaced
+//! within the same tick by the warm previous law (or by the safe law); and none of it
+//! allocates on the loop's thread.
 
 mod common;
 
-use common::{config_for, limits, loader, PluginDir};
-use skyloop_controller::active_law::ActiveLaw;
-use skyloop_controller::hand_over::{hand_over, LawEvent, ManagerEnd, TakeOverCause};
-use skyloop_controller::law_runner::LawStep;
-use skyloop_controller::LawRunner;
-use skyloop_law_abi::LawInput;
-use skyloop_model::{LawKind, LawParams, VehicleModel};
+use common::{assert_fault_hand_over, input, name, reference, Rig};
+use skyloop_controller::hand_over::{LawEvent, TakeOverCause};
+use skyloop_model::LawKind;
 use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
-use skyloop_shared_types::config::{embedded, ControllerConfig, LawFallback};
+use skyloop_shared_types::config::LawFallback;
 use skyloop_shared_types::messages::CommandStatus;
-use skyloop_shared_types::VehicleState;
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
-
-/// A moving body, so that the skyhook laws command something other than 0.
-fn input(tick: u64) -> LawInput {
-    let mut state = VehicleState::AT_REST;
-    let t = tick as f64 * 1e-3;
-    state.velocity[0] = 0.08 * (2.0 * std::f64::consts::PI * 1.4 * t).sin();
-    state.velocity[1] = 0.02 * (2.0 * std::f64::consts::PI * 1.1 * t).cos();
-    state.velocity[2] = 0.01 * (2.0 * std::f64::consts::PI * 1.9 * t).sin();
-    state.position[0] = 0.01 * (2.0 * std::f64::consts::PI * 1.4 * t).cos();
-    LawInput::new(tick, t, &state)
-}
-
-fn reference(kind: LawKind, tick: u64) -> [f64; 4] {
-    let model = VehicleModel::new(&embedded::vehicle()).unwrap();
-    kind.instantiate(&LawParams::from_model(&model))
-        .step(&input(tick).state())
-        .current_a
-}
-
-fn name(step: &LawStep) -> &str {
-    let end = step.law_name.iter().position(|&b| b == 0).unwrap_or(32);
-    std::str::from_utf8(&step.law_name[..end]).unwrap()
-}
-
-struct Rig {
-    runner: LawRunner,
-    manager: ManagerEnd,
-    config: ControllerConfig,
-    _dir: PluginDir,
-    next_generation: u64,
-}
-
-impl Rig {
-    fn new(initial: &str, fallback: LawFallback) -> Self {
-        let dir = PluginDir::with(&["passive", "skyhook-linear", "skyhook-nonlinear", "faulty"]);
-        let mut config = config_for(&dir.path);
-        config.fallback = fallback;
-        let first = loader(&config).prepare(initial, "", "", 1, &[]).unwrap();
-        let (manager, realtime) = hand_over(64);
-        let runner = LawRunner::new(
-            realtime,
-            first.law,
-            1.0,
-            fallback,
-            limits(&config),
-            &config.swap,
-        );
-        Self {
-            runner,
-            manager,
-            config,
-            _dir: dir,
-            next_generation: 2,
-        }
-    }
-
-    fn prepare(&mut self, law: &str, params: &str) -> Box<ActiveLaw> {
-        let g = self.next_generation;
-        self.next_generation += 1;
-        loader(&self.config)
-            .prepare(law, params, "test.ron", g, &[input(0), input(1)])
-            .unwrap()
-            .law
-    }
-
-    fn events(&mut self) -> Vec<LawEvent> {
-        std::iter::from_fn(|| self.manager.next_event()).collect()
-    }
-}
 
 #[test]
 fn a_swap_takes_over_at_the_next_tick_and_the_slew_limit_holds() {
@@ -146,7 +73,17 @@ fn a_swap_takes_over_at_the_next_tick_and_the_slew_limit_holds() {
 
 #[test]
 fn every_fault_kind_hands_the_same_tick_to_the_warm_previous_law() {
-    for fault in ["Nan", "Infinity", "OutOfRange", "Error", "Panic", "Overrun"] {
+    let faults = [
+        "Nan",
+        "Infinity",
+        "OutOfRange",
+        "Error",
+        "Panic",
+        "Allocate",
+        "Block",
+        "Overrun",
+    ];
+    for fault in faults {
         let mut rig = Rig::new("skyhook-linear", LawFallback::Previous);
         for k in 0..50 {
             rig.runner.step(&input(k));
@@ -162,16 +99,8 @@ fn every_fault_kind_hands_the_same_tick_to_the_warm_previous_law() {
         };
         for k in 50..200 {
             let s = rig.runner.step(&input(k));
-            if k < fault_tick {
-                assert_eq!(name(&s), "faulty", "{fault} tick {k}");
-                assert_eq!(s.flags & CommandStatus::LAW_FAULT, 0, "{fault} tick {k}");
-            } else {
-                assert_eq!(name(&s), "skyhook-linear", "{fault} tick {k}");
-                assert_eq!(
-                    s.flags & CommandStatus::LAW_FAULT != 0,
-                    k == fault_tick,
-                    "{fault} tick {k}"
-                );
+            assert_fault_hand_over(&s, k, fault_tick, "skyhook-linear", fault);
+            if k >= fault_tick {
                 assert!(s
                     .current_a
                     .iter()
@@ -198,6 +127,8 @@ fn every_fault_kind_hands_the_same_tick_to_the_warm_previous_law() {
             "OutOfRange" => "out-of-range",
             "Error" => "error",
             "Panic" => "panic",
+            "Allocate" => "allocation",
+            "Block" => "blocked",
             _ => "overrun",
         };
         assert_eq!(faults, vec![(fault_tick, 2, kind)], "{fault}: {events:?}");
@@ -248,7 +179,9 @@ fn swaps_and_faults_do_not_allocate_on_the_loop_thread() {
         let spec = ["skyhook-linear", "passive", "skyhook-nonlinear"][i % 3];
         laws.push(rig.prepare(spec, ""));
     }
-    laws.push(rig.prepare("faulty", "(fault: Panic, after_steps: 40)"));
+    for fault in ["Panic", "Allocate", "Block"] {
+        laws.push(rig.prepare("faulty", &format!("(fault: {fault}, after_steps: 40)")));
+    }
     let mut total = 0;
     let mut k = 0;
     for law in laws {
@@ -263,7 +196,7 @@ fn swaps_and_faults_do_not_allocate_on_the_loop_thread() {
         while rig.manager.next_retired().is_some() {}
         while rig.manager.next_estimate().is_some() {}
     }
-    assert_eq!(rig.runner.swaps, 7);
-    assert_eq!(rig.runner.faults, 1);
+    assert_eq!(rig.runner.swaps, 9);
+    assert_eq!(rig.runner.faults, 3);
     assert_eq!(total, 0, "allocations on the loop thread over {k} steps");
 }

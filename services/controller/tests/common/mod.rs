@@ -1,13 +1,20 @@
 //! Shared set-up of the controller's tests: a private plugin directory holding copies of
 //! the plugins cargo built beside the test binaries (so that its permissions are known),
-//! and a loader over it.
+//! a loader over it, a moving body's estimates, and [`Rig`]: a [`LawRunner`] with the
+//! manager's end of its channels, as the controller wires them.
 
 #![allow(dead_code)]
 
-use skyloop_controller::active_law::StepLimits;
+use skyloop_controller::active_law::{ActiveLaw, StepLimits};
+use skyloop_controller::hand_over::{hand_over, LawEvent, ManagerEnd};
 use skyloop_controller::law_loader::LawLoader;
-use skyloop_law_abi::PluginLibrary;
-use skyloop_shared_types::config::{embedded, ControllerConfig};
+use skyloop_controller::law_runner::LawStep;
+use skyloop_controller::LawRunner;
+use skyloop_law_abi::{LawInput, PluginLibrary};
+use skyloop_model::{LawKind, LawParams, VehicleModel};
+use skyloop_shared_types::config::{embedded, ControllerConfig, LawFallback};
+use skyloop_shared_types::messages::CommandStatus;
+use skyloop_shared_types::VehicleState;
 use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU32, Ordering};
@@ -90,4 +97,110 @@ pub fn loader(config: &ControllerConfig) -> LawLoader {
         vehicle_ron,
         limits(config),
     )
+}
+
+/// The estimate of `tick` for a moving body, so that the skyhook laws command something
+/// other than 0.
+pub fn input(tick: u64) -> LawInput {
+    let mut state = VehicleState::AT_REST;
+    let t = tick as f64 * 1e-3;
+    state.velocity[0] = 0.08 * (2.0 * std::f64::consts::PI * 1.4 * t).sin();
+    state.velocity[1] = 0.02 * (2.0 * std::f64::consts::PI * 1.1 * t).cos();
+    state.velocity[2] = 0.01 * (2.0 * std::f64::consts::PI * 1.9 * t).sin();
+    state.position[0] = 0.01 * (2.0 * std::f64::consts::PI * 1.4 * t).cos();
+    LawInput::new(tick, t, &state)
+}
+
+/// What the in-process law `kind` commands for [`input`]`(tick)` (laws without state).
+pub fn reference(kind: LawKind, tick: u64) -> [f64; 4] {
+    let model = VehicleModel::new(&embedded::vehicle()).unwrap();
+    kind.instantiate(&LawParams::from_model(&model))
+        .step(&input(tick).state())
+        .current_a
+}
+
+/// The name of the law that computed `step`.
+pub fn name(step: &LawStep) -> &str {
+    let end = step.law_name.iter().position(|&b| b == 0).unwrap_or(32);
+    std::str::from_utf8(&step.law_name[..end]).unwrap()
+}
+
+/// Checks the command `s` of tick `k` around a fault of the `faulty` law at
+/// `fault_tick`: the faulty law's before it, `fallback`'s from it on, and `LAW_FAULT` on
+/// exactly the fault's tick. `label` names the case in messages.
+pub fn assert_fault_hand_over(s: &LawStep, k: u64, fault_tick: u64, fallback: &str, label: &str) {
+    let expected = if k < fault_tick { "faulty" } else { fallback };
+    assert_eq!(name(s), expected, "{label} tick {k}");
+    assert_eq!(
+        s.flags & CommandStatus::LAW_FAULT != 0,
+        k == fault_tick,
+        "{label} tick {k}"
+    );
+}
+
+/// A law runner over the plugin directory's laws and the manager's end of its channels.
+pub struct Rig {
+    /// The loop's side.
+    pub runner: LawRunner,
+    /// The manager's side.
+    pub manager: ManagerEnd,
+    /// The configuration both were made with.
+    pub config: ControllerConfig,
+    _dir: PluginDir,
+    next_generation: u64,
+}
+
+impl Rig {
+    /// Runs `initial` under the embedded configuration with `fallback`.
+    pub fn new(initial: &str, fallback: LawFallback) -> Self {
+        Self::with(initial, |config| config.fallback = fallback)
+    }
+
+    /// Runs `initial` under the embedded configuration as `edit` changes it.
+    pub fn with(initial: &str, edit: impl FnOnce(&mut ControllerConfig)) -> Self {
+        let dir = PluginDir::with(&["passive", "skyhook-linear", "skyhook-nonlinear", "faulty"]);
+        let mut config = config_for(&dir.path);
+        edit(&mut config);
+        let first = loader(&config).prepare(initial, "", "", 1, &[]).unwrap();
+        let (manager, realtime) = hand_over(64);
+        let runner = LawRunner::new(
+            realtime,
+            first.law,
+            1.0,
+            config.fallback,
+            limits(&config),
+            &config.swap,
+        );
+        Self {
+            runner,
+            manager,
+            config,
+            _dir: dir,
+            next_generation: 2,
+        }
+    }
+
+    /// Loads and validates `law` with `params`, shadow-run on `recent`.
+    pub fn prepare_on(
+        &mut self,
+        law: &str,
+        params: &str,
+        recent: &[LawInput],
+    ) -> Result<Box<ActiveLaw>, String> {
+        let g = self.next_generation;
+        self.next_generation += 1;
+        loader(&self.config)
+            .prepare(law, params, "test.ron", g, recent)
+            .map(|prepared| prepared.law)
+    }
+
+    /// Loads and validates `law` with `params`, shadow-run on two estimates.
+    pub fn prepare(&mut self, law: &str, params: &str) -> Box<ActiveLaw> {
+        self.prepare_on(law, params, &[input(0), input(1)]).unwrap()
+    }
+
+    /// The events the loop reported so far.
+    pub fn events(&mut self) -> Vec<LawEvent> {
+        std::iter::from_fn(|| self.manager.next_event()).collect()
+    }
 }
