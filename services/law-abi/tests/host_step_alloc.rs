@@ -1,12 +1,13 @@
 //! The host's side of a plugin step allocates nothing: this test binary counts every heap
 //! allocation of its threads (the runtime's counting allocator) around 1000 steps of the
-//! nonlinear skyhook plugin, including steps that fault (whose message is copied inline).
-//! The plugin's own allocations are counted by the plugin and must stay unchanged too.
+//! nonlinear skyhook plugin, plain and observed (the probes and the allocation window),
+//! including steps that fault (whose message is copied inline). The plugin's own
+//! allocations are counted by the plugin and must stay unchanged too.
 
 mod common;
 
 use common::*;
-use skyloop_law_abi::{LawInput, PluginLibrary, StepFault};
+use skyloop_law_abi::{LawInput, PluginLibrary, StepFault, StepSide};
 use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 
 #[global_allocator]
@@ -37,6 +38,19 @@ fn the_step_path_allocates_nothing_in_the_host() {
     assert_eq!(library.allocations(), plugin_before);
     assert_eq!(outputs.len(), 1000);
     assert!(outputs.iter().all(|o| o.is_ok()));
+
+    let mut observed = Vec::with_capacity(2 * inputs.len());
+    let ((), host_allocations) = allocations_in(|| {
+        for input in &inputs {
+            observed.push(law.step_observed(input, StepSide::Loop));
+            observed.push(law.step_observed(input, StepSide::Announced));
+        }
+    });
+    assert_eq!(host_allocations, 0);
+    assert_eq!(library.allocations(), plugin_before);
+    assert!(observed
+        .iter()
+        .all(|o| o.result.is_ok() && o.allocations == Some(0)));
 
     let faulty = PluginLibrary::open("faulty", &dir.policy()).unwrap();
     let mut failing = faulty

@@ -3,8 +3,9 @@
 //! `cargo test -p skyloop-law-abi --test step_probes -- --ignored --nocapture`.
 //!
 //! Prints the cost of one `CLOCK_THREAD_CPUTIME_ID` read, one `CLOCK_MONOTONIC` read, one
-//! `getrusage(RUSAGE_THREAD)`, a whole [`StepProbe`] (both ends), and a plugin step plain
-//! and observed; then how often `getrusage`'s own CPU time sees a 400 µs busy step at all.
+//! `getrusage(RUSAGE_THREAD)`, a whole [`StepProbe`] (both ends), and a plugin step plain,
+//! between two CPU clock reads (the controller's guard before issue 12) and observed (its
+//! guard now); then how often `getrusage`'s own CPU time sees a 400 µs busy step at all.
 
 mod common;
 
@@ -86,12 +87,22 @@ fn bench_step_probes() {
         k = (k + 1) % inputs.len();
         black_box(law.step(&inputs[k]).ok());
     });
+    let cpu_clocked = mean_ns(|| {
+        k = (k + 1) % inputs.len();
+        let start = clock_ns(ClockId::CLOCK_THREAD_CPUTIME_ID);
+        black_box(law.step(&inputs[k]).ok());
+        black_box(clock_ns(ClockId::CLOCK_THREAD_CPUTIME_ID) - start);
+    });
     let observed = mean_ns(|| {
         k = (k + 1) % inputs.len();
         black_box(law.step_observed(&inputs[k], StepSide::Loop));
     });
     println!("{:<40} {plain:>8.0}", "skyhook-nonlinear PluginLaw::step");
-    println!("{:<40} {observed:>8.0}", "  the same, step_observed(Loop)");
+    println!(
+        "{:<40} {cpu_clocked:>8.0}",
+        "  between two CPU clock reads (before)"
+    );
+    println!("{:<40} {observed:>8.0}", "  step_observed(Loop) (now)");
 
     // getrusage's CPU time of the calling thread is as fresh as the scheduler's last
     // accounting update: a 400 µs busy step often reads as nothing.
