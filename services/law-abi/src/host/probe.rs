@@ -5,7 +5,8 @@
 //!   VM stalling, during a 2 µs step is not the law's. `getrusage` also reports CPU
 //!   time, but for the calling thread it is only as fresh as the scheduler's last
 //!   accounting update (up to a tick, 4 ms at HZ=250; measured: a 400 µs busy step read
-//!   as 0 µs in 90 % of the steps), so it cannot judge a 300 µs budget.
+//!   as 0 µs in 1744 of 2000 steps on the loaded VM and in 70 of 2000 on a quieter one,
+//!   and as up to 4 ms), so it cannot judge a 300 µs budget.
 //! - **Voluntary context switches** (`getrusage(RUSAGE_THREAD).ru_nvcsw`) judge
 //!   blocking: a well-behaved step makes no system call at all, so any voluntary switch
 //!   during it means the law slept, waited for a lock or did I/O (a major page fault
@@ -13,8 +14,8 @@
 //! - **Wall time** (`CLOCK_MONOTONIC`, vDSO) only describes a blocked step.
 //!
 //! Measured on the 2-core VM (`cargo test -p skyloop-law-abi --test step_probes --
-//! --ignored --nocapture`): the CPU clock and `getrusage` are system calls of ≈ 1 µs and
-//! ≈ 0.65 µs, the wall clock ≈ 30 ns; a probe (both ends) ≈ 3.4 µs. Each end is one
+//! --ignored --nocapture`): the CPU clock and `getrusage` are system calls of ≈ 1.1 µs
+//! and ≈ 0.7–1.0 µs, the wall clock ≈ 40 ns; a probe (both ends) ≈ 3.4–4.6 µs. Each end is one
 //! `getrusage`, one CPU clock read and one wall clock read; nothing allocates.
 
 use nix::sys::resource::{getrusage, UsageWho};
