@@ -17,13 +17,12 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Why a result file could not be written.
 #[derive(Debug, thiserror::Error)]
-#[error("cannot write {}: {source}", path.display())]
+#[error("cannot write {}: {io_error}", path.display())]
 pub struct WriteError {
     /// The file that was to be written (not the temporary one).
     pub path: PathBuf,
-    /// The OS error.
-    #[source]
-    pub source: std::io::Error,
+    /// The OS error (part of the message, not a separate cause: `{:#}` prints it once).
+    pub io_error: std::io::Error,
 }
 
 /// Writes `bytes` to `path` atomically (see the module documentation).
@@ -39,7 +38,7 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
 pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<(), WriteError> {
     let mut text = serde_json::to_string_pretty(value).map_err(|e| WriteError {
         path: path.to_path_buf(),
-        source: std::io::Error::other(e),
+        io_error: std::io::Error::other(e),
     })?;
     text.push('\n');
     write_atomically(path, text.as_bytes())
@@ -53,11 +52,11 @@ pub fn replace_with(
     path: &Path,
     write: impl FnOnce(&Path) -> std::io::Result<()>,
 ) -> Result<(), WriteError> {
-    let error = |source| WriteError {
+    let failed = |io_error| WriteError {
         path: path.to_path_buf(),
-        source,
+        io_error,
     };
-    let tmp = temporary_path(path).map_err(error)?;
+    let tmp = temporary_path(path).map_err(failed)?;
     let result = OpenOptions::new()
         .write(true)
         .create_new(true)
@@ -70,19 +69,19 @@ pub fn replace_with(
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
-    result.map_err(error)
+    result.map_err(failed)
 }
 
 /// Checks that files can be created and written in `dir` (creating it and its parents
 /// if needed): writes and removes a small probe file. A read-only directory or a full disk
 /// fails here, before any work is done.
 pub fn probe_writable(dir: &Path) -> Result<(), WriteError> {
-    let error = |source| WriteError {
+    let failed = |io_error| WriteError {
         path: dir.to_path_buf(),
-        source,
+        io_error,
     };
-    std::fs::create_dir_all(dir).map_err(error)?;
-    let probe = temporary_path(&dir.join("probe")).map_err(error)?;
+    std::fs::create_dir_all(dir).map_err(failed)?;
+    let probe = temporary_path(&dir.join("probe")).map_err(failed)?;
     // Enough bytes to need a data block on every file system (a full disk refuses them).
     let result = OpenOptions::new()
         .write(true)
@@ -94,7 +93,7 @@ pub fn probe_writable(dir: &Path) -> Result<(), WriteError> {
             f.sync_all()
         });
     let _ = std::fs::remove_file(&probe);
-    result.map_err(error)
+    result.map_err(failed)
 }
 
 /// A fresh name beside `path`: `.<name>.tmp-<pid>-<n>` (hidden, unique in this process and
@@ -176,7 +175,7 @@ mod tests {
         let path = dir.join("absent").join("x.json");
         let e = write_atomically(&path, b"x").unwrap_err();
         assert_eq!(e.path, path);
-        assert_eq!(e.source.kind(), std::io::ErrorKind::NotFound);
+        assert_eq!(e.io_error.kind(), std::io::ErrorKind::NotFound);
         let _ = std::fs::remove_dir_all(&dir);
     }
 

@@ -110,9 +110,9 @@ pub fn lock_path(root: &Path, prefix: &str, role: &str) -> PathBuf {
 /// who holds it. Never blocks.
 pub fn acquire(root: &Path, instance: &str, prefix: &str, role: &str) -> Result<Claim, GuardError> {
     let path = lock_path(root, prefix, role);
-    let io = |source| GuardError::Io {
+    let io = |io_error| GuardError::Io {
         path: path.clone(),
-        source,
+        io_error,
     };
     // A lock file removed between our open and our lock is not a claim: retry on a fresh
     // one (bounded: each retry needs another process to delete the file in between).
@@ -158,7 +158,7 @@ pub fn holder(root: &Path, prefix: &str, role: &str) -> Result<Option<Holder>, G
     let file = match File::open(&path) {
         Ok(f) => f,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(source) => return Err(GuardError::Io { path, source }),
+        Err(io_error) => return Err(GuardError::Io { path, io_error }),
     };
     match Flock::lock(file, FlockArg::LockSharedNonblock) {
         Ok(_) => Ok(None),
@@ -171,7 +171,7 @@ pub fn holder(root: &Path, prefix: &str, role: &str) -> Result<Option<Holder>, G
         }
         Err((_, errno)) => Err(GuardError::Io {
             path,
-            source: errno.into(),
+            io_error: errno.into(),
         }),
     }
 }
@@ -215,8 +215,8 @@ fn open_lock_file(path: &Path, instance: &str) -> Result<File, GuardError> {
         .mode(0o600)
         .custom_flags(nix::libc::O_NOFOLLOW | nix::libc::O_NONBLOCK | nix::libc::O_CLOEXEC)
         .open(path)
-        .map_err(|source| {
-            if source.raw_os_error() == Some(nix::libc::ELOOP) {
+        .map_err(|io_error| {
+            if io_error.raw_os_error() == Some(nix::libc::ELOOP) {
                 GuardError::UntrustedFile {
                     instance: instance.to_string(),
                     path: path.to_path_buf(),
@@ -228,13 +228,13 @@ fn open_lock_file(path: &Path, instance: &str) -> Result<File, GuardError> {
             } else {
                 GuardError::Io {
                     path: path.to_path_buf(),
-                    source,
+                    io_error,
                 }
             }
         })?;
-    let meta = file.metadata().map_err(|source| GuardError::Io {
+    let meta = file.metadata().map_err(|io_error| GuardError::Io {
         path: path.to_path_buf(),
-        source,
+        io_error,
     })?;
     let untrusted = |problem| GuardError::UntrustedFile {
         instance: instance.to_string(),

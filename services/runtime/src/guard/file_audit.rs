@@ -112,10 +112,10 @@ pub fn audit_in(instance: &str, root: &Path, shm: &Path, prefix: &str) -> Result
         let meta = match std::fs::symlink_metadata(&entry.path) {
             Ok(m) => m,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
-            Err(source) => {
+            Err(io_error) => {
                 return Err(GuardError::Io {
                     path: entry.path,
-                    source,
+                    io_error,
                 })
             }
         };

@@ -119,10 +119,10 @@ impl IpcRoot {
             match std::fs::DirBuilder::new().mode(0o750).create(&self.path) {
                 Ok(()) => {}
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
-                Err(source) => {
+                Err(io_error) => {
                     return Err(GuardError::Io {
                         path: self.path.clone(),
-                        source,
+                        io_error,
                     })
                 }
             }
@@ -141,7 +141,7 @@ impl IpcRoot {
             match std::fs::symlink_metadata(&path) {
                 Ok(_) => check_private_dir(&path, true)?,
                 Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-                Err(source) => return Err(GuardError::Io { path, source }),
+                Err(io_error) => return Err(GuardError::Io { path, io_error }),
             }
         }
         Ok(())
@@ -156,12 +156,12 @@ fn unsafe_root(path: &Path, problem: PathProblem) -> GuardError {
 }
 
 /// A missing `path` is [`PathProblem::Missing`]; any other error an I/O error.
-fn missing_or_io(path: &Path, source: std::io::Error) -> GuardError {
-    match source.kind() {
+fn missing_or_io(path: &Path, io_error: std::io::Error) -> GuardError {
+    match io_error.kind() {
         std::io::ErrorKind::NotFound => unsafe_root(path, PathProblem::Missing),
         _ => GuardError::Io {
             path: path.to_path_buf(),
-            source,
+            io_error,
         },
     }
 }
@@ -223,9 +223,9 @@ fn check_ancestors(path: &Path) -> Result<(), GuardError> {
     let resolved = std::fs::canonicalize(path).map_err(|e| missing_or_io(path, e))?;
     let mut dir = resolved.parent();
     while let Some(d) = dir {
-        let meta = std::fs::metadata(d).map_err(|source| GuardError::Io {
+        let meta = std::fs::metadata(d).map_err(|io_error| GuardError::Io {
             path: d.to_path_buf(),
-            source,
+            io_error,
         })?;
         check_shared_dir(d, &meta)?;
         dir = d.parent();

@@ -118,13 +118,12 @@ pub enum GuardError {
         lock: PathBuf,
     },
     /// A file-system operation failed.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {io_error}", path.display())]
     Io {
         /// The path.
         path: PathBuf,
-        /// The OS error.
-        #[source]
-        source: std::io::Error,
+        /// The OS error (part of the message, not a separate cause: `{:#}` prints it once).
+        io_error: std::io::Error,
     },
 }
 
