@@ -185,6 +185,9 @@ fn guarded_run(test: &str, fault: &str, kind: &str, controller_env: &[(&str, &st
         &[
             "--instance",
             &inst.name,
+            // Three such loops share two cores here: this test is about the fault tick.
+            "--max-miss-ratio",
+            "1",
             "--scenario",
             "iso8608",
             "--duration",

@@ -210,3 +210,103 @@ fn run_refuses_a_miss_limit_before_any_process_starts() {
         assert!(!out.join("plant.json").exists() && !out.join("run.json").exists());
     }
 }
+
+/// `skyloop run` with a file edited from `show-config name`; refused before any process
+/// starts, naming the file, line and field; returns stderr.
+fn run_refused(test: &str, name: &str, needle: &str, bad: &str, flag: &str, field: &str) -> String {
+    let t = Instance::new(test);
+    let (path, line) = edited(&t.dir, name, needle, bad, &format!("{name}.ron"));
+    let o = t.run(&[flag, arg(&path), "--duration", "1"]);
+    let err = assert_refused(&o, &path, line, field);
+    assert!(
+        skyloop_runtime::ports::instance_files(&t.name).is_empty(),
+        "a process of {test} started"
+    );
+    assert!(!t.dir.join("run.json").exists());
+    err
+}
+
+#[test]
+fn run_refuses_a_safe_current_beyond_the_dampers_i_max_instead_of_clamping_it() {
+    let err = run_refused(
+        "safe50",
+        "loop",
+        "safe_current_a: 1.0,",
+        "safe_current_a: 50.0,",
+        "--loop-config",
+        "safe_current_a",
+    );
+    assert!(
+        err.contains("50 A is outside [0, i_max] = [0, 2] A"),
+        "{err}"
+    );
+    assert!(err.contains("control.max_current_a"), "{err}");
+}
+
+#[test]
+fn run_refuses_a_tick_the_real_time_loop_cannot_hold_and_lockstep_takes_it() {
+    let err = run_refused(
+        "fasttick",
+        "vehicle",
+        "tick_period_s: 0.001,",
+        "tick_period_s: 0.0001,",
+        "--config",
+        "tick_period_s",
+    );
+    assert!(err.contains("0.5 ms") || err.contains("0.0005"), "{err}");
+    // The same vehicle in lockstep: no wall-clock deadline, so the loop accepts it.
+    let t = Instance::new("fasttick-lockstep");
+    let (path, _) = edited(
+        &t.dir,
+        "vehicle",
+        "tick_period_s: 0.001,",
+        "tick_period_s: 0.0001,",
+        "vehicle.ron",
+    );
+    let o = skyloop(&[
+        "--config",
+        arg(&path),
+        "run",
+        "--lockstep",
+        "--duration",
+        "0.05",
+        "--instance",
+        &t.name,
+        "--out",
+        &t.out(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(t.run_json()["ticks"], 500);
+}
+
+#[test]
+fn run_honours_the_controller_configurations_law_unless_law_is_given() {
+    let t = Instance::new("ctllaw");
+    let (path, _) = edited(
+        &t.dir,
+        "controller",
+        "law: \"skyhook-nonlinear\",",
+        "law: \"passive\",",
+        "controller.ron",
+    );
+    let o = t.run(&["--lockstep", "--controller-config", arg(&path)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let run = t.run_json();
+    assert_eq!(run["law"], "passive");
+    let sim = skyloop(&["sim", "--law", "passive", "--digest"]);
+    let digest = stdout(&sim)
+        .lines()
+        .find_map(|l| l.strip_prefix("digest ").map(str::to_string))
+        .unwrap();
+    assert_eq!(run["trajectory_digest"].as_str().unwrap(), digest);
+    // --law wins over the configuration.
+    let o = t.run(&[
+        "--lockstep",
+        "--controller-config",
+        arg(&path),
+        "--law",
+        "skyhook-linear",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(t.run_json()["law"], "skyhook-linear");
+}
