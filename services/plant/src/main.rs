@@ -337,6 +337,8 @@ const COUNTERS: [&str; 6] = [
 /// Indices into [`COUNTERS`].
 const TICKS: usize = 0;
 const MISSES: usize = 1;
+const LATE: usize = 2;
+const SAFE_STATE_TICKS: usize = 3;
 const FOREIGN: usize = 4;
 
 /// Stores the loop's counters for the supervision thread (relaxed atomics).
@@ -367,8 +369,8 @@ fn status_line(live: &LiveCounters) -> String {
     format!(
         "ticks {ticks}, misses {misses} ({:.2} %), late {}, safe-state ticks {}, foreign commands {}",
         100.0 * misses as f64 / ticks.max(1) as f64,
-        live.load(2),
-        live.load(3),
+        live.load(LATE),
+        live.load(SAFE_STATE_TICKS),
         live.load(FOREIGN),
     )
 }

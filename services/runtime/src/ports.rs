@@ -711,15 +711,7 @@ pub fn instance_files(instance: &str) -> Vec<String> {
     let Ok(names) = ServiceNames::new(instance) else {
         return Vec::new();
     };
-    let prefix = names.iceoryx_prefix();
-    std::fs::read_dir(crate::guard::ipc_root::SHM_DIR)
-        .map(|dir| {
-            dir.flatten()
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .filter(|n| n.starts_with(&prefix))
-                .collect()
-        })
-        .unwrap_or_default()
+    file_audit::shm_names(&names.iceoryx_prefix())
 }
 
 /// What [`clean_instance`] did.

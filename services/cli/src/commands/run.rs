@@ -336,9 +336,10 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<RunResult> {
         }
     }
     let mut rss = RssSamples::default();
+    // A failure to supervise still stops the children below before it is reported.
     let outcome = match &started {
-        Ok(()) => supervise(&mut services, &shutdown, &mut rss)?,
-        Err(_) => Outcome::Interrupted,
+        Ok(()) => supervise(&mut services, &shutdown, &mut rss),
+        Err(_) => Ok(Outcome::Interrupted),
     };
     // The others first: the plant's summary is written as it stops.
     for s in services.iter_mut() {
@@ -351,6 +352,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<RunResult> {
     drop(claim);
     reclaim_dead_nodes(&plan.instance);
     started?;
+    let outcome = outcome?;
 
     let (result, outcome) = assemble(&plan, args, &outcome, &rss)?;
     write_json(&args.out.join("run.json"), &result.json)?;

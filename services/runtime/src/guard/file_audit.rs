@@ -53,25 +53,34 @@ struct Entry {
     expect: Expect,
 }
 
+/// The names of the entries of `dir` that start with `prefix`.
+fn names_with_prefix(dir: &Path, prefix: &str) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .map(|list| {
+            list.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(prefix))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// The names of the files in /dev/shm that carry `prefix`.
+pub fn shm_names(prefix: &str) -> Vec<String> {
+    names_with_prefix(Path::new(super::ipc_root::SHM_DIR), prefix)
+}
+
 /// Every file and directory that carries `prefix` (iceoryx2's file prefix of the instance)
 /// in /dev/shm (`shm`) and under `root`: the root's top level, `services/`, `nodes/`, and
 /// the node directories that a `<prefix><id>.node_monitor*` file names.
 fn entries(root: &Path, shm: &Path, prefix: &str) -> Vec<Entry> {
     let mut out = Vec::new();
     let prefixed = |dir: &Path, expect: Expect, out: &mut Vec<Entry>| -> Vec<String> {
-        let mut names = Vec::new();
-        if let Ok(list) = std::fs::read_dir(dir) {
-            for e in list.flatten() {
-                let name = e.file_name().to_string_lossy().into_owned();
-                if name.starts_with(prefix) {
-                    out.push(Entry {
-                        path: e.path(),
-                        expect,
-                    });
-                    names.push(name);
-                }
-            }
-        }
+        let names = names_with_prefix(dir, prefix);
+        out.extend(names.iter().map(|n| Entry {
+            path: dir.join(n),
+            expect,
+        }));
         names
     };
     prefixed(shm, Expect::RegularFile, &mut out);
@@ -161,15 +170,11 @@ pub fn instance_paths(root: &Path, prefix: &str) -> Vec<PathBuf> {
 /// creates it 0666), when it is ours. Best effort: returns what it changed.
 pub fn tighten_global_management(prefix: &str) -> Vec<PathBuf> {
     let mut changed = Vec::new();
-    let Ok(list) = std::fs::read_dir(super::ipc_root::SHM_DIR) else {
-        return changed;
-    };
-    for e in list.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        if !(name.starts_with(prefix) && name.ends_with(GLOBAL_MANAGEMENT_SUFFIX)) {
+    for name in shm_names(prefix) {
+        if !name.ends_with(GLOBAL_MANAGEMENT_SUFFIX) {
             continue;
         }
-        let path = e.path();
+        let path = Path::new(super::ipc_root::SHM_DIR).join(name);
         if let Ok(meta) = std::fs::symlink_metadata(&path) {
             let mode = meta.permissions().mode() & 0o7777;
             if meta.file_type().is_file() && meta.uid() == our_uid() && mode & 0o002 != 0 {
