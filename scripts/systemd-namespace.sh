@@ -19,7 +19,8 @@
 #   i.e. the real host's, setting) and exits instead of calling reboot();
 # - the namespace's / is a read-only bind of the host's, so an unexpected write fails
 #   with EROFS instead of landing on the host; writable are only: /etc, /var, /usr/local
-#   (overlays whose upper layers are on a tmpfs of this namespace), /tmp, /var/tmp, /run,
+#   and /tmp (overlays whose upper layers are on a tmpfs of this namespace: the host's
+#   files show through, writes stay inside; a checkout in /tmp works), /var/tmp, /run,
 #   /etc/systemd/system (empty tmpfs: the host's enabled units are not seen), and a
 #   private /dev (tmpfs with bind-mounted null, zero, full, random, urandom, tty, a new
 #   devpts instance, its own /dev/shm tmpfs, and /dev/console and /dev/kmsg bound to
@@ -212,14 +213,25 @@ cmd_inner() {
     mount --make-rprivate /
     mount -t tmpfs -o mode=0755,nosuid,nodev skyloop-ns-run /run
     mount -t tmpfs -o mode=0755 skyloop-ns "$m"
-    mkdir -p "$m"/{etc,var,usrlocal}/{upper,work} "$m/units" "$m/empty" "$m/dev"
+    mkdir -p "$m"/{etc,var,usrlocal,tmp}/{upper,work} "$m/units" "$m/empty" "$m/dev"
+    # STATE_DIR may lie under /tmp or /var/tmp (a checkout in /tmp), which are covered
+    # below: from here on, reach it and the namespace's tmpfs through binds under this
+    # namespace's own /run.
+    mkdir -p /run/skyloop-ns/state /run/skyloop-ns/mnt
+    mount --bind "$state" /run/skyloop-ns/state
+    mount --bind "$m" /run/skyloop-ns/mnt
+    state=/run/skyloop-ns/state
+    m=/run/skyloop-ns/mnt
 
     # Writable overlays over the host's /etc, /var and /usr/local; uppers on the tmpfs.
     mount -t overlay overlay -o "lowerdir=/etc,upperdir=$m/etc/upper,workdir=$m/etc/work" /etc
     mount -t overlay overlay -o "lowerdir=/var,upperdir=$m/var/upper,workdir=$m/var/work" /var
     mount -t overlay overlay -o "lowerdir=/usr/local,upperdir=$m/usrlocal/upper,workdir=$m/usrlocal/work" /usr/local
     mount -t tmpfs -o mode=0755 skyloop-ns-units /etc/systemd/system
-    mount -t tmpfs -o mode=1777,nosuid,nodev skyloop-ns-tmp /tmp
+    # /tmp: the host's, read through an overlay (a checkout there stays visible to the
+    # commands run inside), every write landing on this namespace's tmpfs.
+    chmod 1777 "$m/tmp/upper"
+    mount -t overlay overlay -o "lowerdir=/tmp,upperdir=$m/tmp/upper,workdir=$m/tmp/work" /tmp
     mount -t tmpfs -o mode=1777,nosuid,nodev skyloop-ns-vartmp /var/tmp
 
     # A private /dev.
