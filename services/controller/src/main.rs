@@ -195,17 +195,12 @@ fn serve(
     while !shutdown.requested() {
         lp.input().wait(WAIT)?;
         lp.serve_pending()?;
-        for (i, value) in [
+        live.store_all(&[
             lp.handled,
             lp.laws().swaps,
             lp.laws().faults,
             lp.input().foreign(),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            live.store(i, value);
-        }
+        ]);
         heartbeat.beat();
     }
     Ok(())

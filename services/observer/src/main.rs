@@ -131,10 +131,5 @@ const FOREIGN: usize = 3;
 
 /// Stores the loop's counters for the supervision thread (relaxed atomics).
 fn store(live: &LiveCounters, lp: &ObserverLoop) {
-    for (i, value) in [lp.handled, lp.bad_inputs, lp.resets, lp.input().foreign()]
-        .into_iter()
-        .enumerate()
-    {
-        live.store(i, value);
-    }
+    live.store_all(&[lp.handled, lp.bad_inputs, lp.resets, lp.input().foreign()]);
 }

@@ -344,19 +344,14 @@ const FOREIGN: usize = 4;
 /// Stores the loop's counters for the supervision thread (relaxed atomics).
 fn store(live: &LiveCounters, lp: &PlantLoop) {
     let c: LoopCounters = lp.counters();
-    for (i, value) in [
+    live.store_all(&[
         c.ticks,
         c.misses,
         c.late,
         c.safe_state_ticks,
         lp.foreign_commands(),
         c.safe_state_entries,
-    ]
-    .into_iter()
-    .enumerate()
-    {
-        live.store(i, value);
-    }
+    ]);
 }
 
 /// `ticks N, misses M (x %), late L, …`, or what the plant waits for.

@@ -24,11 +24,12 @@ impl LiveCounters {
         }
     }
 
-    /// Stores counter `index` (a relaxed store: for the loop thread).
+    /// Stores every counter, in declaration order (relaxed stores: for the loop thread;
+    /// values beyond the counters are ignored). Allocates nothing.
     #[inline]
-    pub fn store(&self, index: usize, value: u64) {
-        if let Some(v) = self.values.get(index) {
-            v.store(value, Ordering::Relaxed);
+    pub fn store_all(&self, values: &[u64]) {
+        for (counter, value) in self.values.iter().zip(values) {
+            counter.store(*value, Ordering::Relaxed);
         }
     }
 
@@ -108,12 +109,12 @@ mod tests {
         static NAMES: [&str; 3] = ["estimates", "bad measurements", "foreign measurements"];
         let c = LiveCounters::new(&NAMES);
         assert!(!c.running());
-        c.store(0, 12);
-        c.store(2, 3);
-        c.store(7, 99);
+        c.store_all(&[12, 7, 3]);
+        c.store_all(&[12, 0, 3, 99]);
         c.set_running();
         assert!(c.running());
         assert_eq!(c.load(0), 12);
+        assert_eq!(c.load(7), 0, "no such counter");
         assert_eq!(
             c.line(),
             "estimates 12, bad measurements 0, foreign measurements 3"

@@ -192,12 +192,13 @@ fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
         .apply_overrides(args.run.speed, args.run.duration)
         .map_err(anyhow::Error::msg)?;
     let o = &args.run.observer;
+    let observer = embedded::observer_loaded(o.observer_config.as_deref())?;
     check_loop_setup(&LoopSetup {
         vehicle: &vehicle,
         loop_config: Some(&loop_config),
         scenario: Some(&scenario),
         sensors: Some(&embedded::sensors_loaded(o.sensors.as_deref())?),
-        observer: Some(&embedded::observer_loaded(o.observer_config.as_deref())?),
+        observer: Some(&observer),
         road: None,
         real_time: !args.lockstep,
     })?;
@@ -209,7 +210,7 @@ fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
         );
     }
     let controller = embedded::controller_or_file(args.controller_config.as_deref())?;
-    let observing = crate::observing::ObserverSetup::from_args(&args.run.observer)?;
+    let observer_kind = o.observer.unwrap_or(observer.kind);
     let instance = args
         .instance
         .clone()
@@ -278,7 +279,7 @@ fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
     Ok(Plan {
         instance,
         law,
-        observer: observing.observer.kind.name().to_string(),
+        observer: observer_kind.name().to_string(),
         max_miss_ratio,
         children: [observer_args, controller_args, plant_args],
         summaries,
