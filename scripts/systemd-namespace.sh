@@ -7,7 +7,7 @@
 #   scripts/systemd-namespace.sh run  STATE_DIR -- CMD [ARG…]   run CMD inside (systemctl, …)
 #   scripts/systemd-namespace.sh shutdown STATE_DIR             `systemctl exit`, wait, clean up
 #
-# Why this is more than DESIGN.md §6's one-line `unshare … systemd`: that recipe booted
+# Why this is more than docs/design.md §6's one-line `unshare … systemd`: that recipe booted
 # Debian's whole sysinit.target against the host's file systems, and
 # systemd-tmpfiles-setup.service emptied the host's /tmp (tmp.conf's `D /tmp`), while
 # journald, timers and utmp wrote into the host's /var. Here, before systemd starts:

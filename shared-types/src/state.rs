@@ -2,7 +2,7 @@
 //!
 //! Positions are measured from the static equilibrium under gravity (so the rest state is
 //! all zeros), z up, pitch positive when the rear (axle 7, `x > 0`) rises, roll positive
-//! when the right side (`y > 0`) rises; see DESIGN.md §3. The layout is `#[repr(C)]` and
+//! when the right side (`y > 0`) rises; see docs/design.md §3. The layout is `#[repr(C)]` and
 //! fixed-size so that it can later cross a process boundary or a plugin ABI unchanged.
 
 use crate::stations::{NUM_DAMPERS, NUM_DOF, NUM_STATIONS};

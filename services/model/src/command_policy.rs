@@ -1,4 +1,4 @@
-//! What the plant does with the command due at a tick (DESIGN.md §2): a fresh command is
+//! What the plant does with the command due at a tick (docs/design.md §2): a fresh command is
 //! applied; a missing one holds the last currents; after `miss_limit` consecutive misses
 //! the dampers go to the safe current until a fresh command arrives. The plant service and
 //! the in-process replay of a run with misses share this code, so a real-time run with

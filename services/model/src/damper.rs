@@ -1,5 +1,5 @@
 //! The MR damper: the Bingham model of Eqs. (2)–(4) with Table 1, and its inverse, Eq. (26)
-//! as corrected in DESIGN.md §4, followed by the semi-active clipping.
+//! as corrected in docs/design.md §4, followed by the semi-active clipping.
 //!
 //! Forward: `F = f_a(i)·tanh(v/ε) + f_c(i)·v`, v the relative velocity `ż_b − ż_u`
 //! (extension positive); F acts as `−F` on the body and `+F` on the wheel.
@@ -80,7 +80,7 @@ impl BinghamDamper {
     }
 
     /// The current that makes the damper produce `desired_force_n` at `velocity_m_s`,
-    /// Eq. (26) solved with magnitudes, then the semi-active clipping of DESIGN.md §4:
+    /// Eq. (26) solved with magnitudes, then the semi-active clipping of docs/design.md §4:
     /// 1. `F·v ≤ 0` or `|v| < ε` → 0 A (a damper can only dissipate);
     /// 2. demand below the 0 A force (negative discriminant) → 0 A;
     /// 3. clamp to `[0, max_current_a]`.

@@ -2,7 +2,7 @@
 //! (Verwer, Spee, Blom, Hundsdorfer 1999), with the exact Jacobian of the model solved in
 //! O(n) through its arrowhead structure.
 //!
-//! Why this method. The smoothed Coulomb terms make the model stiff (DESIGN.md §3): near
+//! Why this method. The smoothed Coulomb terms make the model stiff (docs/design.md §3): near
 //! zero relative velocity a damper at 2 A acts as a 1.5e7 N·s/m viscous element, and
 //! explicit RK4 would need steps of ≈ 24 µs. ROS2 is linearly implicit (one linear solve
 //! per stage, no Newton iteration), L-stable with γ = 1 + 1/√2, and a W-method: it keeps
@@ -91,7 +91,7 @@ impl Rosenbrock2 {
     }
 
     /// Advances `state` from `t0_s` over `duration_s` with `currents` held constant
-    /// (zero-order hold of the command, DESIGN.md §2). `first` receives the evaluation at
+    /// (zero-order hold of the command, docs/design.md §2). `first` receives the evaluation at
     /// the initial state, from which the tick's accelerations are sampled. Returns the
     /// number of accepted steps. Bounded: at most `max_substeps` accepted steps plus
     /// [`MAX_BREAKPOINT_SPLITS`] and a bounded number of rejections.

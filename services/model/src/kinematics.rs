@@ -1,5 +1,5 @@
 //! Where each station's body point is and how the suspension elements are deflected, from
-//! the state vector (DESIGN.md §3). The plant and every control law read the suspension
+//! the state vector (docs/design.md §3). The plant and every control law read the suspension
 //! through these functions, so the two can never disagree on a sign.
 //!
 //! Body point above station j: `z_b = z + x_j·φ + y_j·θ`. Spring deflection (compression

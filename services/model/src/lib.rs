@@ -4,7 +4,7 @@
 //! share this code, so the same inputs give the same bits everywhere.
 //!
 //! Layers, bottom up: [`spring`], [`damper`] and [`kinematics`] (element models and the
-//! sign conventions of DESIGN.md §3) → [`vehicle`] (equations of motion, static
+//! sign conventions of docs/design.md §3) → [`vehicle`] (equations of motion, static
 //! equilibrium) → [`integrator`] (ROS2, O(n) implicit solve) → [`plant`] (tick-wise
 //! stepping with held currents) → [`sim`] (plant + law in one loop). [`laws`] sits beside
 //! the plant and sees only a state and parameters. [`metrics`] and [`modes`] evaluate.

@@ -1,5 +1,5 @@
 //! The plant: the vehicle model driven by a road, advanced one tick at a time with the
-//! damper currents held over each tick (DESIGN.md §2). This is what the in-process
+//! damper currents held over each tick (docs/design.md §2). This is what the in-process
 //! simulator runs and what the plant service will run; both apply Command{k} from tick k+1.
 //!
 //! [`Plant::advance`] does not allocate: it is the real-time body of the plant.

@@ -1,5 +1,5 @@
 //! The in-process simulator: plant, sensors, observer and law in one loop, with the timing
-//! discipline of the real loop (DESIGN.md §2). At tick k the sensors read x_k, the
+//! discipline of the real loop (docs/design.md §2). At tick k the sensors read x_k, the
 //! observer turns Measurement{k} into x̂_k, the law reads x̂_k and returns u_k; the plant
 //! integrates `[t_k, t_{k+1})` with u_{k−1} and applies u_k from t_{k+1}. The three-process
 //! loop reproduces this bit for bit when no deadline is missed.

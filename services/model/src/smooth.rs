@@ -1,4 +1,4 @@
-//! The smooth sign `tanh(v/ε)` of DESIGN.md §3 and its slope, shared by the spring
+//! The smooth sign `tanh(v/ε)` of docs/design.md §3 and its slope, shared by the spring
 //! friction and the damper's Coulomb term.
 //!
 //! Computed as `1 − 2/(1 + e^{2x})`, which costs one `exp` instead of libm's `tanh` (the

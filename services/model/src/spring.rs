@@ -1,4 +1,4 @@
-//! The spiral-spring package of Eq. (1), with the smooth sign of DESIGN.md §3.
+//! The spiral-spring package of Eq. (1), with the smooth sign of docs/design.md §3.
 //!
 //! `F_s = p1·z⁵ + p2·z³ + p3·z + tanh(ż/ε)·(q1·P + q2)·|z|`, z the deflection (compression
 //! positive). The `|z|` form equals Eq. (1) while the package is compressed and stays

@@ -27,7 +27,7 @@ fn nonlinear_skyhook_lowers_heave_rms_below_passive_at_every_speed() {
 
 #[test]
 fn bump_puts_the_bilateral_tyres_briefly_in_tension() {
-    // DESIGN.md §3: the bilateral tyre goes into tension on the bump; the run reports it.
+    // docs/design.md §3: the bilateral tyre goes into tension on the bump; the run reports it.
     let out = simulate(
         &common::reference_model(),
         &common::bump_at(12.0),

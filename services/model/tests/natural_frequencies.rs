@@ -1,5 +1,5 @@
 //! The linearised natural frequencies come out of the model itself near the paper's two
-//! (1.45 Hz body heave, 10.9 Hz wheel hop), with pitch and roll where DESIGN.md §5 puts
+//! (1.45 Hz body heave, 10.9 Hz wheel hop), with pitch and roll where docs/design.md §5 puts
 //! them for the reference parameters.
 
 mod common;

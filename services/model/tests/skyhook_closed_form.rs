@@ -1,4 +1,4 @@
-//! The closed-form skyhook forces (Eq. 19, A1–A3 as corrected in DESIGN.md §4) solve the
+//! The closed-form skyhook forces (Eq. 19, A1–A3 as corrected in docs/design.md §4) solve the
 //! paper's 4×4 system (18): checked against a numerical solve for asymmetric geometry.
 
 mod common;

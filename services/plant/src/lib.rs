@@ -1,6 +1,6 @@
 //! The plant service's loop body, as a library so that tests can drive it: at each tick it
 //! takes the command due now, publishes Measurement{k} and Truth{k}, and integrates the
-//! tick with the held currents (DESIGN.md §2).
+//! tick with the held currents (docs/design.md §2).
 //!
 //! Command policy: Command{k−1} found at t_k is applied over `[t_k, t_(k+1))`; an older
 //! command is late, discarded and counted; no fresh command is a miss (the last currents

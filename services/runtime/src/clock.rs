@@ -1,4 +1,4 @@
-//! CLOCK_MONOTONIC time and the absolute-time tick (DESIGN.md §2): tick k is released at
+//! CLOCK_MONOTONIC time and the absolute-time tick (docs/design.md §2): tick k is released at
 //! `t_k = t_0 + k·T`, by `clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)`. A late wake-up
 //! never shifts later ticks (no relative sleep, no drift).
 

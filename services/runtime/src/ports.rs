@@ -5,7 +5,7 @@
 //!
 //! A [`Sender`] is a publisher plus the notifier of the paired event service; a
 //! [`Receiver`] is a subscriber plus a listener, because a listener — not a subscriber — is
-//! what a process can block on (DESIGN.md §6). `send` publishes then notifies; `wait`
+//! what a process can block on (docs/design.md §6). `send` publishes then notifies; `wait`
 //! blocks until a notification or a timeout, without spinning.
 //!
 //! iceoryx2 keeps its node and service files under its root path (`/tmp/iceoryx2/` by
@@ -498,7 +498,7 @@ impl<T: Message> Sender<T> {
             .write_payload(message)
             .send()
             .map_err(|e| err("send", format!("{e:?}")))?;
-        // A missed deadline is reported although the event was delivered (DESIGN.md §6);
+        // A missed deadline is reported although the event was delivered (docs/design.md §6);
         // no deadline is configured here, so any error is real.
         self.notifier
             .notify()

@@ -1,5 +1,5 @@
 //! Schema of the vehicle configuration (`configs/vehicle-2s1.ron`): the 2S1 parameters of
-//! DESIGN.md §5, the integrator and the control-law gains. SI units throughout; every
+//! docs/design.md §5, the integrator and the control-law gains. SI units throughout; every
 //! field name carries its unit.
 
 use super::error::Validator;

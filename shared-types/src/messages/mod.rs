@@ -1,4 +1,4 @@
-//! The wire messages of the three-process loop (DESIGN.md §1): fixed-size, `#[repr(C)]`,
+//! The wire messages of the three-process loop (docs/design.md §1): fixed-size, `#[repr(C)]`,
 //! zero-copy over iceoryx2 shared memory, one file per topic. Every type carries an
 //! explicit versioned type name, so that processes built from mismatched commits fail at
 //! connect time (iceoryx2 reports incompatible types) instead of misreading bytes.

@@ -147,7 +147,7 @@ fn report_markdown(speed: f64, runs: &[(LawKind, Value, RunOutput)]) -> String {
     }
     let _ = writeln!(
         md,
-        "\nA missed command is held (DESIGN.md §2); the trajectories in `demo-bump.svg` are the loop runs themselves, reproduced in process with their missed ticks (digests checked).\n\n![bump](demo-bump.svg)"
+        "\nA missed command is held (docs/design.md §2); the trajectories in `demo-bump.svg` are the loop runs themselves, reproduced in process with their missed ticks (digests checked).\n\n![bump](demo-bump.svg)"
     );
     md
 }

@@ -12,7 +12,7 @@
 //! F_gnd,d = −c_gnd·ż_u,j(d),   c_gnd = 2·ζ_g·√(k_t·m_u)
 //! ```
 //!
-//! then the corrected inverse Bingham model and the semi-active clipping of DESIGN.md §4,
+//! then the corrected inverse Bingham model and the semi-active clipping of docs/design.md §4,
 //! exactly as the skyhook laws end.
 
 use super::{semi_active_currents, ControlLaw, LawParams, Skyhook, StiffnessModel};
@@ -81,7 +81,7 @@ pub fn groundhook_damping_n_s_m(params: &LawParams, groundhook_zeta: f64) -> f64
 /// Groundhook forces `[F_r1, F_r7, F_l1, F_l7]`, N, of damping `damping_n_s_m` on the
 /// absolute vertical velocity of each damper's road wheel.
 ///
-/// Sign (DESIGN.md §3): the damper force F_t acts `+F_t` on the wheel, so a force on the
+/// Sign (docs/design.md §3): the damper force F_t acts `+F_t` on the wheel, so a force on the
 /// wheel of `−c·ż_u` needs `F_t = −c·ż_u`. With the body still, the damper velocity is
 /// `ż_wz = ż_b − ż_u = −ż_u` and `F_t·ż_wz = c·ż_u² ≥ 0`: the demand dissipates and the
 /// semi-active clipping lets it through.

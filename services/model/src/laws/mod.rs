@@ -10,7 +10,7 @@
 //!   the damped road wheels, `F = α·F_sky + (1 − α)·F_gnd` (Koo, Goncalves & Ahmadian 2004).
 //!
 //! The skyhook and hybrid laws end in the corrected inverse Bingham model and the
-//! semi-active clipping of DESIGN.md §4
+//! semi-active clipping of docs/design.md §4
 //! ([`crate::damper::BinghamDamper::current_for_force_a`]).
 //!
 //! [`LawKind::PAPER`] lists the paper's three laws (its tables and figures);

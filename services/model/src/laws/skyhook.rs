@@ -2,7 +2,7 @@
 //! dampers (heave, pitch, roll) at critical damping realised by the four MR dampers.
 //!
 //! The 4×4 system (18) — heave (9), pitch (13), roll (15) and no body torsion (17) — is
-//! solved in closed form (DESIGN.md §4, which confirms Eq. 19 and (A1)–(A4), (A6) and
+//! solved in closed form (docs/design.md §4, which confirms Eq. 19 and (A1)–(A4), (A6) and
 //! corrects the misprints of (A5), (A7)–(A9)). The linear law uses the stiffness at the
 //! static deflection in Eqs. (6), (7), (11), (12); the nonlinear law uses the tangent
 //! stiffness of every package at its present deflection, Eqs. (20)–(24).
@@ -140,7 +140,7 @@ pub fn skyhook_forces_n(
 }
 
 /// The currents that realise the desired damper `forces_n` at `state`: the corrected
-/// inverse Bingham model, Eqs. (26)–(27) (DESIGN.md §4), with the semi-active clipping.
+/// inverse Bingham model, Eqs. (26)–(27) (docs/design.md §4), with the semi-active clipping.
 /// Every force-based law ends here.
 pub fn semi_active_currents(
     params: &LawParams,

@@ -3,7 +3,7 @@
 //! paper, ISO 2631-1 Wk-weighted RMS and VDV of the vertical acceleration, suspension
 //! travel, dynamic wheel load and damper power.
 //!
-//! Accelerations come from the equations of motion at each tick sample (DESIGN.md §5),
+//! Accelerations come from the equations of motion at each tick sample (docs/design.md §5),
 //! never from finite differences.
 
 pub mod iso2631;

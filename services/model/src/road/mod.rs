@@ -2,7 +2,7 @@
 //! bump, sine excitation of chosen axles, and a seeded ISO 8608 random road.
 //!
 //! Wheel j of side s meets the profile delayed by `(x_j − x_1)/V` behind axle 1
-//! (DESIGN.md §3). Heights are point contact (no tyre or track envelope), as in the paper.
+//! (docs/design.md §3). Heights are point contact (no tyre or track envelope), as in the paper.
 
 pub mod iso8608;
 

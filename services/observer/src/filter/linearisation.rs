@@ -1,7 +1,7 @@
 //! The model linearised at one state, discretised over one tick by implicit Euler:
 //! `F = A⁻¹` with `A = I − T·J`, and the covariance propagation `P⁻ = A⁻¹ P A⁻ᵀ + Q`.
 //!
-//! Why implicit Euler. The smoothed Coulomb terms make J stiff (DESIGN.md §3: up to
+//! Why implicit Euler. The smoothed Coulomb terms make J stiff (docs/design.md §3: up to
 //! 1.5e7 N·s/m at a damper near zero velocity); `I + T·J` would blow the covariance up,
 //! while `(I − T·J)⁻¹` is L-stable. Each spring package enters J with its tangent stiffness
 //! `∂F_s/∂z_w` at its present deflection (the same tangent the modified skyhook law uses,
