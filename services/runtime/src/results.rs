@@ -15,6 +15,11 @@ use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+/// The `schema_version` every JSON document skyloop writes carries as its first field
+/// (summaries, run.json, bench, paper and latency results). Raise it when a field is
+/// renamed or removed or changes its meaning; adding a field does not raise it.
+pub const SCHEMA_VERSION: u32 = 1;
+
 /// Why a result file could not be written.
 #[derive(Debug, thiserror::Error)]
 #[error("cannot write {}: {io_error}", path.display())]
