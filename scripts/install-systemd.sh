@@ -8,7 +8,7 @@
 #   PREFIX/bin/{skyloop,skyloop-plant,skyloop-observer,skyloop-controller}    0755
 #   PREFIX/lib/skyloop/laws/libskyloop_law_{passive,skyhook_linear,skyhook_nonlinear,hybrid}.so
 #                                                    0644 files, 0755 dirs, root-owned
-#   PREFIX/share/doc/skyloop/README.md
+#   PREFIX/share/doc/skyloop/README.md, PREFIX/share/doc/skyloop/docs/*.md
 #   /etc/systemd/system/skyloop-{plant,observer,controller}@.service, skyloop@.target
 #                                                    (@PREFIX@ replaced by PREFIX)
 #   /etc/skyloop/{vehicle-2s1,loop,sensors,observer,controller}.ron, only where absent
@@ -109,6 +109,7 @@ if ((UNINSTALL)); then
     for l in "${LAWS[@]}"; do rm -f "$LAW_DIR/libskyloop_law_$l.so"; done
     rmdir "$LAW_DIR" "$PREFIX/lib/skyloop" 2>/dev/null || true
     rm -f "$DOC_DIR/README.md"
+    rm -rf "$DOC_DIR/docs"
     rmdir "$DOC_DIR" 2>/dev/null || true
     daemon_reload
     say "removed the binaries, plugins, documentation and units from $PREFIX and $UNIT_DIR"
@@ -150,6 +151,10 @@ for l in "${LAWS[@]}"; do
     install -m 0644 -o root -g root "$BIN_DIR/libskyloop_law_$l.so" "$LAW_DIR/libskyloop_law_$l.so"
 done
 install -m 0644 -o root -g root "$REPO/README.md" "$DOC_DIR/README.md"
+# docs/ as it is in this checkout: a file removed from docs/ does not linger.
+rm -rf "$DOC_DIR/docs"
+install -d -m 0755 -o root -g root "$DOC_DIR/docs"
+install -m 0644 -o root -g root "$REPO"/docs/*.md "$DOC_DIR/docs/"
 say "installed ${BINARIES[*]} to $PREFIX/bin and ${#LAWS[@]} law plugins to $LAW_DIR (from $BIN_DIR)"
 
 # 2. The system user and group.
