@@ -215,7 +215,7 @@ fn wheel_and_body_db(
 
 #[test]
 fn default_hybrid_lowers_the_wheel_hop_peak_below_the_nonlinear_skyhook() {
-    // Measured (README, "A law beyond the paper"), 10.0–11.6 Hz: the damped wheel right-1
+    // Measured (docs/results.md, "The hybrid law"), 10.0–11.6 Hz: the damped wheel right-1
     // peaks at +9.32 dB under the skyhook and +8.59 dB under the hybrid; the body heave
     // at −36.5 and −37.3 dB. Required: at least 0.3 dB lower on both.
     let model = common::reference_model();

@@ -4,7 +4,7 @@
 //! without poisoning the estimate, and the closed-loop cost of estimating instead of
 //! knowing the state.
 //!
-//! Bounds are the measured values (README, `skyloop estimate`) with a margin of about
+//! Bounds are the measured values (docs/results.md, "Observer") with a margin of about
 //! 1.5×; a broken filter misses them by orders of magnitude (a wrong sign or a stiff
 //! covariance step diverges to metres per second).
 

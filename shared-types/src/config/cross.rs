@@ -13,10 +13,10 @@ use super::{ConfigError, Loaded, LoopConfig, ObserverConfig, SensorConfig, Vehic
 
 /// Shortest tick the three-process loop runs in real time, s. One tick carries three
 /// process hand-overs (measurement → observer → controller → plant) and the EKF step:
-/// on the reference VM end to end ≈ 0.24 ms at the median and ≈ 0.5 ms at p99 (README,
-/// "The latency harness": 235 / 499 µs idle), of which the EKF step is 74 / 178 µs. A
-/// shorter tick than the p99 end-to-end time would miss a command in every hundred ticks
-/// or more, and every one below the median.
+/// on the reference VM end to end ≈ 0.24 ms at the median and ≈ 0.5 ms at p99
+/// (docs/results.md, "The latency harness": 235 / 499 µs idle), of which the EKF step is
+/// 74 / 178 µs. A shorter tick than the p99 end-to-end time would miss a command in every
+/// hundred ticks or more, and every one below the median.
 pub const MIN_REAL_TIME_TICK_PERIOD_S: f64 = 5e-4;
 
 /// `safe_current_a` of the loop within [0, i_max], i_max = `control.max_current_a` of the
