@@ -54,7 +54,7 @@ pub fn check_real_time_tick(vehicle: &Loaded<VehicleConfig>) -> Result<(), Confi
         format!(
             "{} s is shorter than the real-time loop can hold: within \
              [{MIN_REAL_TIME_TICK_PERIOD_S}, {}] s, because a tick carries three process \
-             hops and the EKF step, ≈ 0.5 ms at p99 (README, the latency harness); the \
+             hops and the EKF step, ≈ 0.5 ms at p99 (docs/results.md, the latency harness); the \
              offline simulator (`skyloop sim`) accepts down to {} s",
             n(tick),
             super::MAX_TICK_PERIOD_S,
