@@ -15,6 +15,7 @@
 pub mod abi;
 pub mod export;
 pub mod host;
+pub mod skyhook_plugin;
 
 #[doc(hidden)]
 #[path = "private.rs"]

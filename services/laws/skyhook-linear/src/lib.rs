@@ -1,34 +1,21 @@
 //! The linear continuous skyhook law (Eq. 19, the stiffness of every package constant at its static deflection)
-//! as a control-law plugin: a thin wrapper around [`skyloop_model::laws::Skyhook`] with
+//! as a control-law plugin: [`skyloop_law_abi::skyhook_plugin::SkyhookPlugin`] with
 //! [`StiffnessModel::ConstantAtStatic`], the same code the in-process simulator runs, so both give
-//! the same bits.
-//!
-//! Parameters (RON, all optional): `(zeta_heave: 0.5, zeta_pitch: 0.3, zeta_roll: 0.3)`
-//! replace the vehicle configuration's damping ratios; each must be finite and ≥ 0
-//! ([`SkyhookGains`], shared with the other skyhook plugin).
+//! the same bits. Parameters: see [`SkyhookPlugin`].
 
-use skyloop_law_abi::{export_law, Law, LawInput};
-use skyloop_model::laws::{ControlLaw, Skyhook, SkyhookGains, StiffnessModel};
-use skyloop_model::LawParams;
+use skyloop_law_abi::export_law;
+use skyloop_law_abi::skyhook_plugin::{SkyhookPlugin, SkyhookVariant};
+use skyloop_model::laws::StiffnessModel;
 
-/// The skyhook law with [`StiffnessModel::ConstantAtStatic`] behind the plugin ABI.
-pub struct SkyhookLinearPlugin(Skyhook);
+/// The `skyhook-linear` variant: [`StiffnessModel::ConstantAtStatic`].
+pub struct SkyhookLinear;
 
-impl Law for SkyhookLinearPlugin {
+impl SkyhookVariant for SkyhookLinear {
     const NAME: &'static str = "skyhook-linear";
-    const VERSION: &'static str = env!("CARGO_PKG_VERSION");
-    type Params = SkyhookGains;
-
-    fn new(vehicle: &LawParams, gains: SkyhookGains) -> Result<Self, String> {
-        Ok(Self(Skyhook::new(
-            &gains.apply(vehicle)?,
-            StiffnessModel::ConstantAtStatic,
-        )))
-    }
-
-    fn step(&mut self, input: &LawInput) -> Result<[f64; 4], &'static str> {
-        Ok(self.0.step(&input.state()).current_a)
-    }
+    const STIFFNESS: StiffnessModel = StiffnessModel::ConstantAtStatic;
 }
+
+/// The plugin this crate exports.
+pub type SkyhookLinearPlugin = SkyhookPlugin<SkyhookLinear>;
 
 export_law!(SkyhookLinearPlugin);
