@@ -65,6 +65,20 @@ pub enum Command {
     },
 }
 
+impl Command {
+    /// Whether the command line asks for its result as JSON on standard output
+    /// (`--json` of `sim`, `estimate`, `run` and `law status`).
+    pub fn json_stdout(&self) -> bool {
+        match self {
+            Command::Sim(a) => a.json,
+            Command::Estimate(a) => a.json,
+            Command::Run(a) => a.json,
+            Command::Law(LawCommand::Status(a)) => a.json,
+            _ => false,
+        }
+    }
+}
+
 /// The scenario, law and overrides that `sim` and `run` share.
 #[derive(Debug, Clone, Args)]
 pub struct ScenarioArgs {
@@ -138,6 +152,10 @@ pub struct SimArgs {
     /// and `safe_current_a` from its run.json and withhold those commands.
     #[arg(long, value_name = "RUN_JSON")]
     pub misses_from: Option<PathBuf>,
+    /// Print the summary (summary.json's document) as JSON on standard output, and
+    /// nothing else there (the human summary goes to standard error).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `skyloop estimate`.
@@ -152,6 +170,10 @@ pub struct EstimateArgs {
     /// Write estimate.json and estimate.svg here.
     #[arg(long, value_name = "DIR")]
     pub out: Option<std::path::PathBuf>,
+    /// Print the estimate (estimate.json's document) as JSON on standard output, and
+    /// nothing else there (the human summary goes to standard error).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `skyloop run`.
@@ -192,6 +214,10 @@ pub struct RunArgs {
     /// `max_miss_ratio`, 1 %). A completed run above it writes run.json and exits 1.
     #[arg(long, value_name = "RATIO")]
     pub max_miss_ratio: Option<f64>,
+    /// Print run.json's document on standard output, and nothing else there (the human
+    /// lines go to standard error).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `skyloop demo`.
@@ -292,7 +318,8 @@ pub struct LawSwapArgs {
 /// `skyloop law status`.
 #[derive(Debug, Args)]
 pub struct LawStatusArgs {
-    /// Print the controller's status as indented JSON instead of `key: value` lines.
+    /// Print the controller's status as a JSON document (`schema_version` first) on
+    /// standard output instead of `key: value` lines.
     #[arg(long)]
     pub json: bool,
     /// The loop.

@@ -15,6 +15,7 @@ mod exit;
 mod observing;
 mod output;
 mod plot;
+mod progress;
 mod ranges;
 mod usage;
 

@@ -1,9 +1,12 @@
 //! The sensors and observer of an in-process run, from the command line's
 //! [`ObserverArgs`], and the in-process simulation with them: the same code the plant
 //! and observer services run, so that an in-process run and a lockstep run agree bit for
-//! bit.
+//! bit. Every in-process run of `sim`, `estimate` and `demo` goes through
+//! [`ObserverSetup::simulate`], which shows its progress on a terminal
+//! ([`crate::progress`]).
 
 use crate::args::ObserverArgs;
+use crate::progress::RunProgress;
 use anyhow::{Context, Result};
 use skyloop_model::sensors::Sensors;
 use skyloop_model::sim::{simulate_observed, Misses};
@@ -39,8 +42,10 @@ impl ObserverSetup {
         scenario: &ScenarioConfig,
         law: LawKind,
         misses: Option<Misses<'_>>,
-        on_tick: impl FnMut(&TickSample, &Estimate),
+        mut on_tick: impl FnMut(&TickSample, &Estimate),
     ) -> Result<RunOutput> {
+        let ticks = skyloop_model::sim::tick_count(scenario.duration_s, model.config.tick_period_s);
+        let mut progress = RunProgress::new(ticks, &scenario.name);
         let mut sensors = Sensors::new(&self.sensors, model).map_err(anyhow::Error::msg)?;
         let mut estimator = Estimator::new(model, &self.sensors, &self.observer)
             .context("cannot set up the observer")?;
@@ -51,7 +56,10 @@ impl ObserverSetup {
             Some(&mut sensors),
             &mut estimator,
             misses,
-            on_tick,
+            |s, e| {
+                progress.tick(s.tick + 1);
+                on_tick(s, e);
+            },
         ))
     }
 }

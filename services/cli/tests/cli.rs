@@ -90,7 +90,7 @@ fn sim_writes_csv_json_and_svg() {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["law"], "skyhook-linear");
     assert_eq!(summary["ticks"], 5000);
-    assert!(summary["metrics"]["heave_acc_rms"].as_f64().unwrap() > 0.0);
+    assert!(summary["metrics"]["heave_acc_rms_m_s2"].as_f64().unwrap() > 0.0);
     let svg = std::fs::read_to_string(out.join("plot.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("skyhook-linear"));
     // No temporary files are left behind.
@@ -180,7 +180,7 @@ fn estimate_writes_scores_time_series_and_plot() {
         a["rmse"]["damper_velocity_m_s"].as_array().unwrap().len(),
         4
     );
-    assert!(json["metrics"]["heave_acc_rms"].as_f64().unwrap() > 0.0);
+    assert!(json["metrics"]["heave_acc_rms_m_s2"].as_f64().unwrap() > 0.0);
     let csv = std::fs::read_to_string(out.join("estimate.csv")).unwrap();
     assert_eq!(csv.lines().count(), 2001);
     assert!(csv.starts_with("time_s,heave_rate_m_s,est_heave_rate_m_s"));
@@ -316,12 +316,12 @@ fn paper_reproduces_the_experiments_with_the_required_json() {
         for key in [
             "speed_m_s",
             "law",
-            "heave_acc_rms",
-            "heave_acc_max",
-            "pitch_acc_rms",
-            "pitch_acc_max",
-            "roll_acc_rms",
-            "roll_acc_max",
+            "heave_acc_rms_m_s2",
+            "heave_acc_max_m_s2",
+            "pitch_acc_rms_rad_s2",
+            "pitch_acc_max_rad_s2",
+            "roll_acc_rms_rad_s2",
+            "roll_acc_max_rad_s2",
             "exposure_time_s",
         ] {
             assert!(!row[key].is_null(), "bump row lacks {key}: {row}");

@@ -31,6 +31,7 @@ pub struct Mode {
     /// Dominant coordinate.
     pub shape: ModeShape,
     /// Share of the mode's kinetic energy in the dominant coordinate (0–1).
+    #[serde(rename = "energy_share_ratio")]
     pub share: f64,
 }
 

@@ -61,9 +61,11 @@ pub struct NisReport {
     /// Mean degrees of freedom (channels per update).
     pub mean_dof: f64,
     /// Mean NIS divided by the mean degrees of freedom (1 for a consistent filter).
+    #[serde(rename = "mean_per_dof_ratio")]
     pub mean_per_dof: f64,
     /// Share of ticks whose NIS lies inside the two-sided 95 % χ² band of its degrees of
     /// freedom (0.95 for a consistent filter).
+    #[serde(rename = "in_95_band_ratio")]
     pub share_in_95_band: f64,
     /// Ticks with an update.
     pub ticks: u64,

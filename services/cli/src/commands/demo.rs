@@ -56,6 +56,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
                 inject_delay_us: None,
                 inject_every: 1,
                 max_miss_ratio: args.max_miss_ratio,
+                json: false,
             },
         )?;
         if let Some(reason) = &run.failure {
@@ -109,16 +110,16 @@ fn report_markdown(speed: f64, runs: &[(LawKind, Value, RunOutput)]) -> String {
         let _ = writeln!(
             md,
             "| {law} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} |",
-            f("heave_acc_rms"),
-            f("heave_acc_max"),
-            f("pitch_acc_rms"),
-            f("pitch_acc_max"),
-            f("roll_acc_rms"),
-            f("roll_acc_max")
+            f("heave_acc_rms_m_s2"),
+            f("heave_acc_max_m_s2"),
+            f("pitch_acc_rms_rad_s2"),
+            f("pitch_acc_max_rad_s2"),
+            f("roll_acc_rms_rad_s2"),
+            f("roll_acc_max_rad_s2")
         );
     }
     if let [(_, p, _), (_, n, _)] = runs {
-        let rms = |r: &Value| r["metrics"]["heave_acc_rms"].as_f64().unwrap_or(f64::NAN);
+        let rms = |r: &Value| r["metrics"]["heave_acc_rms_m_s2"].as_f64().unwrap_or(f64::NAN);
         let _ = writeln!(
             md,
             "\nskyhook-nonlinear vs passive, heave RMS: {:+.1} %",

@@ -6,7 +6,7 @@
 
 use crate::args::EstimateArgs;
 use crate::observing::ObserverSetup;
-use crate::output::{ensure_dir, say, write_atomically, write_figure, write_json};
+use crate::output::{ensure_dir, print_document, say, write_atomically, write_figure, write_json};
 use crate::plot::{Panel, Scale, Series};
 use anyhow::Result;
 use serde_json::json;
@@ -17,10 +17,8 @@ use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::stations::DAMPER_NAMES;
 use std::fmt::Write as _;
 
-/// Most points drawn per series.
-const MAX_POINTS: usize = 4000;
-
-/// Runs `skyloop estimate`; returns the written estimate.json value.
+/// Runs `skyloop estimate`; returns the written estimate.json value (printed as well
+/// with `--json`).
 pub fn run(model: &VehicleModel, args: &EstimateArgs) -> Result<serde_json::Value> {
     let mut scenario = embedded::scenario_loaded(&args.run.scenario)?;
     scenario
@@ -34,10 +32,8 @@ pub fn run(model: &VehicleModel, args: &EstimateArgs) -> Result<serde_json::Valu
         setup.sensors.seed = seed;
     }
     let mut accuracy = AccuracyAccumulator::new(model.geometry, model.config.tick_period_s);
-    // (time, truth, estimate) of the plotted signals.
+    // (time, truth, estimate) of the plotted signals, every tick (decimated when drawn).
     let mut trace: Vec<(f64, [f64; 4], [f64; 4])> = Vec::new();
-    let ticks = skyloop_model::sim::tick_count(scenario.duration_s, model.config.tick_period_s);
-    let stride = (ticks as usize).div_ceil(MAX_POINTS).max(1);
     let plotted = |s: &skyloop_shared_types::VehicleState| {
         [
             s.heave_rate_m_s(),
@@ -71,7 +67,7 @@ pub fn run(model: &VehicleModel, args: &EstimateArgs) -> Result<serde_json::Valu
                 e.status.flags
             );
         }
-        if (s.tick as usize).is_multiple_of(stride) {
+        if args.out.is_some() {
             trace.push((s.time_s, plotted(&s.state), plotted(&e.state)));
         }
     })?;
@@ -92,6 +88,9 @@ pub fn run(model: &VehicleModel, args: &EstimateArgs) -> Result<serde_json::Valu
         "{}",
         summary_text(&scenario.name, law.name(), kind, &report)
     )?;
+    if args.json {
+        print_document(&value)?;
+    }
     if let Some(dir) = &args.out {
         ensure_dir(dir)?;
         write_json(&dir.join("estimate.json"), &value)?;
@@ -104,23 +103,20 @@ pub fn run(model: &VehicleModel, args: &EstimateArgs) -> Result<serde_json::Valu
         ]
         .iter()
         .enumerate()
-        .map(|(i, (title, unit))| Panel {
-            title: title.to_string(),
-            x_label: "time [s]".into(),
-            y_label: unit.to_string(),
-            x_scale: Scale::Linear,
-            series: vec![
-                Series {
-                    label: "truth".into(),
-                    x: trace.iter().map(|t| t.0).collect(),
-                    y: trace.iter().map(|t| t.1[i]).collect(),
-                },
-                Series {
-                    label: format!("estimate ({kind})"),
-                    x: trace.iter().map(|t| t.0).collect(),
-                    y: trace.iter().map(|t| t.2[i]).collect(),
-                },
-            ],
+        .map(|(i, (title, unit))| {
+            let time_s: Vec<f64> = trace.iter().map(|t| t.0).collect();
+            let truth: Vec<f64> = trace.iter().map(|t| t.1[i]).collect();
+            let estimate: Vec<f64> = trace.iter().map(|t| t.2[i]).collect();
+            Panel {
+                title: title.to_string(),
+                x_label: "time [s]".into(),
+                y_label: unit.to_string(),
+                x_scale: Scale::Linear,
+                series: vec![
+                    Series::decimated("truth", &time_s, &truth),
+                    Series::decimated(format!("estimate ({kind})"), &time_s, &estimate),
+                ],
+            }
         })
         .collect::<Vec<_>>();
         write_figure(

@@ -10,17 +10,11 @@ use skyloop_model::{RunOutput, TickSample};
 use skyloop_shared_types::config::{RoadConfig, ScenarioConfig, StepPattern};
 use std::path::Path;
 
-/// Most points drawn per series; longer runs are decimated evenly.
-const MAX_POINTS: usize = 5000;
-
+/// One run's signal, decimated so that its peaks survive ([`Series::decimated`]).
 fn series(label: &str, samples: &[TickSample], value: impl Fn(&TickSample) -> f64) -> Series {
-    let stride = samples.len().div_ceil(MAX_POINTS).max(1);
-    let picked = samples.iter().step_by(stride);
-    Series {
-        label: label.to_string(),
-        x: picked.clone().map(|s| s.time_s).collect(),
-        y: picked.map(value).collect(),
-    }
+    let x: Vec<f64> = samples.iter().map(|s| s.time_s).collect();
+    let y: Vec<f64> = samples.iter().map(value).collect();
+    Series::decimated(label, &x, &y)
 }
 
 fn panel(

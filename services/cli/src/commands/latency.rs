@@ -254,6 +254,7 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
             inject_every: args.inject_every,
             // The harness judges the loop's timing by its budgets (misses included).
             max_miss_ratio: Some(1.0),
+            json: false,
         },
     )
     .map(|r| r.json);
@@ -263,7 +264,7 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
     if let Some(s) = &swaps {
         say!(
             "latency: swaps every {} ms: {} requested, {} accepted, {} refused, {} failed; reply p50 {:.1} / p99 {:.1} / max {:.1} ms",
-            s.every_ms, s.requested, s.accepted, s.rejected, s.failed, s.reply_ms.p50, s.reply_ms.p99, s.reply_ms.max
+            s.every_ms, s.requested, s.accepted, s.rejected, s.failed, s.reply_ms.p50_ms, s.reply_ms.p99_ms, s.reply_ms.max_ms
         )?;
         for r in &s.reasons {
             say!("latency:   {r}")?;

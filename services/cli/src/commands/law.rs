@@ -6,7 +6,7 @@
 //! anything is sent.
 
 use crate::args::{LawStatusArgs, LawSwapArgs, LawTargetArgs};
-use crate::output::{say, say_err, say_raw};
+use crate::output::{print_document, say, say_err, say_raw};
 use anyhow::{bail, Context, Result};
 use serde_json::Value;
 use skyloop_runtime::law_control::{ControlError, LawControlClient};
@@ -72,7 +72,7 @@ pub fn status(args: &LawStatusArgs) -> Result<()> {
         format!("the status of instance `{instance}` is not JSON; it reads: {text}")
     })?;
     if args.json {
-        say!("{}", serde_json::to_string_pretty(&status)?)?;
+        print_document(&status)?;
     } else {
         say_raw!("{}", summary(&status, reply.tick))?;
     }

@@ -23,6 +23,7 @@ use std::path::Path;
 
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
+    crate::output::set_json_stdout(cli.command.json_stdout());
     match &cli.command {
         Command::Sim(args) => sim::run(&load_model(cli.config.as_deref())?, args),
         Command::Paper(args) => paper::run(&load_model(cli.config.as_deref())?, args),
@@ -30,7 +31,12 @@ pub fn run(cli: Cli) -> Result<()> {
             estimate::run(&load_model(cli.config.as_deref())?, args).map(|_| ())
         }
         Command::Run(args) => run::run(cli.config.as_deref(), args)
-            .and_then(run::RunResult::into_checked)
+            .and_then(|result| {
+                if args.json {
+                    crate::output::print_document(&result.json)?;
+                }
+                result.into_checked()
+            })
             .map(|_| ()),
         Command::Demo(args) => demo::run(cli.config.as_deref(), args),
         Command::Bench(BenchCommand::Sim(args)) => {

@@ -1,11 +1,12 @@
 //! `skyloop sim`: one scenario, one law, in process. Prints a summary; with `--out` writes
 //! the time series (CSV), the summary (JSON) and a plot (SVG); with `--digest` prints the
-//! trajectory digest that process-level runs are compared against.
+//! trajectory digest that process-level runs are compared against; with `--json` prints
+//! the summary's JSON document on standard output (and the human text on stderr).
 
 use super::figures;
 use crate::args::SimArgs;
 use crate::observing::ObserverSetup;
-use crate::output::{ensure_dir, say, write_atomically, write_json};
+use crate::output::{ensure_dir, print_document, say, write_atomically, write_json};
 use anyhow::{bail, Context, Result};
 use serde_json::json;
 use skyloop_model::checks::check_simulation;
@@ -59,6 +60,9 @@ pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
             "wrote {}/timeseries.csv, summary.json, plot.svg",
             dir.display()
         )?;
+    }
+    if args.json {
+        print_document(&summary)?;
     }
     Ok(())
 }

@@ -56,12 +56,12 @@ pub struct SwapReport {
 /// Percentiles of the reply time, ms.
 #[derive(Debug, Clone, Copy, Default, serde::Serialize)]
 pub struct ReplySummaryMs {
-    /// Median.
-    pub p50: f64,
-    /// 99th percentile.
-    pub p99: f64,
-    /// Maximum.
-    pub max: f64,
+    /// Median, ms.
+    pub p50_ms: f64,
+    /// 99th percentile, ms.
+    pub p99_ms: f64,
+    /// Maximum, ms.
+    pub max_ms: f64,
 }
 
 /// The running driver.
@@ -212,9 +212,9 @@ fn drive(instance: &str, plan: &SwapPlan, stop: &AtomicBool) -> SwapReport {
     }
     let s = StageSummary::of(&replies);
     report.reply_ms = ReplySummaryMs {
-        p50: s.p50_us / 1e3,
-        p99: s.p99_us / 1e3,
-        max: s.max_us / 1e3,
+        p50_ms: s.p50_us / 1e3,
+        p99_ms: s.p99_us / 1e3,
+        max_ms: s.max_us / 1e3,
     };
     report
 }

@@ -43,22 +43,29 @@ impl RmsPeak {
     }
 }
 
-/// The indicators of one run (the paper's keys for the paper's indicators).
+/// The indicators of one run (the paper's names for the paper's indicators; in JSON every
+/// key carries its unit, e.g. `heave_acc_rms_m_s2`).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct RunMetrics {
     /// Tick samples evaluated.
     pub samples: u64,
     /// Heave acceleration RMS, m/s².
+    #[serde(rename = "heave_acc_rms_m_s2")]
     pub heave_acc_rms: f64,
     /// Heave acceleration peak, m/s².
+    #[serde(rename = "heave_acc_max_m_s2")]
     pub heave_acc_max: f64,
     /// Pitch acceleration RMS, rad/s².
+    #[serde(rename = "pitch_acc_rms_rad_s2")]
     pub pitch_acc_rms: f64,
     /// Pitch acceleration peak, rad/s².
+    #[serde(rename = "pitch_acc_max_rad_s2")]
     pub pitch_acc_max: f64,
     /// Roll acceleration RMS, rad/s².
+    #[serde(rename = "roll_acc_rms_rad_s2")]
     pub roll_acc_rms: f64,
     /// Roll acceleration peak, rad/s².
+    #[serde(rename = "roll_acc_max_rad_s2")]
     pub roll_acc_max: f64,
     /// ISO 2631-1 Wk-weighted RMS of the heave acceleration at the centre of gravity, m/s².
     pub heave_acc_wk_rms_m_s2: f64,

@@ -1,0 +1,198 @@
+//! What the `skyloop` binary writes and prints, as documents: every JSON file of `sim`,
+//! `estimate` and `run` starts with `schema_version` and names the unit of every
+//! physical key; `--json` puts that document, and nothing else, on standard output;
+//! no progress bar reaches a standard error that is not a terminal; `show-config`
+//! lists exactly the names it accepts.
+
+mod common;
+
+use common::{skyloop, stderr, stdout, Instance};
+use serde_json::Value;
+
+/// The schema version every document carries (services/runtime/src/results.rs).
+const SCHEMA_VERSION: u64 = skyloop_runtime::results::SCHEMA_VERSION as u64;
+
+/// The endings that name a unit, or that say the value is a ratio.
+const UNIT_SUFFIXES: [&str; 16] = [
+    "_m", "_m_s", "_m_s2", "_rad", "_rad_s", "_rad_s2", "_s", "_hz", "_n", "_a", "_w", "_us",
+    "_ns", "_ms", "_ratio", "_m_s1_75",
+];
+
+/// Keys without a unit: names, digests, counts and groups of other keys.
+const UNITLESS: [&str; 17] = [
+    "schema_version",
+    "scenario",
+    "description",
+    "law",
+    "observer",
+    "trajectory_digest",
+    "metrics",
+    "accuracy",
+    "rmse",
+    "rmse_above_0_5_hz",
+    "truth_rms",
+    "nis",
+    "ticks",
+    "samples",
+    "sensor_seed",
+    "bad_input_ticks",
+    "covariance_resets",
+];
+
+/// NIS statistics, χ² values and their degrees of freedom (dimensionless, documented in
+/// `skyloop_observer::accuracy::NisReport`).
+const NIS_KEYS: [&str; 2] = ["mean", "mean_dof"];
+
+/// Every key of `value` (recursively) that neither names a unit nor is known unitless.
+fn keys_without_unit(value: &Value, path: &str, found: &mut Vec<String>) {
+    match value {
+        Value::Object(fields) => {
+            for (key, v) in fields {
+                let known = UNITLESS.contains(&key.as_str())
+                    || UNIT_SUFFIXES.iter().any(|s| key.ends_with(s))
+                    || (path.ends_with(".nis") && NIS_KEYS.contains(&key.as_str()));
+                if !known {
+                    found.push(format!("{path}.{key}"));
+                }
+                keys_without_unit(v, &format!("{path}.{key}"), found);
+            }
+        }
+        Value::Array(items) => items
+            .iter()
+            .for_each(|v| keys_without_unit(v, path, found)),
+        _ => {}
+    }
+}
+
+/// Reads the JSON document at `path`, checking that `schema_version` is its first field.
+fn document(path: &std::path::Path) -> Value {
+    let text = std::fs::read_to_string(path).unwrap();
+    assert_first_field_is_the_schema_version(&text);
+    serde_json::from_str(&text).unwrap()
+}
+
+fn assert_first_field_is_the_schema_version(text: &str) {
+    let first = text.lines().nth(1).unwrap_or_default().trim();
+    assert_eq!(
+        first,
+        format!("\"schema_version\": {SCHEMA_VERSION},"),
+        "{text}"
+    );
+}
+
+/// Standard output as the one JSON document it must be.
+fn stdout_document(o: &std::process::Output) -> Value {
+    let text = stdout(o);
+    assert_first_field_is_the_schema_version(&text);
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {text}"))
+}
+
+#[test]
+fn sim_and_estimate_documents_are_versioned_and_every_key_names_its_unit() {
+    let dir = Instance::new("outputs-docs");
+    for (command, file) in [("sim", "summary.json"), ("estimate", "estimate.json")] {
+        let out = dir.dir.join(command);
+        let o = skyloop(&[
+            command,
+            "--scenario",
+            "bump",
+            "--duration",
+            "0.5",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{command}: {}", stderr(&o));
+        let doc = document(&out.join(file));
+        assert_eq!(doc["schema_version"], SCHEMA_VERSION);
+        let mut missing = Vec::new();
+        keys_without_unit(&doc, command, &mut missing);
+        assert!(missing.is_empty(), "keys without a unit: {missing:?}");
+        assert!(doc["metrics"]["heave_acc_rms_m_s2"].as_f64().unwrap() > 0.0);
+    }
+}
+
+#[test]
+fn sim_and_estimate_json_print_their_document_alone_on_stdout() {
+    let dir = Instance::new("outputs-json");
+    for (command, file) in [("sim", "summary.json"), ("estimate", "estimate.json")] {
+        let out = dir.dir.join(command);
+        let o = skyloop(&[
+            command,
+            "--scenario",
+            "bump",
+            "--duration",
+            "0.3",
+            "--json",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{command}: {}", stderr(&o));
+        let printed = stdout_document(&o);
+        assert_eq!(printed, document(&out.join(file)), "{command}");
+        // The human summary went to standard error.
+        assert!(stderr(&o).contains("skyhook-nonlinear"), "{}", stderr(&o));
+        assert!(stderr(&o).contains("wrote"), "{}", stderr(&o));
+    }
+    // Without --out too; the digest line of `--digest` is not on stdout either.
+    let o = skyloop(&[
+        "sim",
+        "--scenario",
+        "sine",
+        "--duration",
+        "0.2",
+        "--json",
+        "--digest",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let printed = stdout_document(&o);
+    let digest = printed["trajectory_digest"].as_str().unwrap();
+    assert!(stderr(&o).contains(&format!("digest {digest}")), "{}", stderr(&o));
+    // And without --json nothing of it is on stdout.
+    let o = skyloop(&["sim", "--scenario", "sine", "--duration", "0.2"]);
+    assert!(!stdout(&o).contains("schema_version"), "{}", stdout(&o));
+}
+
+#[test]
+fn run_json_prints_run_json_alone_on_stdout() {
+    let instance = Instance::new("outputs-run");
+    let o = instance.run(&[
+        "--lockstep",
+        "--scenario",
+        "bump",
+        "--duration",
+        "0.2",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let printed = stdout_document(&o);
+    assert_eq!(printed, document(&instance.dir.join("run.json")));
+    assert!(stderr(&o).contains("wrote"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_long_run_draws_no_progress_bar_on_a_stderr_that_is_not_a_terminal() {
+    // Several wall seconds: long enough for the bar to appear on a terminal.
+    let o = skyloop(&["sim", "--scenario", "iso8608", "--duration", "20"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(stderr(&o), "");
+    assert!(stdout(&o).contains("20000 ticks"), "{}", stdout(&o));
+}
+
+#[test]
+fn show_config_lists_exactly_the_names_it_accepts() {
+    let o = skyloop(&["show-config", "nosuch"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    let (_, list) = err
+        .split_once("choose one of: ")
+        .unwrap_or_else(|| panic!("no list of names: {err}"));
+    let names: Vec<&str> = list.trim().split(", ").collect();
+    for name in ["vehicle", "controller", "budgets", "bump", "iso8608"] {
+        assert!(names.contains(&name), "{name} missing from {names:?}");
+    }
+    for name in &names {
+        let shown = skyloop(&["show-config", name]);
+        assert!(shown.status.success(), "{name}: {}", stderr(&shown));
+        assert!(!stdout(&shown).trim().is_empty(), "{name} shows nothing");
+    }
+}
