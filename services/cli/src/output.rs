@@ -129,7 +129,10 @@ mod tests {
         let value = json!({"a_s": 1.5, "nested": {"x_m": [1, 2]}, "b": "text"});
         let text = document_text(&value).unwrap();
         let first = text.lines().nth(1).unwrap();
-        assert_eq!(first.trim(), format!("\"schema_version\": {SCHEMA_VERSION},"));
+        assert_eq!(
+            first.trim(),
+            format!("\"schema_version\": {SCHEMA_VERSION},")
+        );
         let mut back: Value = serde_json::from_str(&text).unwrap();
         assert_eq!(back["schema_version"], SCHEMA_VERSION);
         back.as_object_mut().unwrap().remove("schema_version");

@@ -29,7 +29,7 @@ impl RunProgress {
         let bar = std::io::stderr().is_terminal().then(|| {
             let bar = ProgressBar::with_draw_target(Some(total_ticks), ProgressDrawTarget::hidden());
             if let Ok(style) = ProgressStyle::with_template(&format!(
-                "{{spinner}} [{{elapsed_precise}}] {{bar:40}} {{pos}}/{{len}} ticks of {what} (eta {{eta}})"
+                "{{spinner}} [{{elapsed_precise}}] {{wide_bar}} {{pos}}/{{len}} ticks of {what}, eta {{eta}}"
             )) {
                 bar.set_style(style);
             }

@@ -57,9 +57,7 @@ fn keys_without_unit(value: &Value, path: &str, found: &mut Vec<String>) {
                 keys_without_unit(v, &format!("{path}.{key}"), found);
             }
         }
-        Value::Array(items) => items
-            .iter()
-            .for_each(|v| keys_without_unit(v, path, found)),
+        Value::Array(items) => items.iter().for_each(|v| keys_without_unit(v, path, found)),
         _ => {}
     }
 }
@@ -146,7 +144,11 @@ fn sim_and_estimate_json_print_their_document_alone_on_stdout() {
     assert!(o.status.success(), "{}", stderr(&o));
     let printed = stdout_document(&o);
     let digest = printed["trajectory_digest"].as_str().unwrap();
-    assert!(stderr(&o).contains(&format!("digest {digest}")), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains(&format!("digest {digest}")),
+        "{}",
+        stderr(&o)
+    );
     // And without --json nothing of it is on stdout.
     let o = skyloop(&["sim", "--scenario", "sine", "--duration", "0.2"]);
     assert!(!stdout(&o).contains("schema_version"), "{}", stdout(&o));
@@ -164,8 +166,14 @@ fn run_json_prints_run_json_alone_on_stdout() {
         "--json",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let printed = stdout_document(&o);
-    assert_eq!(printed, document(&instance.dir.join("run.json")));
+    let mut printed = stdout_document(&o);
+    // run.json itself is written by `skyloop run` (with its own schema_version).
+    let text = std::fs::read_to_string(instance.dir.join("run.json")).unwrap();
+    let mut written: Value = serde_json::from_str(&text).unwrap();
+    for doc in [&mut printed, &mut written] {
+        doc.as_object_mut().unwrap().remove("schema_version");
+    }
+    assert_eq!(printed, written);
     assert!(stderr(&o).contains("wrote"), "{}", stderr(&o));
 }
 

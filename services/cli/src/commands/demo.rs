@@ -119,7 +119,11 @@ fn report_markdown(speed: f64, runs: &[(LawKind, Value, RunOutput)]) -> String {
         );
     }
     if let [(_, p, _), (_, n, _)] = runs {
-        let rms = |r: &Value| r["metrics"]["heave_acc_rms_m_s2"].as_f64().unwrap_or(f64::NAN);
+        let rms = |r: &Value| {
+            r["metrics"]["heave_acc_rms_m_s2"]
+                .as_f64()
+                .unwrap_or(f64::NAN)
+        };
         let _ = writeln!(
             md,
             "\nskyhook-nonlinear vs passive, heave RMS: {:+.1} %",
