@@ -85,22 +85,32 @@ fn stdout_document(o: &std::process::Output) -> Value {
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {text}"))
 }
 
+/// The in-process commands and the document each writes with `--out`.
+const IN_PROCESS: [(&str, &str); 2] = [("sim", "summary.json"), ("estimate", "estimate.json")];
+
+/// Runs `command` (with `extra`) on half a second of the bump, writing to a directory of
+/// `dir`; returns its output and the document `file` it wrote there.
+fn bump_run(
+    dir: &Instance,
+    command: &str,
+    file: &str,
+    extra: &[&str],
+) -> (std::process::Output, Value) {
+    let out = dir.dir.join(command);
+    let mut args = vec![command, "--scenario", "bump", "--duration", "0.5"];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["--out", out.to_str().unwrap()]);
+    let o = skyloop(&args);
+    assert!(o.status.success(), "{command}: {}", stderr(&o));
+    let doc = document(&out.join(file));
+    (o, doc)
+}
+
 #[test]
 fn sim_and_estimate_documents_are_versioned_and_every_key_names_its_unit() {
     let dir = Instance::new("outputs-docs");
-    for (command, file) in [("sim", "summary.json"), ("estimate", "estimate.json")] {
-        let out = dir.dir.join(command);
-        let o = skyloop(&[
-            command,
-            "--scenario",
-            "bump",
-            "--duration",
-            "0.5",
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        assert!(o.status.success(), "{command}: {}", stderr(&o));
-        let doc = document(&out.join(file));
+    for (command, file) in IN_PROCESS {
+        let (_, doc) = bump_run(&dir, command, file, &[]);
         assert_eq!(doc["schema_version"], SCHEMA_VERSION);
         let mut missing = Vec::new();
         keys_without_unit(&doc, command, &mut missing);
@@ -112,21 +122,9 @@ fn sim_and_estimate_documents_are_versioned_and_every_key_names_its_unit() {
 #[test]
 fn sim_and_estimate_json_print_their_document_alone_on_stdout() {
     let dir = Instance::new("outputs-json");
-    for (command, file) in [("sim", "summary.json"), ("estimate", "estimate.json")] {
-        let out = dir.dir.join(command);
-        let o = skyloop(&[
-            command,
-            "--scenario",
-            "bump",
-            "--duration",
-            "0.3",
-            "--json",
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        assert!(o.status.success(), "{command}: {}", stderr(&o));
-        let printed = stdout_document(&o);
-        assert_eq!(printed, document(&out.join(file)), "{command}");
+    for (command, file) in IN_PROCESS {
+        let (o, written) = bump_run(&dir, command, file, &["--json"]);
+        assert_eq!(stdout_document(&o), written, "{command}");
         // The human summary went to standard error.
         assert!(stderr(&o).contains("skyhook-nonlinear"), "{}", stderr(&o));
         assert!(stderr(&o).contains("wrote"), "{}", stderr(&o));
