@@ -48,7 +48,7 @@ fn an_injected_delay_is_counted_as_misses_and_fails_the_miss_budget() {
     let budgets = report["budgets"].as_array().unwrap();
     let miss = budgets.iter().find(|b| b["name"] == "miss_ratio").unwrap();
     assert_eq!(miss["pass"], false);
-    assert!(miss["measured_us"].as_f64().unwrap() >= 0.15);
+    assert!(miss["measured_ratio"].as_f64().unwrap() >= 0.15);
     assert_eq!(report["pass"], false);
     // Every stage has its percentiles, and its .hgrm file.
     for stage in [
@@ -90,7 +90,7 @@ fn an_injected_delay_is_counted_as_misses_and_fails_the_miss_budget() {
     let c = &report["baseline"]["cyclictest"];
     if c["available"] == true {
         assert!(c["stats"]["count"].as_u64().unwrap() > 0);
-        assert!(report["ratios"]["release_lateness_p99_to_cyclictest"].is_number());
+        assert!(report["ratios"]["release_lateness_p99_to_cyclictest_ratio"].is_number());
     } else {
         println!("cyclictest absent: {}", c["reason"]);
         assert!(c["reason"].as_str().unwrap().contains("install-rt-tests"));

@@ -15,7 +15,7 @@ use crate::output::{ensure_dir, say, write_atomically, write_figure, write_json}
 use crate::plot::{Panel, Scale, Series};
 use anyhow::{bail, Context, Result};
 use serde_json::{json, Value};
-use skyloop_latency::budgets::{all_pass, evaluate};
+use skyloop_latency::budgets::{all_pass, evaluate, BudgetResult};
 use skyloop_latency::cyclictest::{self, CyclictestRun};
 use skyloop_latency::histograms::{percentile_distribution, StageHistograms, StageSummary};
 use skyloop_latency::ipc_floor::{self, FloorConfig};
@@ -298,8 +298,8 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
     let release = h.summary(LatencyStage::ReleaseLateness);
     let e2e = h.summary(LatencyStage::EndToEnd);
     let mut ratios = json!({
-        "end_to_end_p99_to_three_hop_floor_p99": e2e.p99_us / (3.0 * floor_summary.p99_us),
-        "end_to_end_p50_to_three_hop_floor_p50": e2e.p50_us / (3.0 * floor_summary.p50_us),
+        "end_to_end_p99_to_three_hop_floor_p99_ratio": e2e.p99_us / (3.0 * floor_summary.p99_us),
+        "end_to_end_p50_to_three_hop_floor_p50_ratio": e2e.p50_us / (3.0 * floor_summary.p50_us),
     });
     for stage in [
         LatencyStage::MeasurementToObserver,
@@ -307,8 +307,10 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
         LatencyStage::CommandToPlant,
     ] {
         let s = h.summary(stage);
-        ratios[format!("{}_p50_to_floor", stage.name())] = json!(s.p50_us / floor_summary.p50_us);
-        ratios[format!("{}_p99_to_floor", stage.name())] = json!(s.p99_us / floor_summary.p99_us);
+        ratios[format!("{}_p50_to_floor_ratio", stage.name())] =
+            json!(s.p50_us / floor_summary.p50_us);
+        ratios[format!("{}_p99_to_floor_ratio", stage.name())] =
+            json!(s.p99_us / floor_summary.p99_us);
     }
     if let Ok((ns, _)) = &cyclic {
         let base = StageSummary::of(ns);
@@ -318,12 +320,12 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
             ("p999", release.p999_us, base.p999_us),
             ("max", release.max_us, base.max_us),
         ] {
-            ratios[format!("release_lateness_{name}_to_cyclictest")] = json!(ours / theirs);
+            ratios[format!("release_lateness_{name}_to_cyclictest_ratio")] = json!(ours / theirs);
         }
     }
     let report = json!({
         "stages": stages,
-        "budgets": serde_json::to_value(&results)?,
+        "budgets": results.iter().map(budget_json).collect::<Vec<_>>(),
         "pass": all_pass(&results),
         "baseline": {
             "cyclictest": cyclic_json,
@@ -374,6 +376,16 @@ fn scaled_to_ns(us: &hdrhistogram::Histogram<u64>) -> hdrhistogram::Histogram<u6
         let _ = ns.record_n(v.value_iterated_to() * 1000, v.count_at_value());
     }
     ns
+}
+
+/// One budget's verdict, its limit and measurement keyed by their unit (`limit_us` or
+/// `limit_ratio`, …).
+fn budget_json(r: &BudgetResult) -> Value {
+    let mut v = json!({"name": r.name});
+    v[format!("limit_{}", r.unit)] = json!(r.limit_us);
+    v[format!("measured_{}", r.unit)] = json!(r.measured_us);
+    v["pass"] = json!(r.pass);
+    v
 }
 
 fn summary_json(s: &StageSummary) -> Value {
@@ -435,7 +447,7 @@ fn print_summary(
     h: &StageHistograms,
     cyclictest_ns: Option<&hdrhistogram::Histogram<u64>>,
     floor: &StageSummary,
-    results: &[skyloop_latency::budgets::BudgetResult],
+    results: &[BudgetResult],
 ) -> Result<()> {
     say!(
         "\n{:<26} {:>9} {:>9} {:>9} {:>10} {:>10} {:>8}",
@@ -480,7 +492,8 @@ fn print_summary(
     )?;
     if let Some(r) = report["ratios"].as_object() {
         for (k, v) in r {
-            say!("ratio {k}: {:.2}", v.as_f64().unwrap_or(f64::NAN))?;
+            let name = k.strip_suffix("_ratio").unwrap_or(k);
+            say!("ratio {name}: {:.2}", v.as_f64().unwrap_or(f64::NAN))?;
         }
     }
     for r in results {
