@@ -271,10 +271,20 @@ fn replies_of_a_controller_are_printed_with_their_exit_codes() {
     );
     assert_eq!(lines.len(), 4, "{out}");
 
-    // Status as JSON: the controller's JSON, indented.
+    // Status as JSON: the controller's JSON, indented, a document like every other
+    // (schema_version first).
     let o = skyloop(&["law", "status", "--instance", i, "--json"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let shown: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let mut shown: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(
+        stdout(&o).lines().nth(1).unwrap().contains("\"schema_version\""),
+        "{}",
+        stdout(&o)
+    );
+    assert_eq!(
+        shown.as_object_mut().unwrap().remove("schema_version"),
+        Some(skyloop_runtime::results::SCHEMA_VERSION.into())
+    );
     assert_eq!(
         shown,
         serde_json::from_str::<serde_json::Value>(STATUS).unwrap()
