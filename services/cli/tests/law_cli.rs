@@ -277,7 +277,11 @@ fn replies_of_a_controller_are_printed_with_their_exit_codes() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let mut shown: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert!(
-        stdout(&o).lines().nth(1).unwrap().contains("\"schema_version\""),
+        stdout(&o)
+            .lines()
+            .nth(1)
+            .unwrap()
+            .contains("\"schema_version\""),
         "{}",
         stdout(&o)
     );
