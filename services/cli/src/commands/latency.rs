@@ -15,7 +15,7 @@ use crate::output::{ensure_dir, say, write_atomically, write_figure, write_json}
 use crate::plot::{Panel, Scale, Series};
 use anyhow::{bail, Context, Result};
 use serde_json::{json, Value};
-use skyloop_latency::budgets::{all_pass, evaluate};
+use skyloop_latency::budgets::{all_pass, evaluate, BudgetResult};
 use skyloop_latency::cyclictest::{self, CyclictestRun};
 use skyloop_latency::histograms::{percentile_distribution, StageHistograms, StageSummary};
 use skyloop_latency::ipc_floor::{self, FloorConfig};
@@ -254,6 +254,7 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
             inject_every: args.inject_every,
             // The harness judges the loop's timing by its budgets (misses included).
             max_miss_ratio: Some(1.0),
+            json: false,
         },
     )
     .map(|r| r.json);
@@ -263,7 +264,7 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
     if let Some(s) = &swaps {
         say!(
             "latency: swaps every {} ms: {} requested, {} accepted, {} refused, {} failed; reply p50 {:.1} / p99 {:.1} / max {:.1} ms",
-            s.every_ms, s.requested, s.accepted, s.rejected, s.failed, s.reply_ms.p50, s.reply_ms.p99, s.reply_ms.max
+            s.every_ms, s.requested, s.accepted, s.rejected, s.failed, s.reply_ms.p50_ms, s.reply_ms.p99_ms, s.reply_ms.max_ms
         )?;
         for r in &s.reasons {
             say!("latency:   {r}")?;
@@ -297,8 +298,8 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
     let release = h.summary(LatencyStage::ReleaseLateness);
     let e2e = h.summary(LatencyStage::EndToEnd);
     let mut ratios = json!({
-        "end_to_end_p99_to_three_hop_floor_p99": e2e.p99_us / (3.0 * floor_summary.p99_us),
-        "end_to_end_p50_to_three_hop_floor_p50": e2e.p50_us / (3.0 * floor_summary.p50_us),
+        "end_to_end_p99_to_three_hop_floor_p99_ratio": e2e.p99_us / (3.0 * floor_summary.p99_us),
+        "end_to_end_p50_to_three_hop_floor_p50_ratio": e2e.p50_us / (3.0 * floor_summary.p50_us),
     });
     for stage in [
         LatencyStage::MeasurementToObserver,
@@ -306,8 +307,10 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
         LatencyStage::CommandToPlant,
     ] {
         let s = h.summary(stage);
-        ratios[format!("{}_p50_to_floor", stage.name())] = json!(s.p50_us / floor_summary.p50_us);
-        ratios[format!("{}_p99_to_floor", stage.name())] = json!(s.p99_us / floor_summary.p99_us);
+        ratios[format!("{}_p50_to_floor_ratio", stage.name())] =
+            json!(s.p50_us / floor_summary.p50_us);
+        ratios[format!("{}_p99_to_floor_ratio", stage.name())] =
+            json!(s.p99_us / floor_summary.p99_us);
     }
     if let Ok((ns, _)) = &cyclic {
         let base = StageSummary::of(ns);
@@ -317,12 +320,12 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
             ("p999", release.p999_us, base.p999_us),
             ("max", release.max_us, base.max_us),
         ] {
-            ratios[format!("release_lateness_{name}_to_cyclictest")] = json!(ours / theirs);
+            ratios[format!("release_lateness_{name}_to_cyclictest_ratio")] = json!(ours / theirs);
         }
     }
     let report = json!({
         "stages": stages,
-        "budgets": serde_json::to_value(&results)?,
+        "budgets": results.iter().map(budget_json).collect::<Vec<_>>(),
         "pass": all_pass(&results),
         "baseline": {
             "cyclictest": cyclic_json,
@@ -373,6 +376,16 @@ fn scaled_to_ns(us: &hdrhistogram::Histogram<u64>) -> hdrhistogram::Histogram<u6
         let _ = ns.record_n(v.value_iterated_to() * 1000, v.count_at_value());
     }
     ns
+}
+
+/// One budget's verdict, its limit and measurement keyed by their unit (`limit_us` or
+/// `limit_ratio`, …).
+fn budget_json(r: &BudgetResult) -> Value {
+    let mut v = json!({"name": r.name});
+    v[format!("limit_{}", r.unit)] = json!(r.limit_us);
+    v[format!("measured_{}", r.unit)] = json!(r.measured_us);
+    v["pass"] = json!(r.pass);
+    v
 }
 
 fn summary_json(s: &StageSummary) -> Value {
@@ -434,7 +447,7 @@ fn print_summary(
     h: &StageHistograms,
     cyclictest_ns: Option<&hdrhistogram::Histogram<u64>>,
     floor: &StageSummary,
-    results: &[skyloop_latency::budgets::BudgetResult],
+    results: &[BudgetResult],
 ) -> Result<()> {
     say!(
         "\n{:<26} {:>9} {:>9} {:>9} {:>10} {:>10} {:>8}",
@@ -479,7 +492,8 @@ fn print_summary(
     )?;
     if let Some(r) = report["ratios"].as_object() {
         for (k, v) in r {
-            say!("ratio {k}: {:.2}", v.as_f64().unwrap_or(f64::NAN))?;
+            let name = k.strip_suffix("_ratio").unwrap_or(k);
+            say!("ratio {name}: {:.2}", v.as_f64().unwrap_or(f64::NAN))?;
         }
     }
     for r in results {
