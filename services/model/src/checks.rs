@@ -9,7 +9,7 @@
 
 use crate::integrator::RoadSource;
 use crate::road::Road;
-use crate::sim::tick_count;
+use crate::tick_sample::tick_count;
 use crate::vehicle::{station_name, ModelError, RoadInput, VehicleModel};
 use skyloop_shared_types::config::cross::{
     check_observer_current, check_real_time_tick, check_safe_current, check_sensor_noise,

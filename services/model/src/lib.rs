@@ -3,11 +3,22 @@
 //! the paper's indicators. No IPC and no I/O: every service and the offline simulator
 //! share this code, so the same inputs give the same bits everywhere.
 //!
-//! Layers, bottom up: [`spring`], [`damper`] and [`kinematics`] (element models and the
-//! sign conventions of docs/design.md §3) → [`vehicle`] (equations of motion, static
-//! equilibrium) → [`integrator`] (ROS2, O(n) implicit solve) → [`plant`] (tick-wise
-//! stepping with held currents) → [`sim`] (plant + law in one loop). [`laws`] sits beside
-//! the plant and sees only a state and parameters. [`metrics`] and [`modes`] evaluate.
+//! Layers, bottom up; a module imports only from the layers below it:
+//! - leaves: [`smooth`] (the smooth sign), [`random`] (the seeded generator), [`digest`]
+//!   (the trajectory digest), [`command_policy`] (the plant's handling of missed commands);
+//! - [`spring`], [`damper`] and [`kinematics`]: element models and the sign conventions of
+//!   docs/design.md §3;
+//! - [`vehicle`]: equations of motion, static equilibrium;
+//! - [`integrator`] (ROS2, O(n) implicit solve), then [`road`] (the scenarios' road
+//!   inputs, a source the integrator reads); [`sensors`] (what the instruments read of a
+//!   vehicle state); [`laws`] (see only a state and parameters taken from the vehicle);
+//! - [`plant`]: tick-wise stepping with held currents;
+//! - [`tick_sample`] (what one tick records), then [`metrics`] (the indicators of a stream
+//!   of samples) and [`modes`] (natural frequencies of the linearised vehicle);
+//! - [`sim`] (plant, sensors, observer and law in one loop, feeding the metrics), then
+//!   [`sweep`] (transmissibility, one simulation per frequency, and the band peaks of a
+//!   sweep).
+//!
 //! [`checks`] refuses configurations that only mean nothing together (a road deeper than
 //! the wheels' travel, a safe current above i_max): [`checks::check_loop_setup`].
 
@@ -28,10 +39,12 @@ pub mod sim;
 pub mod smooth;
 pub mod spring;
 pub mod sweep;
+pub mod tick_sample;
 pub mod vehicle;
 
 pub use laws::{ControlLaw, LawKind, LawParams};
 pub use plant::Plant;
 pub use road::Road;
-pub use sim::{simulate, RunOutput, TickSample};
+pub use sim::{simulate, RunOutput};
+pub use tick_sample::TickSample;
 pub use vehicle::{Evaluation, ModelError, RoadInput, VehicleModel};

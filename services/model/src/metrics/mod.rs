@@ -9,10 +9,42 @@
 pub mod iso2631;
 pub mod transmissibility;
 
-use crate::sim::TickSample;
+use crate::tick_sample::TickSample;
 use crate::vehicle::VehicleModel;
 use iso2631::{WeightedExposure, Weighting};
-use skyloop_shared_types::stations::{NUM_DAMPERS, NUM_STATIONS};
+use skyloop_shared_types::stations::{DAMPER_STATIONS, NUM_DAMPERS, NUM_STATIONS};
+
+/// A body coordinate of the paper's indicators (Tables 2–4) and transmissibility plots
+/// (Figs. 11–15): heave z at the centre of gravity, pitch φ, roll θ. Arrays of the three
+/// ([`TickSample::body_acceleration`], a sweep's dB) are in this order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Axis {
+    /// Heave z, m.
+    Heave,
+    /// Pitch φ, rad.
+    Pitch,
+    /// Roll θ, rad.
+    Roll,
+}
+
+impl Axis {
+    /// The three, in array order.
+    pub const ALL: [Axis; 3] = [Axis::Heave, Axis::Pitch, Axis::Roll];
+
+    /// The position in `[heave, pitch, roll]` arrays.
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+
+    /// The name of the paper's transmissibility plots: `z`, `pitch`, `roll`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Axis::Heave => "z",
+            Axis::Pitch => "pitch",
+            Axis::Roll => "roll",
+        }
+    }
+}
 
 /// Streaming RMS and peak of one signal.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -40,6 +72,10 @@ impl RmsPeak {
     /// Peak magnitude so far.
     pub fn peak(&self) -> f64 {
         self.peak
+    }
+    /// Samples so far.
+    pub fn count(&self) -> u64 {
+        self.count
     }
 }
 
@@ -75,6 +111,18 @@ pub struct RunMetrics {
     pub damper_power_mean_w: f64,
     /// Mean commanded current over the four dampers, A.
     pub current_mean_a: f64,
+}
+
+impl RunMetrics {
+    /// RMS (Eq. 28) and peak of the body acceleration along `axis`: m/s² for heave,
+    /// rad/s² for pitch and roll.
+    pub fn acceleration_rms_max(&self, axis: Axis) -> (f64, f64) {
+        match axis {
+            Axis::Heave => (self.heave_acc_rms, self.heave_acc_max),
+            Axis::Pitch => (self.pitch_acc_rms, self.pitch_acc_max),
+            Axis::Roll => (self.roll_acc_rms, self.roll_acc_max),
+        }
+    }
 }
 
 /// Accumulates [`RunMetrics`] tick by tick; no allocation per sample.
@@ -171,6 +219,34 @@ pub fn exposure_times_s(model: &VehicleModel, speed_m_s: f64) -> (f64, f64) {
     let wheelbase = model.wheelbase_m();
     let axles = model.config.geometry.axle_x_m.len() as f64;
     (wheelbase / speed_m_s, wheelbase / (axles - 1.0) / speed_m_s)
+}
+
+/// The wheel-to-ground force at the damped road wheels ([`DAMPER_STATIONS`]) over a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DampedWheelLoads {
+    /// The smallest force, N (negative: the bilateral tyre in tension).
+    pub ground_force_min_n: f64,
+    /// The RMS of the force's change from its static preload, N.
+    pub dynamic_load_rms_n: f64,
+}
+
+/// [`DampedWheelLoads`] of the `samples` of a run of `model`.
+pub fn damped_wheel_loads(model: &VehicleModel, samples: &[TickSample]) -> DampedWheelLoads {
+    let mut min_n = f64::INFINITY;
+    let (mut sum_sq, mut count) = (0.0, 0usize);
+    for s in samples {
+        for j in DAMPER_STATIONS {
+            let force = s.ground_force_n[j];
+            min_n = min_n.min(force);
+            let dynamic = force - model.ground_preload_n[j];
+            sum_sq += dynamic * dynamic;
+            count += 1;
+        }
+    }
+    DampedWheelLoads {
+        ground_force_min_n: min_n,
+        dynamic_load_rms_n: (sum_sq / count.max(1) as f64).sqrt(),
+    }
 }
 
 #[cfg(test)]

@@ -3,11 +3,15 @@
 //!
 //! Steady state is found, not assumed: after a settling time, successive windows of whole
 //! periods are measured until two agree within a tolerance (or a time limit is reached).
-//! Outputs are the body heave z (m), pitch φ (rad) and roll θ (rad) against the reference
-//! input w (m), so angle transmissibilities are in dB re 1 rad/m, as in Figs. 11–15.
+//! A meter takes three outputs against the reference input w (m); in the paper's plots
+//! they are the body heave z (m), pitch φ (rad) and roll θ (rad), so angle
+//! transmissibilities are in dB re 1 rad/m, as in Figs. 11–15 (which outputs a sweep
+//! measures: [`crate::sweep::Response`]).
 
-/// The three outputs of the paper's transmissibility plots.
-pub const OUTPUTS: [&str; 3] = ["z", "pitch", "roll"];
+use super::Axis;
+
+/// The names of the three outputs of the paper's transmissibility plots ([`Axis::name`]).
+pub const OUTPUTS: [&str; 3] = [Axis::Heave.name(), Axis::Pitch.name(), Axis::Roll.name()];
 
 /// A transmissibility below this is reported as this, dB (an output that the excitation
 /// does not move, such as roll under a symmetric axle, would otherwise be −∞).
@@ -76,7 +80,7 @@ impl TransmissibilityMeter {
         }
     }
 
-    /// Adds the reference input `w` and the outputs `y` (z, pitch, roll) of one sample.
+    /// Adds the reference input `w` and the three outputs `y` of one sample.
     /// Returns true once steady state has been reached.
     pub fn push(&mut self, w: f64, y: [f64; 3]) -> bool {
         self.seen += 1;
