@@ -4,7 +4,7 @@
 
 mod common;
 
-use skyloop_model::sweep::transmissibility_point;
+use skyloop_model::sweep::{transmissibility_point, Response, SineExcitation};
 use skyloop_model::LawKind;
 use skyloop_shared_types::config::{RoadConfig, SineCase, SineRoad};
 
@@ -21,11 +21,9 @@ fn one_axle_of_seven_gives_a_seventh_at_low_frequency() {
     let p = transmissibility_point(
         &common::reference_model(),
         LawKind::Passive,
-        SineCase::MiddleAxle,
-        s.amplitude_m,
-        0.25,
-        s.ramp_periods,
+        &SineExcitation::of(&s, SineCase::MiddleAxle, 0.25),
         &s.sweep,
+        Response::BODY,
     );
     let expected = 20.0 * (1.0f64 / 7.0).log10();
     assert!(
@@ -45,11 +43,9 @@ fn skyhook_cuts_the_heave_resonance() {
         transmissibility_point(
             &model,
             law,
-            SineCase::MiddleAxle,
-            s.amplitude_m,
-            1.45,
-            s.ramp_periods,
+            &SineExcitation::of(&s, SineCase::MiddleAxle, 1.45),
             &s.sweep,
+            Response::BODY,
         )
     };
     let passive = at(LawKind::Passive);

@@ -10,7 +10,7 @@ use anyhow::{bail, Context, Result};
 use serde_json::json;
 use skyloop_model::checks::check_simulation;
 use skyloop_model::command_policy::CommandPolicy;
-use skyloop_model::metrics::exposure_times_s;
+use skyloop_model::metrics::{exposure_times_s, Axis};
 use skyloop_model::sim::Misses;
 use skyloop_model::{LawKind, RunOutput, VehicleModel};
 use skyloop_shared_types::config::{embedded, Loaded, RoadConfig, ScenarioConfig};
@@ -134,21 +134,18 @@ fn summary_text(scenario: &ScenarioConfig, law: LawKind, out: &RunOutput) -> Str
         law,
         out.samples.len()
     );
-    let _ = writeln!(
-        s,
-        "  heave acc  RMS {:.4} m/s²   max {:.4} m/s²",
-        m.heave_acc_rms, m.heave_acc_max
-    );
-    let _ = writeln!(
-        s,
-        "  pitch acc  RMS {:.4} rad/s²  max {:.4} rad/s²",
-        m.pitch_acc_rms, m.pitch_acc_max
-    );
-    let _ = writeln!(
-        s,
-        "  roll acc   RMS {:.4} rad/s²  max {:.4} rad/s²",
-        m.roll_acc_rms, m.roll_acc_max
-    );
+    for (axis, name, unit) in [
+        (Axis::Heave, "heave acc ", "m/s² "),
+        (Axis::Pitch, "pitch acc ", "rad/s²"),
+        (Axis::Roll, "roll acc  ", "rad/s²"),
+    ] {
+        let (rms, max) = m.acceleration_rms_max(axis);
+        let _ = writeln!(
+            s,
+            "  {name} RMS {rms:.4} {unit}  max {max:.4} {}",
+            unit.trim_end()
+        );
+    }
     let _ = writeln!(
         s,
         "  ISO 2631 Wk RMS {:.4} m/s², VDV {:.4} m/s^1.75",
