@@ -9,21 +9,33 @@
 use crate::smooth::smooth_sign;
 use skyloop_shared_types::config::BinghamConfig;
 
-/// One MR damper (all four are equal).
+/// A quadratic in the coil current i, `i2·i² + i1·i + i0`: the form of f_a and f_c,
+/// Eqs. (3)–(4).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CurrentQuadratic {
+    /// Coefficient of i² (a1, c1).
+    pub i2: f64,
+    /// Coefficient of i (a2, c2).
+    pub i1: f64,
+    /// Constant term (a3, c3).
+    pub i0: f64,
+}
+
+impl CurrentQuadratic {
+    /// The value at `current_a`.
+    pub fn at(&self, current_a: f64) -> f64 {
+        (self.i2 * current_a + self.i1) * current_a + self.i0
+    }
+}
+
+/// One MR damper (all four are equal). The coefficients are those of the configuration
+/// ([`BinghamConfig`]), grouped by the function they make.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BinghamDamper {
-    /// a1, N/A².
-    pub a1_n_a2: f64,
-    /// a2, N/A.
-    pub a2_n_a: f64,
-    /// a3, N.
-    pub a3_n: f64,
-    /// c1, N·s/(m·A²).
-    pub c1_n_s_m_a2: f64,
-    /// c2, N·s/(m·A).
-    pub c2_n_s_m_a: f64,
-    /// c3, N·s/m.
-    pub c3_n_s_m: f64,
+    /// f_a(i) = a1·i² + a2·i + a3, N (a1 N/A², a2 N/A, a3 N).
+    pub coulomb_n: CurrentQuadratic,
+    /// f_c(i) = c1·i² + c2·i + c3, N·s/m (c1 N·s/(m·A²), c2 N·s/(m·A), c3 N·s/m).
+    pub viscous_n_s_m: CurrentQuadratic,
     /// ε of the smooth sign, m/s; also the dead band of the clipping rule.
     pub smoothing_m_s: f64,
 }
@@ -41,24 +53,28 @@ impl BinghamDamper {
     /// From the validated configuration and the smoothing ε.
     pub fn new(config: &BinghamConfig, smoothing_m_s: f64) -> Self {
         Self {
-            a1_n_a2: config.a1_n_a2,
-            a2_n_a: config.a2_n_a,
-            a3_n: config.a3_n,
-            c1_n_s_m_a2: config.c1_n_s_m_a2,
-            c2_n_s_m_a: config.c2_n_s_m_a,
-            c3_n_s_m: config.c3_n_s_m,
+            coulomb_n: CurrentQuadratic {
+                i2: config.a1_n_a2,
+                i1: config.a2_n_a,
+                i0: config.a3_n,
+            },
+            viscous_n_s_m: CurrentQuadratic {
+                i2: config.c1_n_s_m_a2,
+                i1: config.c2_n_s_m_a,
+                i0: config.c3_n_s_m,
+            },
             smoothing_m_s,
         }
     }
 
     /// Coulomb force f_a(i), Eq. (3), N.
     pub fn coulomb_force_n(&self, current_a: f64) -> f64 {
-        (self.a1_n_a2 * current_a + self.a2_n_a) * current_a + self.a3_n
+        self.coulomb_n.at(current_a)
     }
 
     /// Viscous coefficient f_c(i), Eq. (4), N·s/m.
     pub fn viscous_coefficient_n_s_m(&self, current_a: f64) -> f64 {
-        (self.c1_n_s_m_a2 * current_a + self.c2_n_s_m_a) * current_a + self.c3_n_s_m
+        self.viscous_n_s_m.at(current_a)
     }
 
     /// Force and slope at `current_a` and relative velocity `velocity_m_s`, Eq. (2) with the
@@ -97,9 +113,11 @@ impl BinghamDamper {
         {
             return 0.0;
         }
-        let a = self.a1_n_a2 + self.c1_n_s_m_a2 * v;
-        let b = self.a2_n_a + self.c2_n_s_m_a * v;
-        let c = self.a3_n + self.c3_n_s_m * v - desired_force_n.abs();
+        // |F| = f_a(i) + f_c(i)·|v|, i.e. a·i² + b·i + c = 0 with the |F| moved into c.
+        let (fa, fc) = (&self.coulomb_n, &self.viscous_n_s_m);
+        let a = fa.i2 + fc.i2 * v;
+        let b = fa.i1 + fc.i1 * v;
+        let c = fa.i0 + fc.i0 * v - desired_force_n.abs();
         let current = if a.abs() < 1e-12 {
             // Degenerate (linear in i): b·i + c = 0.
             if b.abs() < 1e-12 {
@@ -127,12 +145,16 @@ mod tests {
 
     fn table1() -> BinghamDamper {
         BinghamDamper {
-            a1_n_a2: 3898.0,
-            a2_n_a: -110.84,
-            a3_n: 34.5,
-            c1_n_s_m_a2: 9780.0,
-            c2_n_s_m_a: -773.54,
-            c3_n_s_m: 902.76,
+            coulomb_n: CurrentQuadratic {
+                i2: 3898.0,
+                i1: -110.84,
+                i0: 34.5,
+            },
+            viscous_n_s_m: CurrentQuadratic {
+                i2: 9780.0,
+                i1: -773.54,
+                i0: 902.76,
+            },
             smoothing_m_s: 1e-3,
         }
     }

@@ -200,12 +200,19 @@ mod tests {
         embedded::sensors_or_file(None).unwrap()
     }
 
-    #[test]
-    fn noise_has_the_configured_density_and_bias() {
+    /// The reference model and its sensors, configured as `edit` makes the embedded
+    /// configuration.
+    fn sensors_with(edit: impl FnOnce(&mut SensorConfig)) -> (VehicleModel, Sensors) {
         let m = model();
         let mut c = config();
-        c.heave_acceleration_m_s2.lsb = 0.0;
-        let mut s = Sensors::new(&c, &m).unwrap();
+        edit(&mut c);
+        let s = Sensors::new(&c, &m).unwrap();
+        (m, s)
+    }
+
+    #[test]
+    fn noise_has_the_configured_density_and_bias() {
+        let (_, mut s) = sensors_with(|c| c.heave_acceleration_m_s2.lsb = 0.0);
         let eval = Evaluation::default();
         let n = 50_000;
         let xs: Vec<f64> = (0..n)
@@ -244,10 +251,7 @@ mod tests {
 
     #[test]
     fn deflections_read_the_static_deflection_at_rest() {
-        let m = model();
-        let mut c = config();
-        c.deflection_m.noise_density_per_sqrt_hz = 0.0;
-        let mut s = Sensors::new(&c, &m).unwrap();
+        let (m, mut s) = sensors_with(|c| c.deflection_m.noise_density_per_sqrt_hz = 0.0);
         let r = s.sample(0.0, &VehicleState::AT_REST, &Evaluation::default());
         for j in 0..NUM_STATIONS {
             assert!(
@@ -259,11 +263,8 @@ mod tests {
 
     #[test]
     fn same_seed_same_noise_and_other_seed_other_noise() {
-        let m = model();
         let run = |seed: u64| {
-            let mut c = config();
-            c.seed = seed;
-            let mut s = Sensors::new(&c, &m).unwrap();
+            let (_, mut s) = sensors_with(|c| c.seed = seed);
             (0..100)
                 .map(|k| {
                     s.sample(

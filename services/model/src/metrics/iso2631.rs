@@ -19,6 +19,7 @@
 //! transform, pre-warped at that stage's characteristic frequency, and runs the
 //! stages as a cascade of direct form II transposed biquads.
 
+use super::RmsPeak;
 use std::f64::consts::{PI, SQRT_2};
 
 /// Maximum number of second-order stages of any weighting.
@@ -301,9 +302,9 @@ impl WeightingFilter {
 pub struct WeightedExposure {
     filter: WeightingFilter,
     sample_period_s: f64,
-    sum_sq_m2_s4: f64,
+    /// RMS of a_w, m/s².
+    weighted: RmsPeak,
     sum_fourth_m4_s8: f64,
-    samples: usize,
 }
 
 impl WeightedExposure {
@@ -316,9 +317,8 @@ impl WeightedExposure {
         Self {
             filter: WeightingFilter::new(weighting, sample_rate_hz),
             sample_period_s: 1.0 / sample_rate_hz,
-            sum_sq_m2_s4: 0.0,
+            weighted: RmsPeak::default(),
             sum_fourth_m4_s8: 0.0,
-            samples: 0,
         }
     }
 
@@ -326,19 +326,14 @@ impl WeightedExposure {
     #[inline]
     pub fn push(&mut self, acceleration_m_s2: f64) {
         let a_w_m_s2 = self.filter.filter(acceleration_m_s2);
+        self.weighted.push(a_w_m_s2);
         let sq = a_w_m_s2 * a_w_m_s2;
-        self.sum_sq_m2_s4 += sq;
         self.sum_fourth_m4_s8 += sq * sq;
-        self.samples += 1;
     }
 
     /// sqrt(mean(a_w²)), m/s²; 0 with no samples
     pub fn weighted_rms_m_s2(&self) -> f64 {
-        if self.samples == 0 {
-            0.0
-        } else {
-            (self.sum_sq_m2_s4 / self.samples as f64).sqrt()
-        }
+        self.weighted.rms()
     }
 
     /// VDV = (∫ a_w⁴ dt)^(1/4), m/s^1.75
@@ -350,12 +345,12 @@ impl WeightedExposure {
 
     /// Number of samples pushed so far.
     pub fn samples(&self) -> usize {
-        self.samples
+        self.weighted.count() as usize
     }
 
     /// Duration covered by the pushed samples, s.
     pub fn duration_s(&self) -> f64 {
-        self.samples as f64 * self.sample_period_s
+        self.samples() as f64 * self.sample_period_s
     }
 }
 
