@@ -1,16 +1,18 @@
-//! The real-time side of the control law: runs the current law on each estimate, installs
-//! a validated law from the manager at a tick boundary, keeps the previous law warm (it
-//! is stepped on the same estimates, so that it can take over with its state current),
-//! and on a fault of the running law hands the very same tick to the previous law — or
-//! to the compiled-in safe law — so that no command is lost. For `slew_ticks` ticks after
-//! any change of law, each damper's current moves by at most `slew_limit_a_per_tick` per
-//! tick from the last command: the hand-over is bumpless.
+//! The real-time side of the control law, and the hot-swap hand-over: [`LawRunner::step`]
+//! runs the current law on each estimate and, at the tick boundary, takes a validated law
+//! the manager offered through [`crate::swap_channels`] and installs it (`install`); it
+//! keeps the previous law warm (it is stepped on the same estimates, so that it can take
+//! over with its state current), and on a fault of the running law hands the very same
+//! tick to the previous law — or to the compiled-in safe law — so that no command is
+//! lost. For `slew_ticks` ticks after any change of law, each damper's current moves by at
+//! most `slew_limit_a_per_tick` per tick from the last command: the hand-over is
+//! bumpless.
 //!
 //! Nothing here allocates, locks, logs or loops without bound: instances leave through the
 //! retired ring to be destroyed by the manager, events through the event ring.
 
 use crate::active_law::{ActiveLaw, LawFault, StepLimits};
-use crate::hand_over::{LawEvent, RealtimeEnd, TakeOverCause};
+use crate::swap_channels::{LawEvent, RealtimeEnd, TakeOverCause};
 use skyloop_law_abi::LawInput;
 use skyloop_shared_types::config::{LawFallback, SwapConfig};
 use skyloop_shared_types::messages::{CommandStatus, LAW_NAME_BYTES};

@@ -7,15 +7,22 @@
 //! - [`law_runner`] installs swapped laws at tick boundaries, keeps the previous law warm,
 //!   falls back on faults within the same tick, and limits the slew after a change.
 //! - [`manager`] (an ordinary thread) serves `skyloop law`, loads and validates laws
-//!   ([`law_loader`]), and destroys retired instances; [`hand_over`] and [`atomic_slot`]
-//!   are the wait-free channels between the two.
+//!   ([`law_loader`]), and destroys retired instances; [`swap_channels`] (with
+//!   [`atomic_slot`]) are the wait-free channels between the two.
 
 pub mod active_law;
 pub mod atomic_slot;
-pub mod hand_over;
 pub mod law_loader;
 pub mod law_runner;
 pub mod manager;
+pub mod swap_channels;
+
+/// The former name of [`swap_channels`] (and of [`swap_channels::open`]), kept only while
+/// the controller's `main.rs` imports it by that name; remove it with that import.
+#[doc(hidden)]
+pub mod hand_over {
+    pub use crate::swap_channels::open as hand_over;
+}
 
 pub use law_runner::LawRunner;
 

@@ -6,8 +6,8 @@
 //! recent estimates for the next shadow run. None of its work can delay the loop: the
 //! only things they share are wait-free.
 
-use crate::hand_over::{LawEvent, ManagerEnd, TakeOverCause};
 use crate::law_loader::{LawDescription, LawLoader};
+use crate::swap_channels::{LawEvent, ManagerEnd, TakeOverCause};
 use serde::Serialize;
 use skyloop_law_abi::LawInput;
 use skyloop_runtime::clock::now_ns;

@@ -6,7 +6,7 @@
 mod common;
 
 use common::{config_for, limits, loader, PluginDir};
-use skyloop_controller::hand_over::hand_over;
+use skyloop_controller::swap_channels;
 use skyloop_controller::{ControllerLoop, LawRunner};
 use skyloop_model::{LawKind, LawParams, VehicleModel};
 use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
@@ -35,7 +35,7 @@ fn controller_serves_estimates_with_only_the_iceoryx2_loans() {
             .unwrap()
             .law;
         let library = std::sync::Arc::clone(law.as_plugin().unwrap().library());
-        let (_manager, realtime) = hand_over(2048);
+        let (_manager, realtime) = swap_channels::open(2048);
         let runner = LawRunner::new(
             realtime,
             law,

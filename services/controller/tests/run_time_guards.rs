@@ -9,7 +9,7 @@
 mod common;
 
 use common::{assert_fault_hand_over, input, reference, Rig};
-use skyloop_controller::hand_over::LawEvent;
+use skyloop_controller::swap_channels::LawEvent;
 use skyloop_law_abi::LawInput;
 use skyloop_model::LawKind;
 use skyloop_shared_types::messages::CommandStatus;

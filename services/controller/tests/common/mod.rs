@@ -6,9 +6,9 @@
 #![allow(dead_code)]
 
 use skyloop_controller::active_law::{ActiveLaw, StepLimits};
-use skyloop_controller::hand_over::{hand_over, LawEvent, ManagerEnd};
 use skyloop_controller::law_loader::LawLoader;
 use skyloop_controller::law_runner::LawStep;
+use skyloop_controller::swap_channels::{self, LawEvent, ManagerEnd};
 use skyloop_controller::LawRunner;
 use skyloop_law_abi::{LawInput, PluginLibrary};
 use skyloop_model::{LawKind, LawParams, VehicleModel};
@@ -162,7 +162,7 @@ impl Rig {
         let mut config = config_for(&dir.path);
         edit(&mut config);
         let first = loader(&config).prepare(initial, "", "", 1, &[]).unwrap();
-        let (manager, realtime) = hand_over(64);
+        let (manager, realtime) = swap_channels::open(64);
         let runner = LawRunner::new(
             realtime,
             first.law,

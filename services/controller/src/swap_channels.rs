@@ -1,9 +1,12 @@
-//! The wait-free channels between the law manager (an ordinary thread) and the real-time
-//! loop: the install slot (manager → loop, one validated law at a time, withdrawable),
-//! and three single-producer single-consumer rings from the loop: events (swaps, faults),
-//! retired law instances (destroyed by the manager, never on the real-time thread) and
-//! the recent estimates the manager shadow-runs a new law on. Every ring is allocated
-//! here, once; pushing and popping never allocates, locks or waits (`rtrb`).
+//! The wait-free channels a law swap travels through, between the law manager (an
+//! ordinary thread) and the real-time loop: the install slot (manager → loop, one
+//! validated law at a time, withdrawable), and three single-producer single-consumer
+//! rings from the loop: events (swaps, faults), retired law instances (destroyed by the
+//! manager, never on the real-time thread) and the recent estimates the manager
+//! shadow-runs a new law on. Every ring is allocated here, once ([`open`]); pushing and
+//! popping never allocates, locks or waits (`rtrb`). The hand-over itself — taking the
+//! offered law at a tick boundary, keeping the previous one warm, falling back on a fault
+//! — is [`crate::law_runner::LawRunner`]'s.
 
 use crate::active_law::{ActiveLaw, LawFault};
 use crate::atomic_slot::AtomicBoxSlot;
@@ -120,8 +123,9 @@ impl ManagerEnd {
     }
 }
 
-/// The channels, with room for `history` recent estimates.
-pub fn hand_over(history: usize) -> (ManagerEnd, RealtimeEnd) {
+/// Opens the channels, with room for `history` recent estimates: the manager's ends and
+/// the loop's.
+pub fn open(history: usize) -> (ManagerEnd, RealtimeEnd) {
     let slot = Arc::new(AtomicBoxSlot::new());
     let events_lost = Arc::new(AtomicU64::new(0));
     let (events_tx, events_rx) = RingBuffer::new(EVENT_CAPACITY);
