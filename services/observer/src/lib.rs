@@ -1,7 +1,10 @@
-//! The observer service's library: the estimators ([`filter`]) and the loop body, so that
-//! tests and the in-process simulator drive the same code as the service. Every pending
-//! Measurement{k} becomes an Estimate{k} with the tick and stamps carried forward.
-//! [`ObserverLoop::serve_pending`] does not allocate.
+//! The observer service's library: the estimators ([`filter`]: an EKF, a fixed-gain
+//! Kalman filter and the pass-through, over the 68-state layout of [`filter::layout`] —
+//! the plant's 34 states, the road heights and rates under the 14 wheels, three body
+//! disturbances, three IMU biases), the estimate's accuracy against the truth
+//! ([`accuracy`]) and the loop body, so that tests and the in-process simulator drive the
+//! same code as the service. Every pending Measurement{k} becomes an Estimate{k} with the
+//! tick and stamps carried forward. [`ObserverLoop::serve_pending`] does not allocate.
 
 pub mod accuracy;
 pub mod filter;

@@ -1,35 +1,39 @@
-//! The extended Kalman filter: at every tick the plant's nonlinear model predicts the
-//! mean, the model linearised at the last estimate (spring packages at their tangent
-//! stiffness) propagates the covariance, and the healthy channels update both, one at a
-//! time in Joseph form. The covariance is checked for symmetric positive definiteness
-//! (Cholesky) after every update and reset to its initial value if the check fails.
-//! [`Ekf::step`] does not allocate.
+//! The extended Kalman filter: at every tick [`Ekf::predict`] moves the mean by the
+//! plant's nonlinear model and the covariance by the model linearised at the last
+//! estimate (spring packages at their tangent stiffness), and [`Ekf::update`] lets the
+//! healthy channels update both, one at a time in Joseph form. The covariance is checked
+//! for symmetric positive definiteness (Cholesky) after every update and reset to its
+//! initial value if the check fails. [`Ekf::step`] does both and does not allocate.
 
-use super::health::ChannelHealth;
-use super::layout::{vehicle_state, vehicle_variance, wheel_block, Covariance, StateVector, M};
+use super::health::Verdict;
+use super::kalman::KalmanCore;
+use super::layout::{vehicle_variance, wheel_block, Covariance, StateVector, M};
 use super::linearisation::{Discretisation, SparseRow, Tangents};
-use super::measurement::SensorModel;
-use super::process::ProcessModel;
 use super::update::update_scalar;
-use super::{catch_up, output_status, FilterOutput, ObserverError, Predicting};
+use super::{catch_up, FilterOutput, ObserverError, Predicting};
 use nalgebra::Cholesky;
-use skyloop_model::{Evaluation, VehicleModel};
+use skyloop_model::VehicleModel;
 use skyloop_shared_types::config::{ObserverConfig, SensorConfig};
 use skyloop_shared_types::messages::{EstimateStatus, Measurement, DEFLECTION0};
 use skyloop_shared_types::state::DamperCurrents;
 
 /// The EKF's working set (boxed: the covariance alone is 37 KiB).
 pub struct Ekf {
-    process: ProcessModel,
-    sensors: SensorModel,
-    health: ChannelHealth,
-    x: StateVector,
+    core: KalmanCore,
     p: Covariance,
-    last_tick: Option<u64>,
-    eval: Evaluation,
-    predicted: [f64; M],
     rows: [SparseRow; M],
     road_event_gate_sq: f64,
+}
+
+/// What a measurement update did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeasurementUpdate {
+    /// νᵀS⁻¹ν over the channels used.
+    pub nis: f64,
+    /// Channels used.
+    pub dof: u32,
+    /// `ROAD_EVENT` and `COVARIANCE_RESET` as they happened.
+    pub flags: u32,
 }
 
 impl Ekf {
@@ -40,27 +44,19 @@ impl Ekf {
         sensors: &SensorConfig,
         config: &ObserverConfig,
     ) -> Result<Box<Self>, ObserverError> {
-        let process = ProcessModel::new(model, config)?;
-        let sensors = SensorModel::new(sensors, model);
-        let health = ChannelHealth::new(sensors.range, config.frozen_after_samples);
-        let p = process.initial_covariance();
+        let core = KalmanCore::new(model, sensors, config)?;
+        let p = core.process.initial_covariance();
         Ok(Box::new(Self {
-            process,
-            sensors,
-            health,
-            x: StateVector::zeros(),
+            core,
             p,
-            last_tick: None,
-            eval: Evaluation::default(),
-            predicted: [0.0; M],
             rows: [SparseRow::default(); M],
             road_event_gate_sq: config.road_event_gate_sigma.powi(2),
         }))
     }
 
     fn reset(&mut self) {
-        self.x = StateVector::zeros();
-        self.p = self.process.initial_covariance();
+        self.core.x = StateVector::zeros();
+        self.p = self.core.process.initial_covariance();
     }
 
     /// A road event at station j: the deflection innovation `nu` is beyond the gate.
@@ -75,12 +71,12 @@ impl Ekf {
                     a += hc * hr * self.p[(r, c)];
                 }
             }
-            a + self.sensors.variance[channel]
+            a + self.core.sensors.variance[channel]
         };
         if nu * nu <= self.road_event_gate_sq * s {
             return false;
         }
-        let rate = nu / self.process.structure.tick_s;
+        let rate = nu / self.core.process.structure.tick_s;
         let [z, v, r, u] = wheel_block(j);
         self.p[(z, z)] += nu * nu;
         self.p[(r, r)] += nu * nu;
@@ -89,23 +85,38 @@ impl Ekf {
         true
     }
 
-    /// The estimate at Measurement{k}'s tick.
-    pub fn step(&mut self, m: &Measurement) -> FilterOutput {
-        let mut flags = EstimateStatus::EKF;
-        flags |= catch_up(self, m);
-        let verdict = self.health.check(&m.sensors);
-        let now = DamperCurrents {
-            current_a: m.current_a,
-        };
-        self.process.evaluate(&self.x, &now, &mut self.eval);
-        self.sensors.predict(
-            &self.process.structure,
-            &self.x,
-            &self.eval,
-            &mut self.predicted,
+    /// The prediction over one tick with `currents`: the mean by the nonlinear model, the
+    /// covariance by the model linearised at the last estimate, plus the process noise.
+    /// False (nothing of the covariance changed) if the linearised step is singular.
+    pub fn predict(&mut self, currents: &DamperCurrents) -> bool {
+        self.core.predict_mean(currents);
+        match Discretisation::new(&self.core.process.structure, &Tangents::of(&self.core.eval)) {
+            Ok(d) => {
+                d.propagate(&mut self.p);
+                self.core.process.add_process_noise(&mut self.p);
+                true
+            }
+            Err(_) => false,
+        }
+    }
+
+    /// The measurement update with Measurement{k} at the predicted estimate: the sensors'
+    /// readings predicted and linearised at x̂, then each channel `verdict` accepts, in
+    /// turn, updates x̂ and P (a deflection beyond the road-event gate first widens its
+    /// wheel's variances). A non-finite x̂ restarts the filter; a P that is no longer
+    /// positive definite goes back to its initial value.
+    pub fn update(&mut self, m: &Measurement, verdict: &Verdict) -> MeasurementUpdate {
+        let mut flags = 0;
+        self.core.evaluate(m);
+        let core = &mut self.core;
+        core.sensors.predict(
+            &core.process.structure,
+            &core.x,
+            &core.eval,
+            &mut core.predicted,
             &mut self.rows,
         );
-        let prior = self.x;
+        let prior = self.core.x;
         let mut nis = 0.0;
         let mut dof = 0;
         for i in 0..M {
@@ -113,52 +124,51 @@ impl Ekf {
                 continue;
             }
             let row = self.rows[i];
-            let nu = m.sensors[i] - self.predicted[i] - (row.dot(&self.x) - row.dot(&prior));
+            let nu =
+                m.sensors[i] - self.core.predicted[i] - (row.dot(&self.core.x) - row.dot(&prior));
             if i >= DEFLECTION0 && self.road_event(i - DEFLECTION0, &row, nu, i) {
                 flags |= EstimateStatus::ROAD_EVENT;
             }
-            if let Some(term) =
-                update_scalar(&mut self.x, &mut self.p, &row, nu, self.sensors.variance[i])
-            {
+            let variance = self.core.sensors.variance[i];
+            if let Some(term) = update_scalar(&mut self.core.x, &mut self.p, &row, nu, variance) {
                 nis += term;
                 dof += 1;
             }
         }
-        if !self.x.iter().all(|v| v.is_finite()) {
+        if !self.core.x.iter().all(|v| v.is_finite()) {
             self.reset();
             flags |= EstimateStatus::COVARIANCE_RESET;
         } else if Cholesky::new(self.p).is_none() {
-            self.p = self.process.initial_covariance();
+            self.p = self.core.process.initial_covariance();
             flags |= EstimateStatus::COVARIANCE_RESET;
         }
-        FilterOutput {
-            state: vehicle_state(&self.x),
-            variance: vehicle_variance(&self.p),
-            nis,
-            nis_dof: dof,
-            status: output_status(flags, &verdict, dof),
-        }
+        MeasurementUpdate { nis, dof, flags }
+    }
+
+    /// The estimate at Measurement{k}'s tick: [`Ekf::predict`] up to it, then
+    /// [`Ekf::update`] with its healthy channels.
+    pub fn step(&mut self, m: &Measurement) -> FilterOutput {
+        let mut flags = EstimateStatus::EKF;
+        flags |= catch_up(self, m);
+        let verdict = self.core.health.check(&m.sensors);
+        let update = self.update(m, &verdict);
+        self.core.output(
+            flags | update.flags,
+            &verdict,
+            vehicle_variance(&self.p),
+            update.nis,
+            update.dof,
+        )
     }
 }
 
 impl Predicting for Ekf {
-    fn last_tick_mut(&mut self) -> &mut Option<u64> {
-        &mut self.last_tick
+    fn core(&mut self) -> &mut KalmanCore {
+        &mut self.core
     }
 
-    /// The mean by the nonlinear model, the covariance by the model linearised at the
-    /// last estimate.
     fn predict_tick(&mut self, currents: &DamperCurrents) -> bool {
-        self.process
-            .predict_mean(&mut self.x, currents, &mut self.eval);
-        match Discretisation::new(&self.process.structure, &Tangents::of(&self.eval)) {
-            Ok(d) => {
-                d.propagate(&mut self.p);
-                self.process.add_process_noise(&mut self.p);
-                true
-            }
-            Err(_) => false,
-        }
+        self.predict(currents)
     }
 
     fn restart(&mut self) {

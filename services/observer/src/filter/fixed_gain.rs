@@ -5,13 +5,11 @@
 //! nonlinear prediction of the mean and one 68×17 gain product.
 //! [`FixedGain::step`] does not allocate.
 
-use super::health::ChannelHealth;
-use super::layout::{set_vehicle_state, vehicle_state, Covariance, StateVector, M, N, V0};
+use super::kalman::KalmanCore;
+use super::layout::{set_vehicle_state, Covariance, StateVector, M, N, V0};
 use super::linearisation::{Discretisation, SparseRow, Tangents};
-use super::measurement::SensorModel;
-use super::process::ProcessModel;
 use super::update::update_scalar;
-use super::{catch_up, output_status, FilterOutput, ObserverError, Predicting};
+use super::{catch_up, FilterOutput, ObserverError, Predicting};
 use nalgebra::{SMatrix, SVector};
 use skyloop_model::{Evaluation, VehicleModel};
 use skyloop_shared_types::config::{ObserverConfig, SensorConfig};
@@ -39,16 +37,10 @@ const CHECK_EVERY: u32 = 50;
 
 /// The fixed-gain filter.
 pub struct FixedGain {
-    process: ProcessModel,
-    sensors: SensorModel,
-    health: ChannelHealth,
-    x: StateVector,
+    core: KalmanCore,
     gain: SMatrix<f64, N, M>,
     innovation_information: SMatrix<f64, M, M>,
     variance: VehicleState,
-    last_tick: Option<u64>,
-    eval: Evaluation,
-    predicted: [f64; M],
     iterations: u32,
 }
 
@@ -82,9 +74,8 @@ impl FixedGain {
         sensors: &SensorConfig,
         config: &ObserverConfig,
     ) -> Result<Box<Self>, ObserverError> {
-        let process = ProcessModel::new(model, config)?;
-        let sensors = SensorModel::new(sensors, model);
-        let health = ChannelHealth::new(sensors.range, config.frozen_after_samples);
+        let core = KalmanCore::new(model, sensors, config)?;
+        let (process, sensors) = (&core.process, &core.sensors);
 
         // Linearisation point: rest, every wheel moving up at v so that every spring and
         // damper slides (deflection rate +v).
@@ -129,16 +120,10 @@ impl FixedGain {
                             variance.velocity[i] = posterior[(V0 + i, V0 + i)];
                         }
                         return Ok(Box::new(Self {
-                            process,
-                            sensors,
-                            health,
-                            x: StateVector::zeros(),
+                            core,
                             gain,
                             innovation_information: s_inv,
                             variance,
-                            last_tick: None,
-                            eval: Evaluation::default(),
-                            predicted,
                             iterations,
                         }));
                     }
@@ -163,49 +148,41 @@ impl FixedGain {
     pub fn step(&mut self, m: &Measurement) -> FilterOutput {
         let mut flags = EstimateStatus::FIXED_GAIN;
         flags |= catch_up(self, m);
-        let verdict = self.health.check(&m.sensors);
-        let now = DamperCurrents {
-            current_a: m.current_a,
-        };
-        self.process.evaluate(&self.x, &now, &mut self.eval);
-        self.sensors
-            .predict_values(&self.x, &self.eval, &mut self.predicted);
+        let core = &mut self.core;
+        let verdict = core.health.check(&m.sensors);
+        core.evaluate(m);
+        core.sensors
+            .predict_values(&core.x, &core.eval, &mut core.predicted);
         let mut nu = SVector::<f64, M>::zeros();
         let mut dof = 0;
         for i in 0..M {
             if verdict.accepts(i) {
-                nu[i] = m.sensors[i] - self.predicted[i];
+                nu[i] = m.sensors[i] - core.predicted[i];
                 dof += 1;
             }
         }
-        self.x.gemv(1.0, &self.gain, &nu, 1.0);
-        if !self.x.iter().all(|v| v.is_finite()) {
-            self.x = StateVector::zeros();
+        core.x.gemv(1.0, &self.gain, &nu, 1.0);
+        if !core.x.iter().all(|v| v.is_finite()) {
+            core.x = StateVector::zeros();
             flags |= EstimateStatus::COVARIANCE_RESET;
         }
         let nis = nu.dot(&(self.innovation_information * nu));
-        FilterOutput {
-            state: vehicle_state(&self.x),
-            variance: self.variance,
-            nis,
-            nis_dof: dof,
-            status: output_status(flags, &verdict, dof),
-        }
+        core.output(flags, &verdict, self.variance, nis, dof)
     }
 }
 
 impl Predicting for FixedGain {
-    fn last_tick_mut(&mut self) -> &mut Option<u64> {
-        &mut self.last_tick
+    fn core(&mut self) -> &mut KalmanCore {
+        &mut self.core
     }
 
+    /// The mean only: the gain is fixed.
     fn predict_tick(&mut self, currents: &DamperCurrents) -> bool {
-        self.process
-            .predict_mean(&mut self.x, currents, &mut self.eval);
+        self.core.predict_mean(currents);
         true
     }
 
     fn restart(&mut self) {
-        self.x = StateVector::zeros();
+        self.core.x = StateVector::zeros();
     }
 }

@@ -3,24 +3,31 @@
 //! contents of Estimate{k}. The in-process simulator and the observer service run the
 //! same code, so the two agree bit for bit.
 //!
-//! The filters' model is the plant's (the same configuration), with the road under each
-//! wheel added as an estimated state driven by white noise (the road is unknown to the
-//! observer): 17 positions, 17 velocities and 14 road heights.
+//! The filters' model is the plant's (the same configuration), with what the observer
+//! cannot know added as estimated states ([`layout`]): the road height and its rate under
+//! each wheel (driven by white noise), three body disturbance accelerations and the three
+//! IMU biases — 17 positions, 17 velocities, 14 road heights, 14 road rates, 3
+//! disturbances and 3 biases, 68 states. Each filter predicts over the elapsed ticks
+//! (`catch_up`) and then updates with the healthy channels: the EKF in
+//! [`Ekf::predict`] and [`Ekf::update`], the fixed gain in [`FixedGain::step`]; what
+//! the two share is in `kalman.rs`, the scalar Joseph update in [`update`].
 
 mod ekf;
 mod fixed_gain;
 mod health;
+mod kalman;
 pub mod layout;
 pub mod linearisation;
 mod measurement;
 mod process;
 pub mod update;
 
-pub use ekf::Ekf;
+pub use ekf::{Ekf, MeasurementUpdate};
 pub use fixed_gain::{FixedGain, GainNotConverged};
 pub use health::{ChannelHealth, Verdict};
 pub use measurement::SensorModel;
 
+use kalman::KalmanCore;
 use skyloop_model::VehicleModel;
 use skyloop_shared_types::config::{ObserverConfig, ObserverKind, SensorConfig};
 use skyloop_shared_types::messages::{
@@ -49,8 +56,8 @@ pub const MAX_CATCH_UP_TICKS: u64 = 50;
 
 /// What [`catch_up`] needs of a filter.
 pub(crate) trait Predicting {
-    /// The tick of the last measurement.
-    fn last_tick_mut(&mut self) -> &mut Option<u64>;
+    /// The shared working set (the tick of the last measurement).
+    fn core(&mut self) -> &mut KalmanCore;
     /// Advances the estimate by one tick with `currents`; false if it failed.
     fn predict_tick(&mut self, currents: &DamperCurrents) -> bool;
     /// Back to the initial estimate.
@@ -64,8 +71,9 @@ pub(crate) trait Predicting {
 /// the status flags this added.
 pub(crate) fn catch_up(filter: &mut impl Predicting, m: &Measurement) -> u32 {
     let k = m.header.tick;
-    let elapsed = filter.last_tick_mut().map(|last| k.wrapping_sub(last));
-    *filter.last_tick_mut() = Some(k);
+    let last_tick = &mut filter.core().last_tick;
+    let elapsed = last_tick.map(|last| k.wrapping_sub(last));
+    *last_tick = Some(k);
     let ticks = match elapsed {
         None => return 0,
         Some(n) if (1..=MAX_CATCH_UP_TICKS).contains(&n) => n,
