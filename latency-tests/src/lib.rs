@@ -1,7 +1,9 @@
 //! The latency harness's library: per-stage latency histograms, budgets, the baselines
 //! measured in the same invocation (cyclictest, an iceoryx2 ping-pong floor) and the
-//! report. The `skyloop-latency` binary drives it; its logic is tested here without a
-//! wall-clock bound. [`console`] is the panic-free standard output both binaries share.
+//! report. `skyloop bench latency` (services/cli/src/commands/latency.rs) drives it; the
+//! `skyloop-latency` binary only re-runs that command beside it with the same arguments.
+//! Its logic is tested here without a wall-clock bound. [`console`] is the panic-free
+//! standard output both binaries share.
 
 pub mod budgets;
 pub mod console;
