@@ -22,7 +22,9 @@
 
 use hdrhistogram::Histogram;
 use skyloop_runtime::clock::{now_ns, sleep_until_ns};
-use skyloop_runtime::ports::{remove_instance_leftovers, Ipc, PortError, Receiver, Sender, Wake};
+use skyloop_runtime::ports::{
+    remove_instance_leftovers, Ipc, PortError, Receiver, Sender, TransferError, Wake,
+};
 use skyloop_runtime::realtime::{self, RealtimeSettings};
 use skyloop_shared_types::messages::{
     Command, CommandStatus, Measurement, MessageHeader, ServiceNames, Topic, SENSOR_CHANNELS,
@@ -216,6 +218,9 @@ pub enum FloorError {
     /// Creating or using the iceoryx2 node and ports failed.
     #[error("IPC floor: {0}")]
     Ports(#[from] PortError),
+    /// A ping or reply could not be sent or received.
+    #[error("IPC floor: {0}")]
+    Transfer(#[from] TransferError),
     /// The pong did not connect in time.
     #[error(
         "the IPC-floor pong of instance `{instance}` did not connect within {waited:?} \

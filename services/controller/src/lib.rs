@@ -21,7 +21,7 @@ pub use law_runner::LawRunner;
 
 use skyloop_law_abi::LawInput;
 use skyloop_runtime::clock::{now_ns, sleep_until_ns};
-use skyloop_runtime::ports::{PortError, Receiver, Sender};
+use skyloop_runtime::ports::{Receiver, Sender, TransferError};
 use skyloop_shared_types::messages::{
     Command, CommandStatus, Estimate, EstimateStatus, MessageHeader, StepStamps,
 };
@@ -73,7 +73,7 @@ impl ControllerLoop {
     }
 
     /// Turns every pending estimate into a command; returns how many.
-    pub fn serve_pending(&mut self) -> Result<usize, PortError> {
+    pub fn serve_pending(&mut self) -> Result<usize, TransferError> {
         let mut n = 0;
         while let Some(estimate) = self.estimates.try_receive()? {
             let arrival_ns = now_ns();

@@ -9,7 +9,7 @@ pub mod filter;
 pub use filter::{Estimator, FilterOutput};
 
 use skyloop_runtime::clock::now_ns;
-use skyloop_runtime::ports::{PortError, Receiver, Sender};
+use skyloop_runtime::ports::{Receiver, Sender, TransferError};
 use skyloop_shared_types::messages::{Estimate, EstimateStatus, Measurement};
 
 /// The observer's ports, estimator and counters.
@@ -48,7 +48,7 @@ impl ObserverLoop {
     }
 
     /// Turns every pending measurement into an estimate; returns how many.
-    pub fn serve_pending(&mut self) -> Result<usize, PortError> {
+    pub fn serve_pending(&mut self) -> Result<usize, TransferError> {
         let mut n = 0;
         while let Some(m) = self.measurements.try_receive()? {
             let mut estimate = self.estimator.estimate(&m, now_ns());

@@ -14,7 +14,7 @@ use skyloop_model::sensors::Sensors;
 use skyloop_model::sim::measurement_at;
 use skyloop_model::{Evaluation, Plant, TickSample};
 use skyloop_runtime::clock::now_ns;
-use skyloop_runtime::ports::{PortError, Receiver, Sender, Wake};
+use skyloop_runtime::ports::{Receiver, Sender, TransferError, Wake};
 use skyloop_shared_types::messages::{Command, Measurement, Truth};
 use skyloop_shared_types::state::DamperCurrents;
 use skyloop_shared_types::timing::StepTiming;
@@ -151,7 +151,7 @@ impl PlantLoop {
 
     /// Runs tick k: `release_ns` is its scheduled release (0 in lockstep), `wake_ns` the
     /// actual wake-up.
-    pub fn tick(&mut self, release_ns: u64, wake_ns: u64) -> Result<(), PortError> {
+    pub fn tick(&mut self, release_ns: u64, wake_ns: u64) -> Result<(), TransferError> {
         let k = self.plant.tick();
         if release_ns > 0 {
             record(
@@ -203,7 +203,7 @@ impl PlantLoop {
     }
 
     /// Applies the command due at tick k (Command{k−1}) or counts a miss.
-    fn take_command(&mut self, k: u64) -> Result<(), PortError> {
+    fn take_command(&mut self, k: u64) -> Result<(), TransferError> {
         let mut fresh: Option<Command> = None;
         let mut arrival_ns = 0;
         let mut consider = |c: Command, counters: &mut LoopCounters| {
@@ -281,7 +281,7 @@ impl PlantLoop {
     /// arrived (the end of the control step: t_k → the plant has the command). True when it
     /// came; false at the deadline (the next tick counts the miss) or on a signal. Bounded
     /// by the deadline; older commands on the way are counted late.
-    pub fn await_command(&mut self, deadline_ns: u64) -> Result<bool, PortError> {
+    pub fn await_command(&mut self, deadline_ns: u64) -> Result<bool, TransferError> {
         let k = self.plant.tick().saturating_sub(1);
         loop {
             while let Some(c) = self.commands.try_receive()? {
@@ -305,7 +305,7 @@ impl PlantLoop {
 
     /// Lockstep: blocks until Command{k} (k = the tick just run) arrives; false after
     /// `timeout` without it.
-    pub fn wait_for_command(&mut self, timeout: Duration) -> Result<bool, PortError> {
+    pub fn wait_for_command(&mut self, timeout: Duration) -> Result<bool, TransferError> {
         let deadline = now_ns() + timeout.as_nanos() as u64;
         while now_ns() < deadline {
             if self.await_command(deadline)? {

@@ -81,7 +81,7 @@ fn port_error(service: &str, e: impl Debug) -> PortError {
 }
 
 fn transfer_error(operation: &'static str, service: &str, e: impl Debug) -> PortError {
-    PortError::Transfer {
+    PortError::Request {
         operation,
         service: service.to_string(),
         detail: format!("{e:?}"),

@@ -18,3 +18,4 @@ pub mod realtime;
 pub mod results;
 pub mod service;
 pub mod shutdown;
+pub mod transfer;

@@ -39,6 +39,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 pub use crate::guard::ipc_root::IPC_ROOT_ENV;
+pub use crate::transfer::{Cause, Operation, TransferError};
 
 /// Publishers a data service admits, and notifiers its event service: one. Every topic
 /// has exactly one writer; a second one fails at port creation. A restarted writer gets
@@ -54,7 +55,8 @@ pub const MAX_READERS: usize = 8;
 /// measurement would no longer be replayed exactly by the in-process simulator.
 const SUBSCRIBER_BUFFER: usize = 256;
 
-/// Errors setting up or using the ports.
+/// Errors setting up the ports (rich: they name files and give advice). A per-tick
+/// transfer returns the small, copyable [`TransferError`] instead.
 #[derive(Debug, thiserror::Error)]
 pub enum PortError {
     /// The instance name is not usable.
@@ -129,9 +131,10 @@ pub enum PortError {
         /// iceoryx2's error.
         detail: String,
     },
-    /// Sending or receiving failed.
+    /// A law-control request or reply could not be sent or received (an ordinary
+    /// thread's request-response, not the loop's per-tick transfer).
     #[error("{operation} on `{service}` failed: {detail}")]
-    Transfer {
+    Request {
         /// What was attempted.
         operation: &'static str,
         /// Service name.
@@ -385,7 +388,12 @@ impl Ipc {
     ) -> Result<TopicServices<T>, PortError> {
         let (data, name) = self.data_service::<T>(topic, max_writers)?;
         let (event, _) = self.event_service(topic, max_writers)?;
-        Ok(TopicServices { data, event, name })
+        Ok(TopicServices {
+            data,
+            event,
+            name,
+            topic,
+        })
     }
 
     /// The sender of `T` on `topic`: the topic's one writer. Fails with
@@ -430,6 +438,7 @@ struct TopicServices<T: Message> {
     data: PubSubFactory<ipc::Service, T, ()>,
     event: EventFactory<ipc::Service>,
     name: String,
+    topic: Topic,
 }
 
 impl<T: Message> TopicServices<T> {
@@ -446,7 +455,7 @@ pub struct Sender<T: Message> {
     publisher: Publisher<ipc::Service, T, ()>,
     notifier: Notifier<ipc::Service>,
     data: PubSubFactory<ipc::Service, T, ()>,
-    name: String,
+    topic: Topic,
 }
 
 impl<T: Message> Sender<T> {
@@ -478,31 +487,27 @@ impl<T: Message> Sender<T> {
             publisher,
             notifier,
             data: t.data,
-            name: t.name,
+            topic: t.topic,
         })
     }
 
     /// Publishes `message` (zero-copy: written straight into shared memory) and wakes
-    /// the listeners. Does not allocate.
-    pub fn send(&self, message: T) -> Result<(), PortError> {
-        let err = |operation: &'static str, detail: String| PortError::Transfer {
-            operation,
-            service: self.name.clone(),
-            detail,
-        };
+    /// the listeners. Does not allocate, not even when it fails.
+    pub fn send(&self, message: T) -> Result<(), TransferError> {
+        let err = |operation, cause| TransferError::new(operation, self.topic, cause);
         let sample = self
             .publisher
             .loan_uninit()
-            .map_err(|e| err("loan", format!("{e:?}")))?;
+            .map_err(|e| err(Operation::Loan, Cause::Loan(e)))?;
         sample
             .write_payload(message)
             .send()
-            .map_err(|e| err("send", format!("{e:?}")))?;
+            .map_err(|e| err(Operation::Send, Cause::Send(e)))?;
         // A missed deadline is reported although the event was delivered (docs/design.md §6);
         // no deadline is configured here, so any error is real.
         self.notifier
             .notify()
-            .map_err(|e| err("notify", format!("{e:?}")))?;
+            .map_err(|e| err(Operation::Notify, Cause::Notify(e)))?;
         Ok(())
     }
 
@@ -531,7 +536,7 @@ pub struct Receiver<T: Message> {
     subscriber: Subscriber<ipc::Service, T, ()>,
     listener: Listener<ipc::Service>,
     data: PubSubFactory<ipc::Service, T, ()>,
-    name: String,
+    topic: Topic,
     /// The publisher followed (iceoryx2's unique publisher id).
     writer: Cell<Option<u128>>,
     /// Samples dropped because another publisher sent them.
@@ -556,7 +561,7 @@ impl<T: Message> Receiver<T> {
             subscriber,
             listener,
             data: t.data,
-            name: t.name,
+            topic: t.topic,
             writer: Cell::new(None),
             foreign: Cell::new(0),
             writer_changes: Cell::new(0),
@@ -565,19 +570,13 @@ impl<T: Message> Receiver<T> {
 
     /// The oldest waiting message of the followed writer, copied out, if any. Samples of
     /// another publisher on the way are dropped and counted (at most one buffer's worth
-    /// per call). Does not allocate.
-    pub fn try_receive(&self) -> Result<Option<T>, PortError> {
+    /// per call). Does not allocate, not even when it fails.
+    pub fn try_receive(&self) -> Result<Option<T>, TransferError> {
         for _ in 0..=SUBSCRIBER_BUFFER {
             let sample = match self.subscriber.receive() {
                 Ok(Some(sample)) => sample,
                 Ok(None) => return Ok(None),
-                Err(e) => {
-                    return Err(PortError::Transfer {
-                        operation: "receive",
-                        service: self.name.clone(),
-                        detail: format!("{e:?}"),
-                    })
-                }
+                Err(e) => return Err(self.error(Operation::Receive, Cause::Receive(e))),
             };
             let origin = sample.header().publisher_id().value();
             match self.writer.get() {
@@ -622,8 +621,13 @@ impl<T: Message> Receiver<T> {
         self.writer_changes.get()
     }
 
+    /// The error of `operation` on this receiver's topic (allocates nothing).
+    fn error(&self, operation: Operation, cause: Cause) -> TransferError {
+        TransferError::new(operation, self.topic, cause)
+    }
+
     /// Blocks until a notification or `timeout` (no busy polling).
-    pub fn wait(&self, timeout: Duration) -> Result<Wake, PortError> {
+    pub fn wait(&self, timeout: Duration) -> Result<Wake, TransferError> {
         let mut notified = false;
         match self.listener.timed_wait(|_| notified = true, timeout) {
             Ok(_) => Ok(if notified {
@@ -632,11 +636,7 @@ impl<T: Message> Receiver<T> {
                 Wake::TimedOut
             }),
             Err(ListenerWaitError::InterruptSignal) => Ok(Wake::Interrupted),
-            Err(e) => Err(PortError::Transfer {
-                operation: "wait",
-                service: self.name.clone(),
-                detail: format!("{e:?}"),
-            }),
+            Err(e) => Err(self.error(Operation::Wait, Cause::Wait(e))),
         }
     }
 
@@ -644,7 +644,7 @@ impl<T: Message> Receiver<T> {
     /// the nanosecond (`ppoll` on the listener's file descriptor; iceoryx2's own timed
     /// wait rounds to ≈ 8 ms here). Pending notifications are consumed, so the next wait
     /// blocks again. No busy polling, no allocation.
-    pub fn wait_until_ns(&self, deadline_ns: u64) -> Result<Wake, PortError> {
+    pub fn wait_until_ns(&self, deadline_ns: u64) -> Result<Wake, TransferError> {
         if self.drain()? {
             return Ok(Wake::Notified);
         }
@@ -666,24 +666,16 @@ impl<T: Message> Receiver<T> {
                 Ok(Wake::Notified)
             }
             Err(nix::errno::Errno::EINTR) => Ok(Wake::Interrupted),
-            Err(e) => Err(PortError::Transfer {
-                operation: "ppoll",
-                service: self.name.clone(),
-                detail: e.to_string(),
-            }),
+            Err(e) => Err(self.error(Operation::Poll, Cause::Os(e))),
         }
     }
 
     /// Consumes pending notifications; true if there were any.
-    fn drain(&self) -> Result<bool, PortError> {
+    fn drain(&self) -> Result<bool, TransferError> {
         let mut notified = false;
         self.listener
             .try_wait(|_| notified = true)
-            .map_err(|e| PortError::Transfer {
-                operation: "try_wait",
-                service: self.name.clone(),
-                detail: format!("{e:?}"),
-            })?;
+            .map_err(|e| self.error(Operation::Wait, Cause::Wait(e)))?;
         Ok(notified)
     }
 
