@@ -11,11 +11,14 @@
 //!   are the wait-free channels between the two.
 
 pub mod active_law;
+pub mod args;
 pub mod atomic_slot;
 pub mod hand_over;
+pub mod law_history;
 pub mod law_loader;
 pub mod law_runner;
 pub mod manager;
+pub mod service;
 
 pub use law_runner::LawRunner;
 

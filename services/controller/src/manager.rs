@@ -3,17 +3,25 @@
 //! [`LawLoader`] (load, instantiate, shadow-run), puts them in the install slot and waits
 //! for the loop to report the tick at which the new law took over. It also drains the
 //! loop's rings: it logs faults and swaps, destroys retired law instances and keeps the
-//! recent estimates for the next shadow run. None of its work can delay the loop: the
-//! only things they share are wait-free.
+//! recent estimates for the next shadow run, and records the run's law history
+//! ([`crate::law_history`]). None of its work can delay the loop: the only things they
+//! share are wait-free. [`LawManager::spawn`] starts it on its own thread.
 
 use crate::hand_over::{LawEvent, ManagerEnd, TakeOverCause};
+use crate::law_history::{law_name, LawHistory, LawHistoryEntry, TakeOver};
 use crate::law_loader::{LawDescription, LawLoader};
 use serde::Serialize;
 use skyloop_law_abi::LawInput;
 use skyloop_runtime::clock::now_ns;
+use skyloop_runtime::law_control::LawControlServer;
+use skyloop_runtime::ports::Ipc;
+use skyloop_runtime::realtime::demote_to_default_scheduler;
+use skyloop_runtime::shutdown::Shutdown;
 use skyloop_shared_types::config::{LawFallback, SwapConfig};
 use skyloop_shared_types::messages::{FixedText, LawOutcome, LawReply, LawRequest, LawRequestKind};
 use std::collections::{BTreeMap, VecDeque};
+use std::sync::mpsc;
+use std::thread::JoinHandle;
 use std::time::Duration;
 
 /// How often the manager looks at its rings and its service when idle.
@@ -91,6 +99,21 @@ pub struct LawManager {
     /// The last law a swap installed, and the tick it took over.
     installed: Option<(u64, u64)>,
     status: LawStatus,
+    story: LawHistory,
+}
+
+/// The law manager's thread could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum ManagerStartError {
+    /// The thread could not be created.
+    #[error("cannot start the law manager thread: {0}")]
+    Thread(std::io::Error),
+    /// Its node or the law-control service could not be set up.
+    #[error("the law-control service could not start: {0}")]
+    Service(String),
+    /// It died before it said whether it was up.
+    #[error("the law manager thread died at start-up")]
+    Died,
 }
 
 impl LawManager {
@@ -131,6 +154,7 @@ impl LawManager {
             events_lost: 0,
             destroyed_in_loop: 0,
         };
+        let story = LawHistory::starting_with(&initial);
         let mut live = BTreeMap::new();
         live.insert(initial.generation, initial);
         Self {
@@ -143,6 +167,62 @@ impl LawManager {
             pending: None,
             installed: None,
             status,
+            story,
+        }
+    }
+
+    /// The laws of the run so far: every take-over, refused swap and fault.
+    pub fn history(&self) -> &LawHistory {
+        &self.story
+    }
+
+    /// Starts the manager on its own thread under the default scheduler, with its own
+    /// node and the law-control service of `instance`; returns once the service is up (or
+    /// failed). The thread runs until `shutdown` and hands the manager back on join (call
+    /// [`LawManager::pump`] once more then, for the loop's last events).
+    pub fn spawn(
+        mut self,
+        instance: String,
+        shutdown: Shutdown,
+    ) -> Result<JoinHandle<LawManager>, ManagerStartError> {
+        let (ready_tx, ready_rx) = mpsc::channel::<Result<(), String>>();
+        let handle = std::thread::Builder::new()
+            .name("law-manager".into())
+            .spawn(move || {
+                if let Err(e) = demote_to_default_scheduler() {
+                    tracing::warn!("law manager: {e}");
+                }
+                let server = Ipc::new(&instance, "skyloop-controller-laws")
+                    .map_err(|e| e.to_string())
+                    .and_then(|ipc| {
+                        LawControlServer::new(&ipc)
+                            .map(|server| (ipc, server))
+                            .map_err(|e| e.to_string())
+                    });
+                let (_ipc, server) = match server {
+                    Ok(s) => {
+                        let _ = ready_tx.send(Ok(()));
+                        s
+                    }
+                    Err(e) => {
+                        let _ = ready_tx.send(Err(e));
+                        return self;
+                    }
+                };
+                while !shutdown.requested() {
+                    self.pump();
+                    if let Err(e) = server.serve_pending(|request| self.handle(request)) {
+                        tracing::warn!("law-control service: {e}");
+                    }
+                    std::thread::sleep(POLL);
+                }
+                self
+            })
+            .map_err(ManagerStartError::Thread)?;
+        match ready_rx.recv() {
+            Ok(Ok(())) => Ok(handle),
+            Ok(Err(e)) => Err(ManagerStartError::Service(e)),
+            Err(_) => Err(ManagerStartError::Died),
         }
     }
 
@@ -180,6 +260,7 @@ impl LawManager {
                 previous,
                 cause,
             } => {
+                let from = law_name(self.status.law.as_ref());
                 self.status.law = self.live.get(&current).cloned();
                 self.status.safe_law_running = current == crate::active_law::SAFE_GENERATION;
                 self.status.previous = previous.and_then(|g| self.live.get(&g).cloned());
@@ -190,6 +271,12 @@ impl LawManager {
                 if cause == TakeOverCause::Swap {
                     self.installed = Some((current, tick));
                 }
+                let took_over = match cause {
+                    TakeOverCause::Swap => TakeOver::Swap,
+                    TakeOverCause::Fallback => TakeOver::Fallback,
+                };
+                self.story
+                    .took_over(tick, took_over, Some(from), self.status.law.as_ref());
                 let name = self
                     .status
                     .law
@@ -219,6 +306,12 @@ impl LawManager {
                     "law taken out: {fault}"
                 );
                 self.status.faults += 1;
+                self.story.push(LawHistoryEntry::Fault {
+                    tick,
+                    law: law.clone(),
+                    generation,
+                    kind: fault.kind(),
+                });
                 if self.status.recent_faults.len() == RECENT_EVENTS {
                     self.status.recent_faults.pop_front();
                 }
@@ -262,6 +355,11 @@ impl LawManager {
                 Err(reason) => {
                     tracing::warn!("swap refused: {reason}");
                     self.status.swaps_rejected += 1;
+                    self.story.push(LawHistoryEntry::Refused {
+                        tick: self.status.last_tick,
+                        law: request.law.as_str().unwrap_or("?").to_string(),
+                        reason: reason.clone(),
+                    });
                     self.status.last_rejection = Some(reason.clone());
                     reply(LawOutcome::Rejected, 0, &reason)
                 }

@@ -5,6 +5,7 @@
 
 pub mod accuracy;
 pub mod filter;
+pub mod service;
 
 pub use filter::{Estimator, FilterOutput};
 

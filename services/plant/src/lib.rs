@@ -6,6 +6,19 @@
 //! command is late, discarded and counted; no fresh command is a miss (the last currents
 //! are held); after `miss_limit` consecutive misses the dampers go to the safe current
 //! until a fresh command arrives. [`PlantLoop::tick`] does not allocate.
+//!
+//! Around the tick: the command line ([`args`]), the checked configuration ([`setup`]),
+//! the real-time and lockstep loops ([`runs`]), the live counters and `STATUS=` line
+//! ([`status`]) and the summary ([`summary`]); the binary only wires them together.
+
+pub mod args;
+pub mod runs;
+pub mod setup;
+pub mod status;
+pub mod summary;
+
+pub use runs::{Ending, Progress, RunError};
+pub use summary::RunSummary;
 
 use skyloop_model::command_policy::{CommandPolicy, Decision};
 use skyloop_model::digest::TrajectoryDigest;
@@ -36,6 +49,9 @@ pub struct LoopCounters {
     /// Commands with a tick from the future (another run's), discarded.
     pub future: u64,
 }
+
+/// The plant's ports: Measurement and Truth out, Command in.
+pub type Ports = (Sender<Measurement>, Sender<Truth>, Receiver<Command>);
 
 /// The plant loop.
 pub struct PlantLoop {
@@ -101,7 +117,7 @@ impl PlantLoop {
     pub fn new(
         plant: Plant,
         sensors: Sensors,
-        ports: (Sender<Measurement>, Sender<Truth>, Receiver<Command>),
+        ports: Ports,
         ticks: u64,
         miss_limit: u32,
         safe_current_a: f64,
@@ -331,10 +347,10 @@ impl PlantLoop {
     }
 
     /// The run's results.
-    pub fn finish(mut self) -> RunSummary {
+    pub fn finish(mut self) -> LoopResults {
         self.end_to_end_ns.sort_unstable();
         self.release_lateness_ns.sort_unstable();
-        RunSummary {
+        LoopResults {
             counters: self.counters,
             digest_hex: self.digest.finish_hex(),
             metrics: self.metrics.finish(),
@@ -376,9 +392,9 @@ impl Percentiles {
     }
 }
 
-/// What a plant run reports.
+/// What the loop measured over a run (the summary's raw material, [`RunSummary`]).
 #[derive(Debug, Clone)]
-pub struct RunSummary {
+pub struct LoopResults {
     /// Counters.
     pub counters: LoopCounters,
     /// Trajectory digest (same definition as `skyloop sim --digest`).

@@ -8,7 +8,7 @@
 
 use skyloop_model::sensors::Sensors;
 use skyloop_model::{Plant, Road, VehicleModel};
-use skyloop_plant::{PlantLoop, RunSummary};
+use skyloop_plant::{LoopResults, PlantLoop};
 use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
@@ -26,7 +26,7 @@ const WARM_UP: u64 = 100;
 /// Runs `WARM_UP + TICKS` real-time-stamped ticks keeping records of `records` ticks,
 /// answering every tick but each third; returns the summary and the allocations of the
 /// measured ticks.
-fn run(instance: &str, records: u64) -> (RunSummary, usize) {
+fn run(instance: &str, records: u64) -> (LoopResults, usize) {
     let vehicle = embedded::vehicle();
     let model = VehicleModel::new(&vehicle).unwrap();
     let scenario = embedded::scenario("bump").unwrap();

@@ -18,4 +18,5 @@ pub mod realtime;
 pub mod results;
 pub mod service;
 pub mod shutdown;
+pub mod skeleton;
 pub mod transfer;

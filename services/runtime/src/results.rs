@@ -39,8 +39,10 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     })
 }
 
-/// Writes `value` as indented JSON (with a final newline) to `path`, atomically.
-pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<(), WriteError> {
+/// Writes `value` as indented JSON (with a final newline) to `path`, atomically. A
+/// struct keeps its field order (so `schema_version` first stays first); the keys of a
+/// `serde_json::Value` map come out sorted.
+pub fn write_json(path: &Path, value: &(impl serde::Serialize + ?Sized)) -> Result<(), WriteError> {
     let mut text = serde_json::to_string_pretty(value).map_err(|e| WriteError {
         path: path.to_path_buf(),
         io_error: std::io::Error::other(e),

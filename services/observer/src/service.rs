@@ -1,0 +1,78 @@
+//! The observer as a service: its loop body served until shutdown
+//! ([`skyloop_runtime::skeleton::EventDriven`]), the live counters of its `STATUS=` line
+//! and the summary it writes when it stops.
+
+use crate::ObserverLoop;
+use skyloop_runtime::live::LiveCounters;
+use skyloop_runtime::ports::{TransferError, Wake};
+use skyloop_runtime::skeleton::{EventDriven, SummaryHeader, Watched};
+use skyloop_shared_types::messages::Topic;
+use std::time::Duration;
+
+/// The counters of `STATUS=`, in order.
+pub const COUNTERS: [&str; 4] = [
+    "estimates",
+    "bad measurements",
+    "covariance resets",
+    "foreign measurements",
+];
+
+/// The topic whose foreign samples the supervision thread reports: measurements.
+pub const WATCHED: Watched = Watched {
+    topic: Topic::Measurement,
+    counter: 3,
+};
+
+impl EventDriven for ObserverLoop {
+    fn wait(&self, timeout: Duration) -> Result<Wake, TransferError> {
+        self.input().wait(timeout)
+    }
+
+    fn serve_pending(&mut self) -> Result<usize, TransferError> {
+        ObserverLoop::serve_pending(self)
+    }
+
+    fn store_counters(&self, live: &LiveCounters) {
+        live.store_all(&[
+            self.handled,
+            self.bad_inputs,
+            self.resets,
+            self.input().foreign(),
+        ]);
+    }
+}
+
+/// The observer's summary document.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ObserverSummary {
+    /// `schema_version`, service, instance and outcome (`stopped` or `failed`).
+    #[serde(flatten)]
+    pub header: SummaryHeader,
+    /// The estimator (`ekf`, `fixed`, `truth`).
+    pub observer: &'static str,
+    /// Estimates published.
+    pub estimates: u64,
+    /// Measurements with unusable input.
+    pub bad_measurements: u64,
+    /// Covariance resets.
+    pub covariance_resets: u64,
+    /// Measurements from a publisher other than the plant, dropped.
+    pub foreign_measurements: u64,
+    /// Times the measurement writer was replaced by a successor (a restarted plant).
+    pub measurement_writer_changes: u64,
+}
+
+impl ObserverSummary {
+    /// The summary of `lp`, running `observer`, under `header`.
+    pub fn of(header: SummaryHeader, observer: &'static str, lp: &ObserverLoop) -> Self {
+        Self {
+            header,
+            observer,
+            estimates: lp.handled,
+            bad_measurements: lp.bad_inputs,
+            covariance_resets: lp.resets,
+            foreign_measurements: lp.input().foreign(),
+            measurement_writer_changes: lp.input().writer_changes(),
+        }
+    }
+}

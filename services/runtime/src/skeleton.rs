@@ -1,0 +1,179 @@
+//! The skeleton the three service mains share, so that each `main` is glue (configuration
+//! → ports → loop → summary): the binary's entry ([`main`]), the loop's live counters and
+//! the supervision thread that turns them into systemd's `STATUS=` line and logs foreign
+//! samples ([`Supervised`]), serving an event-driven loop until shutdown
+//! ([`serve_until_shutdown`]) and the summary every service writes when it stops
+//! ([`SummaryHeader`], [`write_summary`]).
+
+use crate::live::{ForeignWatch, LiveCounters};
+use crate::notify::{Heartbeat, Supervision, WatchdogStats};
+use crate::ports::{TransferError, Wake};
+use crate::results::{write_json, WriteError, SCHEMA_VERSION};
+use crate::service::{exit_status, Role, ServiceContext};
+use crate::shutdown::Shutdown;
+use skyloop_shared_types::messages::Topic;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Duration;
+
+/// Longest an event-driven loop blocks before it looks at the shutdown flag again (and
+/// beats its heartbeat while idle).
+pub const WAIT: Duration = Duration::from_millis(100);
+
+/// A service binary's whole `main`: sets up logging under `role`'s name, parses its
+/// arguments, runs `run` and maps the result to the exit status (0 success, 1 failure,
+/// the error logged with its causes).
+pub fn main<A: clap::Parser, E: std::fmt::Display>(
+    role: Role,
+    run: impl FnOnce(A) -> Result<(), E>,
+) -> std::process::ExitCode {
+    crate::logging::init(role.name());
+    exit_status(run(A::parse()))
+}
+
+/// The topic whose foreign samples the supervision thread reports, and the index of its
+/// counter among the service's live counters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Watched {
+    /// The topic the loop reads.
+    pub topic: Topic,
+    /// Index of its foreign-sample counter.
+    pub counter: usize,
+}
+
+/// A loop's live counters and the supervision thread that reads them once a second:
+/// `STATUS=` (and `WATCHDOG=1` on the loop's progress) under systemd, and a warning when
+/// foreign samples appear on the watched topic.
+pub struct Supervised {
+    live: Arc<LiveCounters>,
+    supervision: Supervision,
+}
+
+/// The supervision thread could not start.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot start the supervision thread: {0}")]
+pub struct SupervisionError(#[from] std::io::Error);
+
+impl Supervised {
+    /// Counters named `counters` (in `STATUS=` order); `status` makes the `STATUS=` text
+    /// from them ([`LiveCounters::line`] for `name value, …`).
+    pub fn start(
+        ctx: &ServiceContext,
+        counters: &'static [&'static str],
+        watched: Watched,
+        status: fn(&LiveCounters) -> String,
+    ) -> Result<Self, SupervisionError> {
+        let live = Arc::new(LiveCounters::new(counters));
+        let supervision = {
+            let live = Arc::clone(&live);
+            let mut foreign = ForeignWatch::new(ctx.ipc.names().data(watched.topic));
+            Supervision::start(move || {
+                foreign.check(live.load(watched.counter));
+                status(&live)
+            })?
+        };
+        Ok(Self { live, supervision })
+    }
+
+    /// The counters the loop stores into after each iteration.
+    pub fn live(&self) -> &LiveCounters {
+        &self.live
+    }
+
+    /// The heartbeat the loop beats once per iteration.
+    pub fn heartbeat(&self) -> &Heartbeat {
+        self.supervision.heartbeat()
+    }
+
+    /// Sends `READY=1`.
+    pub fn ready(&self) {
+        self.supervision.ready();
+    }
+
+    /// Stops the supervision thread, after `STOPPING=1` when the loop ended cleanly.
+    pub fn finish(self, clean: bool) -> WatchdogStats {
+        if clean {
+            self.supervision.stopping();
+        }
+        self.supervision.stop()
+    }
+}
+
+/// An event-driven loop body: it blocks on its input's event and serves what is pending.
+pub trait EventDriven {
+    /// Blocks until input is signalled or `timeout` passes.
+    fn wait(&self, timeout: Duration) -> Result<Wake, TransferError>;
+    /// Serves every pending input; returns how many.
+    fn serve_pending(&mut self) -> Result<usize, TransferError>;
+    /// Stores the loop's counters for the supervision thread (relaxed stores; allocates
+    /// nothing).
+    fn store_counters(&self, live: &LiveCounters);
+}
+
+/// Serves `body` until a stop is requested: wait (at most [`WAIT`]), serve, store the
+/// counters, beat the heartbeat. Returns the first transfer error.
+pub fn serve_until_shutdown(
+    body: &mut impl EventDriven,
+    shutdown: &Shutdown,
+    supervised: &Supervised,
+) -> Result<(), TransferError> {
+    while !shutdown.requested() {
+        body.wait(WAIT)?;
+        body.serve_pending()?;
+        body.store_counters(supervised.live());
+        supervised.heartbeat().beat();
+    }
+    Ok(())
+}
+
+/// The fields every service summary starts with.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SummaryHeader {
+    /// [`SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// The binary (`skyloop-plant`, …).
+    pub service: String,
+    /// The loop instance.
+    pub instance: String,
+    /// How the service ended (`completed`, `interrupted`, `stopped`, `failed`).
+    pub outcome: String,
+}
+
+impl SummaryHeader {
+    /// The header of `role`'s summary in `ctx`'s instance.
+    pub fn new(role: Role, ctx: &ServiceContext, outcome: &str) -> Self {
+        Self {
+            schema_version: SCHEMA_VERSION,
+            service: role.name().to_string(),
+            instance: ctx.loop_config.instance.clone(),
+            outcome: outcome.to_string(),
+        }
+    }
+}
+
+/// Writes a service's summary to `path` (atomically, indented JSON) or, when there is no
+/// path and `stdout_otherwise`, to standard output.
+pub fn write_summary(
+    path: Option<&Path>,
+    summary: &impl serde::Serialize,
+    stdout_otherwise: bool,
+) -> Result<(), WriteError> {
+    match path {
+        Some(path) => write_json(path, summary),
+        None if stdout_otherwise => {
+            use std::io::Write;
+            let failed = |io_error| WriteError {
+                path: "standard output".into(),
+                io_error,
+            };
+            let mut text = serde_json::to_string_pretty(summary)
+                .map_err(|e| failed(std::io::Error::other(e)))?;
+            text.push('\n');
+            let mut out = std::io::stdout().lock();
+            out.write_all(text.as_bytes())
+                .and_then(|()| out.flush())
+                .map_err(failed)
+        }
+        None => Ok(()),
+    }
+}
