@@ -9,6 +9,12 @@
 //! is written whatever happened, with an `outcome` (`completed`, `interrupted`,
 //! `child-died: NAME (SIGNAL)`, `child-failed: NAME (exit status N)`) and every summary
 //! the services left. At the end the resources of any process that died are reclaimed.
+//!
+//! run.json starts with `schema_version`; its top level is the plant's results (ticks,
+//! misses, digest, metrics, latencies) with the run's `outcome`; `law` is the law the run
+//! started with, `law_history` every take-over (tick, from, to, cause, plugin), refused
+//! swap and fault the controller recorded, `final_law` the law running at the end; and
+//! `services` keeps the three services' own summaries whole.
 
 use crate::args::RunArgs;
 use crate::output::{say, say_err};
@@ -21,7 +27,7 @@ use skyloop_model::sim::tick_count;
 use skyloop_runtime::guard::ipc_root::IpcRoot;
 use skyloop_runtime::guard::{claim, file_audit};
 use skyloop_runtime::ports::remove_instance_leftovers;
-use skyloop_runtime::results::{probe_writable, write_json};
+use skyloop_runtime::results::{probe_writable, write_json, SCHEMA_VERSION};
 use skyloop_runtime::service::SUPERVISED_ENV;
 use skyloop_runtime::shutdown::Shutdown;
 use skyloop_shared_types::config::embedded;
@@ -356,7 +362,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<RunResult> {
     let outcome = outcome?;
 
     let (result, outcome) = assemble(&plan, args, &outcome, &rss)?;
-    write_json(&args.out.join("run.json"), &result.json)?;
+    write_json(&args.out.join("run.json"), &VersionFirst::of(&result.json))?;
     let j = &result.json;
     say!(
         "run: {}, {} ticks ({}), misses {}, late {}, safe-state ticks {}, foreign commands {}, digest {}",
@@ -393,7 +399,13 @@ fn assemble(
         let text = std::fs::read_to_string(path).ok()?;
         serde_json::from_str(&text).ok()
     };
-    let mut run = read(&plan.summaries[2]).unwrap_or_else(|| serde_json::json!({}));
+    let plant = read(&plan.summaries[2]);
+    let controller = read(&plan.summaries[1]);
+    let mut run = plant.clone().unwrap_or_else(|| serde_json::json!({}));
+    if let Some(top) = run.as_object_mut() {
+        // The plant's own name stays in its summary under `services`.
+        top.remove("service");
+    }
     // The plant stops by itself at the end of the scenario; its own outcome says whether
     // it completed (it exits 1 after a completed run above the miss ratio).
     let outcome = match (outcome, run.get("outcome").and_then(Value::as_str)) {
@@ -403,17 +415,25 @@ fn assemble(
         (o, _) => o.clone(),
     };
     run["outcome"] = Value::from(outcome.text());
+    run["schema_version"] = Value::from(SCHEMA_VERSION);
     run["law"] = Value::from(plan.law.clone());
+    // The controller's story of the laws (absent if it left no summary).
+    let story = |key: &str| controller.as_ref().map_or(Value::Null, |c| c[key].clone());
+    run["law_history"] = story("law_history");
+    run["final_law"] = story("final_law");
     run["observer"] = Value::from(plan.observer.clone());
     run["instance"] = Value::from(plan.instance.clone());
     run["max_miss_ratio"] = Value::from(plan.max_miss_ratio);
     let mut services = serde_json::Map::new();
-    for (name, path) in [
-        ("skyloop-observer", &plan.summaries[0]),
-        ("skyloop-controller", &plan.summaries[1]),
-    ] {
-        services.insert(name.into(), read(path).unwrap_or(Value::Null));
-    }
+    services.insert(
+        "skyloop-observer".into(),
+        read(&plan.summaries[0]).unwrap_or(Value::Null),
+    );
+    services.insert(
+        "skyloop-controller".into(),
+        controller.unwrap_or(Value::Null),
+    );
+    services.insert("skyloop-plant".into(), plant.unwrap_or(Value::Null));
     run["services"] = Value::Object(services);
     let mut rss_json = serde_json::Map::new();
     for (i, name) in SERVICES.iter().enumerate() {
@@ -443,6 +463,33 @@ fn assemble(
     };
     run["failure"] = failure.clone().map_or(Value::Null, Value::from);
     Ok((RunResult { json: run, failure }, outcome))
+}
+
+/// A JSON object written with `schema_version` first and the other keys after it (in
+/// their sorted order): a `serde_json::Value` alone would sort `schema_version` among them.
+#[derive(serde::Serialize)]
+struct VersionFirst<'a> {
+    schema_version: u32,
+    #[serde(flatten)]
+    rest: std::collections::BTreeMap<&'a str, &'a Value>,
+}
+
+impl<'a> VersionFirst<'a> {
+    fn of(json: &'a Value) -> Self {
+        let rest = json
+            .as_object()
+            .map(|o| {
+                o.iter()
+                    .filter(|(k, _)| k.as_str() != "schema_version")
+                    .map(|(k, v)| (k.as_str(), v))
+                    .collect()
+            })
+            .unwrap_or_default();
+        Self {
+            schema_version: SCHEMA_VERSION,
+            rest,
+        }
+    }
 }
 
 /// The observer a run.json records (runs before the observer existed: none).
