@@ -48,7 +48,10 @@ fn run_json_records_the_swap_its_tick_the_refusal_the_final_law_and_every_summar
     .unwrap();
     let start = Instant::now();
     while run.try_wait().unwrap().is_none() {
-        assert!(start.elapsed() < Duration::from_secs(30), "skyloop run did not stop");
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "skyloop run did not stop"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
 
@@ -75,7 +78,10 @@ fn run_json_records_the_swap_its_tick_the_refusal_the_final_law_and_every_summar
     assert_eq!(took_over[0]["tick"], 0);
     let swapped = took_over[1];
     assert_eq!(swapped["cause"], "swap");
-    assert_eq!(swapped["tick"], tick, "the swap's tick is the one the reply gave");
+    assert_eq!(
+        swapped["tick"], tick,
+        "the swap's tick is the one the reply gave"
+    );
     assert_eq!(swapped["from"], start_law.as_str());
     assert_eq!(swapped["to"], "passive");
     assert!(

@@ -98,6 +98,9 @@ fn prefaulted<T: Default + Clone>(n: u64) -> Vec<T> {
     v
 }
 
+/// Longest a lockstep wait for a command blocks before it looks at the stop flag again, ns.
+pub const STOP_CHECK_NS: u64 = 100_000_000;
+
 /// Most safe-state intervals recorded (later ones are counted, not listed).
 const MAX_SAFE_INTERVALS: usize = 256;
 
@@ -320,11 +323,16 @@ impl PlantLoop {
     }
 
     /// Lockstep: blocks until Command{k} (k = the tick just run) arrives; false after
-    /// `timeout` without it.
-    pub fn wait_for_command(&mut self, timeout: Duration) -> Result<bool, TransferError> {
+    /// `timeout` without it, or within [`STOP_CHECK_NS`] of a stop being requested (the
+    /// controller may be stopping too: its command would never come).
+    pub fn wait_for_command(
+        &mut self,
+        timeout: Duration,
+        shutdown: &skyloop_runtime::shutdown::Shutdown,
+    ) -> Result<bool, TransferError> {
         let deadline = now_ns() + timeout.as_nanos() as u64;
-        while now_ns() < deadline {
-            if self.await_command(deadline)? {
+        while now_ns() < deadline && !shutdown.requested() {
+            if self.await_command(deadline.min(now_ns() + STOP_CHECK_NS))? {
                 return Ok(true);
             }
         }

@@ -117,7 +117,7 @@ impl PlantLoop {
             }
             self.tick(0, now_ns())?;
             progress.ticked(self);
-            if k + 1 < ticks && !self.wait_for_command(timeout)? {
+            if k + 1 < ticks && !self.wait_for_command(timeout, shutdown)? {
                 if shutdown.requested() {
                     return Ok(Ending::Interrupted);
                 }

@@ -93,7 +93,10 @@ fn lockstep_applies_every_command_and_repeats_its_digest() {
     assert_eq!((c.misses, c.late, c.future), (0, 0, 0), "{c:?}");
     assert_eq!(c.safe_state_ticks, 0);
     let (_, second) = run("lock2", true, u64::MAX);
-    assert_eq!(first.digest_hex, second.digest_hex, "lockstep is deterministic");
+    assert_eq!(
+        first.digest_hex, second.digest_hex,
+        "lockstep is deterministic"
+    );
     assert_eq!(first.metrics, second.metrics);
 }
 
@@ -114,7 +117,10 @@ fn real_time_accounts_for_every_tick_as_applied_or_missed() {
     assert_eq!(ending.unwrap(), Ending::Completed);
     let c = results.counters;
     assert_eq!(c.ticks, TICKS);
-    assert_eq!(results.release_lateness.count as u64, TICKS, "one wake per tick");
+    assert_eq!(
+        results.release_lateness.count as u64, TICKS,
+        "one wake per tick"
+    );
     // Tick 0 has no command due; each later tick applied Command{k−1} or missed it.
     assert_eq!(
         results.end_to_end.count as u64 + c.misses,

@@ -151,28 +151,35 @@ impl SummaryHeader {
     }
 }
 
+/// Why a summary could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum SummaryError {
+    /// The file could not be written.
+    #[error(transparent)]
+    File(#[from] WriteError),
+    /// Standard output refused it (closed or full).
+    #[error("cannot write the summary to standard output: {0}")]
+    Stdout(std::io::Error),
+}
+
 /// Writes a service's summary to `path` (atomically, indented JSON) or, when there is no
 /// path and `stdout_otherwise`, to standard output.
 pub fn write_summary(
     path: Option<&Path>,
     summary: &impl serde::Serialize,
     stdout_otherwise: bool,
-) -> Result<(), WriteError> {
+) -> Result<(), SummaryError> {
     match path {
-        Some(path) => write_json(path, summary),
+        Some(path) => Ok(write_json(path, summary)?),
         None if stdout_otherwise => {
             use std::io::Write;
-            let failed = |io_error| WriteError {
-                path: "standard output".into(),
-                io_error,
-            };
             let mut text = serde_json::to_string_pretty(summary)
-                .map_err(|e| failed(std::io::Error::other(e)))?;
+                .map_err(|e| SummaryError::Stdout(std::io::Error::other(e)))?;
             text.push('\n');
             let mut out = std::io::stdout().lock();
             out.write_all(text.as_bytes())
                 .and_then(|()| out.flush())
-                .map_err(failed)
+                .map_err(SummaryError::Stdout)
         }
         None => Ok(()),
     }
