@@ -11,24 +11,20 @@
 //!   [`atomic_slot`]) are the wait-free channels between the two.
 
 pub mod active_law;
+pub mod args;
 pub mod atomic_slot;
+pub mod law_history;
 pub mod law_loader;
 pub mod law_runner;
 pub mod manager;
+pub mod service;
 pub mod swap_channels;
-
-/// The former name of [`swap_channels`] (and of [`swap_channels::open`]), kept only while
-/// the controller's `main.rs` imports it by that name; remove it with that import.
-#[doc(hidden)]
-pub mod hand_over {
-    pub use crate::swap_channels::open as hand_over;
-}
 
 pub use law_runner::LawRunner;
 
 use skyloop_law_abi::LawInput;
 use skyloop_runtime::clock::{now_ns, sleep_until_ns};
-use skyloop_runtime::ports::{PortError, Receiver, Sender};
+use skyloop_runtime::ports::{Receiver, Sender, TransferError};
 use skyloop_shared_types::messages::{
     Command, CommandStatus, Estimate, EstimateStatus, MessageHeader, StepStamps,
 };
@@ -80,7 +76,7 @@ impl ControllerLoop {
     }
 
     /// Turns every pending estimate into a command; returns how many.
-    pub fn serve_pending(&mut self) -> Result<usize, PortError> {
+    pub fn serve_pending(&mut self) -> Result<usize, TransferError> {
         let mut n = 0;
         while let Some(estimate) = self.estimates.try_receive()? {
             let arrival_ns = now_ns();

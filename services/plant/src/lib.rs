@@ -6,6 +6,19 @@
 //! command is late, discarded and counted; no fresh command is a miss (the last currents
 //! are held); after `miss_limit` consecutive misses the dampers go to the safe current
 //! until a fresh command arrives. [`PlantLoop::tick`] does not allocate.
+//!
+//! Around the tick: the command line ([`args`]), the checked configuration ([`setup`]),
+//! the real-time and lockstep loops ([`runs`]), the live counters and `STATUS=` line
+//! ([`status`]) and the summary ([`summary`]); the binary only wires them together.
+
+pub mod args;
+pub mod runs;
+pub mod setup;
+pub mod status;
+pub mod summary;
+
+pub use runs::{Ending, Progress, RunError};
+pub use summary::RunSummary;
 
 use skyloop_model::command_policy::{CommandPolicy, Decision};
 use skyloop_model::digest::TrajectoryDigest;
@@ -14,7 +27,7 @@ use skyloop_model::sensors::Sensors;
 use skyloop_model::sim::measurement_at;
 use skyloop_model::{Evaluation, Plant, TickSample};
 use skyloop_runtime::clock::now_ns;
-use skyloop_runtime::ports::{PortError, Receiver, Sender, Wake};
+use skyloop_runtime::ports::{Receiver, Sender, TransferError, Wake};
 use skyloop_shared_types::messages::{Command, Measurement, Truth};
 use skyloop_shared_types::state::DamperCurrents;
 use skyloop_shared_types::timing::StepTiming;
@@ -36,6 +49,9 @@ pub struct LoopCounters {
     /// Commands with a tick from the future (another run's), discarded.
     pub future: u64,
 }
+
+/// The plant's ports: Measurement and Truth out, Command in.
+pub type Ports = (Sender<Measurement>, Sender<Truth>, Receiver<Command>);
 
 /// The plant loop.
 pub struct PlantLoop {
@@ -82,6 +98,9 @@ fn prefaulted<T: Default + Clone>(n: u64) -> Vec<T> {
     v
 }
 
+/// Longest a lockstep wait for a command blocks before it looks at the stop flag again, ns.
+pub const STOP_CHECK_NS: u64 = 100_000_000;
+
 /// Most safe-state intervals recorded (later ones are counted, not listed).
 const MAX_SAFE_INTERVALS: usize = 256;
 
@@ -101,7 +120,7 @@ impl PlantLoop {
     pub fn new(
         plant: Plant,
         sensors: Sensors,
-        ports: (Sender<Measurement>, Sender<Truth>, Receiver<Command>),
+        ports: Ports,
         ticks: u64,
         miss_limit: u32,
         safe_current_a: f64,
@@ -151,7 +170,7 @@ impl PlantLoop {
 
     /// Runs tick k: `release_ns` is its scheduled release (0 in lockstep), `wake_ns` the
     /// actual wake-up.
-    pub fn tick(&mut self, release_ns: u64, wake_ns: u64) -> Result<(), PortError> {
+    pub fn tick(&mut self, release_ns: u64, wake_ns: u64) -> Result<(), TransferError> {
         let k = self.plant.tick();
         if release_ns > 0 {
             record(
@@ -203,7 +222,7 @@ impl PlantLoop {
     }
 
     /// Applies the command due at tick k (Command{k−1}) or counts a miss.
-    fn take_command(&mut self, k: u64) -> Result<(), PortError> {
+    fn take_command(&mut self, k: u64) -> Result<(), TransferError> {
         let mut fresh: Option<Command> = None;
         let mut arrival_ns = 0;
         let mut consider = |c: Command, counters: &mut LoopCounters| {
@@ -281,7 +300,7 @@ impl PlantLoop {
     /// arrived (the end of the control step: t_k → the plant has the command). True when it
     /// came; false at the deadline (the next tick counts the miss) or on a signal. Bounded
     /// by the deadline; older commands on the way are counted late.
-    pub fn await_command(&mut self, deadline_ns: u64) -> Result<bool, PortError> {
+    pub fn await_command(&mut self, deadline_ns: u64) -> Result<bool, TransferError> {
         let k = self.plant.tick().saturating_sub(1);
         loop {
             while let Some(c) = self.commands.try_receive()? {
@@ -304,11 +323,16 @@ impl PlantLoop {
     }
 
     /// Lockstep: blocks until Command{k} (k = the tick just run) arrives; false after
-    /// `timeout` without it.
-    pub fn wait_for_command(&mut self, timeout: Duration) -> Result<bool, PortError> {
+    /// `timeout` without it, or within [`STOP_CHECK_NS`] of a stop being requested (the
+    /// controller may be stopping too: its command would never come).
+    pub fn wait_for_command(
+        &mut self,
+        timeout: Duration,
+        shutdown: &skyloop_runtime::shutdown::Shutdown,
+    ) -> Result<bool, TransferError> {
         let deadline = now_ns() + timeout.as_nanos() as u64;
-        while now_ns() < deadline {
-            if self.await_command(deadline)? {
+        while now_ns() < deadline && !shutdown.requested() {
+            if self.await_command(deadline.min(now_ns() + STOP_CHECK_NS))? {
                 return Ok(true);
             }
         }
@@ -331,10 +355,10 @@ impl PlantLoop {
     }
 
     /// The run's results.
-    pub fn finish(mut self) -> RunSummary {
+    pub fn finish(mut self) -> LoopResults {
         self.end_to_end_ns.sort_unstable();
         self.release_lateness_ns.sort_unstable();
-        RunSummary {
+        LoopResults {
             counters: self.counters,
             digest_hex: self.digest.finish_hex(),
             metrics: self.metrics.finish(),
@@ -376,9 +400,9 @@ impl Percentiles {
     }
 }
 
-/// What a plant run reports.
+/// What the loop measured over a run (the summary's raw material, [`RunSummary`]).
 #[derive(Debug, Clone)]
-pub struct RunSummary {
+pub struct LoopResults {
     /// Counters.
     pub counters: LoopCounters,
     /// Trajectory digest (same definition as `skyloop sim --digest`).
