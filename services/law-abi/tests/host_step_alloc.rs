@@ -8,7 +8,7 @@ mod common;
 
 use common::*;
 use skyloop_law_abi::{LawInput, PluginLibrary, StepFault, StepSide};
-use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
+use skyloop_test_support::alloc_count::{allocations_in, CountingAllocator};
 
 #[global_allocator]
 static ALLOCATOR: CountingAllocator = CountingAllocator;

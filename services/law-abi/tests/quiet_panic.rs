@@ -17,9 +17,9 @@ mod common;
 
 use common::*;
 use skyloop_law_abi::{LawInput, PluginLibrary, StepFault};
-use skyloop_runtime::clock::{now_ns, thread_cpu_ns};
 use skyloop_shared_types::state::VehicleState;
 use std::process::Command;
+use std::time::Instant;
 
 /// Set in a child's environment: the child tests run only when it is present.
 const CHILD: &str = "SKYLOOP_QUIET_PANIC_CHILD";
@@ -97,6 +97,13 @@ fn run_child(name: &str, backtrace: Option<&str>) -> ChildReport {
 
 /// In the child: steps a panicking `faulty` instance `steps + 1` times and prints the
 /// measurements as `key=value` lines.
+/// CPU time of the calling thread, ns (what the step cost without its preemption).
+fn thread_cpu_ns() -> u64 {
+    use nix::time::{clock_gettime, ClockId};
+    let t = clock_gettime(ClockId::CLOCK_THREAD_CPUTIME_ID).expect("the thread's CPU clock");
+    t.tv_sec() as u64 * 1_000_000_000 + t.tv_nsec() as u64
+}
+
 fn measure_panics(steps: usize) {
     let dir = TempDir::with_plugins(&[FAULTY]);
     let library = PluginLibrary::open("faulty", &dir.policy()).unwrap();
@@ -110,11 +117,11 @@ fn measure_panics(steps: usize) {
     let mut message = String::new();
     for _ in 0..=steps {
         let allocations_before = library.allocations();
-        let (wall_before, cpu_before) = (now_ns(), thread_cpu_ns());
+        let (wall_before, cpu_before) = (Instant::now(), thread_cpu_ns());
         let result = law.step(&input);
-        let (wall_after, cpu_after) = (now_ns(), thread_cpu_ns());
+        let (wall_after, cpu_after) = (Instant::now(), thread_cpu_ns());
         allocations.push(library.allocations() - allocations_before);
-        wall_us.push((wall_after - wall_before) as f64 / 1e3);
+        wall_us.push((wall_after - wall_before).as_secs_f64() * 1e6);
         cpu_us.push((cpu_after - cpu_before) as f64 / 1e3);
         match result {
             Err(StepFault::Panic(m)) => message = m.as_str().to_string(),

@@ -5,7 +5,7 @@
 mod common;
 
 use skyloop_model::{Evaluation, LawKind, LawParams, Plant, Road};
-use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
+use skyloop_test_support::alloc_count::{allocations_in, CountingAllocator};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;

@@ -6,7 +6,9 @@
 //! one process per role, a start-up deadline) and result files written atomically
 //! ([`results`]).
 
-pub mod alloc_count;
+/// The counting allocator, now in `skyloop-test-support` (which the model and the law ABI
+/// can dev-depend on without iceoryx2); re-exported for tests written against this path.
+pub use skyloop_test_support::alloc_count;
 pub mod clock;
 pub mod guard;
 pub mod law_control;
