@@ -23,9 +23,28 @@ pub fn thread_cpu_ns() -> u64 {
     }
 }
 
-/// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns` (returns at once if it has passed).
+/// What [`sleep_until_ns`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wake {
+    /// The deadline was ahead: the thread slept until it.
+    Slept,
+    /// The deadline had passed `late_ns` before the call: it returned without sleeping.
+    AlreadyDue {
+        /// How long before the call the deadline passed, ns.
+        late_ns: u64,
+    },
+}
+
+/// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns`; a deadline already passed returns
+/// at once, without a system call beyond reading the clock ([`Wake::AlreadyDue`]).
 /// Interrupted sleeps are resumed toward the same absolute deadline.
-pub fn sleep_until_ns(deadline_ns: u64) {
+pub fn sleep_until_ns(deadline_ns: u64) -> Wake {
+    let now = now_ns();
+    if now >= deadline_ns {
+        return Wake::AlreadyDue {
+            late_ns: now - deadline_ns,
+        };
+    }
     let ts = TimeSpec::new(
         (deadline_ns / 1_000_000_000) as i64,
         (deadline_ns % 1_000_000_000) as i64,
@@ -38,10 +57,10 @@ pub fn sleep_until_ns(deadline_ns: u64) {
         ) {
             Err(nix::errno::Errno::EINTR) => {
                 if now_ns() >= deadline_ns {
-                    return;
+                    return Wake::Slept;
                 }
             }
-            _ => return,
+            _ => return Wake::Slept,
         }
     }
 }
@@ -112,9 +131,25 @@ mod tests {
     }
 
     #[test]
-    fn a_past_deadline_returns_at_once() {
+    fn a_past_deadline_returns_without_sleeping_and_says_how_late_it_was() {
+        const TEN_S_NS: u64 = 10_000_000_000;
         let before = now_ns();
-        sleep_until_ns(before.saturating_sub(1_000_000));
-        assert!(now_ns() >= before);
+        let deadline = before
+            .checked_sub(TEN_S_NS)
+            .expect("CLOCK_MONOTONIC is more than 10 s past boot");
+        match sleep_until_ns(deadline) {
+            Wake::AlreadyDue { late_ns } => assert!(
+                late_ns >= TEN_S_NS,
+                "a deadline 10 s in the past reported {late_ns} ns late"
+            ),
+            Wake::Slept => panic!("slept for a deadline 10 s in the past"),
+        }
+    }
+
+    #[test]
+    fn a_future_deadline_is_slept_until() {
+        let deadline = now_ns() + 1_000_000;
+        assert_eq!(sleep_until_ns(deadline), Wake::Slept);
+        assert!(now_ns() >= deadline, "woke before the deadline");
     }
 }
