@@ -154,7 +154,7 @@ where
         .map_err(|e| {
             format!(
                 "{origin}:{}:{}: {}",
-                e.position.line, e.position.col, e.code
+                e.span.end.line, e.span.end.col, e.code
             )
         })
 }

@@ -98,8 +98,8 @@ impl ConfigError {
     }
 
     pub(super) fn from_ron(file: &str, source: &str, e: ron::error::SpannedError) -> Self {
-        let line = e.position.line.max(1);
-        let column = e.position.col.max(1);
+        let line = e.span.end.line.max(1);
+        let column = e.span.end.col.max(1);
         let field = match &e.code {
             // ron names the enclosing struct type in its message; the field is the key.
             ron::Error::MissingStructField { field, .. } => Some((*field).to_string()),
