@@ -1,9 +1,10 @@
 //! The IPC floor between two processes, as the harness runs it: this test binary
 //! re-executes itself as the pong (the ignored test below, selected by an environment
-//! variable) and runs the ping here. No wall-clock bound is asserted.
+//! variable) and runs the ping here. What it checks is the floor's composition (two hops
+//! per round trip), never a wall-clock bound.
 
 use skyloop_latency::ipc_floor::{
-    run_ping, run_pong, FloorConfig, DEFAULT_PONG_STOP_AFTER, WARMUP_ROUND_TRIPS,
+    run_ping, run_pong, FloorConfig, FloorResult, DEFAULT_PONG_STOP_AFTER, WARMUP_ROUND_TRIPS,
 };
 use skyloop_runtime::ports::remove_instance_leftovers;
 use std::process::{Command, Stdio};
@@ -38,6 +39,45 @@ fn ipc_floor_child_pong() {
     )
     .expect("the pong failed");
     println!("answered {answered}");
+}
+
+/// Relative resolution of the floor's histograms (three significant digits), with a
+/// factor of two for comparing two of their values.
+const RESOLUTION: f64 = 2e-3;
+
+/// The floor's contract: each round trip is the ping → pong hop, the pong's turnaround
+/// and the pong → ping hop, all stamped on one CLOCK_MONOTONIC, so per sample
+/// `round_trip ≥ one_way(there) + one_way(back)` with both one-way values positive (a
+/// stamp taken in the wrong place or subtracted the wrong way round breaks it). Over the
+/// histograms this gives three bounds that do not hold by construction: the smallest round
+/// trip is at least twice the smallest hop, the largest at least the largest hop plus the
+/// smallest, and the mean at least twice the mean hop.
+fn assert_composed_of_two_hops(result: &FloorResult) {
+    let (one_way, round_trip) = (&result.one_way_ns, &result.round_trip_ns);
+    assert!(one_way.min() > 0, "a one-way value is not positive");
+    assert!(round_trip.min() > 0, "a round trip is not positive");
+    let at_least = |value: f64, bound: f64, what: &str| {
+        assert!(
+            value >= bound * (1.0 - RESOLUTION),
+            "{what}: {value} ns < {bound} ns\n{:#?}",
+            result.summary()
+        );
+    };
+    at_least(
+        round_trip.min() as f64,
+        2.0 * one_way.min() as f64,
+        "smallest round trip against two smallest hops",
+    );
+    at_least(
+        round_trip.max() as f64,
+        (one_way.max() + one_way.min()) as f64,
+        "largest round trip against the largest hop and the smallest",
+    );
+    at_least(
+        round_trip.mean(),
+        2.0 * one_way.mean(),
+        "mean round trip against two mean hops",
+    );
 }
 
 fn two_processes(test: &str, samples: u64, period_ns: u64, cpus: Option<(usize, usize)>) {
@@ -83,9 +123,7 @@ fn two_processes(test: &str, samples: u64, period_ns: u64, cpus: Option<(usize, 
     assert_eq!(result.warmup_lost, 0);
     assert_eq!(result.one_way_ns.len(), 2 * samples);
     assert_eq!(result.round_trip_ns.len(), samples);
-    assert!(result.one_way_ns.min() > 0);
-    assert!(result.round_trip_ns.min() >= result.one_way_ns.min());
-    assert!(result.round_trip_ns.max() >= result.one_way_ns.max());
+    assert_composed_of_two_hops(&result);
     assert!(
         leftovers(&instance).is_empty(),
         "stale shared memory: {:?}",

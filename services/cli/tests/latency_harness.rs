@@ -5,6 +5,28 @@
 use std::path::PathBuf;
 use std::process::Command;
 
+/// The percentiles of a stage in latency.json, ascending, the maximum last.
+const PERCENTILES: [&str; 5] = ["p50_us", "p99_us", "p999_us", "p9999_us", "max_us"];
+
+/// `value[key]` as a number; a missing or non-numeric value fails the test, naming it.
+fn number(value: &serde_json::Value, what: &str, key: &str) -> f64 {
+    value[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{what}: `{key}` missing or not a number: {value}"))
+}
+
+/// The number after `name =` in an .hgrm file's `#[…]` footer.
+fn hgrm_footer(hgrm: &str, name: &str) -> f64 {
+    let at = hgrm
+        .find(&format!("{name} "))
+        .unwrap_or_else(|| panic!("no `{name}` in the .hgrm footer:\n{hgrm}"));
+    let rest = hgrm[at..].split_once('=').unwrap().1;
+    let value = rest.trim_start().split([',', ']']).next().unwrap().trim();
+    value
+        .parse()
+        .unwrap_or_else(|e| panic!("`{name}` = `{value}` in the .hgrm footer: {e}"))
+}
+
 fn out_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("skyloop-latency-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -44,13 +66,17 @@ fn an_injected_delay_is_counted_as_misses_and_fails_the_miss_budget() {
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("latency.json")).unwrap()).unwrap();
     // Every 5th command 2.5 ms late: ≥ 300 of 2000 ticks missed.
-    assert!(report["misses"].as_u64().unwrap() >= 300, "{report}");
+    assert!(number(&report, "report", "misses") >= 300.0, "{report}");
     let budgets = report["budgets"].as_array().unwrap();
     let miss = budgets.iter().find(|b| b["name"] == "miss_ratio").unwrap();
     assert_eq!(miss["pass"], false);
-    assert!(miss["measured_us"].as_f64().unwrap() >= 0.15);
+    assert!(number(miss, "miss_ratio budget", "measured_us") >= 0.15);
     assert_eq!(report["pass"], false);
-    // Every stage has its percentiles, and its .hgrm file.
+    // Every stage has its percentiles, in order, from the steps the plant recorded, and
+    // its .hgrm file holds the same histogram.
+    let recorded = number(&report, "report", "steps_recorded") as u64;
+    let incomplete = number(&report, "report", "steps_incomplete") as u64;
+    let e2e = &report["stages"]["end_to_end"];
     for stage in [
         "release_lateness",
         "plant_compute",
@@ -62,13 +88,43 @@ fn an_injected_delay_is_counted_as_misses_and_fails_the_miss_budget() {
         "end_to_end",
     ] {
         let s = &report["stages"][stage];
-        assert!(s["count"].as_u64().unwrap() > 1000, "{stage}: {s}");
-        for p in ["p50_us", "p99_us", "p999_us", "p9999_us", "max_us"] {
-            assert!(s[p].as_f64().unwrap() >= 0.0, "{stage} {p}");
+        let count = number(s, stage, "count") as u64;
+        assert!(count > 1000, "{stage}: {s}");
+        // A stage is recorded once per step whose stamps for it are sound.
+        assert!(
+            (recorded - incomplete..=recorded).contains(&count),
+            "{stage}: {count} samples from {recorded} steps ({incomplete} incomplete)"
+        );
+        let p: Vec<f64> = PERCENTILES.iter().map(|k| number(s, stage, k)).collect();
+        assert!(
+            p[0] > 0.0,
+            "{stage}: a median of 0 µs means nothing was recorded: {s}"
+        );
+        assert!(
+            p.windows(2).all(|w| w[0] <= w[1]),
+            "{stage}: percentiles out of order {PERCENTILES:?} = {p:?}"
+        );
+        if incomplete == 0 {
+            // Each step's end-to-end span contains each of its stages: every percentile
+            // of a stage is at most the same percentile of end-to-end.
+            for k in PERCENTILES {
+                assert!(
+                    number(s, stage, k) <= number(e2e, "end_to_end", k),
+                    "{stage} {k} above end-to-end's: {s} vs {e2e}"
+                );
+            }
         }
-        assert!(s["p50_us"].as_f64() <= s["max_us"].as_f64());
         let hgrm = std::fs::read_to_string(dir.join(format!("{stage}.hgrm"))).unwrap();
-        assert!(hgrm.contains("Total count"), "{stage}");
+        assert_eq!(
+            hgrm_footer(&hgrm, "Total count"),
+            count as f64,
+            "{stage}.hgrm against latency.json"
+        );
+        assert_eq!(
+            format!("{:.3}", hgrm_footer(&hgrm, "Max")),
+            format!("{:.3}", p[4]),
+            "{stage}.hgrm's maximum against latency.json's"
+        );
     }
     // The delayed commands came too late to be applied: the steps recorded are exactly
     // the applied ones.
