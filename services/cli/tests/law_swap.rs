@@ -160,6 +160,10 @@ fn swap(instance: &str, law: &str, params: Option<&Path>) -> Result<u64, String>
 
 const SLEW_A_PER_TICK: f64 = 0.02;
 const SLEW_TICKS: u64 = 50;
+/// Ticks an accepted law runs before the next swap (past its slew window).
+const RUN_TICKS_BETWEEN_SWAPS: u64 = 300;
+/// Ticks the fallback runs after a fault before the next swap.
+const RUN_TICKS_AFTER_FAULT: u64 = 100;
 
 #[test]
 fn laws_swap_at_tick_boundaries_refusals_keep_the_loop_and_faults_fall_back_within_a_tick() {
@@ -263,7 +267,10 @@ fn laws_swap_at_tick_boundaries_refusals_keep_the_loop_and_faults_fall_back_with
         let tick = swap(&inst.name, law, params).unwrap_or_else(|e| panic!("{law}: {e}"));
         accepted.push((law.to_string(), tick, running.clone()));
         running = law.to_string();
-        std::thread::sleep(Duration::from_millis(300));
+        // The next swap only once this law has run well past its slew window.
+        wait_status(&inst.name, &format!("{law} to run"), |s| {
+            s["law"]["name"] == law && last_tick(s) >= tick + RUN_TICKS_BETWEEN_SWAPS
+        });
     }
 
     // Refusals: each with its reason; the running law stays.
@@ -324,8 +331,12 @@ fn laws_swap_at_tick_boundaries_refusals_keep_the_loop_and_faults_fall_back_with
             .unwrap()
             .clone();
         assert_eq!(record["law"], "faulty", "{record}");
-        faults.push((kind, record["tick"].as_u64().unwrap()));
-        std::thread::sleep(Duration::from_millis(100));
+        let fault_tick = record["tick"].as_u64().unwrap();
+        faults.push((kind, fault_tick));
+        // The next swap only once the fallback has run a while.
+        wait_status(&inst.name, "the fallback to run", |s| {
+            last_tick(s) >= fault_tick + RUN_TICKS_AFTER_FAULT
+        });
     }
 
     let plant_status = plant.wait();

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{bin_dir, skyloop, spawn, stop, text, Instance};
+use common::{bin_dir, skyloop, spawn, stop, text, wait_for_commands, Instance, TickProbe};
 
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -210,8 +210,18 @@ fn injected_controller_delays_are_counted_as_misses_and_change_the_digest() {
     );
 }
 
-/// Runs a 5 s real-time loop on a flat road, SIGKILLs `victim` after 1.5 s, restarts it
-/// 0.8 s later, and checks that the plant kept ticking, went to the safe state and left it.
+/// Ticks of the kill-and-restart run (5 s at 1 kHz).
+const KILL_RUN_TICKS: u64 = 5000;
+/// The victim is killed once commands for this tick have flowed.
+const KILL_AT_TICK: u64 = 1500;
+/// Ticks the plant runs without the victim before it is restarted.
+const OUTAGE_TICKS: u64 = 800;
+
+/// Runs a 5 s real-time loop on a flat road, SIGKILLs `victim` once the loop runs, restarts
+/// it after the plant has run [`OUTAGE_TICKS`] ticks without it, and checks, against the
+/// ticks the plant published around the kill and the restart, that the plant kept
+/// ticking, went to the safe state within its miss limit of the kill, stayed there until
+/// the victim was back, and left it.
 fn kill_and_restart(victim: &str) {
     let inst = Instance::new(&format!("kill-{victim}"));
     let summary = inst.dir.join("plant.json");
@@ -232,7 +242,8 @@ fn kill_and_restart(victim: &str) {
         &summary_arg,
     ]);
     let mut plant = spawn("skyloop-plant", &plant_args);
-    std::thread::sleep(Duration::from_millis(1500));
+    let mut plant_ticks = TickProbe::measurements(&inst.name);
+    wait_for_commands(&inst.name, KILL_AT_TICK);
     let slot = if victim == "skyloop-observer" {
         &mut observer
     } else {
@@ -241,7 +252,10 @@ fn kill_and_restart(victim: &str) {
     let mut dead = slot.take().unwrap();
     dead.kill().unwrap(); // SIGKILL: the victim cleans nothing up
     dead.wait().unwrap();
-    std::thread::sleep(Duration::from_millis(800));
+    // Read after the victim is gone: no command can be for a later tick than this one.
+    let dead_by = plant_ticks.wait_for(KILL_AT_TICK, "a measurement");
+    // Read before the restart: every command of the restarted victim is for a later one.
+    let restarted_after = plant_ticks.wait_for(dead_by + OUTAGE_TICKS, "a measurement");
     *slot = Some(spawn(victim, &common));
     let status = plant.wait().unwrap();
     for child in [observer, controller].into_iter().flatten() {
@@ -250,22 +264,37 @@ fn kill_and_restart(victim: &str) {
     assert!(status.success());
     let run: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
-    assert_eq!(run["ticks"], 5000, "the plant kept ticking");
-    assert!(run["safe_state_entries"].as_u64().unwrap() >= 1, "{run}");
-    let first = &run["safe_state_intervals"].as_array().unwrap()[0];
-    let entered = first[0].as_u64().unwrap();
-    let left = first[1]
-        .as_u64()
-        .expect("the loop left the safe state after the restart");
-    let limit = run["miss_limit_ticks"].as_u64().unwrap();
-    // Safe state begins N ticks into the outage and ends when commands flow again: the
-    // outage (0.8 s) plus the restart, within one second of it.
+    assert_eq!(run["ticks"], KILL_RUN_TICKS, "the plant kept ticking");
     assert!(
-        left - entered + limit <= 800 + 1000 + 200,
-        "outage of {} ticks",
-        left - entered + limit
+        restarted_after < KILL_RUN_TICKS,
+        "the plant ended before the restart"
     );
-    assert!(run["safe_state_ticks"].as_u64().unwrap() >= 500, "{run}");
+    // The outage's safe state: the first one not over before the victim died (a stall of
+    // the shared VM may have caused an earlier one).
+    let intervals = run["safe_state_intervals"].as_array().unwrap();
+    let outage = intervals
+        .iter()
+        .map(|i| (i[0].as_u64().unwrap(), i[1].as_u64()))
+        .find(|(_, left)| left.is_none_or(|l| l > dead_by))
+        .unwrap_or_else(|| panic!("no safe state after the kill at tick {dead_by}: {run}"));
+    let (entered, left) = outage;
+    let limit = run["miss_limit_ticks"].as_u64().unwrap();
+    // Commands stopped by tick `dead_by`: Command{dead_by} is the last that can arrive,
+    // tick dead_by + 2 the first that misses one, and the limit-th miss in a row sends
+    // the plant to the safe state.
+    assert!(
+        entered <= dead_by + 1 + limit,
+        "safe state entered at tick {entered}, later than {limit} misses after the kill by tick {dead_by}"
+    );
+    let left = left.unwrap_or_else(|| panic!("the loop never left the safe state: {run}"));
+    assert!(
+        left > restarted_after,
+        "the safe state ended at tick {left}, before the restart after tick {restarted_after}"
+    );
+    assert!(
+        run["safe_state_ticks"].as_u64().unwrap() >= left - entered,
+        "{run}"
+    );
     // After the restart the commands flow again: most ticks after the safe state ended
     // got a fresh command (a dead service would miss them all; the margin is for the
     // other tests loading both cores meanwhile).
@@ -276,9 +305,9 @@ fn kill_and_restart(victim: &str) {
         .filter(|t| t.as_u64().unwrap() > left)
         .count() as u64;
     assert!(
-        missed_after * 2 < 5000 - left,
+        missed_after * 2 < KILL_RUN_TICKS - left,
         "{missed_after} misses in the {} ticks after recovery",
-        5000 - left
+        KILL_RUN_TICKS - left
     );
 }
 
@@ -311,10 +340,11 @@ fn observer_and_controller_wait_without_spinning_and_serve_a_new_plant_after_one
         "skyloop-plant",
         &["--instance", inst.name.as_str(), "--duration", "30"],
     );
-    std::thread::sleep(Duration::from_millis(1000));
+    wait_for_commands(&inst.name, 500);
     first.kill().unwrap();
     first.wait().unwrap();
-    // With no plant, observer and controller block: (almost) no CPU time in one second.
+    // With no plant, observer and controller block: (almost) no CPU time in one second
+    // (the second is the window of the CPU-time measurement, not a wait for a state).
     let before = (cpu_ticks(observer.id()), cpu_ticks(controller.id()));
     std::thread::sleep(Duration::from_millis(1000));
     let after = (cpu_ticks(observer.id()), cpu_ticks(controller.id()));
@@ -461,7 +491,7 @@ fn services_do_not_outlive_a_killed_supervisor() {
         );
         std::thread::sleep(Duration::from_millis(20));
     }
-    std::thread::sleep(Duration::from_millis(1000)); // the loop is running
+    wait_for_commands(&inst.name, 500); // the loop is running
     run.kill().unwrap(); // SIGKILL: the supervisor cannot stop its children itself
     run.wait().unwrap();
     let killed = Instant::now();

@@ -166,18 +166,75 @@ impl Drop for Running {
 /// Waits (bounded: a minute) until the loop of `instance` has published a command for
 /// tick `tick` or later: then every port of the loop exists and it ticks.
 pub fn wait_for_commands(instance: &str, tick: u64) {
-    use skyloop_shared_types::messages::{Command, Topic};
-    let probe = skyloop_runtime::ports::Ipc::new(instance, "probe").unwrap();
-    let commands = probe.receiver::<Command>(Topic::Command).unwrap();
-    for _ in 0..600 {
-        commands.wait(Duration::from_millis(100)).unwrap();
-        let mut last = None;
-        while let Some(c) = commands.try_receive().unwrap() {
-            last = Some(c.header.tick);
-        }
-        if last.is_some_and(|k| k >= tick) {
-            return;
+    TickProbe::commands(instance).wait_for(tick, "a command");
+}
+
+/// A reader beside the loop of one topic: the newest tick published on it so far, read
+/// from the messages themselves, so that a test waits on what the loop did, not on time.
+pub struct TickProbe<T: skyloop_runtime::ports::Message> {
+    receiver: skyloop_runtime::ports::Receiver<T>,
+    tick_of: fn(&T) -> u64,
+    newest: Option<u64>,
+    instance: String,
+    _node: skyloop_runtime::ports::Ipc,
+}
+
+impl TickProbe<skyloop_shared_types::messages::Command> {
+    /// Follows the controller's commands of `instance`.
+    pub fn commands(instance: &str) -> Self {
+        use skyloop_shared_types::messages::Topic;
+        Self::on(instance, Topic::Command, |c| c.header.tick)
+    }
+}
+
+impl TickProbe<skyloop_shared_types::messages::Measurement> {
+    /// Follows the plant's measurements of `instance`: one per tick the plant runs,
+    /// whether or not its peers are alive.
+    pub fn measurements(instance: &str) -> Self {
+        use skyloop_shared_types::messages::Topic;
+        Self::on(instance, Topic::Measurement, |m| m.header.tick)
+    }
+}
+
+impl<T: skyloop_runtime::ports::Message> TickProbe<T> {
+    fn on(
+        instance: &str,
+        topic: skyloop_shared_types::messages::Topic,
+        tick_of: fn(&T) -> u64,
+    ) -> Self {
+        let node = skyloop_runtime::ports::Ipc::new(instance, "probe").unwrap();
+        Self {
+            receiver: node.receiver::<T>(topic).unwrap(),
+            tick_of,
+            newest: None,
+            instance: instance.to_string(),
+            _node: node,
         }
     }
-    panic!("the loop of {instance} did not reach tick {tick}");
+
+    /// The newest tick published up to now (every message so far taken), if any was.
+    pub fn newest(&mut self) -> Option<u64> {
+        while let Some(m) = self.receiver.try_receive().unwrap() {
+            self.newest = Some((self.tick_of)(&m));
+        }
+        self.newest
+    }
+
+    /// Waits until `what` for tick `tick` or later has been published; returns the newest
+    /// tick then. The minute's bound is a guard against a dead loop, not a measurement.
+    pub fn wait_for(&mut self, tick: u64, what: &str) -> u64 {
+        let start = Instant::now();
+        loop {
+            if let Some(newest) = self.newest().filter(|k| *k >= tick) {
+                return newest;
+            }
+            assert!(
+                start.elapsed() < Duration::from_secs(60),
+                "the loop of {} did not publish {what} for tick {tick} within a minute (newest {:?})",
+                self.instance,
+                self.newest
+            );
+            self.receiver.wait(Duration::from_millis(100)).unwrap();
+        }
+    }
 }
