@@ -6,7 +6,8 @@
 //! fixed-size so that it can later cross a process boundary or a plugin ABI unchanged.
 
 use crate::stations::{NUM_DAMPERS, NUM_DOF, NUM_STATIONS};
-use iceoryx2::prelude::ZeroCopySend;
+use iceoryx2_bb_derive_macros::ZeroCopySend;
+use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 /// Index of body heave in [`VehicleState::position`].
 pub const HEAVE: usize = 0;

@@ -2,7 +2,8 @@
 //! over `[t_(k+1), t_(k+2))` if it arrives before t_(k+1).
 
 use super::MessageHeader;
-use iceoryx2::prelude::ZeroCopySend;
+use iceoryx2_bb_derive_macros::ZeroCopySend;
+use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 /// Bytes of the law name carried in a command (NUL-padded UTF-8).
 pub const LAW_NAME_BYTES: usize = 32;

@@ -3,7 +3,8 @@
 
 use super::MessageHeader;
 use crate::state::VehicleState;
-use iceoryx2::prelude::ZeroCopySend;
+use iceoryx2_bb_derive_macros::ZeroCopySend;
+use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 /// Flags of an estimate.
 #[repr(C)]

@@ -1,6 +1,7 @@
 //! The header every message starts with.
 
-use iceoryx2::prelude::ZeroCopySend;
+use iceoryx2_bb_derive_macros::ZeroCopySend;
+use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 /// Tick, simulated time and CLOCK_MONOTONIC stamps of one message.
 #[repr(C)]

@@ -3,7 +3,8 @@
 //! `#[repr(C)]` like every message here; text travels as length-prefixed UTF-8 in
 //! [`FixedText`] buffers, and a text that does not fit is refused by the sender, never cut.
 
-use iceoryx2::prelude::ZeroCopySend;
+use iceoryx2_bb_derive_macros::ZeroCopySend;
+use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 /// Bytes of a law name or path in a request.
 pub const LAW_SPEC_BYTES: usize = 512;

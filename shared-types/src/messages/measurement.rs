@@ -4,7 +4,8 @@
 use super::MessageHeader;
 use crate::state::VehicleState;
 use crate::stations::NUM_STATIONS;
-use iceoryx2::prelude::ZeroCopySend;
+use iceoryx2_bb_derive_macros::ZeroCopySend;
+use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 /// Sensor channels: heave acceleration, pitch rate, roll rate, then 14 deflections.
 pub const SENSOR_CHANNELS: usize = 3 + NUM_STATIONS;
