@@ -146,6 +146,10 @@ pub struct FloorResult {
     pub warnings: Vec<String>,
 }
 
+/// Relative resolution of the floor's histograms (three significant digits), with a
+/// factor of two for comparing two of their values.
+pub const HISTOGRAM_RESOLUTION: f64 = 2e-3;
+
 /// p50, p99 and the extremes of one latency, µs.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct LatencyStats {
@@ -198,6 +202,46 @@ pub struct FloorSummary {
 }
 
 impl FloorResult {
+    /// Where this result breaks the floor's composition, or `None` if it holds. Each round
+    /// trip is the ping → pong hop, the pong's turnaround and the pong → ping hop, all
+    /// stamped on one CLOCK_MONOTONIC, so per sample `round_trip ≥ one_way(there) +
+    /// one_way(back)`, both one-way values positive. A stamp taken in the wrong place or
+    /// subtracted the wrong way round breaks it. Over the histograms that gives three
+    /// bounds that do not hold by construction: the smallest round trip is at least twice
+    /// the smallest hop, the largest at least the largest hop plus the smallest, and the
+    /// mean at least twice the mean hop (each within [`HISTOGRAM_RESOLUTION`]). The
+    /// harness's tests check every floor they measure with it.
+    pub fn composition_error(&self) -> Option<String> {
+        let (one_way, round_trip) = (&self.one_way_ns, &self.round_trip_ns);
+        if one_way.is_empty() || one_way.min() == 0 {
+            return Some("a one-way value is not positive".into());
+        }
+        if round_trip.is_empty() || round_trip.min() == 0 {
+            return Some("a round trip is not positive".into());
+        }
+        let bounds = [
+            (
+                round_trip.min() as f64,
+                2.0 * one_way.min() as f64,
+                "smallest round trip against two smallest hops",
+            ),
+            (
+                round_trip.max() as f64,
+                (one_way.max() + one_way.min()) as f64,
+                "largest round trip against the largest hop and the smallest",
+            ),
+            (
+                round_trip.mean(),
+                2.0 * one_way.mean(),
+                "mean round trip against two mean hops",
+            ),
+        ];
+        bounds
+            .into_iter()
+            .find(|(value, bound, _)| *value < bound * (1.0 - HISTOGRAM_RESOLUTION))
+            .map(|(value, bound, what)| format!("{what}: {value} ns < {bound} ns"))
+    }
+
     /// Percentiles of both histograms, µs.
     pub fn summary(&self) -> FloorSummary {
         FloorSummary {
@@ -617,14 +661,9 @@ mod tests {
         assert_eq!(result.warmup_lost, 0);
         assert_eq!(result.one_way_ns.len(), 2 * config.samples);
         assert_eq!(result.round_trip_ns.len(), config.samples);
-        assert!(
-            result.one_way_ns.min() > 0,
-            "a one-way value is not positive"
-        );
-        assert!(result.round_trip_ns.min() > 0);
-        // Each round trip contains both of its one-way values.
-        assert!(result.round_trip_ns.min() >= result.one_way_ns.min());
-        assert!(result.round_trip_ns.max() >= result.one_way_ns.max());
+        if let Some(broken) = result.composition_error() {
+            panic!("{broken}\n{:#?}", result.summary());
+        }
         let summary = result.summary();
         assert_eq!(summary.one_way.count, 2 * config.samples);
         assert!(summary.one_way.p50_us <= summary.one_way.p99_us);

@@ -41,43 +41,12 @@ fn ipc_floor_child_pong() {
     println!("answered {answered}");
 }
 
-/// Relative resolution of the floor's histograms (three significant digits), with a
-/// factor of two for comparing two of their values.
-const RESOLUTION: f64 = 2e-3;
-
-/// The floor's contract: each round trip is the ping → pong hop, the pong's turnaround
-/// and the pong → ping hop, all stamped on one CLOCK_MONOTONIC, so per sample
-/// `round_trip ≥ one_way(there) + one_way(back)` with both one-way values positive (a
-/// stamp taken in the wrong place or subtracted the wrong way round breaks it). Over the
-/// histograms this gives three bounds that do not hold by construction: the smallest round
-/// trip is at least twice the smallest hop, the largest at least the largest hop plus the
-/// smallest, and the mean at least twice the mean hop.
+/// The floor's contract ([`FloorResult::composition_error`]): each round trip contains
+/// its two hops.
 fn assert_composed_of_two_hops(result: &FloorResult) {
-    let (one_way, round_trip) = (&result.one_way_ns, &result.round_trip_ns);
-    assert!(one_way.min() > 0, "a one-way value is not positive");
-    assert!(round_trip.min() > 0, "a round trip is not positive");
-    let at_least = |value: f64, bound: f64, what: &str| {
-        assert!(
-            value >= bound * (1.0 - RESOLUTION),
-            "{what}: {value} ns < {bound} ns\n{:#?}",
-            result.summary()
-        );
-    };
-    at_least(
-        round_trip.min() as f64,
-        2.0 * one_way.min() as f64,
-        "smallest round trip against two smallest hops",
-    );
-    at_least(
-        round_trip.max() as f64,
-        (one_way.max() + one_way.min()) as f64,
-        "largest round trip against the largest hop and the smallest",
-    );
-    at_least(
-        round_trip.mean(),
-        2.0 * one_way.mean(),
-        "mean round trip against two mean hops",
-    );
+    if let Some(broken) = result.composition_error() {
+        panic!("{broken}\n{:#?}", result.summary());
+    }
 }
 
 fn two_processes(test: &str, samples: u64, period_ns: u64, cpus: Option<(usize, usize)>) {
