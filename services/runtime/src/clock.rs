@@ -25,7 +25,7 @@ pub fn thread_cpu_ns() -> u64 {
 
 /// What [`sleep_until_ns`] did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Wake {
+pub enum SleepOutcome {
     /// The deadline was ahead: the thread slept until it.
     Slept,
     /// The deadline had passed `late_ns` before the call: it returned without sleeping.
@@ -36,12 +36,12 @@ pub enum Wake {
 }
 
 /// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns`; a deadline already passed returns
-/// at once, without a system call beyond reading the clock ([`Wake::AlreadyDue`]).
+/// at once, without a system call beyond reading the clock ([`SleepOutcome::AlreadyDue`]).
 /// Interrupted sleeps are resumed toward the same absolute deadline.
-pub fn sleep_until_ns(deadline_ns: u64) -> Wake {
+pub fn sleep_until_ns(deadline_ns: u64) -> SleepOutcome {
     let now = now_ns();
     if now >= deadline_ns {
-        return Wake::AlreadyDue {
+        return SleepOutcome::AlreadyDue {
             late_ns: now - deadline_ns,
         };
     }
@@ -57,10 +57,10 @@ pub fn sleep_until_ns(deadline_ns: u64) -> Wake {
         ) {
             Err(nix::errno::Errno::EINTR) => {
                 if now_ns() >= deadline_ns {
-                    return Wake::Slept;
+                    return SleepOutcome::Slept;
                 }
             }
-            _ => return Wake::Slept,
+            _ => return SleepOutcome::Slept,
         }
     }
 }
@@ -138,18 +138,18 @@ mod tests {
             .checked_sub(TEN_S_NS)
             .expect("CLOCK_MONOTONIC is more than 10 s past boot");
         match sleep_until_ns(deadline) {
-            Wake::AlreadyDue { late_ns } => assert!(
+            SleepOutcome::AlreadyDue { late_ns } => assert!(
                 late_ns >= TEN_S_NS,
                 "a deadline 10 s in the past reported {late_ns} ns late"
             ),
-            Wake::Slept => panic!("slept for a deadline 10 s in the past"),
+            SleepOutcome::Slept => panic!("slept for a deadline 10 s in the past"),
         }
     }
 
     #[test]
     fn a_future_deadline_is_slept_until() {
         let deadline = now_ns() + 1_000_000;
-        assert_eq!(sleep_until_ns(deadline), Wake::Slept);
+        assert_eq!(sleep_until_ns(deadline), SleepOutcome::Slept);
         assert!(now_ns() >= deadline, "woke before the deadline");
     }
 }
