@@ -6,13 +6,13 @@
 //! (every record would be pushed), and its counters still count; a loop that keeps
 //! records has them all, as before.
 
-use skyloop_model::sensors::Sensors;
-use skyloop_model::{Plant, Road, VehicleModel};
+mod common;
+
+use common::bump_plant_loop;
 use skyloop_plant::{LoopResults, PlantLoop};
 use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
-use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::{Command, CommandStatus, Measurement, MessageHeader, Topic};
 
 #[global_allocator]
@@ -27,21 +27,11 @@ const WARM_UP: u64 = 100;
 /// answering every tick but each third; returns the summary and the allocations of the
 /// measured ticks.
 fn run(instance: &str, records: u64) -> (LoopResults, usize) {
-    let vehicle = embedded::vehicle();
-    let model = VehicleModel::new(&vehicle).unwrap();
-    let scenario = embedded::scenario("bump").unwrap();
     let ipc = Ipc::new(instance, "test-plant").unwrap();
     let peer = Ipc::new(instance, "test-peer").unwrap();
     let measurements = peer.receiver::<Measurement>(Topic::Measurement).unwrap();
     let commands = peer.sender::<Command>(Topic::Command).unwrap();
-    let ports = (
-        ipc.sender(Topic::Measurement).unwrap(),
-        ipc.sender(Topic::Truth).unwrap(),
-        ipc.receiver(Topic::Command).unwrap(),
-    );
-    let plant = Plant::new(model.clone(), Road::new(&scenario, &model));
-    let sensors = Sensors::new(&embedded::sensors_or_file(None).unwrap(), &model).unwrap();
-    let mut lp = PlantLoop::new(plant, sensors, ports, records, 20, 1.0);
+    let mut lp = bump_plant_loop(&ipc, records);
     let answer = |k: u64| {
         let m = measurements
             .try_receive()

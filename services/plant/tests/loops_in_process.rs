@@ -6,13 +6,13 @@
 //! real-time loop accounts for every tick after the first as either an applied command
 //! (with its latency recorded) or a miss.
 
-use skyloop_model::sensors::Sensors;
-use skyloop_model::{Plant, Road, VehicleModel};
-use skyloop_plant::{Ending, LoopResults, PlantLoop, RunError};
+mod common;
+
+use common::bump_plant_loop;
+use skyloop_plant::{Ending, LoopResults, RunError};
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
 use skyloop_runtime::shutdown::Shutdown;
-use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::{Command, CommandStatus, Measurement, MessageHeader, Topic};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -56,17 +56,8 @@ fn fake_controller(
 fn run(test: &str, lockstep: bool, silent_from: u64) -> (Result<Ending, RunError>, LoopResults) {
     let instance = format!("plantloop{test}{}", std::process::id());
     let out = {
-        let model = VehicleModel::new(&embedded::vehicle()).unwrap();
-        let scenario = embedded::scenario("bump").unwrap();
         let ipc = Ipc::new(&instance, "test-plant").unwrap();
-        let ports = (
-            ipc.sender(Topic::Measurement).unwrap(),
-            ipc.sender(Topic::Truth).unwrap(),
-            ipc.receiver(Topic::Command).unwrap(),
-        );
-        let plant = Plant::new(model.clone(), Road::new(&scenario, &model));
-        let sensors = Sensors::new(&embedded::sensors_or_file(None).unwrap(), &model).unwrap();
-        let mut lp = PlantLoop::new(plant, sensors, ports, TICKS, 20, 1.0);
+        let mut lp = bump_plant_loop(&ipc, TICKS);
         let stop = Arc::new(AtomicBool::new(false));
         let controller = fake_controller(instance.clone(), silent_from, Arc::clone(&stop));
         let shutdown = Shutdown::never();

@@ -4,13 +4,12 @@
 //! `Rc` freed on send); the plant sends two messages per tick (Measurement, Truth), so the
 //! count must be exactly two per tick — anything more is ours.
 
-use skyloop_model::sensors::Sensors;
-use skyloop_model::{Plant, Road, VehicleModel};
-use skyloop_plant::PlantLoop;
+mod common;
+
+use common::bump_plant_loop;
 use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
-use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::{Command, CommandStatus, Measurement, MessageHeader, Topic};
 
 #[global_allocator]
@@ -20,21 +19,11 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 fn plant_tick_allocates_only_the_iceoryx2_loans() {
     let instance = format!("noalloc{}", std::process::id());
     {
-        let vehicle = embedded::vehicle();
-        let model = VehicleModel::new(&vehicle).unwrap();
-        let scenario = embedded::scenario("bump").unwrap();
         let ipc = Ipc::new(&instance, "test-plant").unwrap();
         let peer = Ipc::new(&instance, "test-peer").unwrap();
         let measurements = peer.receiver::<Measurement>(Topic::Measurement).unwrap();
         let commands = peer.sender::<Command>(Topic::Command).unwrap();
-        let ports = (
-            ipc.sender(Topic::Measurement).unwrap(),
-            ipc.sender(Topic::Truth).unwrap(),
-            ipc.receiver(Topic::Command).unwrap(),
-        );
-        let plant = Plant::new(model.clone(), Road::new(&scenario, &model));
-        let sensors = Sensors::new(&embedded::sensors_or_file(None).unwrap(), &model).unwrap();
-        let mut lp = PlantLoop::new(plant, sensors, ports, 3000, 20, 1.0);
+        let mut lp = bump_plant_loop(&ipc, 3000);
         let answer = |k: u64| {
             let m = measurements
                 .try_receive()
