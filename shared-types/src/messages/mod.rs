@@ -11,6 +11,7 @@ mod estimate;
 mod header;
 mod law_control;
 mod measurement;
+mod service_event;
 mod service_names;
 mod truth;
 
@@ -24,5 +25,9 @@ pub use law_control::{
 pub use measurement::{
     Measurement, DEFLECTION0, HEAVE_ACCELERATION, PITCH_RATE, ROLL_RATE, SENSOR_CHANNELS,
 };
-pub use service_names::{ServiceNames, Topic, DEFAULT_INSTANCE};
+pub use service_event::{
+    LawTookOverInfo, ServiceEvent, ServiceEventKind, StartedInfo, TakeOverCause, EVENT_LAW_BYTES,
+    EVENT_TEXT_BYTES, NO_TICK,
+};
+pub use service_names::{EventSource, ServiceNames, Topic, DEFAULT_INSTANCE};
 pub use truth::Truth;

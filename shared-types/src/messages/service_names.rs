@@ -16,6 +16,43 @@ pub enum Topic {
     Estimate,
     /// Controller → plant.
     Command,
+    /// A service's events ([`super::ServiceEvent`]): starts, law take-overs, refusals,
+    /// faults. Written off the loop thread; its services keep a short history.
+    Events(EventSource),
+}
+
+/// The writer of an event topic (one writer per topic: the controller's start and its law
+/// manager's law events come from two threads, so they are two topics).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum EventSource {
+    /// The plant's start.
+    Plant,
+    /// The observer's start.
+    Observer,
+    /// The controller's start.
+    Controller,
+    /// The controller's law manager: take-overs, refused swaps, faults.
+    Laws,
+}
+
+impl EventSource {
+    /// Every source, in a fixed order.
+    pub const ALL: [EventSource; 4] = [
+        EventSource::Plant,
+        EventSource::Observer,
+        EventSource::Controller,
+        EventSource::Laws,
+    ];
+
+    /// Its name (`plant`, `observer`, `controller`, `laws`).
+    pub fn name(self) -> &'static str {
+        match self {
+            EventSource::Plant => "plant",
+            EventSource::Observer => "observer",
+            EventSource::Controller => "controller",
+            EventSource::Laws => "laws",
+        }
+    }
 }
 
 impl Topic {
@@ -25,7 +62,21 @@ impl Topic {
             Topic::Truth => "truth",
             Topic::Estimate => "estimate",
             Topic::Command => "command",
+            Topic::Events(EventSource::Plant) => "events/plant",
+            Topic::Events(EventSource::Observer) => "events/observer",
+            Topic::Events(EventSource::Controller) => "events/controller",
+            Topic::Events(EventSource::Laws) => "events/laws",
         }
+    }
+
+    /// The topic's name under an instance (`measurement`, `events/laws`, …).
+    pub fn name(self) -> &'static str {
+        self.leaf()
+    }
+
+    /// True for an event topic (a short history for late readers, small buffers).
+    pub fn is_event_log(self) -> bool {
+        matches!(self, Topic::Events(_))
     }
 }
 
