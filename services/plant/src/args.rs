@@ -39,6 +39,11 @@ pub struct PlantArgs {
     /// `max_miss_ratio`. A completed run above it writes its summary and exits 1.
     #[arg(long, value_name = "RATIO")]
     pub max_miss_ratio: Option<f64>,
+    /// Before tick 0, wait until this many processes read the measurements: 1, the
+    /// observer; `skyloop run --record` asks for 2, so that the flight recorder sees the
+    /// run from its first tick.
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=8))]
+    pub readers: u16,
 }
 
 impl PlantArgs {

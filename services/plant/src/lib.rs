@@ -28,7 +28,7 @@ use skyloop_model::sim::measurement_at;
 use skyloop_model::{Evaluation, Plant, TickSample};
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{Receiver, Sender, TransferError, Wake};
-use skyloop_shared_types::messages::{Command, Measurement, Truth};
+use skyloop_shared_types::messages::{Command, Measurement, TickStatus, Truth};
 use skyloop_shared_types::state::DamperCurrents;
 use skyloop_shared_types::timing::StepTiming;
 use std::time::Duration;
@@ -179,9 +179,14 @@ impl PlantLoop {
                 wake_ns.saturating_sub(release_ns),
             );
         }
-        self.take_command(k)?;
+        let fresh = self.take_command(k)?;
+        let mut flags = 0;
+        if k > 0 && !fresh {
+            flags |= TickStatus::MISSED;
+        }
         if self.policy.in_safe_state() {
             self.counters.safe_state_ticks += 1;
+            flags |= TickStatus::SAFE_STATE;
         }
 
         // Sample x_k and publish it before integrating, so that observer and controller
@@ -210,6 +215,12 @@ impl PlantLoop {
                 self.eval.acceleration[1],
                 self.eval.acceleration[2],
             ],
+            status: TickStatus {
+                flags,
+                misses: self.counters.misses,
+                late: self.counters.late,
+                safe_state_ticks: self.counters.safe_state_ticks,
+            },
         })?;
         self.digest.push(k, &state, &applied);
         let time_s = k as f64 * self.plant.tick_s();
@@ -221,8 +232,9 @@ impl PlantLoop {
         Ok(())
     }
 
-    /// Applies the command due at tick k (Command{k−1}) or counts a miss.
-    fn take_command(&mut self, k: u64) -> Result<(), TransferError> {
+    /// Applies the command due at tick k (Command{k−1}) or counts a miss; true when it
+    /// was there.
+    fn take_command(&mut self, k: u64) -> Result<bool, TransferError> {
         let mut fresh: Option<Command> = None;
         let mut arrival_ns = 0;
         let mut consider = |c: Command, counters: &mut LoopCounters| {
@@ -245,8 +257,9 @@ impl PlantLoop {
             }
         }
         if k == 0 {
-            return Ok(());
+            return Ok(false);
         }
+        let was_fresh = fresh.is_some();
         if let Some(c) = &fresh {
             if c.header.release_ns > 0 && arrival_ns >= c.header.release_ns {
                 let limit = self.record_limit;
@@ -292,7 +305,7 @@ impl PlantLoop {
             }
             Decision::Hold => {}
         }
-        Ok(())
+        Ok(was_fresh)
     }
 
     /// Waits, event-driven, for Command{k} (k = the tick just run) until the absolute

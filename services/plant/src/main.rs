@@ -43,7 +43,12 @@ fn run(args: PlantArgs) -> Result<()> {
     // WATCHDOG=1 (on progress) and STATUS=, and logs foreign commands once.
     let supervised = Supervised::start(&ctx, &COUNTERS, WATCHED, status_line)?;
 
-    let peers = lp.wait_for_peers(&ctx.shutdown, cfg.start_timeout_s, &supervised)?;
+    let peers = lp.wait_for_peers(
+        usize::from(args.readers),
+        &ctx.shutdown,
+        cfg.start_timeout_s,
+        &supervised,
+    )?;
     tracing::info!(%scenario, ticks, forever = args.forever, mode = args.clock(), "running");
     supervised.live().set_running();
     let started = Instant::now();

@@ -45,14 +45,17 @@ pub enum RunError {
         /// The timeout, s.
         timeout_s: f64,
     },
-    /// The observer or the controller did not connect.
+    /// The observer, the recorder or the controller did not connect.
     #[error(
-        "observer or controller did not connect within {timeout_s} s (measurement \
-         subscribers {subscribers}, command publishers {publishers})"
+        "observer{recorder} or controller did not connect within {timeout_s} s (measurement \
+         subscribers {subscribers} of {readers}, command publishers {publishers} of 1)",
+        recorder = if *readers > 1 { ", recorder" } else { "" }
     )]
     PeersMissing {
         /// The start timeout, s.
         timeout_s: f64,
+        /// Measurement readers waited for.
+        readers: usize,
         /// Measurement subscribers seen at the end.
         subscribers: usize,
         /// Command publishers seen at the end.
@@ -75,16 +78,18 @@ impl Progress for () {
 }
 
 impl PlantLoop {
-    /// Waits until the observer listens and the controller publishes; `Ok(false)` when a
+    /// Waits until `readers` processes read the measurements (the observer, and the flight
+    /// recorder when one must see tick 0) and the controller publishes; `Ok(false)` when a
     /// stop was requested first. Bounded by `timeout_s` (loop.ron's `start_timeout_s`).
     pub fn wait_for_peers(
         &self,
+        readers: usize,
         shutdown: &Shutdown,
         timeout_s: f64,
         progress: &impl Progress,
     ) -> Result<bool, RunError> {
         let waited = Instant::now();
-        while self.peers().0 < 1 || self.peers().1 < 1 {
+        while self.peers().0 < readers.max(1) || self.peers().1 < 1 {
             progress.ticked(self);
             if shutdown.requested() {
                 return Ok(false);
@@ -93,6 +98,7 @@ impl PlantLoop {
                 let (subscribers, publishers) = self.peers();
                 return Err(RunError::PeersMissing {
                     timeout_s,
+                    readers: readers.max(1),
                     subscribers,
                     publishers,
                 });

@@ -61,7 +61,7 @@ fn run(test: &str, lockstep: bool, silent_from: u64) -> (Result<Ending, RunError
         let stop = Arc::new(AtomicBool::new(false));
         let controller = fake_controller(instance.clone(), silent_from, Arc::clone(&stop));
         let shutdown = Shutdown::never();
-        assert!(lp.wait_for_peers(&shutdown, 30.0, &()).unwrap());
+        assert!(lp.wait_for_peers(1, &shutdown, 30.0, &()).unwrap());
         let ending = if lockstep {
             lp.run_lockstep(TICKS, Duration::from_millis(500), &shutdown, &())
         } else {

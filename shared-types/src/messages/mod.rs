@@ -30,4 +30,4 @@ pub use service_event::{
     EVENT_TEXT_BYTES, NO_TICK,
 };
 pub use service_names::{EventSource, ServiceNames, Topic, DEFAULT_INSTANCE};
-pub use truth::Truth;
+pub use truth::{TickStatus, Truth};
