@@ -55,6 +55,17 @@ pub enum Command {
     /// resources of dead processes, the instance's management file); nothing while a
     /// process of the instance is alive. Run by the systemd units' `ExecStopPost=`.
     Cleanup(CleanupArgs),
+    /// Flight recorder: record every message of a running instance into an MCAP file
+    /// (Foxglove, PlotJuggler), with gap records for what it missed.
+    Record(crate::recording_args::RecordArgs),
+    /// Replay a recording's measurements through the observer and the controller in
+    /// process and compare every estimate and command bit for bit (exit 1 at the first
+    /// divergence); with `--law`/`--observer`, what another one would have done.
+    Replay(crate::recording_args::ReplayArgs),
+    /// Export a recording as one CSV per topic.
+    Export(crate::recording_args::ExportArgs),
+    /// Draw a recording as the simulator's SVG panels.
+    Plot(crate::recording_args::PlotArgs),
     /// Print an embedded configuration (vehicle, loop, sensors, observer, controller,
     /// budgets, or a scenario by name).
     ShowConfig {
@@ -73,6 +84,7 @@ impl Command {
             Command::Sim(a) => a.json,
             Command::Estimate(a) => a.json,
             Command::Run(a) => a.json,
+            Command::Replay(a) => a.json,
             Command::Law(LawCommand::Status(a)) => a.json,
             _ => false,
         }
@@ -218,6 +230,11 @@ pub struct RunArgs {
     /// lines go to standard error).
     #[arg(long)]
     pub json: bool,
+    /// Record every message of the run into this MCAP file (`skyloop record` started
+    /// with the loop; the plant waits for it before tick 0). Its summary goes into
+    /// run.json's `recorder`.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub record: Option<PathBuf>,
 }
 
 /// `skyloop demo`.
@@ -440,6 +457,11 @@ pub struct LatencyArgs {
         requires = "swap_every_ms"
     )]
     pub swap_laws: Vec<String>,
+    /// Run the flight recorder beside the loop (`skyloop run --record FILE`): its CPU
+    /// share and bytes go into latency.json's `recorder`, so that runs with and without
+    /// it compare side by side.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub record: Option<PathBuf>,
 }
 
 /// `skyloop bench observer`.

@@ -1,13 +1,15 @@
 //! `skyloop`: the command-line entry point. Offline simulation of one scenario (`sim`),
-//! reproduction of the paper's experiments (`paper`), benchmarks (`bench`), and the law
-//! of a running controller (`law swap`, `law status`).
+//! reproduction of the paper's experiments (`paper`), benchmarks (`bench`), the law of a
+//! running controller (`law swap`, `law status`), and the flight recorder (`record`,
+//! `replay`, `export`, `plot`).
 //!
 //! Exit status (see [`exit`]): 0 success (or standard output's reader has gone); 1 a run
 //! failed (bad configuration, unwritable output, …), with the reason on stderr; 2 the
 //! command line was invalid (clap's errors, values out of range, options the subcommand
 //! does not use). `bench latency`: 0 every budget passed, 1 a budget failed, 2 the run
 //! itself failed. `law swap`: 1 the controller rejected the swap (its reason already on
-//! stderr).
+//! stderr). `replay`: 1 a replayed estimate or command differs from the recorded one, or
+//! nothing could be replayed.
 
 mod args;
 mod commands;
@@ -17,6 +19,7 @@ mod output;
 mod plot;
 mod progress;
 mod ranges;
+mod recording_args;
 mod usage;
 
 use std::process::ExitCode;

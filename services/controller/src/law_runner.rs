@@ -61,6 +61,15 @@ impl SlewLimiter {
     }
 }
 
+/// A fault to judge a law by at one tick ([`LawRunner::step_with`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForcedFault {
+    /// Generation of the law judged faulty.
+    pub generation: u64,
+    /// The fault.
+    pub fault: LawFault,
+}
+
 /// One tick's result.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LawStep {
@@ -119,17 +128,32 @@ impl LawRunner {
     }
 
     /// The currents for `input` (the estimate of tick `input.tick`).
-    #[allow(clippy::result_large_err)] // Faults by value: see `ActiveLaw::step`.
     pub fn step(&mut self, input: &LawInput) -> LawStep {
+        self.step_with(input, None)
+    }
+
+    /// [`LawRunner::step`], with the law of generation `forced.generation` (the running
+    /// or the warm one) judged faulty at this tick whatever its step returns: `skyloop
+    /// replay` re-enacts a recorded fault that depended on timing (an overrun, a blocked
+    /// step), which a replay cannot reproduce by computing.
+    #[allow(clippy::result_large_err)] // Faults by value: see `ActiveLaw::step`.
+    pub fn step_with(&mut self, input: &LawInput, forced: Option<ForcedFault>) -> LawStep {
         let tick = input.tick;
         let mut flags = 0;
         if let Some(new) = self.end.slot.take() {
             self.install(new, tick);
             flags |= CommandStatus::LAW_SWAPPED;
         }
-        let result = self.current.step(input, &self.limits);
+        let judge = |law: &mut ActiveLaw, limits: &StepLimits| {
+            let result = law.step(input, limits);
+            match forced {
+                Some(f) if f.generation == law.generation() => Err(f.fault),
+                _ => result,
+            }
+        };
+        let result = judge(&mut self.current, &self.limits);
         // The warm law sees every estimate the running one sees.
-        let mut warm = self.previous.as_mut().map(|p| p.step(input, &self.limits));
+        let mut warm = self.previous.as_mut().map(|p| judge(p, &self.limits));
         if let Some(Err(fault)) = warm {
             self.report_fault(tick, self.previous_generation(), fault);
             if let Some(p) = self.previous.take() {

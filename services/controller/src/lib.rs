@@ -20,7 +20,7 @@ pub mod manager;
 pub mod service;
 pub mod swap_channels;
 
-pub use law_runner::LawRunner;
+pub use law_runner::{ForcedFault, LawRunner};
 
 use skyloop_law_abi::LawInput;
 use skyloop_runtime::clock::{now_ns, sleep_until_ns};
@@ -80,37 +80,49 @@ impl ControllerLoop {
         let mut n = 0;
         while let Some(estimate) = self.estimates.try_receive()? {
             let arrival_ns = now_ns();
-            let input = LawInput::new(
-                estimate.header.tick,
-                estimate.header.sim_time_ns as f64 * 1e-9,
-                &estimate.state,
-            );
-            let step = self.laws.step(&input);
-            let mut flags = step.flags;
-            if estimate.status.flags & EstimateStatus::BAD_INPUT != 0 {
-                flags |= CommandStatus::BAD_ESTIMATE;
-            }
+            let mut command = command_for(&mut self.laws, &estimate, arrival_ns, None);
             if let Some(inject) = self.inject {
                 if estimate.header.tick % inject.every.max(1) == 0 {
                     sleep_until_ns(now_ns() + inject.delay_us * 1000);
                 }
             }
-            let mut header = MessageHeader::following(&estimate.header, arrival_ns);
-            header.publish_ns = now_ns();
-            self.commands.send(Command {
-                header,
-                current_a: step.current_a,
-                law_name: step.law_name,
-                status: CommandStatus { flags },
-                stamps: StepStamps {
-                    controller_input_ns: arrival_ns,
-                    command_publish_ns: header.publish_ns,
-                    ..estimate.stamps
-                },
-            })?;
+            command.header.publish_ns = now_ns();
+            command.stamps.command_publish_ns = command.header.publish_ns;
+            self.commands.send(command)?;
             self.handled += 1;
             n += 1;
         }
         Ok(n)
+    }
+}
+
+/// Command{k} for Estimate{k}, taken at `arrival_ns`, with its publish stamps still 0:
+/// what the loop publishes, and what `skyloop replay` recomputes from a recording
+/// (`forced`: a recorded timing fault to re-enact, see [`LawRunner::step_with`]).
+pub fn command_for(
+    laws: &mut LawRunner,
+    estimate: &Estimate,
+    arrival_ns: u64,
+    forced: Option<ForcedFault>,
+) -> Command {
+    let input = LawInput::new(
+        estimate.header.tick,
+        estimate.header.sim_time_ns as f64 * 1e-9,
+        &estimate.state,
+    );
+    let step = laws.step_with(&input, forced);
+    let mut flags = step.flags;
+    if estimate.status.flags & EstimateStatus::BAD_INPUT != 0 {
+        flags |= CommandStatus::BAD_ESTIMATE;
+    }
+    Command {
+        header: MessageHeader::following(&estimate.header, arrival_ns),
+        current_a: step.current_a,
+        law_name: step.law_name,
+        status: CommandStatus { flags },
+        stamps: StepStamps {
+            controller_input_ns: arrival_ns,
+            ..estimate.stamps
+        },
     }
 }

@@ -53,7 +53,7 @@ pub const MAX_READERS: usize = 8;
 /// Samples a subscriber buffers; older ones are overwritten (safe overflow). 256 ms at
 /// 1 kHz: the VM's stalls reach tens of milliseconds, and a stateful observer that lost a
 /// measurement would no longer be replayed exactly by the in-process simulator.
-const SUBSCRIBER_BUFFER: usize = 256;
+pub const SUBSCRIBER_BUFFER: usize = 256;
 
 /// Errors setting up the ports (rich: they name files and give advice). A per-tick
 /// transfer returns the small, copyable [`TransferError`] instead.

@@ -57,6 +57,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
                 inject_every: 1,
                 max_miss_ratio: args.max_miss_ratio,
                 json: false,
+                record: None,
             },
         )?;
         if let Some(reason) = &run.failure {

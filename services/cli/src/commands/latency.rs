@@ -255,6 +255,7 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
             // The harness judges the loop's timing by its budgets (misses included).
             max_miss_ratio: Some(1.0),
             json: false,
+            record: args.record.clone(),
         },
     )
     .map(|r| r.json);
@@ -341,6 +342,7 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
         "misses": misses,
         "late": late,
         "steps_recorded": steps.len(),
+        "recorder": run.get("recorder").cloned().unwrap_or(Value::Null),
         "steps_incomplete": incomplete,
         "load_hogs": args.load,
         "inject_delay_us": args.inject_delay_us,

@@ -6,10 +6,13 @@ mod bench_observer;
 mod cleanup;
 mod demo;
 mod estimate;
+mod export;
 mod figures;
 pub mod latency;
 pub mod law;
 mod paper;
+pub mod record;
+pub mod replay;
 mod run;
 mod show_config;
 mod sim;
@@ -61,6 +64,10 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Law(LawCommand::Swap(args)) => law::swap(args),
         Command::Law(LawCommand::Status(args)) => law::status(args),
         Command::Cleanup(args) => cleanup::run(args),
+        Command::Record(args) => record::run(args),
+        Command::Replay(args) => replay::run(args),
+        Command::Export(args) => export::run_export(args),
+        Command::Plot(args) => export::run_plot(args),
         Command::ShowConfig { name } => show_config::run(name),
     }
 }

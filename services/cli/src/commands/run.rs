@@ -40,6 +40,10 @@ use std::time::{Duration, Instant};
 /// How long a service gets to stop after SIGTERM before SIGKILL.
 const STOP_GRACE: Duration = Duration::from_secs(3);
 
+/// How long the flight recorder gets to write out what it holds after SIGTERM (a
+/// lockstep run outpaces its writer: its queue may hold a few seconds of the loop).
+const RECORDER_GRACE: Duration = Duration::from_secs(120);
+
 /// The service binaries, in the order they start.
 const SERVICES: [&str; 3] = ["skyloop-observer", "skyloop-controller", "skyloop-plant"];
 
@@ -98,12 +102,16 @@ impl Service {
     }
 
     fn stop(&mut self) {
+        self.stop_within(STOP_GRACE);
+    }
+
+    fn stop_within(&mut self, grace: Duration) {
         if self.poll().ok().flatten().is_some() {
             return;
         }
         self.terminate();
         let start = Instant::now();
-        while start.elapsed() < STOP_GRACE {
+        while start.elapsed() < grace {
             if self.poll().ok().flatten().is_some() {
                 return;
             }
@@ -177,6 +185,8 @@ struct Plan {
     max_miss_ratio: f64,
     children: [Vec<String>; 3],
     summaries: [PathBuf; 3],
+    /// `skyloop record`'s command line and summary, with `--record`.
+    recorder: Option<(Vec<String>, PathBuf)>,
 }
 
 /// `--flag=value`: a value that starts with `-` can never be read as another flag.
@@ -282,6 +292,24 @@ fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
     if args.timing {
         plant_args.push(path_flag("timing", &args.out.join("timing.csv")));
     }
+    let recorder = match &args.record {
+        None => None,
+        Some(file) => {
+            // The plant starts once the recorder reads its measurements too: tick 0 is in
+            // the recording.
+            plant_args.push(flag("readers", 2));
+            let summary = args.out.join("recorder.json");
+            Some((
+                vec![
+                    "record".to_string(),
+                    flag("instance", &instance),
+                    path_flag("out", file),
+                    path_flag("summary", &summary),
+                ],
+                summary,
+            ))
+        }
+    };
     Ok(Plan {
         instance,
         law,
@@ -289,6 +317,7 @@ fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
         max_miss_ratio,
         children: [observer_args, controller_args, plant_args],
         summaries,
+        recorder,
     })
 }
 
@@ -331,6 +360,14 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<RunResult> {
         let _ = std::fs::remove_file(stale);
     }
 
+    if let Some((_, summary)) = &plan.recorder {
+        let _ = std::fs::remove_file(summary);
+    }
+    // The recorder first: it must be subscribed before the plant's tick 0.
+    let mut recorder = match &plan.recorder {
+        None => None,
+        Some((args, _)) => Some(Service::spawn("skyloop", args)?),
+    };
     let mut services: Vec<Service> = Vec::with_capacity(3);
     let mut started = Ok(());
     for (name, child_args) in SERVICES.iter().zip(&plan.children) {
@@ -354,6 +391,10 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<RunResult> {
     }
     for s in services.iter_mut() {
         s.stop();
+    }
+    // Last: it writes out what the loop published before it stopped.
+    if let Some(r) = recorder.as_mut() {
+        r.stop_within(RECORDER_GRACE);
     }
     // Released first: the clean-up does nothing while a claim of the instance is held.
     drop(claim);
@@ -446,6 +487,9 @@ fn assemble(
         );
     }
     run["rss"] = Value::Object(rss_json);
+    if let Some((_, summary)) = &plan.recorder {
+        run["recorder"] = read(summary).unwrap_or(Value::Null);
+    }
     let failure = match (&outcome, run["ticks"].as_u64(), run["misses"].as_u64()) {
         (Outcome::Completed, Some(ticks), Some(misses)) => {
             let ratio = misses as f64 / ticks.max(1) as f64;

@@ -147,6 +147,41 @@ impl Running {
         Self(Some(spawn(name, args)))
     }
 
+    /// Starts `skyloop` itself with `args` (e.g. `record`), its output discarded.
+    pub fn spawn_skyloop(args: &[&str]) -> Self {
+        Self(Some(
+            Command::new(env!("CARGO_BIN_EXE_skyloop"))
+                .args(args)
+                .stdin(Stdio::null())
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap(),
+        ))
+    }
+
+    /// SIGINT, then waits (a minute at most) for it to exit; its status.
+    pub fn interrupt(&mut self) -> std::process::ExitStatus {
+        let child = self.0.as_mut().expect("running");
+        nix::sys::signal::kill(
+            nix::unistd::Pid::from_raw(child.id() as i32),
+            nix::sys::signal::Signal::SIGINT,
+        )
+        .unwrap();
+        let start = Instant::now();
+        loop {
+            if let Some(status) = child.try_wait().unwrap() {
+                self.0 = None;
+                return status;
+            }
+            assert!(
+                start.elapsed() < Duration::from_secs(60),
+                "did not stop within a minute of SIGINT"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
     /// Waits for it to exit by itself.
     pub fn wait(&mut self) -> std::process::ExitStatus {
         let status = self.0.as_mut().expect("running").wait().unwrap();

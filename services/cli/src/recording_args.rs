@@ -1,0 +1,87 @@
+//! The command lines of the flight recorder's commands: `record`, `replay`, `export` and
+//! `plot` (recordings are MCAP files; see docs/recording.md).
+
+use crate::ranges::{RECORD_MB, RECORD_S};
+use clap::Args;
+use skyloop_shared_types::config::ObserverKind;
+use std::path::PathBuf;
+
+/// `skyloop record`.
+#[derive(Debug, Args)]
+pub struct RecordArgs {
+    /// Instance name (service namespace) of the loop to record; default from the loop
+    /// configuration, as for `skyloop run`.
+    #[arg(long)]
+    pub instance: Option<String>,
+    /// Loop configuration (RON) that supplies the default instance (so not with
+    /// `--instance`). Default: the embedded configs/loop.ron.
+    #[arg(long, value_name = "FILE", conflicts_with = "instance")]
+    pub loop_config: Option<PathBuf>,
+    /// The recording (`.mcap`); with `--max-size` or `--split-every`, the name the
+    /// numbered segments are made from (`drive.mcap` → `drive-0001.mcap`, …).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub out: PathBuf,
+    /// Stop after this many seconds (default: at SIGINT/SIGTERM).
+    #[arg(long, value_name = "SECONDS", value_parser = RECORD_S.parser())]
+    pub duration: Option<f64>,
+    /// Close a segment when it reaches this many megabytes (10⁶ bytes) and start the next.
+    #[arg(long, value_name = "MB", value_parser = RECORD_MB.parser())]
+    pub max_size: Option<f64>,
+    /// Close a segment after this many seconds and start the next.
+    #[arg(long, value_name = "SECONDS", value_parser = RECORD_S.parser())]
+    pub split_every: Option<f64>,
+    /// Disk budget: remove the oldest segments while the recording's files exceed this
+    /// many megabytes (needs `--max-size` or `--split-every`).
+    #[arg(long, value_name = "MB", value_parser = RECORD_MB.parser())]
+    pub keep: Option<f64>,
+    /// Write the recorder's summary (JSON) here when it stops.
+    #[arg(long, value_name = "FILE")]
+    pub summary: Option<PathBuf>,
+    /// Pin the recorder to this CPU (default: no pinning; never the plant's core unless
+    /// asked).
+    #[arg(long, value_name = "CPU")]
+    pub cpu: Option<usize>,
+}
+
+/// `skyloop replay`.
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// The recording.
+    pub file: PathBuf,
+    /// What-if: run this law (plugin name) instead of the recorded ones, from tick 0,
+    /// and write its commands as extra channels into a new recording (`--out`).
+    #[arg(long)]
+    pub law: Option<String>,
+    /// Parameters (RON) of `--law` (default: its defaults).
+    #[arg(long, value_name = "FILE", requires = "law")]
+    pub law_params: Option<PathBuf>,
+    /// What-if: run this observer (`ekf`, `fixed`, `truth`) instead of the recorded one.
+    #[arg(long, value_name = "KIND")]
+    pub observer: Option<ObserverKind>,
+    /// The what-if recording (default: FILE with `.whatif.mcap`).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub out: Option<PathBuf>,
+    /// Print the replay's result as JSON on standard output.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `skyloop export`.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// The recording.
+    pub file: PathBuf,
+    /// Write one CSV per topic into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub csv: PathBuf,
+}
+
+/// `skyloop plot`.
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// The recording.
+    pub file: PathBuf,
+    /// Write the SVG panels into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+}

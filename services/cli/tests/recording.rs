@@ -1,0 +1,381 @@
+//! The flight recorder with the real binaries: `skyloop run --record` and `skyloop
+//! record` write MCAP files that the `mcap` crate reads back (one channel per topic, a
+//! JSON Schema per message type, every message valid against it), and `skyloop replay`
+//! recomputes every estimate and command from the recorded measurements bit for bit —
+//! in lockstep, in real time with missed commands, across law swaps — names what it
+//! cannot replay (a recorder that joined late, a damaged end of file), and finds a
+//! difference of one ULP.
+
+mod common;
+
+use common::{skyloop, stderr, stdout, text, wait_for_commands, Instance, Running};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// `skyloop replay FILE --json`: its exit status and document.
+fn replay_json(file: &Path) -> (Output, Value) {
+    let o = skyloop(&["replay", &file.display().to_string(), "--json"]);
+    let doc = serde_json::from_str(&stdout(&o))
+        .unwrap_or_else(|e| panic!("replay --json printed no document ({e}): {}", stderr(&o)));
+    (o, doc)
+}
+
+/// The recording of `inst`.
+fn recording(inst: &Instance, name: &str) -> PathBuf {
+    inst.dir.join(name)
+}
+
+/// Reads `file` with the `mcap` crate's own reader: per topic, the message count, and
+/// checks every message against its channel's JSON Schema.
+fn check_with_mcap_crate(file: &Path) -> BTreeMap<String, usize> {
+    let bytes = std::fs::read(file).unwrap();
+    let summary = mcap::Summary::read(&bytes)
+        .expect("a finished recording has a summary")
+        .expect("and it is there");
+    let mut validators = BTreeMap::new();
+    for channel in summary.channels.values() {
+        let schema = channel.schema.as_ref().expect("every channel has a schema");
+        assert_eq!(schema.encoding, "jsonschema", "{}", channel.topic);
+        assert_eq!(channel.message_encoding, "json", "{}", channel.topic);
+        let schema_json: Value = serde_json::from_slice(&schema.data).unwrap();
+        let validator = jsonschema::validator_for(&schema_json)
+            .unwrap_or_else(|e| panic!("{}: not a JSON Schema: {e}", channel.topic));
+        validators.insert(channel.topic.clone(), validator);
+    }
+    let mut counts = BTreeMap::new();
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        let topic = message.channel.topic.clone();
+        let value: Value = serde_json::from_slice(&message.data).unwrap();
+        let validator = &validators[&topic];
+        if let Err(e) = validator.validate(&value) {
+            panic!("a message of {topic} does not validate against its schema: {e}");
+        }
+        *counts.entry(topic).or_insert(0) += 1;
+    }
+    counts
+}
+
+#[test]
+fn a_lockstep_run_recorded_replays_identically_and_a_changed_bit_is_found() {
+    let inst = Instance::new("rec-lockstep");
+    let file = recording(&inst, "lockstep.mcap");
+    let o = inst.run(&[
+        "--lockstep",
+        "--scenario",
+        "bump",
+        "--duration",
+        "2",
+        "--record",
+        &file.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let run = inst.run_json();
+    let ticks = run["ticks"].as_u64().unwrap();
+    assert_eq!(ticks, 2000);
+    let recorder = &run["recorder"];
+    assert_eq!(recorder["outcome"], "stopped", "{recorder}");
+    assert_eq!(recorder["gaps"], 0, "{recorder}");
+
+    let counts = check_with_mcap_crate(&file);
+    for topic in ["/measurement", "/truth", "/estimate", "/command"] {
+        assert_eq!(counts.get(topic).copied(), Some(2000), "{topic}: {counts:?}");
+    }
+    for topic in ["/events/plant", "/events/observer", "/events/controller"] {
+        assert_eq!(counts.get(topic).copied(), Some(1), "{topic}: {counts:?}");
+    }
+    assert!(counts.get("/events/laws").copied().unwrap_or(0) >= 1, "{counts:?}");
+
+    let (o, doc) = replay_json(&file);
+    assert!(o.status.success(), "{}\n{doc}", stderr(&o));
+    assert_eq!(doc["outcome"], "identical", "{doc}");
+    assert_eq!(doc["ticks"], 2000);
+    assert_eq!(doc["estimates_compared"], 2000);
+    assert_eq!(doc["commands_compared"], 2000);
+    let human = skyloop(&["replay", &file.display().to_string()]);
+    assert!(
+        stdout(&human).contains("identical over 2000 ticks"),
+        "{}",
+        stdout(&human)
+    );
+
+    // One estimate changed by one unit in the last place: the replay finds it, there.
+    let tampered = recording(&inst, "tampered.mcap");
+    let rec = skyloop_recording::read_recording(&file).unwrap();
+    let mut w = skyloop_recording::RecordingWriter::create(&tampered, "skyloop").unwrap();
+    for (name, entries) in &rec.metadata {
+        w.write_metadata(name, entries).unwrap();
+    }
+    for m in &rec.messages {
+        use skyloop_shared_types::messages::*;
+        match m.topic.as_str() {
+            "/measurement" => w.write(&m.decode::<Measurement>().unwrap(), m.log_time_ns),
+            "/truth" => w.write(&m.decode::<Truth>().unwrap(), m.log_time_ns),
+            "/estimate" => {
+                let mut e = m.decode::<Estimate>().unwrap();
+                if e.header.tick == 1234 {
+                    let v = e.state.velocity[0];
+                    e.state.velocity[0] = f64::from_bits(v.to_bits() ^ 1);
+                }
+                w.write(&e, m.log_time_ns)
+            }
+            "/command" => w.write(&m.decode::<Command>().unwrap(), m.log_time_ns),
+            topic if topic.starts_with("/events/") => {
+                w.write_on(topic, &m.decode::<ServiceEvent>().unwrap(), m.log_time_ns)
+            }
+            other => panic!("unexpected topic {other}"),
+        }
+        .unwrap();
+    }
+    w.finish().unwrap();
+    let (o, doc) = replay_json(&tampered);
+    assert_eq!(o.status.code(), Some(1), "{doc}");
+    assert_eq!(doc["outcome"], "diverged");
+    let d = &doc["divergence"];
+    assert_eq!(d["tick"], 1234, "{d}");
+    assert_eq!(d["topic"], "/estimate", "{d}");
+    assert_eq!(d["field"], "state.heave_rate_m_s", "{d}");
+    assert!(stderr(&o).contains("diverged at tick 1234"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_real_time_run_with_late_commands_replays_identically_and_its_misses_match_run_json() {
+    let inst = Instance::new("rec-late");
+    let file = recording(&inst, "late.mcap");
+    let o = inst.run(&[
+        "--scenario",
+        "bump",
+        "--duration",
+        "2",
+        "--inject-delay-us",
+        "2500",
+        "--inject-every",
+        "10",
+        "--max-miss-ratio",
+        "1",
+        "--record",
+        &file.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let run = inst.run_json();
+    let misses = run["misses"].as_u64().unwrap();
+    assert!(misses >= 150, "every 10th command 2.5 ms late: {misses} misses");
+    assert_eq!(run["recorder"]["gaps"], 0, "{}", run["recorder"]);
+
+    let (o, doc) = replay_json(&file);
+    assert!(o.status.success(), "{}\n{doc}", stderr(&o));
+    assert_eq!(doc["outcome"], "identical", "{doc}");
+    assert_eq!(doc["ticks"], 2000);
+    assert_eq!(doc["recorded_misses"], misses, "{doc}");
+    assert_eq!(doc["plant_misses_counter"], misses, "{doc}");
+}
+
+/// `skyloop law swap --law LAW` on `instance`: the tick of the take-over.
+fn swap(instance: &str, law: &str) -> u64 {
+    let o = skyloop(&["law", "swap", "--instance", instance, "--law", law]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    out.rsplit("tick ")
+        .next()
+        .and_then(|t| t.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no tick in `{out}`"))
+}
+
+/// SIGINT to `child`, then waits (bounded) for it to exit.
+fn interrupt(child: &mut std::process::Child, within: Duration) {
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(child.id() as i32),
+        nix::sys::signal::Signal::SIGINT,
+    )
+    .unwrap();
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        assert!(start.elapsed() < within, "did not stop within {within:?}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn laws_swapped_during_a_recorded_run_replay_identically_across_the_swaps() {
+    let inst = Instance::new("rec-swaps");
+    let file = recording(&inst, "swaps.mcap");
+    let out = inst.out();
+    let mut run = Command::new(env!("CARGO_BIN_EXE_skyloop"))
+        .args(["run", "--instance", &inst.name, "--out", &out])
+        .args(["--scenario", "sine", "--duration", "3600"])
+        .args(["--record", &file.display().to_string()])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    wait_for_commands(&inst.name, 300);
+    let first = swap(&inst.name, "passive");
+    wait_for_commands(&inst.name, first + 300);
+    let second = swap(&inst.name, "hybrid");
+    wait_for_commands(&inst.name, second + 300);
+    interrupt(&mut run, Duration::from_secs(150));
+    let (o, doc) = replay_json(&file);
+    assert!(o.status.success(), "{}\n{doc}", stderr(&o));
+    assert_eq!(doc["outcome"], "identical", "{doc}");
+    assert_eq!(doc["swaps"], 2, "{doc}");
+    assert!(doc["last_tick"].as_u64().unwrap() > second + 300, "{doc}");
+}
+
+#[test]
+fn a_recorder_that_joins_late_writes_the_gap_and_a_replay_names_it() {
+    let inst = Instance::new("rec-late-join");
+    let out = inst.out();
+    let mut run = Command::new(env!("CARGO_BIN_EXE_skyloop"))
+        .args(["run", "--instance", &inst.name, "--out", &out])
+        .args(["--scenario", "sine", "--duration", "3600"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    wait_for_commands(&inst.name, 500);
+    // A first recorder, stopped; a second one, started after it: the second's file
+    // begins mid-run.
+    let mut files = Vec::new();
+    for name in ["first.mcap", "second.mcap"] {
+        let file = recording(&inst, name);
+        let summary = recording(&inst, &format!("{name}.json"));
+        let mut rec = Running::spawn_skyloop(&[
+            "record",
+            "--instance",
+            &inst.name,
+            "--out",
+            &file.display().to_string(),
+            "--summary",
+            &summary.display().to_string(),
+        ]);
+        let now = common::TickProbe::commands(&inst.name).wait_for(0, "a command");
+        wait_for_commands(&inst.name, now + 400);
+        rec.interrupt();
+        let s: Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+        assert_eq!(s["outcome"], "stopped", "{s}");
+        files.push((file, s));
+    }
+    interrupt(&mut run, Duration::from_secs(30));
+    for (file, summary) in &files {
+        let rec = skyloop_recording::read_recording(file).unwrap();
+        assert!(rec.damage.is_none());
+        let gaps: Vec<Value> = rec
+            .messages
+            .iter()
+            .filter(|m| m.topic == "/gaps")
+            .map(|m| m.json().unwrap())
+            .collect();
+        let measurement_gap = gaps
+            .iter()
+            .find(|g| g["topic"] == "/measurement")
+            .unwrap_or_else(|| panic!("no gap record of /measurement: {gaps:?}"));
+        assert_eq!(measurement_gap["first_tick"], 0);
+        let first_recorded = summary["topics"]["/measurement"]["first_tick"].as_u64().unwrap();
+        assert_eq!(measurement_gap["last_tick"], first_recorded - 1);
+        assert!(
+            measurement_gap["reason"]
+                .as_str()
+                .unwrap()
+                .contains("before the recording started"),
+            "{measurement_gap}"
+        );
+        let o = skyloop(&["replay", &file.display().to_string()]);
+        assert_eq!(o.status.code(), Some(1), "{}", text(&o.stdout));
+        assert!(
+            stdout(&o).contains(&format!("the recording starts at tick {first_recorded}")),
+            "{}",
+            stdout(&o)
+        );
+    }
+    let first_end = files[0].1["topics"]["/measurement"]["last_tick"].as_u64().unwrap();
+    let second_start = files[1].1["topics"]["/measurement"]["first_tick"].as_u64().unwrap();
+    assert!(second_start > first_end, "{first_end} {second_start}");
+}
+
+#[test]
+fn a_truncated_recording_is_an_error_naming_the_offset_and_what_it_holds_is_exported() {
+    let inst = Instance::new("rec-cut");
+    let file = recording(&inst, "whole.mcap");
+    let o = inst.run(&[
+        "--lockstep",
+        "--scenario",
+        "bump",
+        "--duration",
+        "2",
+        "--record",
+        &file.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&file).unwrap();
+    let cut = recording(&inst, "cut.mcap");
+    let keep = bytes.len() * 6 / 10;
+    std::fs::write(&cut, &bytes[..keep]).unwrap();
+
+    let csv = inst.dir.join("csv");
+    let o = skyloop(&[
+        "export",
+        &cut.display().to_string(),
+        "--csv",
+        &csv.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
+    let err = stderr(&o);
+    assert!(err.contains("damaged at byte offset"), "{err}");
+    let offset: u64 = err
+        .split("damaged at byte offset ")
+        .nth(1)
+        .and_then(|t| t.split(':').next())
+        .and_then(|t| t.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no offset in {err}"));
+    assert!(offset <= keep as u64, "offset {offset} beyond the {keep} bytes");
+    let rows = std::fs::read_to_string(csv.join("measurement.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert!(rows > 100, "only {rows} lines of measurements exported");
+
+    // The whole file exports without an error, with every tick.
+    let o = skyloop(&[
+        "export",
+        &file.display().to_string(),
+        "--csv",
+        &inst.dir.join("csv-whole").display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let whole = std::fs::read_to_string(inst.dir.join("csv-whole/measurement.csv")).unwrap();
+    assert_eq!(whole.lines().count(), 2001, "a header and 2000 ticks");
+    assert!(rows < 2001);
+
+    // The cut file replays as far as it holds, and says where it stopped.
+    let (o, doc) = replay_json(&cut);
+    assert!(o.status.success(), "{}\n{doc}", stderr(&o));
+    assert_eq!(doc["outcome"], "identical", "{doc}");
+    assert!(doc["ticks"].as_u64().unwrap() > 0);
+    let notes = doc["not_replayed"].to_string();
+    assert!(notes.contains("damaged at byte"), "{notes}");
+
+    let plots = inst.dir.join("plots");
+    let o = skyloop(&[
+        "plot",
+        &file.display().to_string(),
+        "--out",
+        &plots.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let svgs = std::fs::read_dir(&plots)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .path()
+                .extension()
+                .is_some_and(|x| x == "svg")
+        })
+        .count();
+    assert!(svgs >= 1, "no SVG panel in {}", plots.display());
+}
