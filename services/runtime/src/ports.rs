@@ -54,6 +54,13 @@ pub const MAX_READERS: usize = 8;
 /// 1 kHz: the VM's stalls reach tens of milliseconds, and a stateful observer that lost a
 /// measurement would no longer be replayed exactly by the in-process simulator.
 const SUBSCRIBER_BUFFER: usize = 256;
+/// Events an event-topic subscriber buffers, and the history a new one is handed (the
+/// latest events): an event is rare and large (a [`ServiceEvent`](
+/// skyloop_shared_types::messages::ServiceEvent) is ≈ 33 kB), so the data service of an
+/// event topic stays a few MB ([`MAX_READERS`] × (buffer + borrowed) + history samples).
+pub const EVENT_LOG_DEPTH: usize = 16;
+/// Samples an event-topic subscriber may hold at once: it copies each one out.
+const EVENT_LOG_BORROWED: usize = 1;
 
 /// Errors setting up the ports (rich: they name files and give advice). A per-tick
 /// transfer returns the small, copyable [`TransferError`] instead.
@@ -287,27 +294,36 @@ impl Ipc {
             service: name.clone(),
             detail: format!("{e:?}"),
         })?;
-        let factory = self
+        let builder = self
             .node
             .service_builder(&service_name)
             .publish_subscribe::<T>()
             .max_publishers(max_publishers)
             .max_subscribers(MAX_READERS)
-            .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
-            .history_size(0)
-            .enable_safe_overflow(true)
-            .open_or_create()
-            .map_err(|e| {
-                let detail = format!("{e:?}");
-                if detail.contains("IncompatibleTypes") {
-                    PortError::IncompatibleTypes {
-                        service: name.clone(),
-                        type_name: std::any::type_name::<T>(),
-                    }
-                } else {
-                    self.unusable_service(&name, detail)
+            .enable_safe_overflow(true);
+        // A data topic keeps no history (a tick's message is stale at once); an event
+        // topic hands a late reader the latest events.
+        let builder = if topic.is_event_log() {
+            builder
+                .subscriber_max_buffer_size(EVENT_LOG_DEPTH)
+                .subscriber_max_borrowed_samples(EVENT_LOG_BORROWED)
+                .history_size(EVENT_LOG_DEPTH)
+        } else {
+            builder
+                .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+                .history_size(0)
+        };
+        let factory = builder.open_or_create().map_err(|e| {
+            let detail = format!("{e:?}");
+            if detail.contains("IncompatibleTypes") {
+                PortError::IncompatibleTypes {
+                    service: name.clone(),
+                    type_name: std::any::type_name::<T>(),
                 }
-            })?;
+            } else {
+                self.unusable_service(&name, detail)
+            }
+        })?;
         let found = factory.static_config().max_publishers();
         if found != max_publishers {
             return Err(self.foreign_service(&name, "publishers", found, max_publishers));
@@ -509,6 +525,17 @@ impl<T: Message> Sender<T> {
             .notify()
             .map_err(|e| err(Operation::Notify, Cause::Notify(e)))?;
         Ok(())
+    }
+
+    /// Connects the subscribers that joined since the last send and hands them the
+    /// topic's history (iceoryx2 0.10 delivers it only on a send or on this call): the
+    /// writer of an event topic calls it periodically, so that a late reader gets the
+    /// latest events without waiting for the next one.
+    pub fn update_connections(&self) -> Result<(), TransferError> {
+        use iceoryx2::port::update_connections::UpdateConnections;
+        self.publisher
+            .update_connections()
+            .map_err(|e| TransferError::new(Operation::Connect, self.topic, Cause::Connect(e)))
     }
 
     /// Subscribers connected to the data service.

@@ -7,6 +7,7 @@
 
 use iceoryx2::port::listener::ListenerWaitError;
 use iceoryx2::port::notifier::NotifierNotifyError;
+use iceoryx2::port::update_connections::ConnectionFailure;
 use iceoryx2::port::{LoanError, ReceiveError, SendError};
 use skyloop_shared_types::messages::Topic;
 
@@ -37,6 +38,9 @@ pub enum Operation {
     Wait,
     /// Waiting on the listener's file descriptor until a deadline (`ppoll`).
     Poll,
+    /// Connecting new subscribers and handing them the history (an event topic's
+    /// writer, off the loop).
+    Connect,
 }
 
 impl Operation {
@@ -49,6 +53,7 @@ impl Operation {
             Operation::Receive => "receive",
             Operation::Wait => "wait",
             Operation::Poll => "ppoll",
+            Operation::Connect => "update connections",
         }
     }
 }
@@ -68,6 +73,8 @@ pub enum Cause {
     Wait(ListenerWaitError),
     /// From `ppoll`.
     Os(nix::errno::Errno),
+    /// From `Publisher::update_connections`.
+    Connect(ConnectionFailure),
 }
 
 impl std::fmt::Display for Cause {
@@ -79,6 +86,7 @@ impl std::fmt::Display for Cause {
             Cause::Receive(e) => write!(f, "{e:?}"),
             Cause::Wait(e) => write!(f, "{e:?}"),
             Cause::Os(e) => write!(f, "{e}"),
+            Cause::Connect(e) => write!(f, "{e:?}"),
         }
     }
 }
