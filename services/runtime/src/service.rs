@@ -72,6 +72,17 @@ impl Role {
         }
     }
 
+    /// The source of the role's event topic
+    /// ([`skyloop_shared_types::messages::Topic::Events`]).
+    pub fn event_source(self) -> skyloop_shared_types::messages::EventSource {
+        use skyloop_shared_types::messages::EventSource;
+        match self {
+            Role::Plant => EventSource::Plant,
+            Role::Observer => EventSource::Observer,
+            Role::Controller => EventSource::Controller,
+        }
+    }
+
     /// The role's claim ([`crate::guard::claim`]).
     pub fn claim(self) -> &'static str {
         match self {
@@ -104,6 +115,8 @@ pub enum StartError {
 
 /// A started service.
 pub struct ServiceContext {
+    /// Which service this is.
+    pub role: Role,
     /// The loop configuration (with command-line overrides applied).
     pub loop_config: LoopConfig,
     /// The node.
@@ -188,6 +201,7 @@ impl ServiceContext {
             "started"
         );
         Ok(Self {
+            role,
             loop_config,
             ipc,
             shutdown,
