@@ -4,8 +4,10 @@
 //! swap|status`, prepares new laws and records the law history; it shares only wait-free
 //! channels with the loop. Under systemd the service notifies `READY=1` once its ports are
 //! up, `STATUS=` every second and `WATCHDOG=1` while the loop (not the law manager) turns,
-//! from a third, ordinary thread ([`skyloop_runtime::skeleton`]). `--summary FILE` keeps
-//! the counters and the law history ([`skyloop_controller::service::ControllerSummary`]).
+//! from a third, ordinary thread ([`skyloop_runtime::skeleton`]), which also publishes the
+//! start event (the effective configurations) on `events/controller`; the law manager
+//! publishes the law history on `events/laws`. `--summary FILE` keeps the counters and the
+//! law history ([`skyloop_controller::service::ControllerSummary`]).
 //!
 //! Exit status: 0 on SIGINT/SIGTERM; 1 a start-up error (configuration, a law that does
 //! not load or fails its validation, ports) or a transfer error.
@@ -19,11 +21,13 @@ use skyloop_controller::service::{ControllerSummary, COUNTERS, WATCHED};
 use skyloop_controller::swap_channels;
 use skyloop_controller::{ControllerLoop, LawRunner};
 use skyloop_model::checks::{check_loop_setup, LoopSetup};
+use skyloop_runtime::events::StartedBuilder;
 use skyloop_runtime::live::LiveCounters;
 use skyloop_runtime::service::{Role, ServiceContext};
 use skyloop_runtime::skeleton::{self, serve_until_shutdown, write_summary};
 use skyloop_runtime::skeleton::{SummaryHeader, Supervised};
-use skyloop_shared_types::config::embedded;
+use skyloop_shared_types::config::{embedded, ControllerConfig, LoopConfig, VehicleConfig};
+use skyloop_shared_types::messages::StartedInfo;
 use skyloop_shared_types::messages::Topic;
 use std::process::ExitCode;
 
@@ -60,6 +64,7 @@ fn run(args: &ControllerArgs) -> Result<()> {
     let loader = LawLoader::new(&config, exe_dir, vehicle_ron, limits);
     let spec = args.law.clone().unwrap_or_else(|| config.law.clone());
     let (params, origin) = args.initial_params(&config)?;
+    let started = started_info(args, &vehicle, &ctx.loop_config, &config, &spec)?;
     let initial = loader
         .prepare(&spec, &params, &origin, 1, &[])
         .map_err(|reason| anyhow!("control law `{spec}` refused: {reason}"))?;
@@ -97,7 +102,7 @@ fn run(args: &ControllerArgs) -> Result<()> {
     );
     ctx.startup_finished();
     // WATCHDOG=1 follows the loop's progress only, never the law manager's.
-    let supervised = Supervised::start(&ctx, &COUNTERS, WATCHED, LiveCounters::line)?;
+    let supervised = Supervised::start(&ctx, &COUNTERS, WATCHED, LiveCounters::line, started)?;
     supervised.ready();
     let result = serve_until_shutdown(&mut lp, &ctx.shutdown, &supervised);
     supervised.finish(result.is_ok());
@@ -116,4 +121,32 @@ fn run(args: &ControllerArgs) -> Result<()> {
     tracing::info!(commands = summary.commands, swaps = summary.law_swaps, law_faults = summary.law_faults, final_law = %summary.final_law, "stopped");
     write_summary(args.service.summary.as_deref(), &summary, false)?;
     Ok(result?)
+}
+
+/// The start event: the effective vehicle, loop and controller configurations (the
+/// latter with the law it starts with, after `--law`) and the options that change what
+/// the controller computes or when.
+fn started_info(
+    args: &ControllerArgs,
+    vehicle: &VehicleConfig,
+    loop_config: &LoopConfig,
+    config: &ControllerConfig,
+    spec: &str,
+) -> Result<StartedInfo> {
+    let controller = ControllerConfig {
+        law: spec.to_string(),
+        ..config.clone()
+    };
+    let law_params = args.law_params.as_ref().map(|p| p.display().to_string());
+    let delay = args.injected_delay();
+    Ok(
+        StartedBuilder::new(Role::Controller, env!("CARGO_PKG_VERSION"))
+            .config("vehicle", vehicle)?
+            .config("loop", loop_config)?
+            .config("controller", &controller)?
+            .option_if("law_params", law_params)
+            .option_if("inject_delay_us", delay.map(|d| d.delay_us))
+            .option_if("inject_every", delay.map(|d| d.every))
+            .build(),
+    )
 }

@@ -1,9 +1,10 @@
 //! `skyloop-observer`: turns Measurement{k} into Estimate{k} ([`skyloop_observer`]).
 //! Event-driven: it blocks on the measurement event and never polls. Under systemd it
 //! notifies `READY=1` once its ports are up, `STATUS=` every second and `WATCHDOG=1` while
-//! its loop turns ([`skyloop_runtime::skeleton`]). A measurement from a publisher other
-//! than the plant is dropped, counted and logged once; `--summary FILE` keeps the
-//! counters ([`skyloop_observer::service::ObserverSummary`]).
+//! its loop turns ([`skyloop_runtime::skeleton`]); that thread also publishes its start
+//! event (the effective configurations) on `events/observer`. A measurement from a
+//! publisher other than the plant is dropped, counted and logged once; `--summary FILE`
+//! keeps the counters ([`skyloop_observer::service::ObserverSummary`]).
 //!
 //! Exit status: 0 on SIGINT/SIGTERM; 1 a start-up or transfer error.
 
@@ -12,6 +13,7 @@ use skyloop_model::checks::{check_loop_setup, LoopSetup};
 use skyloop_model::VehicleModel;
 use skyloop_observer::service::{ObserverSummary, COUNTERS, WATCHED};
 use skyloop_observer::{Estimator, ObserverLoop};
+use skyloop_runtime::events::StartedBuilder;
 use skyloop_runtime::live::LiveCounters;
 use skyloop_runtime::service::{Role, ServiceArgs, ServiceContext};
 use skyloop_runtime::skeleton::{self, serve_until_shutdown, write_summary};
@@ -64,7 +66,13 @@ fn run(args: &ServiceArgs) -> Result<()> {
         estimator,
     );
     ctx.startup_finished();
-    let supervised = Supervised::start(&ctx, &COUNTERS, WATCHED, LiveCounters::line)?;
+    let started = StartedBuilder::new(Role::Observer, env!("CARGO_PKG_VERSION"))
+        .config("vehicle", &*vehicle)?
+        .config("loop", &ctx.loop_config)?
+        .config("sensors", &*sensors)?
+        .config("observer", &*config)?
+        .build();
+    let supervised = Supervised::start(&ctx, &COUNTERS, WATCHED, LiveCounters::line, started)?;
     supervised.ready();
     let result = serve_until_shutdown(&mut lp, &ctx.shutdown, &supervised);
     supervised.finish(result.is_ok());

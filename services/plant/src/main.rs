@@ -3,8 +3,9 @@
 //! publishes Measurement{k} and Truth{k}, applies Command{k} from tick k+1, and writes a
 //! summary ([`skyloop_plant::RunSummary`]). `--forever` runs it as a service, until
 //! SIGTERM; under systemd it notifies `READY=1` after its first tick, `STATUS=` every
-//! second and `WATCHDOG=1` while it ticks ([`skyloop_runtime::skeleton`]). The logic is in
-//! the library; this file wires it: configuration → ports → loop → summary.
+//! second and `WATCHDOG=1` while it ticks ([`skyloop_runtime::skeleton`]); the same thread
+//! publishes its start event (the effective configurations) on `events/plant`. The logic
+//! is in the library; this file wires it: configuration → ports → loop → summary.
 //!
 //! Exit status: 0 the run completed (or was stopped by SIGINT/SIGTERM: outcome
 //! `interrupted`); 1 a start-up, transfer or lockstep-timeout error, or a completed run
@@ -38,10 +39,11 @@ fn run(args: PlantArgs) -> Result<()> {
         ctx.ipc.receiver(Topic::Command)?,
     );
     ctx.startup_finished();
-    let mut lp = setup.into_loop(ports, &cfg);
     // The loop stores its counters and beats the heartbeat; the supervision thread sends
     // WATCHDOG=1 (on progress) and STATUS=, and logs foreign commands once.
-    let supervised = Supervised::start(&ctx, &COUNTERS, WATCHED, status_line)?;
+    let started = setup.started.clone().config("loop", &cfg)?.build();
+    let mut lp = setup.into_loop(ports, &cfg);
+    let supervised = Supervised::start(&ctx, &COUNTERS, WATCHED, status_line, started)?;
 
     let peers = lp.wait_for_peers(&ctx.shutdown, cfg.start_timeout_s, &supervised)?;
     tracing::info!(%scenario, ticks, forever = args.forever, mode = args.clock(), "running");

@@ -7,6 +7,8 @@ use skyloop_model::checks::{check_loop_setup, LoopSetup};
 use skyloop_model::sensors::Sensors;
 use skyloop_model::sim::tick_count;
 use skyloop_model::{Plant, Road, VehicleModel};
+use skyloop_runtime::events::StartedBuilder;
+use skyloop_runtime::service::Role;
 use skyloop_shared_types::config::{embedded, LoopConfig};
 
 /// The plant's checked configuration.
@@ -23,6 +25,10 @@ pub struct PlantSetup {
     pub ticks: u64,
     /// Ticks whose per-tick records are kept (0 for ever: memory stays flat).
     pub recorded: u64,
+    /// The start event so far: the effective vehicle, scenario (after `--speed` and
+    /// `--duration`) and sensor configurations, and the options of the command line that
+    /// change the run (the loop configuration is the service context's, added by `main`).
+    pub started: StartedBuilder,
 }
 
 /// Why the plant's configuration is unusable.
@@ -37,6 +43,9 @@ pub enum SetupError {
     /// The scenario's overrides or the sensors are unusable.
     #[error("{0}")]
     Invalid(String),
+    /// A configuration could not be encoded for the start event.
+    #[error(transparent)]
+    Encode(#[from] skyloop_runtime::events::EncodeError),
     /// The run would have no tick.
     #[error(
         "a run of 0 ticks: the duration {duration_s} s is shorter than half a tick ({tick_s} s)"
@@ -85,8 +94,19 @@ impl PlantSetup {
             }
             (n, n)
         };
+        let started = StartedBuilder::new(Role::Plant, env!("CARGO_PKG_VERSION"))
+            .config("vehicle", &*vehicle)?
+            .config("scenario", &*scenario)?
+            .config("sensors", &*sensor_config)?
+            .option("scenario", &args.scenario)
+            .option("clock", args.clock())
+            .option("forever", args.forever)
+            .option_if("speed", args.speed)
+            .option_if("duration", args.duration)
+            .option_if("max_miss_ratio", args.max_miss_ratio);
         Ok(Self {
             model,
+            started,
             scenario: scenario.name.clone(),
             sensors,
             road,

@@ -30,6 +30,16 @@ pub enum EventError {
     Transfer(#[from] TransferError),
 }
 
+/// A configuration could not be encoded as RON for the start event.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot encode the {name} configuration as RON for the start event: {detail}")]
+pub struct EncodeError {
+    /// The configuration's name.
+    pub name: String,
+    /// ron's error.
+    pub detail: String,
+}
+
 /// The one writer of an event topic: stamps and publishes [`ServiceEvent`]s.
 pub struct EventWriter {
     sender: Sender<ServiceEvent>,
@@ -90,10 +100,16 @@ impl StartedBuilder {
     }
 
     /// Adds the configuration `name` (`vehicle`, `loop`, …) as RON text.
-    pub fn config(mut self, name: &str, value: &impl serde::Serialize) -> Result<Self, ron::Error> {
-        self.0
-            .configs
-            .insert(name.to_string(), ron::to_string(value)?);
+    pub fn config(
+        mut self,
+        name: &str,
+        value: &impl serde::Serialize,
+    ) -> Result<Self, EncodeError> {
+        let text = ron::to_string(value).map_err(|e| EncodeError {
+            name: name.to_string(),
+            detail: e.to_string(),
+        })?;
+        self.0.configs.insert(name.to_string(), text);
         Ok(self)
     }
 

@@ -35,8 +35,11 @@ use std::time::Duration;
 /// The environment variable systemd sets to its notification socket.
 pub const NOTIFY_SOCKET_ENV: &str = "NOTIFY_SOCKET";
 
-/// Stack of the watchdog thread, bytes.
-const WATCHDOG_STACK_BYTES: usize = 256 * 1024;
+/// Stack of the watchdog thread, bytes. Small, because under mlockall every thread's
+/// stack is locked memory, but room for what a service's supervision thread also does
+/// once: create an iceoryx2 node and publish its ≈ 33 kB start event (JSON; several
+/// copies of the message on the stack in an unoptimised build).
+const WATCHDOG_STACK_BYTES: usize = 1024 * 1024;
 
 /// How often the watchdog thread sends `STATUS=` by default.
 pub const STATUS_INTERVAL: Duration = Duration::from_secs(1);
@@ -329,6 +332,17 @@ impl Watchdog {
         heartbeat: Heartbeat,
         status: impl FnMut() -> String + Send + 'static,
     ) -> io::Result<Self> {
+        Self::start_with(config, heartbeat, move || status)
+    }
+
+    /// [`Watchdog::start`] with the status closure made on the thread by `make_status`
+    /// (before its first wake), so that it may own what cannot move between threads
+    /// (iceoryx2 ports).
+    pub fn start_with<S: FnMut() -> String>(
+        config: WatchdogConfig,
+        heartbeat: Heartbeat,
+        make_status: impl FnOnce() -> S + Send + 'static,
+    ) -> io::Result<Self> {
         let stats = Arc::new(SharedStats::default());
         let stop = Arc::new(StopSignal::default());
         let idle = config.check_interval().is_none() && config.status_interval.is_none();
@@ -347,10 +361,8 @@ impl Watchdog {
             Some(
                 std::thread::Builder::new()
                     .name("sd-watchdog".into())
-                    // Small: it only formats a status line, and under mlockall every
-                    // thread's stack is locked memory.
                     .stack_size(WATCHDOG_STACK_BYTES)
-                    .spawn(move || run(config, heartbeat, status, &stats, &stop))?,
+                    .spawn(move || run(config, heartbeat, make_status, &stats, &stop))?,
             )
         } else {
             None
@@ -405,10 +417,10 @@ fn next_slot(mut next: u64, interval: u64, now: u64) -> u64 {
 }
 
 /// The watchdog thread's body.
-fn run(
+fn run<S: FnMut() -> String>(
     config: WatchdogConfig,
     heartbeat: Heartbeat,
-    mut status: impl FnMut() -> String,
+    make_status: impl FnOnce() -> S,
     stats: &SharedStats,
     stop: &StopSignal,
 ) {
@@ -417,6 +429,7 @@ fn run(
     if let Err(e) = crate::realtime::demote_to_default_scheduler() {
         tracing::warn!("watchdog thread: {e}");
     }
+    let mut status = make_status();
     let notifier = &config.notifier;
     let as_ns = |d: Duration| (d.as_nanos() as u64).max(1);
     let check_ns = config.check_interval().map(as_ns);
@@ -503,13 +516,21 @@ impl Supervision {
     /// starts the supervision thread: the watchdog under systemd, and in every case the
     /// once-a-second `status` closure (which may log what the loop counted).
     pub fn start(status: impl FnMut() -> String + Send + 'static) -> io::Result<Self> {
+        Self::start_with(move || status)
+    }
+
+    /// [`Supervision::start`] with the status closure made on the supervision thread by
+    /// `make_status` ([`Watchdog::start_with`]).
+    pub fn start_with<S: FnMut() -> String>(
+        make_status: impl FnOnce() -> S + Send + 'static,
+    ) -> io::Result<Self> {
         let notifier = ServiceNotifier::from_env_or_disabled();
         let heartbeat = Heartbeat::new();
         let config = WatchdogConfig {
             status_without_socket: true,
             ..WatchdogConfig::from_env(&notifier)
         };
-        let watchdog = Watchdog::start(config, heartbeat.clone(), status)?;
+        let watchdog = Watchdog::start_with(config, heartbeat.clone(), make_status)?;
         Ok(Self {
             notifier,
             heartbeat,

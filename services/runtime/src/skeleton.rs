@@ -1,17 +1,18 @@
 //! The skeleton the three service mains share, so that each `main` is glue (configuration
 //! → ports → loop → summary): the binary's entry ([`main`]), the loop's live counters and
 //! the supervision thread that turns them into systemd's `STATUS=` line and logs foreign
-//! samples ([`Supervised`]), serving an event-driven loop until shutdown
+//! samples, and publishes the service's start event ([`Supervised`]), serving an event-driven loop until shutdown
 //! ([`serve_until_shutdown`]) and the summary every service writes when it stops
 //! ([`SummaryHeader`], [`write_summary`]).
 
+use crate::events::StartedEvents;
 use crate::live::{ForeignWatch, LiveCounters};
 use crate::notify::{Heartbeat, Supervision, WatchdogStats};
 use crate::ports::{TransferError, Wake};
 use crate::results::{write_json, WriteError, SCHEMA_VERSION};
 use crate::service::{exit_status, Role, ServiceContext};
 use crate::shutdown::Shutdown;
-use skyloop_shared_types::messages::Topic;
+use skyloop_shared_types::messages::{StartedInfo, Topic};
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
@@ -43,7 +44,9 @@ pub struct Watched {
 
 /// A loop's live counters and the supervision thread that reads them once a second:
 /// `STATUS=` (and `WATCHDOG=1` on the loop's progress) under systemd, and a warning when
-/// foreign samples appear on the watched topic.
+/// foreign samples appear on the watched topic. The same thread publishes the service's
+/// start event on its event topic and hands it to late readers
+/// ([`crate::events::StartedEvents`]): off the loop thread, on its own node.
 pub struct Supervised {
     live: Arc<LiveCounters>,
     supervision: Supervision,
@@ -56,20 +59,27 @@ pub struct SupervisionError(#[from] std::io::Error);
 
 impl Supervised {
     /// Counters named `counters` (in `STATUS=` order); `status` makes the `STATUS=` text
-    /// from them ([`LiveCounters::line`] for `name value, …`).
+    /// from them ([`LiveCounters::line`] for `name value, …`); `started` is published as
+    /// the service's start event.
     pub fn start(
         ctx: &ServiceContext,
         counters: &'static [&'static str],
         watched: Watched,
         status: fn(&LiveCounters) -> String,
+        started: StartedInfo,
     ) -> Result<Self, SupervisionError> {
         let live = Arc::new(LiveCounters::new(counters));
         let supervision = {
             let live = Arc::clone(&live);
             let mut foreign = ForeignWatch::new(ctx.ipc.names().data(watched.topic));
-            Supervision::start(move || {
-                foreign.check(live.load(watched.counter));
-                status(&live)
+            let (instance, role) = (ctx.loop_config.instance.clone(), ctx.role);
+            Supervision::start_with(move || {
+                let mut events = StartedEvents::start(&instance, role, &started);
+                move || {
+                    events.refresh();
+                    foreign.check(live.load(watched.counter));
+                    status(&live)
+                }
             })?
         };
         Ok(Self { live, supervision })
