@@ -94,15 +94,7 @@ impl LawHistory {
         from: Option<String>,
         to: Option<&LawDescription>,
     ) {
-        self.push(LawHistoryEntry::TookOver {
-            tick,
-            cause,
-            from,
-            to: law_name(to),
-            generation: to.map_or(crate::active_law::SAFE_GENERATION, |d| d.generation),
-            plugin: to.map(|d| d.path.display().to_string()),
-            sha256: to.map(|d| d.sha256.clone()),
-        });
+        self.push(LawHistoryEntry::took_over(tick, cause, from, to));
     }
 
     /// Records an entry (or counts it, once the history is full).
@@ -111,6 +103,26 @@ impl LawHistory {
             self.entries.push(entry);
         } else {
             self.dropped += 1;
+        }
+    }
+}
+
+impl LawHistoryEntry {
+    /// The entry: `to` (`None`: the safe law) took over from `from` at `tick`.
+    pub fn took_over(
+        tick: u64,
+        cause: TakeOver,
+        from: Option<String>,
+        to: Option<&LawDescription>,
+    ) -> Self {
+        LawHistoryEntry::TookOver {
+            tick,
+            cause,
+            from,
+            to: law_name(to),
+            generation: to.map_or(crate::active_law::SAFE_GENERATION, |d| d.generation),
+            plugin: to.map(|d| d.path.display().to_string()),
+            sha256: to.map(|d| d.sha256.clone()),
         }
     }
 }
@@ -133,6 +145,7 @@ mod tests {
             sha256: "ab".repeat(32),
             params: "defaults".into(),
             shadow_estimates: 0,
+            params_ron: String::new(),
         }
     }
 

@@ -35,6 +35,11 @@ pub struct LawDescription {
     pub params: String,
     /// Estimates it was shadow-run on before the hand-over.
     pub shadow_estimates: usize,
+    /// The parameter file's content (RON) it was created with (empty: its defaults), for
+    /// the law events (a replay creates the same law from it); not in status or summary
+    /// JSON.
+    #[serde(skip)]
+    pub params_ron: String,
 }
 
 impl std::fmt::Display for LawDescription {
@@ -152,6 +157,7 @@ impl LawLoader {
                 params_origin.to_string()
             },
             shadow_estimates: inputs.len(),
+            params_ron: params_ron.to_string(),
         };
         Ok(PreparedLaw {
             law: Box::new(ActiveLaw::plugin(instance, generation)),

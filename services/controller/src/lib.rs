@@ -7,12 +7,14 @@
 //! - [`law_runner`] installs swapped laws at tick boundaries, keeps the previous law warm,
 //!   falls back on faults within the same tick, and limits the slew after a change.
 //! - [`manager`] (an ordinary thread) serves `skyloop law`, loads and validates laws
-//!   ([`law_loader`]), and destroys retired instances; [`swap_channels`] (with
+//!   ([`law_loader`]), and destroys retired instances; it publishes the law history as
+//!   events ([`law_events`]); [`swap_channels`] (with
 //!   [`atomic_slot`]) are the wait-free channels between the two.
 
 pub mod active_law;
 pub mod args;
 pub mod atomic_slot;
+pub mod law_events;
 pub mod law_history;
 pub mod law_loader;
 pub mod law_runner;

@@ -4,21 +4,26 @@
 //! for the loop to report the tick at which the new law took over. It also drains the
 //! loop's rings: it logs faults and swaps, destroys retired law instances and keeps the
 //! recent estimates for the next shadow run, and records the run's law history
-//! ([`crate::law_history`]). None of its work can delay the loop: the only things they
-//! share are wait-free. [`LawManager::spawn`] starts it on its own thread.
+//! ([`crate::law_history`]), each entry also published on the `events/laws` topic from
+//! this thread ([`crate::law_events`]). None of its work can delay the loop: the only
+//! things they share are wait-free. [`LawManager::spawn`] starts it on its own thread.
 
+use crate::law_events::LawEvents;
 use crate::law_history::{law_name, LawHistory, LawHistoryEntry, TakeOver};
 use crate::law_loader::{LawDescription, LawLoader};
 use crate::swap_channels::{LawEvent, ManagerEnd, TakeOverCause};
 use serde::Serialize;
 use skyloop_law_abi::LawInput;
 use skyloop_runtime::clock::now_ns;
+use skyloop_runtime::events::EventWriter;
 use skyloop_runtime::law_control::LawControlServer;
 use skyloop_runtime::ports::Ipc;
 use skyloop_runtime::realtime::demote_to_default_scheduler;
 use skyloop_runtime::shutdown::Shutdown;
 use skyloop_shared_types::config::{LawFallback, SwapConfig};
-use skyloop_shared_types::messages::{FixedText, LawOutcome, LawReply, LawRequest, LawRequestKind};
+use skyloop_shared_types::messages::{
+    EventSource, FixedText, LawOutcome, LawReply, LawRequest, LawRequestKind,
+};
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::mpsc;
 use std::thread::JoinHandle;
@@ -100,6 +105,8 @@ pub struct LawManager {
     installed: Option<(u64, u64)>,
     status: LawStatus,
     story: LawHistory,
+    /// The story's entries on their way to the `events/laws` topic.
+    events: LawEvents,
 }
 
 /// The law manager's thread could not start.
@@ -154,10 +161,9 @@ impl LawManager {
             events_lost: 0,
             destroyed_in_loop: 0,
         };
-        let story = LawHistory::starting_with(&initial);
         let mut live = BTreeMap::new();
-        live.insert(initial.generation, initial);
-        Self {
+        live.insert(initial.generation, initial.clone());
+        let mut manager = Self {
             end,
             loader,
             history: VecDeque::with_capacity(swap.shadow_estimates as usize),
@@ -167,8 +173,24 @@ impl LawManager {
             pending: None,
             installed: None,
             status,
-            story,
-        }
+            story: LawHistory::default(),
+            events: LawEvents::default(),
+        };
+        let start = LawHistoryEntry::took_over(0, TakeOver::Start, None, Some(&initial));
+        manager.record(start, Some(&initial));
+        manager
+    }
+
+    /// Records `entry` in the history and queues its event; `law` is the description of
+    /// the law that took over (a take-over of a plugin).
+    fn record(&mut self, entry: LawHistoryEntry, law: Option<&LawDescription>) {
+        self.events.record(&entry, law);
+        self.story.push(entry);
+    }
+
+    /// Law events that could not be published (or were still queued).
+    pub fn events_unpublished(&self) -> u64 {
+        self.events.unpublished()
     }
 
     /// The laws of the run so far: every take-over, refused swap and fault.
@@ -199,7 +221,7 @@ impl LawManager {
                             .map(|server| (ipc, server))
                             .map_err(|e| e.to_string())
                     });
-                let (_ipc, server) = match server {
+                let (ipc, server) = match server {
                     Ok(s) => {
                         let _ = ready_tx.send(Ok(()));
                         s
@@ -209,11 +231,16 @@ impl LawManager {
                         return self;
                     }
                 };
+                // The law events' writer lives on this thread (ports are not `Send`).
+                let mut writer = EventWriter::open(&ipc, EventSource::Laws)
+                    .map_err(|e| tracing::warn!("no law events: {e}"))
+                    .ok();
                 while !shutdown.requested() {
                     self.pump();
                     if let Err(e) = server.serve_pending(|request| self.handle(request)) {
                         tracing::warn!("law-control service: {e}");
                     }
+                    self.publish_events(writer.as_mut());
                     std::thread::sleep(POLL);
                 }
                 self
@@ -223,6 +250,19 @@ impl LawManager {
             Ok(Ok(())) => Ok(handle),
             Ok(Err(e)) => Err(ManagerStartError::Service(e)),
             Err(_) => Err(ManagerStartError::Died),
+        }
+    }
+
+    /// Publishes the queued law events with `writer` (or counts them as unpublished when
+    /// there is none), and hands late readers the topic's history.
+    fn publish_events(&mut self, writer: Option<&mut EventWriter>) {
+        let Some(writer) = writer else {
+            self.events.abandon();
+            return;
+        };
+        self.events.publish_into(writer);
+        if let Err(e) = writer.refresh() {
+            tracing::debug!("law events: {e}");
         }
     }
 
@@ -275,8 +315,9 @@ impl LawManager {
                     TakeOverCause::Swap => TakeOver::Swap,
                     TakeOverCause::Fallback => TakeOver::Fallback,
                 };
-                self.story
-                    .took_over(tick, took_over, Some(from), self.status.law.as_ref());
+                let law = self.status.law.clone();
+                let entry = LawHistoryEntry::took_over(tick, took_over, Some(from), law.as_ref());
+                self.record(entry, law.as_ref());
                 let name = self
                     .status
                     .law
@@ -306,12 +347,13 @@ impl LawManager {
                     "law taken out: {fault}"
                 );
                 self.status.faults += 1;
-                self.story.push(LawHistoryEntry::Fault {
+                let entry = LawHistoryEntry::Fault {
                     tick,
                     law: law.clone(),
                     generation,
                     kind: fault.kind(),
-                });
+                };
+                self.record(entry, None);
                 if self.status.recent_faults.len() == RECENT_EVENTS {
                     self.status.recent_faults.pop_front();
                 }
@@ -355,11 +397,12 @@ impl LawManager {
                 Err(reason) => {
                     tracing::warn!("swap refused: {reason}");
                     self.status.swaps_rejected += 1;
-                    self.story.push(LawHistoryEntry::Refused {
+                    let entry = LawHistoryEntry::Refused {
                         tick: self.status.last_tick,
                         law: request.law.as_str().unwrap_or("?").to_string(),
                         reason: reason.clone(),
-                    });
+                    };
+                    self.record(entry, None);
                     self.status.last_rejection = Some(reason.clone());
                     reply(LawOutcome::Rejected, 0, &reason)
                 }

@@ -69,6 +69,9 @@ pub struct ControllerSummary {
     pub law_history: LawHistory,
     /// Events the loop could not report (event ring full): the history misses them.
     pub events_lost: u64,
+    /// Law history entries not published on the `events/laws` topic (telemetry: the
+    /// history above has them).
+    pub events_unpublished: u64,
 }
 
 impl ControllerSummary {
@@ -99,6 +102,7 @@ impl ControllerSummary {
             final_law_detail,
             law_history: manager.map(|m| m.history().clone()).unwrap_or_default(),
             events_lost: status.map_or(0, |s| s.events_lost),
+            events_unpublished: manager.map_or(0, LawManager::events_unpublished),
         }
     }
 }
