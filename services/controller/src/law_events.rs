@@ -149,3 +149,84 @@ fn short_name(spec: &str) -> FixedText<EVENT_LAW_BYTES> {
         .unwrap_or(spec);
     FixedText::truncated(file)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::law_history::SAFE_LAW;
+
+    fn law(name: &str, generation: u64, params_ron: &str) -> LawDescription {
+        LawDescription {
+            generation,
+            name: name.into(),
+            version: "1.2".into(),
+            path: format!("/plugins/lib{name}.so").into(),
+            sha256: "ab".repeat(32),
+            params: "p.ron".into(),
+            shadow_estimates: 7,
+            params_ron: params_ron.into(),
+        }
+    }
+
+    fn info(e: &ServiceEvent) -> LawTookOverInfo {
+        serde_json::from_str(e.text.as_str().unwrap()).unwrap()
+    }
+
+    #[test]
+    fn a_fallback_a_fault_and_a_refusal_become_their_events() {
+        let warm = law("passive", 3, "(current_a: 0.3)");
+        let back = LawHistoryEntry::took_over(9, TakeOver::Fallback, Some("x".into()), Some(&warm));
+        let e = event_of(&back, Some(&warm)).unwrap();
+        assert_eq!(
+            (e.cause, e.tick, e.generation),
+            (TakeOverCause::Fallback, 9, 3)
+        );
+        let i = info(&e);
+        assert_eq!(i.params_ron, "(current_a: 0.3)");
+        assert_eq!((i.version.as_deref(), i.shadow_estimates), (Some("1.2"), 0));
+
+        let safe = LawHistoryEntry::took_over(10, TakeOver::Fallback, Some("passive".into()), None);
+        let e = event_of(&safe, None).unwrap();
+        assert_eq!((e.law.as_str().unwrap(), e.generation), (SAFE_LAW, 0));
+        assert_eq!(info(&e), LawTookOverInfo::default());
+
+        let fault = LawHistoryEntry::Fault {
+            tick: 11,
+            law: "faulty".into(),
+            generation: 4,
+            kind: "non-finite",
+        };
+        let e = event_of(&fault, None).unwrap();
+        assert_eq!(e.kind, ServiceEventKind::LawFault);
+        assert_eq!((e.tick, e.generation), (11, 4));
+        assert_eq!(e.text.as_str().unwrap(), "non-finite");
+
+        let path = format!("/{}/libskyloop_law_passive.so", "d".repeat(80));
+        let refused = LawHistoryEntry::Refused {
+            tick: None,
+            law: path.clone(),
+            reason: "writable".into(),
+        };
+        let e = event_of(&refused, None).unwrap();
+        assert_eq!(e.tick, NO_TICK);
+        assert_eq!(e.law.as_str().unwrap(), "libskyloop_law_passive.so");
+        assert_eq!(e.text.as_str().unwrap(), format!("{path}: writable"));
+    }
+
+    #[test]
+    fn a_full_outbox_counts_what_it_drops() {
+        let mut events = LawEvents::default();
+        let fault = LawHistoryEntry::Fault {
+            tick: 1,
+            law: "faulty".into(),
+            generation: 2,
+            kind: "panic",
+        };
+        for _ in 0..OUTBOX + 3 {
+            events.record(&fault, None);
+        }
+        assert_eq!(events.unpublished(), OUTBOX as u64 + 3);
+        events.abandon();
+        assert_eq!(events.unpublished(), OUTBOX as u64 + 3);
+    }
+}
