@@ -12,13 +12,17 @@
 //! - [`export_csv`]: one CSV per topic; [`tick_samples`]: Truth and Command as the
 //!   simulator's tick samples, for the plots.
 
+pub mod reader;
 pub mod real;
 pub mod records;
+pub mod writer;
 
+pub use reader::{read_recording, ChannelInfo, Damage, RecordedMessage, Recording};
 pub use real::Real;
 pub use records::{
     event_topic, json_schema, schema_of, Gap, RecordError, Recordable, GAP_SCHEMA, GAP_TOPIC,
 };
+pub use writer::{part_path, RecordingWriter, MESSAGE_ENCODING, SCHEMA_ENCODING};
 
 use std::path::{Path, PathBuf};
 
@@ -69,7 +73,6 @@ pub enum RecordingError {
     },
 }
 
-#[allow(dead_code)]
 impl RecordingError {
     fn mcap(path: &Path, source: mcap::McapError) -> Self {
         RecordingError::Mcap {

@@ -1,0 +1,267 @@
+//! [`RecordingWriter`]: records to an MCAP file, zstd-compressed chunks.
+
+use crate::records::{schema_of, Gap, Recordable, GAP_SCHEMA, GAP_TOPIC};
+use crate::RecordingError;
+use mcap::records::MessageHeader as McapHeader;
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::{BufWriter, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+
+/// Uncompressed bytes after which a chunk is closed. A tick of the loop (Measurement,
+/// Truth, Estimate, Command) is ≈ 6 kB of JSON, so a chunk holds ≈ 170 ms at 1 kHz.
+pub const CHUNK_BYTES: u64 = 1024 * 1024;
+/// Log time after which a chunk is closed whatever its size, ns: a recording that is
+/// killed loses at most this much of its end (plus what arrived since the last write).
+pub const CHUNK_SPAN_NS: u64 = 1_000_000_000;
+/// Schema encoding of every channel.
+pub const SCHEMA_ENCODING: &str = "jsonschema";
+/// Message encoding of every channel.
+pub const MESSAGE_ENCODING: &str = "json";
+
+/// A file that counts how far it reaches (the writer seeks back to fill in chunk headers).
+struct CountingFile {
+    inner: BufWriter<File>,
+    position: u64,
+    end: Arc<AtomicU64>,
+}
+
+impl Write for CountingFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.position += n as u64;
+        self.end.fetch_max(self.position, Ordering::Relaxed);
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+impl Seek for CountingFile {
+    fn seek(&mut self, pos: SeekFrom) -> std::io::Result<u64> {
+        self.position = self.inner.seek(pos)?;
+        Ok(self.position)
+    }
+}
+
+/// Writes one MCAP recording: each message as its JSON record ([`Recordable`]) on its
+/// topic, each channel registered on first use with the record's JSON Schema (schema
+/// encoding `jsonschema`, message encoding `json`, as Foxglove reads them), chunks
+/// compressed with zstd.
+///
+/// **Files.** The recording is written to `<path>.part` and renamed to `path` by
+/// [`RecordingWriter::finish`]; a file named `path` is therefore complete, with its
+/// summary and indexes. A `.part` file is readable ([`crate::read_recording`]) up to its
+/// last complete chunk: a chunk is closed after [`CHUNK_BYTES`] of JSON or
+/// [`CHUNK_SPAN_NS`] of log time, whichever comes first, so a recorder that is killed
+/// loses at most ≈ 1 s. [`RecordingWriter::flush`] closes a chunk at once (call it when
+/// the loop goes quiet, or before a risky step).
+///
+/// Compression runs on the calling thread (no zstd worker threads), so that the
+/// recorder never competes with the loop's pinned cores with more than its own thread.
+/// zstd level 1: on a realistic tick (≈ 5.7 kB of JSON) it was both faster and smaller
+/// than the crate's default (≈ 33 against ≈ 50 µs per tick, 1159 against 1314 bytes,
+/// `write_throughput` in tests/mcap_files.rs on the 2-core development VM).
+pub struct RecordingWriter {
+    writer: mcap::Writer<CountingFile>,
+    part: PathBuf,
+    path: PathBuf,
+    end: Arc<AtomicU64>,
+    schemas: HashMap<&'static str, u16>,
+    channels: HashMap<String, u16>,
+    chunk_first_log_ns: Option<u64>,
+    buffer: Vec<u8>,
+}
+
+/// The temporary name of the recording `path` while it is being written.
+pub fn part_path(path: &Path) -> PathBuf {
+    let mut name = path.as_os_str().to_owned();
+    name.push(".part");
+    PathBuf::from(name)
+}
+
+impl RecordingWriter {
+    /// Starts the recording `path` (written as `<path>.part` until
+    /// [`RecordingWriter::finish`]) with the MCAP header's `profile` (e.g. "skyloop").
+    pub fn create(path: &Path, profile: &str) -> Result<Self, RecordingError> {
+        let part = part_path(path);
+        let file = File::create(&part).map_err(|source| RecordingError::Io {
+            path: part.clone(),
+            source,
+        })?;
+        let end = Arc::new(AtomicU64::new(0));
+        let out = CountingFile {
+            inner: BufWriter::with_capacity(64 * 1024, file),
+            position: 0,
+            end: end.clone(),
+        };
+        let writer = mcap::WriteOptions::new()
+            .profile(profile)
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_threads(0)
+            .compression_level(1)
+            .chunk_size(Some(CHUNK_BYTES))
+            .create(out)
+            .map_err(|e| RecordingError::mcap(&part, e))?;
+        Ok(Self {
+            writer,
+            part,
+            path: path.to_path_buf(),
+            end,
+            schemas: HashMap::new(),
+            channels: HashMap::new(),
+            chunk_first_log_ns: None,
+            buffer: Vec::with_capacity(8 * 1024),
+        })
+    }
+
+    /// The file being written (`<path>.part`).
+    pub fn part_path(&self) -> &Path {
+        &self.part
+    }
+
+    /// Records `msg` on [`Recordable::TOPIC`] at `log_time_ns` (the recorder's clock when
+    /// it took the message); MCAP `sequence` is the tick as u32, `publish_time` the
+    /// message's publish stamp.
+    pub fn write<M: Recordable>(
+        &mut self,
+        msg: &M,
+        log_time_ns: u64,
+    ) -> Result<(), RecordingError> {
+        self.write_on(M::TOPIC, msg, log_time_ns)
+    }
+
+    /// [`RecordingWriter::write`] on another topic, with `M`'s schema: the events of one
+    /// source ([`crate::event_topic`]), what-if channels like "/whatif/command".
+    pub fn write_on<M: Recordable>(
+        &mut self,
+        topic: &str,
+        msg: &M,
+        log_time_ns: u64,
+    ) -> Result<(), RecordingError> {
+        let channel = self.channel(topic, M::SCHEMA, crate::records::json_schema::<M>)?;
+        self.buffer.clear();
+        serde_json::to_writer(&mut self.buffer, &msg.to_record())
+            .map_err(|e| RecordingError::json(topic, e))?;
+        self.put(channel, msg.tick() as u32, log_time_ns, msg.publish_ns())
+    }
+
+    /// Records a gap on "/gaps" (schema "skyloop.Gap"); `sequence` is its first tick as
+    /// u32.
+    pub fn write_gap(&mut self, gap: &Gap, log_time_ns: u64) -> Result<(), RecordingError> {
+        let channel = self.channel(GAP_TOPIC, GAP_SCHEMA, || schema_of::<Gap>(GAP_SCHEMA))?;
+        self.buffer.clear();
+        serde_json::to_writer(&mut self.buffer, gap)
+            .map_err(|e| RecordingError::json(GAP_TOPIC, e))?;
+        self.put(channel, gap.first_tick as u32, log_time_ns, 0)
+    }
+
+    /// Writes an MCAP metadata record `name` (e.g. the run's configuration and options).
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: &BTreeMap<String, String>,
+    ) -> Result<(), RecordingError> {
+        self.writer
+            .write_metadata(&mcap::records::Metadata {
+                name: name.to_string(),
+                metadata: entries.clone(),
+            })
+            .map_err(|e| RecordingError::mcap(&self.part, e))
+    }
+
+    /// Closes the current chunk and flushes it to the file.
+    pub fn flush(&mut self) -> Result<(), RecordingError> {
+        self.chunk_first_log_ns = None;
+        self.writer
+            .flush()
+            .map_err(|e| RecordingError::mcap(&self.part, e))
+    }
+
+    /// Bytes written to the file so far (compressed; the open chunk's part of it as far as
+    /// zstd has emitted it): for rotating recordings by size.
+    pub fn bytes_written(&self) -> u64 {
+        self.end.load(Ordering::Relaxed)
+    }
+
+    /// Closes the recording (last chunk, summary, indexes, footer), syncs it to disk and
+    /// renames it to its final name; returns its size in bytes.
+    pub fn finish(mut self) -> Result<u64, RecordingError> {
+        self.writer
+            .finish()
+            .map_err(|e| RecordingError::mcap(&self.part, e))?;
+        let out = self.writer.into_inner();
+        let io = |source| RecordingError::Io {
+            path: self.part.clone(),
+            source,
+        };
+        let file = out.inner.into_inner().map_err(|e| io(e.into_error()))?;
+        file.sync_all().map_err(io)?;
+        let size = file.metadata().map_err(io)?.len();
+        drop(file);
+        std::fs::rename(&self.part, &self.path).map_err(|source| RecordingError::Io {
+            path: self.path.clone(),
+            source,
+        })?;
+        Ok(size)
+    }
+
+    fn channel(
+        &mut self,
+        topic: &str,
+        schema: &'static str,
+        schema_json: impl FnOnce() -> serde_json::Value,
+    ) -> Result<u16, RecordingError> {
+        if let Some(&id) = self.channels.get(topic) {
+            return Ok(id);
+        }
+        let schema_id = match self.schemas.get(schema) {
+            Some(&id) => id,
+            None => {
+                let text = serde_json::to_vec(&schema_json())
+                    .map_err(|e| RecordingError::json(topic, e))?;
+                let id = self
+                    .writer
+                    .add_schema(schema, SCHEMA_ENCODING, &text)
+                    .map_err(|e| RecordingError::mcap(&self.part, e))?;
+                self.schemas.insert(schema, id);
+                id
+            }
+        };
+        let id = self
+            .writer
+            .add_channel(schema_id, topic, MESSAGE_ENCODING, &BTreeMap::new())
+            .map_err(|e| RecordingError::mcap(&self.part, e))?;
+        self.channels.insert(topic.to_string(), id);
+        Ok(id)
+    }
+
+    fn put(
+        &mut self,
+        channel_id: u16,
+        sequence: u32,
+        log_time: u64,
+        publish_time: u64,
+    ) -> Result<(), RecordingError> {
+        match self.chunk_first_log_ns {
+            Some(first) if log_time.saturating_sub(first) >= CHUNK_SPAN_NS => self.flush()?,
+            _ => {}
+        }
+        self.chunk_first_log_ns.get_or_insert(log_time);
+        self.writer
+            .write_to_known_channel(
+                &McapHeader {
+                    channel_id,
+                    sequence,
+                    log_time,
+                    publish_time,
+                },
+                &self.buffer,
+            )
+            .map_err(|e| RecordingError::mcap(&self.part, e))
+    }
+}
