@@ -12,16 +12,20 @@
 //! - [`export_csv`]: one CSV per topic; [`tick_samples`]: Truth and Command as the
 //!   simulator's tick samples, for the plots.
 
+pub mod export;
 pub mod reader;
 pub mod real;
 pub mod records;
+pub mod samples;
 pub mod writer;
 
+pub use export::{export_csv, table_file_name, ExportedTable};
 pub use reader::{read_recording, ChannelInfo, Damage, RecordedMessage, Recording};
 pub use real::Real;
 pub use records::{
     event_topic, json_schema, schema_of, Gap, RecordError, Recordable, GAP_SCHEMA, GAP_TOPIC,
 };
+pub use samples::tick_samples;
 pub use writer::{part_path, RecordingWriter, MESSAGE_ENCODING, SCHEMA_ENCODING};
 
 use std::path::{Path, PathBuf};
