@@ -13,8 +13,19 @@ use skyloop_shared_types::messages::{
 use std::os::unix::fs::MetadataExt;
 use std::time::Duration;
 
-fn instance(test: &str) -> String {
-    format!("events{}{test}", std::process::id())
+/// A test's instance name; its leftovers are removed on drop, also when the test fails.
+struct Instance(String);
+
+impl Instance {
+    fn new(test: &str) -> Self {
+        Self(format!("events{}{test}", std::process::id()))
+    }
+}
+
+impl Drop for Instance {
+    fn drop(&mut self) {
+        let _ = remove_instance_leftovers(&self.0);
+    }
 }
 
 /// Everything `rx` holds now (waiting up to `within` for the first one).
@@ -35,15 +46,16 @@ fn info(n: usize) -> StartedInfo {
 
 #[test]
 fn a_late_reader_gets_the_history_after_a_refresh_in_order() {
-    let name = instance("history");
+    let instance = Instance::new("history");
+    let name = &instance.0;
     {
-        let node = Ipc::new(&name, "writer").unwrap();
+        let node = Ipc::new(name, "writer").unwrap();
         let mut writer = EventWriter::open(&node, EventSource::Plant).unwrap();
         for n in 0..3 {
             writer.started(&info(n)).unwrap();
         }
         assert_eq!(writer.published(), 3);
-        let reader_node = Ipc::new(&name, "late-reader").unwrap();
+        let reader_node = Ipc::new(name, "late-reader").unwrap();
         let rx = reader_node
             .receiver::<ServiceEvent>(Topic::Events(EventSource::Plant))
             .unwrap();
@@ -62,7 +74,7 @@ fn a_late_reader_gets_the_history_after_a_refresh_in_order() {
 
         // What one event service costs in /dev/shm (writer and one reader connected).
         let (mut apparent, mut allocated) = (0u64, 0u64);
-        for file in instance_files(&name) {
+        for file in instance_files(name) {
             if let Ok(m) = std::fs::metadata(format!("/dev/shm/{file}")) {
                 apparent += m.len();
                 allocated += m.blocks() * 512;
@@ -75,14 +87,14 @@ fn a_late_reader_gets_the_history_after_a_refresh_in_order() {
         );
         assert!(apparent < 8_000_000, "{apparent} bytes in /dev/shm");
     }
-    remove_instance_leftovers(&name).unwrap();
 }
 
 #[test]
 fn a_text_that_does_not_fit_is_refused_and_costs_no_sequence_number() {
-    let name = instance("toolong");
+    let instance = Instance::new("toolong");
+    let name = &instance.0;
     {
-        let node = Ipc::new(&name, "writer").unwrap();
+        let node = Ipc::new(name, "writer").unwrap();
         let mut writer = EventWriter::open(&node, EventSource::Observer).unwrap();
         let huge = StartedBuilder::new(Role::Observer, "test")
             .option("padding", "x".repeat(EVENT_TEXT_BYTES))
@@ -93,5 +105,4 @@ fn a_text_that_does_not_fit_is_refused_and_costs_no_sequence_number() {
         writer.started(&info(0)).unwrap();
         assert_eq!(writer.published(), 1);
     }
-    remove_instance_leftovers(&name).unwrap();
 }
