@@ -11,7 +11,7 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use skyloop_shared_types::messages::{
     Command, CommandStatus, Estimate, EstimateStatus, EventSource, FixedText, Measurement,
-    MessageHeader, ServiceEvent, ServiceEventKind, StepStamps, TakeOverCause, Truth, DEFLECTION0,
+    MessageHeader, ServiceEvent, ServiceEventKind, StepStamps, TakeOverCause, TickStatus, Truth, DEFLECTION0,
     HEAVE_ACCELERATION, LAW_NAME_BYTES, NO_TICK, PITCH_RATE, ROLL_RATE,
 };
 use skyloop_shared_types::state::{VehicleState, HEAVE, PITCH, ROLL, WHEEL0};
@@ -432,8 +432,31 @@ pub struct BodyAccelerationRecord {
     pub roll_rad_s2: Real,
 }
 
+const TICK_FLAGS: [(u32, &str); 2] = [
+    (TickStatus::MISSED, "missed"),
+    (TickStatus::SAFE_STATE, "safe-state"),
+];
+
+/// What the plant did with the command due at a tick, and its counters so far.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TickStatusRecord {
+    /// Bit set of TickStatus flags (1 missed: no fresh command at this tick; 2 the
+    /// dampers at the safe current).
+    pub flags: u32,
+    /// Ticks that missed their command so far, this one included.
+    pub misses: u64,
+    /// Commands discarded as late so far.
+    pub late: u64,
+    /// Ticks run in the safe state so far, this one included.
+    pub safe_state_ticks: u64,
+    /// Names of the set flags, `|`-separated, for reading (ignored when read back).
+    #[serde(default)]
+    pub flag_names: String,
+}
+
 /// The record of a [`Truth`] (the full plant state, for evaluation).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TruthRecord {
     /// Tick and stamps.
@@ -444,6 +467,8 @@ pub struct TruthRecord {
     pub applied_current_a: DampersRecord,
     /// Body accelerations at x_k.
     pub body_acceleration: BodyAccelerationRecord,
+    /// The command taken at this tick and the loop's counters.
+    pub status: TickStatusRecord,
 }
 
 impl Recordable for Truth {
@@ -462,6 +487,13 @@ impl Recordable for Truth {
                 pitch_rad_s2: Real(a[1]),
                 roll_rad_s2: Real(a[2]),
             },
+            status: TickStatusRecord {
+                flags: self.status.flags,
+                misses: self.status.misses,
+                late: self.status.late,
+                safe_state_ticks: self.status.safe_state_ticks,
+                flag_names: flag_names(self.status.flags, &TICK_FLAGS),
+            },
         }
     }
 
@@ -472,6 +504,12 @@ impl Recordable for Truth {
             state: (&r.state).into(),
             applied_current_a: (&r.applied_current_a).into(),
             body_acceleration: [a.heave_m_s2.0, a.pitch_rad_s2.0, a.roll_rad_s2.0],
+            status: TickStatus {
+                flags: r.status.flags,
+                misses: r.status.misses,
+                late: r.status.late,
+                safe_state_ticks: r.status.safe_state_ticks,
+            },
         })
     }
 

@@ -460,6 +460,10 @@ fn run<S: FnMut() -> String>(
             (None, None) => return,
         };
         if stop.sleep_until_ns(deadline) {
+            // One last turn of the closure (its text unsent): its side work — the start
+            // event's history handed to readers that joined since the last second —
+            // also reaches a run shorter than a second.
+            let _ = status();
             return;
         }
         let now = now_ns();

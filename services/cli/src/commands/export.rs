@@ -6,7 +6,7 @@
 use crate::output::{ensure_dir, say};
 use crate::recording_args::{ExportArgs, PlotArgs};
 use anyhow::{anyhow, Result};
-use skyloop_recording::{export_csv, read_recording, Recording};
+use skyloop_recording::{export_csv, read_recording, tick_samples, Recording};
 
 /// `skyloop export`.
 pub fn run_export(args: &ExportArgs) -> Result<()> {
@@ -14,7 +14,12 @@ pub fn run_export(args: &ExportArgs) -> Result<()> {
     ensure_dir(&args.csv)?;
     let tables = export_csv(&rec, &args.csv)?;
     for t in &tables {
-        say!("{}: {} rows, {} columns", t.path.display(), t.rows, t.columns)?;
+        say!(
+            "{}: {} rows, {} columns",
+            t.path.display(),
+            t.rows,
+            t.columns.len()
+        )?;
     }
     damage_error(&rec)
 }
@@ -23,10 +28,31 @@ pub fn run_export(args: &ExportArgs) -> Result<()> {
 pub fn run_plot(args: &PlotArgs) -> Result<()> {
     let rec = read_recording(&args.file)?;
     ensure_dir(&args.out)?;
-    let written = crate::commands::sim::plot_recording(&rec, &args.out)?;
-    for path in &written {
-        say!("{}", path.display())?;
+    let samples = tick_samples(&rec)?;
+    if samples.is_empty() {
+        return Err(anyhow!(
+            "{}: no /truth messages to plot{}",
+            rec.path.display(),
+            rec.damage
+                .as_ref()
+                .map_or(String::new(), |d| format!(" (damaged at byte offset {})", d.offset))
+        ));
     }
+    let instance = rec
+        .metadata
+        .iter()
+        .find(|(name, _)| name == "skyloop")
+        .and_then(|(_, m)| m.get("instance").cloned())
+        .unwrap_or_else(|| "?".into());
+    let title = format!(
+        "{}: instance {instance}, ticks {}..={}",
+        rec.path.display(),
+        samples[0].tick,
+        samples[samples.len() - 1].tick
+    );
+    let path = args.out.join("recording.svg");
+    crate::commands::figures::recording(&path, &title, &samples)?;
+    say!("wrote {}", path.display())?;
     damage_error(&rec)
 }
 

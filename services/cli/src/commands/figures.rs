@@ -83,6 +83,38 @@ pub fn time_response(
     write_figure(path, &title, &panels, columns)
 }
 
+/// A recording's time response (`skyloop plot`): the body's accelerations and motion
+/// from its Truth stream, and the damper currents the controller commanded beside those
+/// the plant applied (they differ where a command was missed or held).
+pub fn recording(path: &Path, title: &str, samples: &[TickSample]) -> Result<()> {
+    let one = |title: &str, unit: &str, value: fn(&TickSample) -> f64| Panel {
+        title: title.to_string(),
+        x_label: "time [s]".to_string(),
+        y_label: unit.to_string(),
+        x_scale: Scale::Linear,
+        series: vec![series("recorded", samples, value)],
+    };
+    let mean = |c: &[f64; 4]| c.iter().sum::<f64>() / 4.0;
+    let panels = vec![
+        one("heave acceleration", "[m/s²]", |s| s.body_acceleration[0]),
+        one("pitch acceleration", "[rad/s²]", |s| s.body_acceleration[1]),
+        one("roll acceleration", "[rad/s²]", |s| s.body_acceleration[2]),
+        Panel {
+            title: "mean damper current".to_string(),
+            x_label: "time [s]".to_string(),
+            y_label: "[A]".to_string(),
+            x_scale: Scale::Linear,
+            series: vec![
+                series("applied", samples, |s| mean(&s.applied_current_a)),
+                series("commanded", samples, |s| mean(&s.commanded_current_a)),
+            ],
+        },
+        one("heave z", "[m]", |s| s.state.position[0]),
+        one("pitch φ", "[rad]", |s| s.state.position[1]),
+    ];
+    write_figure(path, title, &panels, 2)
+}
+
 /// One law's transmissibility curve: frequencies and dB of z, pitch and roll.
 pub struct Curve<'a> {
     /// Law name.

@@ -68,11 +68,6 @@ impl TickFollower {
         self.next = Some(tick + 1);
         gap
     }
-
-    /// The next tick expected (`None` before the first message).
-    pub fn next_tick(&self) -> Option<u64> {
-        self.next
-    }
 }
 
 #[cfg(test)]
@@ -113,6 +108,6 @@ mod tests {
         assert_eq!((g.first_tick, g.last_tick), (0, 701));
         assert!(g.reason.contains("restarted"), "{}", g.reason);
         assert_eq!(f.missing, 700, "a restart is not missing ticks");
-        assert_eq!(f.next_tick(), Some(1));
+        assert_eq!(f.take(1, false), None, "the new run goes on from its tick 0");
     }
 }

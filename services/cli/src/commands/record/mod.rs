@@ -77,6 +77,7 @@ pub fn run(args: &RecordArgs) -> Result<()> {
             return Err(anyhow!("--cpu {cpu}: the OS refused to pin the recorder"));
         }
     }
+    skyloop_runtime::logging::init("skyloop-recorder");
     let shutdown = Shutdown::install().context("cannot install the signal handlers")?;
     let started = Instant::now();
     let cpu_start = cpu_time_s();

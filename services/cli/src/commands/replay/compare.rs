@@ -32,7 +32,7 @@ pub fn leaves(value: &Value) -> Vec<(String, String)> {
 
 fn walk(value: &Value, path: &mut String, out: &mut Vec<(String, String)>) {
     let base = path.len();
-    let mut child = |key: &str, v: &Value, path: &mut String, out: &mut Vec<(String, String)>| {
+    let child = |key: &str, v: &Value, path: &mut String, out: &mut Vec<(String, String)>| {
         if base > 0 {
             path.push('.');
         }

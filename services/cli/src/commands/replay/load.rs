@@ -10,6 +10,9 @@ use skyloop_shared_types::messages::{
     Command, Estimate, EventSource, LawTookOverInfo, Measurement, ServiceEvent, ServiceEventKind,
     StartedInfo, TakeOverCause, TickStatus, Truth,
 };
+use skyloop_shared_types::config::{
+    ControllerConfig, LoopConfig, ObserverConfig, SensorConfig, VehicleConfig,
+};
 use std::collections::BTreeMap;
 
 /// A swap the controller installed at `tick`.
@@ -279,25 +282,25 @@ impl Recorded {
         };
         let origin = |service: &str, name: &str| format!("recording:{service}/{name}");
         Ok(ReplaySetup {
-            vehicle: parse_config(&config(observer, "vehicle")?, &origin("observer", "vehicle"))?,
-            sensors: parse_config(&config(observer, "sensors")?, &origin("observer", "sensors"))?
+            vehicle: parse_config::<VehicleConfig>(&config(observer, "vehicle")?, &origin("observer", "vehicle"))?,
+            sensors: parse_config::<SensorConfig>(&config(observer, "sensors")?, &origin("observer", "sensors"))?
                 .into_inner(),
-            observer: parse_config(
+            observer: parse_config::<ObserverConfig>(
                 &config(observer, "observer")?,
                 &origin("observer", "observer"),
             )?
             .into_inner(),
-            controller_vehicle: parse_config(
+            controller_vehicle: parse_config::<VehicleConfig>(
                 &config(controller, "vehicle")?,
                 &origin("controller", "vehicle"),
             )?
             .into_inner(),
-            controller: parse_config(
+            controller: parse_config::<ControllerConfig>(
                 &config(controller, "controller")?,
                 &origin("controller", "controller"),
             )?
             .into_inner(),
-            controller_loop: parse_config(
+            controller_loop: parse_config::<LoopConfig>(
                 &config(controller, "loop")?,
                 &origin("controller", "loop"),
             )?
