@@ -37,6 +37,11 @@ pub struct RecordArgs {
     /// Write the recorder's summary (JSON) here when it stops.
     #[arg(long, value_name = "FILE")]
     pub summary: Option<PathBuf>,
+    /// Create this file once subscribed to every topic (`skyloop run --record` waits for
+    /// it before it starts the services, so that their start events reach the recorder
+    /// as they are published).
+    #[arg(long, value_name = "FILE", hide = true)]
+    pub ready_file: Option<PathBuf>,
     /// Pin the recorder to this CPU (default: no pinning; never the plant's core unless
     /// asked).
     #[arg(long, value_name = "CPU")]

@@ -186,7 +186,40 @@ struct Plan {
     children: [Vec<String>; 3],
     summaries: [PathBuf; 3],
     /// `skyloop record`'s command line and summary, with `--record`.
-    recorder: Option<(Vec<String>, PathBuf)>,
+    recorder: Option<Recorder>,
+}
+
+/// `skyloop record` as `--record` starts it.
+struct Recorder {
+    args: Vec<String>,
+    summary: PathBuf,
+    ready_file: PathBuf,
+}
+
+/// How long `--record` waits for the recorder to subscribe.
+const RECORDER_START: Duration = Duration::from_secs(30);
+
+/// Starts the recorder and waits until it has subscribed (its ready file), so that the
+/// services' start events reach it as they are published.
+fn start_recorder(r: &Recorder) -> Result<Service> {
+    let _ = std::fs::remove_file(&r.ready_file);
+    let mut s = Service::spawn("skyloop", &r.args)?;
+    let start = Instant::now();
+    while !r.ready_file.exists() {
+        if let Some(status) = s.poll()? {
+            bail!("the flight recorder stopped before it subscribed ({status}); see its error above");
+        }
+        if start.elapsed() > RECORDER_START {
+            s.stop();
+            bail!(
+                "the flight recorder did not subscribe within {} s",
+                RECORDER_START.as_secs()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let _ = std::fs::remove_file(&r.ready_file);
+    Ok(s)
 }
 
 /// `--flag=value`: a value that starts with `-` can never be read as another flag.
@@ -299,15 +332,18 @@ fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
             // the recording.
             plant_args.push(flag("readers", 2));
             let summary = args.out.join("recorder.json");
-            Some((
-                vec![
+            let ready_file = args.out.join("recorder.ready");
+            Some(Recorder {
+                args: vec![
                     "record".to_string(),
                     flag("instance", &instance),
                     path_flag("out", file),
                     path_flag("summary", &summary),
+                    path_flag("ready-file", &ready_file),
                 ],
                 summary,
-            ))
+                ready_file,
+            })
         }
     };
     Ok(Plan {
@@ -360,13 +396,13 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<RunResult> {
         let _ = std::fs::remove_file(stale);
     }
 
-    if let Some((_, summary)) = &plan.recorder {
-        let _ = std::fs::remove_file(summary);
+    if let Some(r) = &plan.recorder {
+        let _ = std::fs::remove_file(&r.summary);
     }
-    // The recorder first: it must be subscribed before the plant's tick 0.
+    // The recorder first: subscribed before any service starts.
     let mut recorder = match &plan.recorder {
         None => None,
-        Some((args, _)) => Some(Service::spawn("skyloop", args)?),
+        Some(r) => Some(start_recorder(r)?),
     };
     let mut services: Vec<Service> = Vec::with_capacity(3);
     let mut started = Ok(());
@@ -487,8 +523,8 @@ fn assemble(
         );
     }
     run["rss"] = Value::Object(rss_json);
-    if let Some((_, summary)) = &plan.recorder {
-        run["recorder"] = read(summary).unwrap_or(Value::Null);
+    if let Some(r) = &plan.recorder {
+        run["recorder"] = read(&r.summary).unwrap_or(Value::Null);
     }
     let failure = match (&outcome, run["ticks"].as_u64(), run["misses"].as_u64()) {
         (Outcome::Completed, Some(ticks), Some(misses)) => {

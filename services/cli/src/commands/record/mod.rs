@@ -99,6 +99,10 @@ pub fn run(args: &RecordArgs) -> Result<()> {
         Err(_) => return Err(anyhow!("the recorder's reader thread died while subscribing")),
     }
 
+    if let Some(path) = &args.ready_file {
+        std::fs::write(path, format!("{}\n", std::process::id()))
+            .with_context(|| format!("cannot write --ready-file {}", path.display()))?;
+    }
     let recorded = Arc::new(AtomicU64::new(0));
     let status_count = Arc::clone(&recorded);
     let out_name = args.out.display().to_string();
