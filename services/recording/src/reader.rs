@@ -114,6 +114,8 @@ impl Recording {
 }
 
 const MAGIC: &[u8] = mcap::MAGIC;
+/// The profile of the recordings this crate writes (by convention: the writer takes any).
+const SKYLOOP_PROFILE: &str = "skyloop";
 /// Opcode and length of a record.
 const FRAME: usize = 9;
 /// Largest uncompressed chunk accepted (a corrupt size must not exhaust memory).
@@ -229,6 +231,35 @@ fn frame(data: &[u8], pos: usize) -> Result<(u8, &[u8], usize), String> {
     Ok((opcode, &data[pos + FRAME..end], end))
 }
 
+fn string_len(s: &str) -> usize {
+    4 + s.len()
+}
+
+fn map_len(m: &BTreeMap<String, String>) -> usize {
+    4 + m
+        .iter()
+        .map(|(k, v)| string_len(k) + string_len(v))
+        .sum::<usize>()
+}
+
+/// The body length `record` serializes to, for the records whose body has no slack (a
+/// record whose length field was corrupt parses, but not to its whole body).
+fn exact_len(record: &Record<'_>) -> Option<usize> {
+    Some(match record {
+        Record::Header(h) => string_len(&h.profile) + string_len(&h.library),
+        Record::Schema { header, data } => {
+            2 + string_len(&header.name) + string_len(&header.encoding) + 4 + data.len()
+        }
+        Record::Channel(c) => {
+            2 + 2 + string_len(&c.topic) + string_len(&c.message_encoding) + map_len(&c.metadata)
+        }
+        Record::MessageIndex(i) => 2 + 4 + 16 * i.records.len(),
+        Record::Metadata(m) => string_len(&m.name) + map_len(&m.metadata),
+        Record::DataEnd(_) => 4,
+        _ => return None,
+    })
+}
+
 fn is_valid_opcode(opcode: u8) -> bool {
     (op::HEADER..=op::DATA_END).contains(&opcode) || opcode >= 0x80
 }
@@ -259,7 +290,17 @@ impl Parser<'_> {
                 return self.footer(bytes, at, body, end, in_summary);
             }
             if opcode >= 0x80 {
-                // Private records: skipped, as the specification asks.
+                // Private records: skipped, as the specification asks; but this crate
+                // never writes one, so in its own files one is a corrupt opcode.
+                if self.rec.profile == SKYLOOP_PROFILE {
+                    return Err(damage(
+                        at,
+                        format!(
+                            "a private record (opcode {opcode:#04x}) in a {SKYLOOP_PROFILE} \
+                             recording, which never holds one (a corrupt opcode?)"
+                        ),
+                    ));
+                }
                 self.unchecked.push((at, "private record"));
                 pos = end;
                 continue;
@@ -280,6 +321,17 @@ impl Parser<'_> {
             let record = mcap::parse_record(opcode, body).map_err(|e| {
                 damage(at, format!("unreadable record (opcode {opcode:#04x}): {e}"))
             })?;
+            if let Some(len) = exact_len(&record) {
+                if len != body.len() {
+                    return Err(damage(
+                        at,
+                        format!(
+                            "record (opcode {opcode:#04x}) of {} bytes holds {len} (a corrupt length?)",
+                            body.len()
+                        ),
+                    ));
+                }
+            }
             match record {
                 Record::Header(h) => {
                     if pos != MAGIC.len() {
@@ -339,6 +391,7 @@ impl Parser<'_> {
                         }
                     }
                     in_summary = Some(end as u64);
+                    self.check_summary(bytes, end)?;
                 }
                 // Indexes, statistics, summary offsets: not needed, but they must parse.
                 _ => {}
@@ -368,6 +421,45 @@ impl Parser<'_> {
                 }
             ),
         )
+    }
+
+    /// Checks the summary section (from `start` to the footer) against the footer's CRC
+    /// before it is walked, so that a corrupt length in it is blamed on the summary, not
+    /// on wherever the framing goes astray. A file without an intact footer is left to
+    /// the walk (it was cut, or the footer is the damage).
+    fn check_summary(&self, bytes: &[u8], start: usize) -> Result<(), Damage> {
+        const FOOTER_RECORD: usize = FRAME + 8 + 8 + 4;
+        if bytes.len() < start + FOOTER_RECORD + MAGIC.len() || !bytes.ends_with(MAGIC) {
+            return Ok(());
+        }
+        let footer_at = bytes.len() - MAGIC.len() - FOOTER_RECORD;
+        let footer = &bytes[footer_at..bytes.len() - MAGIC.len()];
+        if footer[0] != op::FOOTER || footer[1..FRAME] != 20u64.to_le_bytes() {
+            return Ok(());
+        }
+        let u64_at = |i: usize| u64::from_le_bytes(footer[i..i + 8].try_into().expect("8 bytes"));
+        let summary_start = u64_at(FRAME);
+        let saved = u32::from_le_bytes(footer[FRAME + 16..].try_into().expect("4 bytes"));
+        if saved == 0 || summary_start == 0 {
+            return Ok(());
+        }
+        if summary_start != start as u64 {
+            return Err(damage(
+                footer_at as u64,
+                format!("the footer puts the summary at {summary_start}, it starts at {start}"),
+            ));
+        }
+        let calculated = crc32fast::hash(&bytes[start..footer_at + FRAME + 16]);
+        if calculated != saved {
+            return Err(damage(
+                start as u64,
+                format!(
+                    "the summary section's CRC is {calculated:08x}, the footer says {saved:08x} \
+                     (every message was read; the indexes and statistics are corrupt)"
+                ),
+            ));
+        }
+        Ok(())
     }
 
     fn footer(

@@ -56,9 +56,10 @@ impl Seek for CountingFile {
 /// **Files.** The recording is written to `<path>.part` and renamed to `path` by
 /// [`RecordingWriter::finish`]; a file named `path` is therefore complete, with its
 /// summary and indexes. A `.part` file is readable ([`crate::read_recording`]) up to its
-/// last complete chunk: a chunk is closed after [`CHUNK_BYTES`] of JSON or
-/// [`CHUNK_SPAN_NS`] of log time, whichever comes first, so a recorder that is killed
-/// loses at most ≈ 1 s. [`RecordingWriter::flush`] closes a chunk at once (call it when
+/// last complete chunk: a chunk is closed, and flushed to the file, after [`CHUNK_BYTES`]
+/// of JSON or when a message comes [`CHUNK_SPAN_NS`] of log time after the chunk's first,
+/// whichever comes first, so a recorder that is killed loses at most ≈ 1 s (at 1 kHz,
+/// ≈ 0.2 s: a chunk is ≈ 180 ticks). [`RecordingWriter::flush`] closes a chunk at once (call it when
 /// the loop goes quiet, or before a risky step).
 ///
 /// Compression runs on the calling thread (no zstd worker threads), so that the
@@ -73,9 +74,15 @@ pub struct RecordingWriter {
     end: Arc<AtomicU64>,
     schemas: HashMap<&'static str, u16>,
     channels: HashMap<String, u16>,
+    /// Log time of the open chunk's first message.
     chunk_first_log_ns: Option<u64>,
+    /// Bytes of message records in the open chunk.
+    chunk_bytes: u64,
     buffer: Vec<u8>,
 }
+
+/// Opcode, length and header of a message record.
+const MESSAGE_RECORD_OVERHEAD: u64 = 9 + 2 + 4 + 8 + 8;
 
 /// The temporary name of the recording `path` while it is being written.
 pub fn part_path(path: &Path) -> PathBuf {
@@ -104,7 +111,8 @@ impl RecordingWriter {
             .compression(Some(mcap::Compression::Zstd))
             .compression_threads(0)
             .compression_level(1)
-            .chunk_size(Some(CHUNK_BYTES))
+            // Chunks are closed here, by size and by time (see `put`).
+            .chunk_size(None)
             .create(out)
             .map_err(|e| RecordingError::mcap(&part, e))?;
         Ok(Self {
@@ -115,6 +123,7 @@ impl RecordingWriter {
             schemas: HashMap::new(),
             channels: HashMap::new(),
             chunk_first_log_ns: None,
+            chunk_bytes: 0,
             buffer: Vec::with_capacity(8 * 1024),
         })
     }
@@ -166,6 +175,9 @@ impl RecordingWriter {
         name: &str,
         entries: &BTreeMap<String, String>,
     ) -> Result<(), RecordingError> {
+        // The mcap crate closes the open chunk before a metadata record.
+        self.chunk_first_log_ns = None;
+        self.chunk_bytes = 0;
         self.writer
             .write_metadata(&mcap::records::Metadata {
                 name: name.to_string(),
@@ -174,9 +186,11 @@ impl RecordingWriter {
             .map_err(|e| RecordingError::mcap(&self.part, e))
     }
 
-    /// Closes the current chunk and flushes it to the file.
+    /// Closes the current chunk and flushes it to the file (the writer does so itself after
+    /// [`CHUNK_BYTES`] or [`CHUNK_SPAN_NS`]).
     pub fn flush(&mut self) -> Result<(), RecordingError> {
         self.chunk_first_log_ns = None;
+        self.chunk_bytes = 0;
         self.writer
             .flush()
             .map_err(|e| RecordingError::mcap(&self.part, e))
@@ -262,6 +276,11 @@ impl RecordingWriter {
                 },
                 &self.buffer,
             )
-            .map_err(|e| RecordingError::mcap(&self.part, e))
+            .map_err(|e| RecordingError::mcap(&self.part, e))?;
+        self.chunk_bytes += MESSAGE_RECORD_OVERHEAD + self.buffer.len() as u64;
+        if self.chunk_bytes >= CHUNK_BYTES {
+            self.flush()?;
+        }
+        Ok(())
     }
 }

@@ -405,3 +405,52 @@ fn write_throughput() {
     assert_eq!(rec.messages.len(), 4 * ticks as usize);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// (offset, opcode) of every top-level record up to the footer.
+fn records_of(bytes: &[u8]) -> Vec<(usize, u8)> {
+    let mut out = Vec::new();
+    let mut pos = 8;
+    while pos + 9 <= bytes.len() {
+        let opcode = bytes[pos];
+        let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().unwrap()) as usize;
+        out.push((pos, opcode));
+        if opcode == 0x02 {
+            break;
+        }
+        pos += 9 + len;
+    }
+    out
+}
+
+#[test]
+fn a_corrupt_length_or_opcode_is_blamed_on_its_own_record() {
+    let dir = temp_dir("blame");
+    let path = dir.join("run.mcap");
+    write_sample(&path, 400);
+    let bytes = std::fs::read(&path).unwrap();
+    let records = records_of(&bytes);
+    let bad_path = dir.join("bad.mcap");
+    let check = |at: usize, byte: usize, flip: u8| {
+        let mut bad = bytes.clone();
+        bad[byte] ^= flip;
+        std::fs::write(&bad_path, &bad).unwrap();
+        let rec = read_recording(&bad_path).unwrap();
+        let d = rec.damage.expect("damage");
+        assert_eq!(
+            d.offset, at as u64,
+            "byte {byte} ^ {flip:#04x}: {}",
+            d.detail
+        );
+    };
+    // The length of a message index, one longer: it parses, but not to its whole body.
+    let (index_at, _) = *records.iter().find(|(_, op)| *op == 0x07).unwrap();
+    check(index_at, index_at + 1, 0x01);
+    // The data end's opcode made private (0x8f): a skyloop file never holds one.
+    let (end_at, _) = *records.iter().find(|(_, op)| *op == 0x0f).unwrap();
+    check(end_at, end_at, 0x80);
+    // A statistics record's length in the summary: the summary CRC blames the summary.
+    let summary_at = end_at + 9 + 4;
+    let (stats_at, _) = *records.iter().find(|(_, op)| *op == 0x0b).unwrap();
+    check(summary_at, stats_at + 2, 0x01);
+    let _ = std::fs::remove_dir_all(&dir);
+}
