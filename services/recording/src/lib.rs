@@ -25,7 +25,7 @@ pub use real::Real;
 pub use records::{
     event_topic, json_schema, schema_of, Gap, RecordError, Recordable, GAP_SCHEMA, GAP_TOPIC,
 };
-pub use samples::tick_samples;
+pub use samples::{started_info, tick_samples};
 pub use writer::{part_path, RecordingWriter, MESSAGE_ENCODING, SCHEMA_ENCODING};
 
 use std::path::{Path, PathBuf};

@@ -5,7 +5,9 @@ use crate::reader::Recording;
 use crate::records::Recordable;
 use crate::RecordingError;
 use skyloop_model::TickSample;
-use skyloop_shared_types::messages::{Command, Truth};
+use skyloop_shared_types::messages::{
+    Command, EventSource, ServiceEvent, ServiceEventKind, StartedInfo, Truth,
+};
 use skyloop_shared_types::stations::{NUM_DAMPERS, NUM_STATIONS};
 use std::collections::HashMap;
 
@@ -45,4 +47,35 @@ pub fn tick_samples(rec: &Recording) -> Result<Vec<TickSample>, RecordingError> 
             })
         })
         .collect()
+}
+
+/// The [`StartedInfo`] of the last start of `source` in the recording (its event on
+/// [`crate::event_topic`]`(source)`): who ran, with which configurations (RON text by
+/// name: `vehicle`, `loop`, `sensors`, `observer`, `controller`, `scenario`) and options.
+/// `None` if the recording has no start event of that source.
+pub fn started_info(
+    rec: &Recording,
+    source: EventSource,
+) -> Result<Option<StartedInfo>, RecordingError> {
+    let topic = crate::event_topic(source);
+    let mut last = None;
+    for m in rec.messages_on(&topic) {
+        let event: ServiceEvent = m.decode()?;
+        if event.kind == ServiceEventKind::Started {
+            last = Some(event);
+        }
+    }
+    let Some(event) = last else {
+        return Ok(None);
+    };
+    let text = event.text.as_str().map_err(|e| RecordingError::Record {
+        topic: topic.clone(),
+        source: crate::RecordError::UnreadableText {
+            field: "text",
+            detail: e.to_string(),
+        },
+    })?;
+    serde_json::from_str(text)
+        .map(Some)
+        .map_err(|source| RecordingError::Json { topic, source })
 }

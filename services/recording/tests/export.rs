@@ -209,6 +209,20 @@ fn tick_samples_come_from_truth_and_command() {
     let dir = temp_dir("samples");
     let path = dir.join("run.mcap");
     let mut w = RecordingWriter::create(&path, "skyloop").unwrap();
+    let mut info = skyloop_shared_types::messages::StartedInfo {
+        service: "plant".into(),
+        ..Default::default()
+    };
+    info.configs
+        .insert("scenario".into(), "(name: \"bump\")".into());
+    let mut started = ServiceEvent::new(skyloop_shared_types::messages::ServiceEventKind::Started);
+    started.text = skyloop_shared_types::messages::FixedText::new(
+        &serde_json::to_string(&info).unwrap(),
+        "text",
+    )
+    .unwrap();
+    w.write_on(&event_topic(EventSource::Plant), &started, 0)
+        .unwrap();
     for k in 0..100 {
         let (m, t, e, c) = common::realistic_tick(k);
         w.write(&m, k).unwrap();
@@ -238,5 +252,11 @@ fn tick_samples_come_from_truth_and_command() {
         assert!(s.road_height_m[0].is_nan());
     }
     assert_eq!(rec.messages_on(Truth::TOPIC).count(), 100);
+    let back = skyloop_recording::started_info(&rec, EventSource::Plant).unwrap();
+    assert_eq!(back, Some(info));
+    assert_eq!(
+        skyloop_recording::started_info(&rec, EventSource::Observer).unwrap(),
+        None
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
