@@ -454,3 +454,10 @@ fn a_corrupt_length_or_opcode_is_blamed_on_its_own_record() {
     check(summary_at, stats_at + 2, 0x01);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn writer_and_recording_can_move_to_another_thread() {
+    fn send<T: Send>() {}
+    send::<RecordingWriter>();
+    send::<skyloop_recording::Recording>();
+}
