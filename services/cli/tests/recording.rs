@@ -82,12 +82,19 @@ fn a_lockstep_run_recorded_replays_identically_and_a_changed_bit_is_found() {
 
     let counts = check_with_mcap_crate(&file);
     for topic in ["/measurement", "/truth", "/estimate", "/command"] {
-        assert_eq!(counts.get(topic).copied(), Some(2000), "{topic}: {counts:?}");
+        assert_eq!(
+            counts.get(topic).copied(),
+            Some(2000),
+            "{topic}: {counts:?}"
+        );
     }
     for topic in ["/events/plant", "/events/observer", "/events/controller"] {
         assert_eq!(counts.get(topic).copied(), Some(1), "{topic}: {counts:?}");
     }
-    assert!(counts.get("/events/laws").copied().unwrap_or(0) >= 1, "{counts:?}");
+    assert!(
+        counts.get("/events/laws").copied().unwrap_or(0) >= 1,
+        "{counts:?}"
+    );
 
     let (o, doc) = replay_json(&file);
     assert!(o.status.success(), "{}\n{doc}", stderr(&o));
@@ -138,7 +145,11 @@ fn a_lockstep_run_recorded_replays_identically_and_a_changed_bit_is_found() {
     assert_eq!(d["tick"], 1234, "{d}");
     assert_eq!(d["topic"], "/estimate", "{d}");
     assert_eq!(d["field"], "state.heave_rate_m_s", "{d}");
-    assert!(stderr(&o).contains("diverged at tick 1234"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("diverged at tick 1234"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -162,7 +173,10 @@ fn a_real_time_run_with_late_commands_replays_identically_and_its_misses_match_r
     assert!(o.status.success(), "{}", stderr(&o));
     let run = inst.run_json();
     let misses = run["misses"].as_u64().unwrap();
-    assert!(misses >= 150, "every 10th command 2.5 ms late: {misses} misses");
+    assert!(
+        misses >= 150,
+        "every 10th command 2.5 ms late: {misses} misses"
+    );
     assert_eq!(run["recorder"]["gaps"], 0, "{}", run["recorder"]);
 
     let (o, doc) = replay_json(&file);
@@ -275,7 +289,9 @@ fn a_recorder_that_joins_late_writes_the_gap_and_a_replay_names_it() {
             .find(|g| g["topic"] == "/measurement")
             .unwrap_or_else(|| panic!("no gap record of /measurement: {gaps:?}"));
         assert_eq!(measurement_gap["first_tick"], 0);
-        let first_recorded = summary["topics"]["/measurement"]["first_tick"].as_u64().unwrap();
+        let first_recorded = summary["topics"]["/measurement"]["first_tick"]
+            .as_u64()
+            .unwrap();
         assert_eq!(measurement_gap["last_tick"], first_recorded - 1);
         assert!(
             measurement_gap["reason"]
@@ -292,8 +308,12 @@ fn a_recorder_that_joins_late_writes_the_gap_and_a_replay_names_it() {
             stdout(&o)
         );
     }
-    let first_end = files[0].1["topics"]["/measurement"]["last_tick"].as_u64().unwrap();
-    let second_start = files[1].1["topics"]["/measurement"]["first_tick"].as_u64().unwrap();
+    let first_end = files[0].1["topics"]["/measurement"]["last_tick"]
+        .as_u64()
+        .unwrap();
+    let second_start = files[1].1["topics"]["/measurement"]["first_tick"]
+        .as_u64()
+        .unwrap();
     assert!(second_start > first_end, "{first_end} {second_start}");
 }
 
@@ -332,7 +352,10 @@ fn a_truncated_recording_is_an_error_naming_the_offset_and_what_it_holds_is_expo
         .and_then(|t| t.split(':').next())
         .and_then(|t| t.trim().parse().ok())
         .unwrap_or_else(|| panic!("no offset in {err}"));
-    assert!(offset <= keep as u64, "offset {offset} beyond the {keep} bytes");
+    assert!(
+        offset <= keep as u64,
+        "offset {offset} beyond the {keep} bytes"
+    );
     let rows = std::fs::read_to_string(csv.join("measurement.csv"))
         .unwrap()
         .lines()

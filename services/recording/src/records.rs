@@ -11,8 +11,8 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use skyloop_shared_types::messages::{
     Command, CommandStatus, Estimate, EstimateStatus, EventSource, FixedText, Measurement,
-    MessageHeader, ServiceEvent, ServiceEventKind, StepStamps, TakeOverCause, TickStatus, Truth, DEFLECTION0,
-    HEAVE_ACCELERATION, LAW_NAME_BYTES, NO_TICK, PITCH_RATE, ROLL_RATE,
+    MessageHeader, ServiceEvent, ServiceEventKind, StepStamps, TakeOverCause, TickStatus, Truth,
+    DEFLECTION0, HEAVE_ACCELERATION, LAW_NAME_BYTES, NO_TICK, PITCH_RATE, ROLL_RATE,
 };
 use skyloop_shared_types::state::{VehicleState, HEAVE, PITCH, ROLL, WHEEL0};
 use skyloop_shared_types::stations::NUM_STATIONS;

@@ -33,9 +33,10 @@ pub fn run_plot(args: &PlotArgs) -> Result<()> {
         return Err(anyhow!(
             "{}: no /truth messages to plot{}",
             rec.path.display(),
-            rec.damage
-                .as_ref()
-                .map_or(String::new(), |d| format!(" (damaged at byte offset {})", d.offset))
+            rec.damage.as_ref().map_or(String::new(), |d| format!(
+                " (damaged at byte offset {})",
+                d.offset
+            ))
         ));
     }
     let instance = rec

@@ -97,7 +97,9 @@ pub fn recording(path: &Path, title: &str, samples: &[TickSample]) -> Result<()>
     let mean = |c: &[f64; 4]| c.iter().sum::<f64>() / 4.0;
     let panels = vec![
         one("heave acceleration", "[m/s²]", |s| s.body_acceleration[0]),
-        one("pitch acceleration", "[rad/s²]", |s| s.body_acceleration[1]),
+        one("pitch acceleration", "[rad/s²]", |s| {
+            s.body_acceleration[1]
+        }),
         one("roll acceleration", "[rad/s²]", |s| s.body_acceleration[2]),
         Panel {
             title: "mean damper current".to_string(),

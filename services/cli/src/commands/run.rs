@@ -207,7 +207,9 @@ fn start_recorder(r: &Recorder) -> Result<Service> {
     let start = Instant::now();
     while !r.ready_file.exists() {
         if let Some(status) = s.poll()? {
-            bail!("the flight recorder stopped before it subscribed ({status}); see its error above");
+            bail!(
+                "the flight recorder stopped before it subscribed ({status}); see its error above"
+            );
         }
         if start.elapsed() > RECORDER_START {
             s.stop();

@@ -35,8 +35,7 @@ impl TickFollower {
             None if tick > 0 => Some(MissingTicks {
                 first_tick: 0,
                 last_tick: tick - 1,
-                reason: "before the recording started (the recorder joined a running loop)"
-                    .into(),
+                reason: "before the recording started (the recorder joined a running loop)".into(),
             }),
             Some(next) if tick > next => Some(MissingTicks {
                 first_tick: next,
@@ -44,8 +43,7 @@ impl TickFollower {
                 reason: if fell_behind {
                     "lost by the recorder: it fell behind and its buffer overflowed".into()
                 } else {
-                    "not received: not published (the writer was stopped or restarting)"
-                        .into()
+                    "not received: not published (the writer was stopped or restarting)".into()
                 },
             }),
             Some(next) if tick < next => Some(MissingTicks {
@@ -108,6 +106,10 @@ mod tests {
         assert_eq!((g.first_tick, g.last_tick), (0, 701));
         assert!(g.reason.contains("restarted"), "{}", g.reason);
         assert_eq!(f.missing, 700, "a restart is not missing ticks");
-        assert_eq!(f.take(1, false), None, "the new run goes on from its tick 0");
+        assert_eq!(
+            f.take(1, false),
+            None,
+            "the new run goes on from its tick 0"
+        );
     }
 }

@@ -96,7 +96,11 @@ pub fn run(args: &RecordArgs) -> Result<()> {
     match ready_rx.recv() {
         Ok(Ok(())) => {}
         Ok(Err(e)) => return Err(anyhow!("cannot subscribe to instance `{instance}`: {e}")),
-        Err(_) => return Err(anyhow!("the recorder's reader thread died while subscribing")),
+        Err(_) => {
+            return Err(anyhow!(
+                "the recorder's reader thread died while subscribing"
+            ))
+        }
     }
 
     if let Some(path) = &args.ready_file {
@@ -210,7 +214,9 @@ fn base_metadata(instance: &str, args: &RecordArgs) -> BTreeMap<String, String> 
     m.insert("skyloop_version".into(), env!("CARGO_PKG_VERSION").into());
     m.insert(
         "git_revision".into(),
-        option_env!("SKYLOOP_GIT_REVISION").unwrap_or("unknown").into(),
+        option_env!("SKYLOOP_GIT_REVISION")
+            .unwrap_or("unknown")
+            .into(),
     );
     let uname = nix::sys::utsname::uname().ok();
     let text = |f: fn(&nix::sys::utsname::UtsName) -> &std::ffi::OsStr| {
@@ -222,7 +228,12 @@ fn base_metadata(instance: &str, args: &RecordArgs) -> BTreeMap<String, String> 
     m.insert("host".into(), text(|u| u.nodename()));
     m.insert(
         "kernel".into(),
-        format!("{} {} {}", text(|u| u.sysname()), text(|u| u.release()), text(|u| u.machine())),
+        format!(
+            "{} {} {}",
+            text(|u| u.sysname()),
+            text(|u| u.release()),
+            text(|u| u.machine())
+        ),
     );
     m.insert(
         "clock".into(),

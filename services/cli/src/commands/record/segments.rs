@@ -50,7 +50,10 @@ impl Segments {
             );
         }
         if policy.out.extension().and_then(|e| e.to_str()) != Some("mcap") {
-            bail!("--out {}: a recording's name ends in .mcap", policy.out.display());
+            bail!(
+                "--out {}: a recording's name ends in .mcap",
+                policy.out.display()
+            );
         }
         if let Some(keep) = policy.keep_bytes {
             if !policy.splits() {
@@ -92,7 +95,10 @@ impl Segments {
     /// True when the segment being written, at `bytes`, should be closed.
     pub fn due(&self, bytes: u64) -> bool {
         self.policy.max_bytes.is_some_and(|m| bytes >= m)
-            || self.policy.split_every.is_some_and(|d| self.opened.elapsed() >= d)
+            || self
+                .policy
+                .split_every
+                .is_some_and(|d| self.opened.elapsed() >= d)
     }
 
     /// Removes the oldest of `finished` (oldest first) while they exceed `--keep`;
@@ -179,7 +185,10 @@ mod tests {
         assert!(!files[0].exists() && !files[1].exists());
         assert!(files[2].exists() && files[3].exists());
         let tiny = Segments::new(policy(&dir, None, None)).unwrap();
-        assert!(tiny.enforce_budget(&files[2..]).unwrap().is_empty(), "no budget");
+        assert!(
+            tiny.enforce_budget(&files[2..]).unwrap().is_empty(),
+            "no budget"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
@@ -192,7 +201,10 @@ mod tests {
         assert!(e.to_string().contains("smaller than one segment"), "{e}");
         let mut p = policy(&dir, None, None);
         p.out = dir.join("no-such-dir/x.mcap");
-        assert!(Segments::new(p).unwrap_err().to_string().contains("does not exist"));
+        assert!(Segments::new(p)
+            .unwrap_err()
+            .to_string()
+            .contains("does not exist"));
         let mut p = policy(&dir, None, None);
         p.out = dir.join("x.txt");
         assert!(Segments::new(p).unwrap_err().to_string().contains(".mcap"));

@@ -10,7 +10,9 @@ use super::taps::{topic_index, Behind, Tapped};
 use anyhow::{Context, Result};
 use serde::Serialize;
 use skyloop_recording::{event_topic, Gap, Recordable, RecordingWriter};
-use skyloop_shared_types::messages::{EventSource, ServiceEvent, ServiceEventKind, StartedInfo, Topic};
+use skyloop_shared_types::messages::{
+    EventSource, ServiceEvent, ServiceEventKind, StartedInfo, Topic,
+};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -109,7 +111,9 @@ impl Sink {
 
     /// Bytes of the open segment so far.
     pub fn segment_bytes(&self) -> u64 {
-        self.writer.as_ref().map_or(0, RecordingWriter::bytes_written)
+        self.writer
+            .as_ref()
+            .map_or(0, RecordingWriter::bytes_written)
     }
 
     /// Closes the open segment if its size or age asks for it.
@@ -190,7 +194,11 @@ impl Sink {
 
     fn event(&mut self, source: EventSource, e: &ServiceEvent, log_time_ns: u64) -> Result<()> {
         let topic = event_topic(source);
-        *self.report.events.entry(source.name().to_string()).or_default() += 1;
+        *self
+            .report
+            .events
+            .entry(source.name().to_string())
+            .or_default() += 1;
         // Events carry a per-writer sequence: a jump is a gap, a new writer starts at 0.
         let expected = self.event_sequence.get(&source).copied();
         if let Some((pid, next)) = expected {
@@ -225,8 +233,14 @@ impl Sink {
 
     /// Closes the last segment; the report of the whole recording.
     pub fn finish(mut self, behind: &Behind) -> Result<SinkReport> {
-        for topic in [Topic::Measurement, Topic::Truth, Topic::Estimate, Topic::Command] {
-            let dropped = behind.dropped[topic_index(topic)].load(std::sync::atomic::Ordering::Relaxed);
+        for topic in [
+            Topic::Measurement,
+            Topic::Truth,
+            Topic::Estimate,
+            Topic::Command,
+        ] {
+            let dropped =
+                behind.dropped[topic_index(topic)].load(std::sync::atomic::Ordering::Relaxed);
             if dropped > 0 {
                 let name = format!("/{}", topic.name());
                 self.report.topics.entry(name).or_default().dropped = dropped;

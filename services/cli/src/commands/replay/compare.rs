@@ -18,9 +18,7 @@ pub struct FieldDifference {
 
 /// True for the fields that hold machine time, not results.
 fn is_stamp(path: &str) -> bool {
-    path.starts_with("stamps.")
-        || path == "header.input_arrival_ns"
-        || path == "header.publish_ns"
+    path.starts_with("stamps.") || path == "header.input_arrival_ns" || path == "header.publish_ns"
 }
 
 /// The leaves of `value` in order, as (dotted path, text).

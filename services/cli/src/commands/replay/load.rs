@@ -6,12 +6,12 @@
 use super::engine::{parse_config, LawSpec, ReplaySetup};
 use anyhow::{anyhow, Result};
 use skyloop_recording::{event_topic, Gap, Recording};
+use skyloop_shared_types::config::{
+    ControllerConfig, LoopConfig, ObserverConfig, SensorConfig, VehicleConfig,
+};
 use skyloop_shared_types::messages::{
     Command, Estimate, EventSource, LawTookOverInfo, Measurement, ServiceEvent, ServiceEventKind,
     StartedInfo, TakeOverCause, TickStatus, Truth,
-};
-use skyloop_shared_types::config::{
-    ControllerConfig, LoopConfig, ObserverConfig, SensorConfig, VehicleConfig,
 };
 use std::collections::BTreeMap;
 
@@ -159,7 +159,10 @@ impl Recorded {
                 let service = info.service.clone();
                 match starts.insert(topic.to_string(), e.pid) {
                     Some(pid) if pid != e.pid => {
-                        restarts.push((msg.log_time_ns, format!("the {service} restarted (PID {pid} → {})", e.pid)));
+                        restarts.push((
+                            msg.log_time_ns,
+                            format!("the {service} restarted (PID {pid} → {})", e.pid),
+                        ));
                     }
                     Some(_) => {}
                     None => {
@@ -234,7 +237,10 @@ impl Recorded {
         for (what, present) in [
             ("the observer's start event", r.observer.is_some()),
             ("the controller's start event", r.controller.is_some()),
-            ("the law the controller started with", r.initial_law.is_some()),
+            (
+                "the law the controller started with",
+                r.initial_law.is_some(),
+            ),
         ] {
             if !present {
                 r.not_replayable.push(format!(
@@ -244,7 +250,9 @@ impl Recorded {
                 last = None;
             }
         }
-        r.span = last.map(|l| (0, l)).filter(|_| r.measurements.contains_key(&0));
+        r.span = last
+            .map(|l| (0, l))
+            .filter(|_| r.measurements.contains_key(&0));
         if let Some((a, b)) = r.span {
             for (name, present) in [
                 ("/estimate", &r.estimates as &dyn HasTick),
@@ -282,9 +290,15 @@ impl Recorded {
         };
         let origin = |service: &str, name: &str| format!("recording:{service}/{name}");
         Ok(ReplaySetup {
-            vehicle: parse_config::<VehicleConfig>(&config(observer, "vehicle")?, &origin("observer", "vehicle"))?,
-            sensors: parse_config::<SensorConfig>(&config(observer, "sensors")?, &origin("observer", "sensors"))?
-                .into_inner(),
+            vehicle: parse_config::<VehicleConfig>(
+                &config(observer, "vehicle")?,
+                &origin("observer", "vehicle"),
+            )?,
+            sensors: parse_config::<SensorConfig>(
+                &config(observer, "sensors")?,
+                &origin("observer", "sensors"),
+            )?
+            .into_inner(),
             observer: parse_config::<ObserverConfig>(
                 &config(observer, "observer")?,
                 &origin("observer", "observer"),

@@ -95,11 +95,13 @@ pub fn run(args: &ReplayArgs, rec: &Recording, recorded: &Recorded) -> Result<()
     meta.insert("source".into(), args.file.display().to_string());
     meta.insert(
         "law".into(),
-        law.as_ref().map_or("as recorded".into(), |l| l.name.clone()),
+        law.as_ref()
+            .map_or("as recorded".into(), |l| l.name.clone()),
     );
     meta.insert(
         "observer".into(),
-        args.observer.map_or("as recorded".into(), |k| k.name().to_string()),
+        args.observer
+            .map_or("as recorded".into(), |k| k.name().to_string()),
     );
     meta.insert("ticks".into(), format!("{first}..={last}"));
     meta.insert(
