@@ -402,3 +402,96 @@ fn a_truncated_recording_is_an_error_naming_the_offset_and_what_it_holds_is_expo
         .count();
     assert!(svgs >= 1, "no SVG panel in {}", plots.display());
 }
+
+#[test]
+fn a_long_recording_rotates_into_segments_and_keeps_within_its_disk_budget() {
+    let inst = Instance::new("rec-rotate");
+    let out = inst.out();
+    let mut run = Command::new(env!("CARGO_BIN_EXE_skyloop"))
+        .args(["run", "--instance", &inst.name, "--out", &out])
+        .args(["--scenario", "sine", "--duration", "3600"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    wait_for_commands(&inst.name, 100);
+    // ≈ 1.2 kB per tick: 0.3 MB segments close every ≈ 0.25 s; 1 MB keeps three or four.
+    let by_size = inst.dir.join("size").join("drive.mcap");
+    let by_time = inst.dir.join("time").join("drive.mcap");
+    for f in [&by_size, &by_time] {
+        std::fs::create_dir_all(f.parent().unwrap()).unwrap();
+    }
+    let summaries = [inst.dir.join("size.json"), inst.dir.join("time.json")];
+    let record = |file: &Path, summary: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "record".to_string(),
+            "--instance".into(),
+            inst.name.clone(),
+            "--out".into(),
+            file.display().to_string(),
+            "--summary".into(),
+            summary.display().to_string(),
+            "--duration".into(),
+            "4".into(),
+        ];
+        args.extend(extra.iter().map(|s| s.to_string()));
+        Command::new(env!("CARGO_BIN_EXE_skyloop"))
+            .args(&args)
+            .stdin(Stdio::null())
+            .output()
+            .unwrap()
+    };
+    let (size_rec, time_rec) = std::thread::scope(|s| {
+        let a = s.spawn(|| record(&by_size, &summaries[0], &["--max-size", "0.3", "--keep", "1"]));
+        let b = s.spawn(|| record(&by_time, &summaries[1], &["--split-every", "1"]));
+        (a.join().unwrap(), b.join().unwrap())
+    });
+    interrupt(&mut run, Duration::from_secs(30));
+    assert!(size_rec.status.success(), "{}", stderr(&size_rec));
+    assert!(time_rec.status.success(), "{}", stderr(&time_rec));
+
+    let listed = |dir: &Path| -> Vec<PathBuf> {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        v.sort();
+        v
+    };
+    let s: Value = serde_json::from_str(&std::fs::read_to_string(&summaries[0]).unwrap()).unwrap();
+    assert_eq!(s["outcome"], "duration", "{s}");
+    let kept = listed(by_size.parent().unwrap());
+    assert!(
+        kept.iter().all(|p| p.extension().is_some_and(|x| x == "mcap")),
+        "only finished segments are left: {kept:?}"
+    );
+    let removed = s["removed_files"].as_array().unwrap().len();
+    assert!(removed >= 3, "the budget removed {removed} segment(s): {s}");
+    let total: u64 = kept.iter().map(|p| std::fs::metadata(p).unwrap().len()).sum();
+    assert!(total <= 1_000_000, "{total} bytes kept for a 1 MB budget: {kept:?}");
+    assert!(kept.len() >= 2, "{kept:?}");
+    // Each kept segment is a whole recording that says which segment it is.
+    for (i, file) in kept.iter().enumerate() {
+        let rec = skyloop_recording::read_recording(file).unwrap();
+        assert!(rec.damage.is_none(), "{}: {:?}", file.display(), rec.damage);
+        let meta = rec
+            .metadata
+            .iter()
+            .find(|(n, _)| n == "skyloop")
+            .map(|(_, m)| m.clone())
+            .unwrap();
+        let first_kept = removed as u64 + 1;
+        assert_eq!(meta["segment"], (first_kept + i as u64).to_string(), "{}", file.display());
+        assert!(
+            rec.metadata.iter().any(|(n, _)| n == "started/plant"),
+            "{}: every segment repeats the start events",
+            file.display()
+        );
+    }
+    let by_time_files = listed(by_time.parent().unwrap());
+    assert!(
+        (3..=6).contains(&by_time_files.len()),
+        "4 s split every second: {by_time_files:?}"
+    );
+}
