@@ -443,7 +443,13 @@ fn a_long_recording_rotates_into_segments_and_keeps_within_its_disk_budget() {
             .unwrap()
     };
     let (size_rec, time_rec) = std::thread::scope(|s| {
-        let a = s.spawn(|| record(&by_size, &summaries[0], &["--max-size", "0.3", "--keep", "1"]));
+        let a = s.spawn(|| {
+            record(
+                &by_size,
+                &summaries[0],
+                &["--max-size", "0.3", "--keep", "1"],
+            )
+        });
         let b = s.spawn(|| record(&by_time, &summaries[1], &["--split-every", "1"]));
         (a.join().unwrap(), b.join().unwrap())
     });
@@ -463,13 +469,20 @@ fn a_long_recording_rotates_into_segments_and_keeps_within_its_disk_budget() {
     assert_eq!(s["outcome"], "duration", "{s}");
     let kept = listed(by_size.parent().unwrap());
     assert!(
-        kept.iter().all(|p| p.extension().is_some_and(|x| x == "mcap")),
+        kept.iter()
+            .all(|p| p.extension().is_some_and(|x| x == "mcap")),
         "only finished segments are left: {kept:?}"
     );
     let removed = s["removed_files"].as_array().unwrap().len();
     assert!(removed >= 3, "the budget removed {removed} segment(s): {s}");
-    let total: u64 = kept.iter().map(|p| std::fs::metadata(p).unwrap().len()).sum();
-    assert!(total <= 1_000_000, "{total} bytes kept for a 1 MB budget: {kept:?}");
+    let total: u64 = kept
+        .iter()
+        .map(|p| std::fs::metadata(p).unwrap().len())
+        .sum();
+    assert!(
+        total <= 1_000_000,
+        "{total} bytes kept for a 1 MB budget: {kept:?}"
+    );
     assert!(kept.len() >= 2, "{kept:?}");
     // Each kept segment is a whole recording that says which segment it is.
     for (i, file) in kept.iter().enumerate() {
@@ -482,7 +495,12 @@ fn a_long_recording_rotates_into_segments_and_keeps_within_its_disk_budget() {
             .map(|(_, m)| m.clone())
             .unwrap();
         let first_kept = removed as u64 + 1;
-        assert_eq!(meta["segment"], (first_kept + i as u64).to_string(), "{}", file.display());
+        assert_eq!(
+            meta["segment"],
+            (first_kept + i as u64).to_string(),
+            "{}",
+            file.display()
+        );
         assert!(
             rec.metadata.iter().any(|(n, _)| n == "started/plant"),
             "{}: every segment repeats the start events",
@@ -493,5 +511,97 @@ fn a_long_recording_rotates_into_segments_and_keeps_within_its_disk_budget() {
     assert!(
         (3..=6).contains(&by_time_files.len()),
         "4 s split every second: {by_time_files:?}"
+    );
+}
+
+#[test]
+fn a_controller_restarted_mid_recording_is_recorded_as_such_and_replay_stops_before_it() {
+    use common::{spawn, stop, TickProbe};
+    let inst = Instance::new("rec-restart");
+    let file = recording(&inst, "restart.mcap");
+    let summary = recording(&inst, "recorder.json");
+    let common = ["--instance", inst.name.as_str()];
+    // The recorder first, and the plant waits for it: the recording has tick 0.
+    let mut recorder = Running::spawn_skyloop(&[
+        "record",
+        "--instance",
+        &inst.name,
+        "--out",
+        &file.display().to_string(),
+        "--summary",
+        &summary.display().to_string(),
+    ]);
+    let observer = spawn("skyloop-observer", &common);
+    let mut controller = spawn("skyloop-controller", &common);
+    let mut plant = spawn(
+        "skyloop-plant",
+        &[
+            "--instance",
+            &inst.name,
+            "--readers",
+            "2",
+            "--scenario",
+            "flat",
+            "--duration",
+            "4",
+            "--max-miss-ratio",
+            "1",
+        ],
+    );
+    let mut commands = TickProbe::commands(&inst.name);
+    commands.wait_for(1000, "a command");
+    controller.kill().unwrap(); // SIGKILL: no goodbye
+    controller.wait().unwrap();
+    // Every command of the dead controller is in shared memory by now.
+    let killed_by = commands.newest().unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let controller = spawn("skyloop-controller", &common);
+    let back_at = commands.wait_for(killed_by + 1, "a command of the restarted controller");
+    assert!(plant.wait().unwrap().success());
+    stop(controller);
+    stop(observer);
+    recorder.interrupt();
+
+    let rec = skyloop_recording::read_recording(&file).unwrap();
+    let starts: Vec<u32> = rec
+        .messages_on("/events/controller")
+        .map(|m| {
+            m.decode::<skyloop_shared_types::messages::ServiceEvent>()
+                .unwrap()
+                .pid
+        })
+        .collect();
+    assert_eq!(starts.len(), 2, "two starts of the controller: {starts:?}");
+    assert_ne!(starts[0], starts[1]);
+    let gaps: Vec<Value> = rec
+        .messages_on("/gaps")
+        .map(|m| m.json().unwrap())
+        .collect();
+    let outage = gaps
+        .iter()
+        .find(|g| g["topic"] == "/command")
+        .unwrap_or_else(|| panic!("no gap in /command: {gaps:?}"));
+    let (first, last) = (
+        outage["first_tick"].as_u64().unwrap(),
+        outage["last_tick"].as_u64().unwrap(),
+    );
+    assert!(
+        first <= killed_by + 1 && last < back_at,
+        "{outage} killed by {killed_by}, back at {back_at}"
+    );
+    assert!(
+        outage["reason"].as_str().unwrap().contains("not published"),
+        "{outage}"
+    );
+
+    let (o, doc) = replay_json(&file);
+    assert!(o.status.success(), "{}\n{doc}", stderr(&o));
+    assert_eq!(doc["outcome"], "identical", "{doc}");
+    let notes = doc["not_replayed"].to_string();
+    assert!(notes.contains("the controller restarted"), "{notes}");
+    let replayed_to = doc["last_tick"].as_u64().unwrap();
+    assert!(
+        replayed_to >= 900 && replayed_to < back_at,
+        "replayed up to {replayed_to}; the controller came back at {back_at}"
     );
 }

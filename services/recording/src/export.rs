@@ -21,8 +21,10 @@ pub struct ExportedTable {
     pub columns: Vec<String>,
 }
 
-/// The columns every table starts with.
-pub const LEADING_COLUMNS: [&str; 3] = ["log_time_ns", "publish_time_ns", "sequence"];
+/// The columns every table starts with: the MCAP message's own fields, prefixed `mcap.` so
+/// that they never clash with a record's (an event has a `sequence` of its own).
+pub const LEADING_COLUMNS: [&str; 3] =
+    ["mcap.log_time_ns", "mcap.publish_time_ns", "mcap.sequence"];
 
 /// The file name of `topic`'s table: the topic without its leading `/`, `/` → `_`, any
 /// other character outside `[A-Za-z0-9_.-]` → `_`, then `.csv` ("/events/laws" →

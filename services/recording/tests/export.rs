@@ -124,7 +124,10 @@ fn csv_tables_parse_back_to_the_same_values() {
                 table.topic
             );
         }
-        assert_eq!(rows[0][..3], ["log_time_ns", "publish_time_ns", "sequence"]);
+        assert_eq!(
+            rows[0][..3],
+            ["mcap.log_time_ns", "mcap.publish_time_ns", "mcap.sequence"]
+        );
     }
 
     // Measurements: columns in record order, every value back bit for bit.
@@ -140,8 +143,14 @@ fn csv_tables_parse_back_to_the_same_values() {
     assert!(col("applied_current_a.right_1") < col("current_a.right_1"));
     for (m, row) in measurements.iter().zip(&rows[1..]) {
         assert_eq!(row[col("header.tick")], m.header.tick.to_string());
-        assert_eq!(row[col("sequence")], (m.header.tick as u32).to_string());
-        assert_eq!(row[col("publish_time_ns")], m.header.publish_ns.to_string());
+        assert_eq!(
+            row[col("mcap.sequence")],
+            (m.header.tick as u32).to_string()
+        );
+        assert_eq!(
+            row[col("mcap.publish_time_ns")],
+            m.header.publish_ns.to_string()
+        );
         assert!(same(
             &row[col("sensors.heave_acceleration_m_s2")],
             m.sensors[0]

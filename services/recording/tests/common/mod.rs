@@ -4,7 +4,8 @@
 
 use skyloop_shared_types::messages::{
     Command, CommandStatus, Estimate, EstimateStatus, FixedText, Measurement, MessageHeader,
-    ServiceEvent, ServiceEventKind, StepStamps, TakeOverCause, TickStatus, Truth, NO_TICK, SENSOR_CHANNELS,
+    ServiceEvent, ServiceEventKind, StepStamps, TakeOverCause, TickStatus, Truth, NO_TICK,
+    SENSOR_CHANNELS,
 };
 use skyloop_shared_types::state::VehicleState;
 use skyloop_shared_types::stations::NUM_DOF;

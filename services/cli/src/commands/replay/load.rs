@@ -95,7 +95,7 @@ impl Recorded {
         let mut next_tick: Option<u64> = None;
         let mut ended = false;
         // Services that started a second time, with when the recorder saw it.
-        let mut restarts: Vec<(u64, String)> = Vec::new();
+        let mut restarts: Vec<(u64, bool, String)> = Vec::new();
         let mut starts: BTreeMap<String, u32> = BTreeMap::new();
         for msg in &rec.messages {
             let topic = msg.topic.as_str();
@@ -161,6 +161,7 @@ impl Recorded {
                     Some(pid) if pid != e.pid => {
                         restarts.push((
                             msg.log_time_ns,
+                            topic == observer_topic,
                             format!("the {service} restarted (PID {pid} → {})", e.pid),
                         ));
                     }
@@ -214,19 +215,34 @@ impl Recorded {
         }
         // A restarted observer or controller began afresh: the span ends before it.
         let mut last = next_tick.and_then(|n| n.checked_sub(1));
-        for (log_time_ns, what) in restarts {
-            let before = r
+        for (log_time_ns, is_observer, what) in restarts {
+            let seen_at = r
                 .measurements
                 .iter()
                 .filter(|(_, m)| m.header.publish_ns < log_time_ns)
                 .map(|(k, _)| *k)
                 .next_back();
             // A restart before the first measurement is no restart of the run.
-            if let Some(b) = before {
-                r.not_replayable
-                    .push(format!("{what}; nothing after tick {b} is replayed"));
-                last = last.map(|l| l.min(b));
-            }
+            let Some(seen_at) = seen_at else { continue };
+            // The restarted process announces itself once its ports are up, after its
+            // first outputs perhaps: it began where its topic resumed after the outage,
+            // the last gap in its ticks before the announcement.
+            let ticks: Vec<u64> = if is_observer {
+                r.estimates.keys().copied().collect()
+            } else {
+                r.commands.keys().copied().collect()
+            };
+            let resumed = ticks
+                .windows(2)
+                .filter(|w| w[1] > w[0] + 1 && w[1] <= seen_at)
+                .map(|w| w[1])
+                .next_back()
+                .unwrap_or(seen_at);
+            let end = resumed.saturating_sub(1);
+            r.not_replayable.push(format!(
+                "{what}; it began afresh at tick {resumed}: nothing after tick {end} is replayed"
+            ));
+            last = last.map(|l| l.min(end));
         }
         if let Some(d) = &rec.damage {
             r.not_replayable.push(format!(
