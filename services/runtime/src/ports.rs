@@ -423,6 +423,14 @@ impl Ipc {
         Receiver::on(self.topic_services::<T>(topic)?)
     }
 
+    /// A receiver of `T` on `topic` without a listener, for a reader beside the loop (the
+    /// flight recorder) that polls on its own clock: a listener would cost the topic's
+    /// writer a notification — a system call on the loop's path — per message, and wake
+    /// the reader as often. Its waits are sleeps.
+    pub fn polling_receiver<T: Message>(&self, topic: Topic) -> Result<Receiver<T>, PortError> {
+        Receiver::with_listener(self.topic_services::<T>(topic)?, false)
+    }
+
     /// Test support: a receiver on a topic whose services admit `max_writers` writers,
     /// so that a test can make two publishers and see [`Receiver::foreign`] count the
     /// second one's samples. The loop's own ports never admit more than one.
@@ -561,7 +569,8 @@ pub enum Wake {
 /// is dropped and counted.
 pub struct Receiver<T: Message> {
     subscriber: Subscriber<ipc::Service, T, ()>,
-    listener: Listener<ipc::Service>,
+    /// `None` for a polling reader ([`Ipc::polling_receiver`]).
+    listener: Option<Listener<ipc::Service>>,
     data: PubSubFactory<ipc::Service, T, ()>,
     topic: Topic,
     /// The publisher followed (iceoryx2's unique publisher id).
@@ -574,16 +583,25 @@ pub struct Receiver<T: Message> {
 
 impl<T: Message> Receiver<T> {
     fn on(t: TopicServices<T>) -> Result<Self, PortError> {
+        Self::with_listener(t, true)
+    }
+
+    fn with_listener(t: TopicServices<T>, listening: bool) -> Result<Self, PortError> {
         let subscriber = t
             .data
             .subscriber_builder()
             .create()
             .map_err(|e| t.port_error(format!("{e:?}")))?;
-        let listener = t
-            .event
-            .listener_builder()
-            .create()
-            .map_err(|e| t.port_error(format!("{e:?}")))?;
+        let listener = if listening {
+            Some(
+                t.event
+                    .listener_builder()
+                    .create()
+                    .map_err(|e| t.port_error(format!("{e:?}")))?,
+            )
+        } else {
+            None
+        };
         Ok(Self {
             subscriber,
             listener,
@@ -653,10 +671,15 @@ impl<T: Message> Receiver<T> {
         TransferError::new(operation, self.topic, cause)
     }
 
-    /// Blocks until a notification or `timeout` (no busy polling).
+    /// Blocks until a notification or `timeout` (no busy polling); a polling receiver
+    /// sleeps for `timeout`.
     pub fn wait(&self, timeout: Duration) -> Result<Wake, TransferError> {
+        let Some(listener) = &self.listener else {
+            std::thread::sleep(timeout);
+            return Ok(Wake::TimedOut);
+        };
         let mut notified = false;
-        match self.listener.timed_wait(|_| notified = true, timeout) {
+        match listener.timed_wait(|_| notified = true, timeout) {
             Ok(_) => Ok(if notified {
                 Wake::Notified
             } else {
@@ -670,8 +693,14 @@ impl<T: Message> Receiver<T> {
     /// Blocks until a notification or the absolute CLOCK_MONOTONIC time `deadline_ns`, to
     /// the nanosecond (`ppoll` on the listener's file descriptor; iceoryx2's own timed
     /// wait rounds to ≈ 8 ms here). Pending notifications are consumed, so the next wait
-    /// blocks again. No busy polling, no allocation.
+    /// blocks again. No busy polling, no allocation. A polling receiver sleeps until
+    /// `deadline_ns`.
     pub fn wait_until_ns(&self, deadline_ns: u64) -> Result<Wake, TransferError> {
+        if self.listener.is_none() {
+            // Slept or already due: either way the deadline has passed.
+            let _ = crate::clock::sleep_until_ns(deadline_ns);
+            return Ok(Wake::TimedOut);
+        }
         if self.drain()? {
             return Ok(Wake::Notified);
         }
@@ -699,8 +728,11 @@ impl<T: Message> Receiver<T> {
 
     /// Consumes pending notifications; true if there were any.
     fn drain(&self) -> Result<bool, TransferError> {
+        let Some(listener) = &self.listener else {
+            return Ok(false);
+        };
         let mut notified = false;
-        self.listener
+        listener
             .try_wait(|_| notified = true)
             .map_err(|e| self.error(Operation::Wait, Cause::Wait(e)))?;
         Ok(notified)
@@ -710,12 +742,14 @@ impl<T: Message> Receiver<T> {
     #[allow(unsafe_code)]
     fn listener_fd(&self) -> std::os::fd::BorrowedFd<'_> {
         use iceoryx2::prelude::FileDescriptorBased;
+        let listener = self
+            .listener
+            .as_ref()
+            .expect("only a listening receiver has a file descriptor to wait on");
         // SAFETY: iceoryx2 documents that a listener's file descriptor never changes during
         // the lifetime of the port (`impl FileDescriptorBased for Listener`); the borrow is
         // tied to `&self`, so the descriptor outlives it.
-        unsafe {
-            std::os::fd::BorrowedFd::borrow_raw(self.listener.file_descriptor().native_handle())
-        }
+        unsafe { std::os::fd::BorrowedFd::borrow_raw(listener.file_descriptor().native_handle()) }
     }
 
     /// Publishers connected to the data service.

@@ -3,13 +3,15 @@
 //! receive time and hands it to the writer thread through a bounded queue. It does
 //! nothing else, so that it empties the subscribers' buffers far faster than the loop
 //! fills them, even in lockstep; encoding and compression happen on the writer thread.
+//! It polls (every [`POLL_NS`]) instead of listening, so that the loop's writers do not
+//! notify it: a reader beside the loop adds nothing to the loop's path.
 //!
 //! The publishers never wait for it: iceoryx2 overwrites the oldest sample of a full
 //! subscriber buffer (safe overflow). When that may have happened (a drain found a full
 //! buffer) or the queue to the writer was full, the topic is marked as having fallen
 //! behind, and the writer names the cause of the gap it then sees in the ticks.
 
-use skyloop_runtime::clock::now_ns;
+use skyloop_runtime::clock::{now_ns, sleep_until_ns};
 use skyloop_runtime::ports::{Ipc, Receiver, TransferError, SUBSCRIBER_BUFFER};
 use skyloop_runtime::shutdown::Shutdown;
 use skyloop_shared_types::messages::{
@@ -22,8 +24,11 @@ use std::sync::Arc;
 /// Messages the queue to the writer holds (≈ 40 s of the loop at 1 kHz, ≈ 100 MB).
 pub const QUEUE_CAPACITY: usize = 1 << 17;
 
-/// Longest the reader blocks before it looks at its stop flag.
-const WAIT_NS: u64 = 2_000_000;
+/// The reader's polling period: it drains every subscriber once per period, on its own
+/// absolute clock. It attaches no listener (a notification per message would be a system
+/// call on the loop's path, and a wake-up of the recorder per message); 1 ms is 256 times
+/// less than a subscriber buffer holds at 1 kHz and ≈ 40 times less in lockstep.
+const POLL_NS: u64 = 1_000_000;
 
 /// One message read, with its receive time (CLOCK_MONOTONIC, ns).
 pub enum Tapped {
@@ -106,17 +111,18 @@ pub fn run(
         }
     };
     let mut last_pass = false;
+    let mut next_ns = now_ns();
     loop {
         if stop.requested() {
             last_pass = true;
         }
-        taps.measurement
-            .wait_until_ns(now_ns() + WAIT_NS)
-            .map_err(|e| e.to_string())?;
         drain_all(&taps, &queue, &behind).map_err(|e| e.to_string())?;
         if last_pass {
             return Ok(());
         }
+        // Absolute periods; after a stall, the next period from now (no burst of drains).
+        next_ns = (next_ns + POLL_NS).max(now_ns());
+        let _ = sleep_until_ns(next_ns);
     }
 }
 
@@ -125,12 +131,15 @@ fn open(instance: &str) -> Result<Taps, String> {
     let err = |e: skyloop_runtime::ports::PortError| e.to_string();
     let mut events = Vec::new();
     for source in EventSource::ALL {
-        events.push((source, ipc.receiver(Topic::Events(source)).map_err(err)?));
+        events.push((
+            source,
+            ipc.polling_receiver(Topic::Events(source)).map_err(err)?,
+        ));
     }
-    let truth = ipc.receiver(Topic::Truth).map_err(err)?;
-    let estimate = ipc.receiver(Topic::Estimate).map_err(err)?;
-    let command = ipc.receiver(Topic::Command).map_err(err)?;
-    let measurement = ipc.receiver(Topic::Measurement).map_err(err)?;
+    let truth = ipc.polling_receiver(Topic::Truth).map_err(err)?;
+    let estimate = ipc.polling_receiver(Topic::Estimate).map_err(err)?;
+    let command = ipc.polling_receiver(Topic::Command).map_err(err)?;
+    let measurement = ipc.polling_receiver(Topic::Measurement).map_err(err)?;
     Ok(Taps {
         measurement,
         truth,
