@@ -4,7 +4,8 @@
 
 use skyloop_shared_types::messages::{
     Command, CommandStatus, Estimate, EstimateStatus, FixedText, Measurement, MessageHeader,
-    ServiceEvent, ServiceEventKind, StepStamps, TakeOverCause, Truth, NO_TICK, SENSOR_CHANNELS,
+    ServiceEvent, ServiceEventKind, StepStamps, TakeOverCause, TickStatus, Truth, NO_TICK,
+    SENSOR_CHANNELS,
 };
 use skyloop_shared_types::state::VehicleState;
 use skyloop_shared_types::stations::NUM_DOF;
@@ -112,6 +113,12 @@ impl Rng {
             state: self.state(),
             applied_current_a: self.array(),
             body_acceleration: self.array(),
+            status: TickStatus {
+                flags: self.u32(),
+                misses: self.next(),
+                late: self.next(),
+                safe_state_ticks: self.next(),
+            },
         }
     }
 
@@ -212,6 +219,12 @@ pub fn realistic_tick(k: u64) -> (Measurement, Truth, Estimate, Command) {
         state,
         applied_current_a: currents,
         body_acceleration: [0.8 * (3.0 * t).sin(), 0.2 * (5.0 * t).cos(), 0.01 * t.sin()],
+        status: TickStatus {
+            flags: 0,
+            misses: 12,
+            late: 3,
+            safe_state_ticks: 0,
+        },
     };
     let mut estimate_state = state;
     for v in estimate_state.position.iter_mut() {
