@@ -118,6 +118,13 @@ pub fn run(args: &RecordArgs) -> Result<()> {
     })?;
     supervision.ready();
     tracing::info!(%instance, out = %args.out.display(), "recording");
+    if let Some(last) = segments.earlier().last() {
+        tracing::info!(
+            earlier = segments.earlier().len(),
+            last = %last.display(),
+            "going on after the earlier segments beside --out (counted in --keep)"
+        );
+    }
 
     let mut sink = Sink::new(segments, base_metadata(&instance, args));
     let deadline = args.duration.map(Duration::from_secs_f64);

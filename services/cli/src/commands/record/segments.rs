@@ -4,6 +4,12 @@
 //! its age. With `--keep` the oldest finished segments are removed while the recording's
 //! files exceed that many bytes, so that a recorder left running on a vehicle computer
 //! never fills its disk; the segment being written is never removed.
+//!
+//! A recorder started again on the same `--out` (a restarted unit, the next boot) goes on
+//! after the highest segment number it finds beside it, finished (`.mcap`) or not
+//! (`.mcap.part`, left by a recorder that was killed), and counts those earlier segments
+//! in `--keep` (oldest first): it never overwrites an earlier recording, and the budget
+//! holds across restarts.
 
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
@@ -35,6 +41,8 @@ pub struct Segments {
     policy: SegmentPolicy,
     index: u32,
     opened: Instant,
+    /// Segments of an earlier recorder on the same `--out`, oldest first, still on disk.
+    earlier: Vec<PathBuf>,
 }
 
 impl Segments {
@@ -65,11 +73,24 @@ impl Segments {
                 }
             }
         }
+        let earlier = if policy.splits() {
+            earlier_segments(&policy.out)?
+        } else {
+            Vec::new()
+        };
+        let index = earlier.last().map_or(0, |(n, _)| *n);
         Ok(Self {
             policy,
-            index: 0,
+            index,
             opened: Instant::now(),
+            earlier: earlier.into_iter().map(|(_, p)| p).collect(),
         })
+    }
+
+    /// Segments of an earlier recorder that this one found (and has not removed), oldest
+    /// first.
+    pub fn earlier(&self) -> &[PathBuf] {
+        &self.earlier
     }
 
     /// Number of the segment being written (1 for the first; 0 before).
@@ -101,39 +122,81 @@ impl Segments {
                 .is_some_and(|d| self.opened.elapsed() >= d)
     }
 
-    /// Removes the oldest of `finished` (oldest first) while they exceed `--keep`;
-    /// returns what it removed.
-    pub fn enforce_budget(&self, finished: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    /// Removes the oldest of the earlier recorders' segments and of `finished` (this
+    /// recorder's, oldest first) while together they exceed `--keep`; returns what it
+    /// removed.
+    pub fn enforce_budget(&mut self, finished: &[PathBuf]) -> Result<Vec<PathBuf>> {
         let Some(keep) = self.policy.keep_bytes else {
             return Ok(Vec::new());
         };
-        let sizes: Vec<u64> = finished
+        let all: Vec<PathBuf> = self.earlier.iter().chain(finished).cloned().collect();
+        let sizes: Vec<u64> = all
             .iter()
             .map(|f| std::fs::metadata(f).map(|m| m.len()).unwrap_or(0))
             .collect();
         let mut total: u64 = sizes.iter().sum();
         let mut removed = Vec::new();
-        for (file, size) in finished.iter().zip(sizes) {
+        for (file, size) in all.iter().zip(sizes) {
             // The newest finished segment stays: a budget never leaves nothing.
-            if total <= keep || removed.len() + 1 == finished.len() {
+            if total <= keep || removed.len() + 1 == all.len() {
                 break;
             }
-            std::fs::remove_file(file)
-                .with_context(|| format!("cannot remove {} (disk budget)", file.display()))?;
+            match std::fs::remove_file(file) {
+                Ok(()) => {}
+                // Removed by someone else meanwhile: nothing to do.
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => {
+                    return Err(e)
+                        .with_context(|| format!("cannot remove {} (disk budget)", file.display()))
+                }
+            }
             total -= size;
             removed.push(file.clone());
         }
+        self.earlier.retain(|f| !removed.contains(f));
         Ok(removed)
     }
 }
 
+/// The segments beside `out` (`stem-NNNN.mcap`, or `.mcap.part` if never finished) with
+/// their numbers, lowest first.
+fn earlier_segments(out: &Path) -> Result<Vec<(u32, PathBuf)>> {
+    let dir = parent(out);
+    let prefix = format!("{}-", stem(out));
+    let mut found = Vec::new();
+    let entries =
+        std::fs::read_dir(&dir).with_context(|| format!("cannot list {}", dir.display()))?;
+    for entry in entries {
+        let entry = entry.with_context(|| format!("cannot list {}", dir.display()))?;
+        let name = entry.file_name();
+        let Some(name) = name.to_str() else { continue };
+        let Some(rest) = name.strip_prefix(&prefix) else {
+            continue;
+        };
+        let digits = rest
+            .strip_suffix(".mcap")
+            .or_else(|| rest.strip_suffix(".mcap.part"));
+        let Some(number) = digits
+            .filter(|d| d.len() >= 4 && d.bytes().all(|b| b.is_ascii_digit()))
+            .and_then(|d| d.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        found.push((number, entry.path()));
+    }
+    found.sort();
+    Ok(found)
+}
+
+fn stem(out: &Path) -> String {
+    out.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "recording".into())
+}
+
 /// `dir/stem-NNNN.mcap` for `out` = `dir/stem.mcap`.
 pub fn segment_path(out: &Path, index: u32) -> PathBuf {
-    let stem = out
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "recording".into());
-    parent(out).join(format!("{stem}-{index:04}.mcap"))
+    parent(out).join(format!("{}-{index:04}.mcap", stem(out)))
 }
 
 fn parent(path: &Path) -> PathBuf {
@@ -158,7 +221,8 @@ mod tests {
 
     #[test]
     fn segments_are_numbered_beside_the_output_and_a_single_file_is_the_output() {
-        let dir = std::env::temp_dir();
+        let dir = std::env::temp_dir().join(format!("skyloop-numbered-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
         let mut one = Segments::new(policy(&dir, None, None)).unwrap();
         assert_eq!(one.next_path(), dir.join("drive.mcap"));
         let mut many = Segments::new(policy(&dir, Some(10), None)).unwrap();
@@ -166,12 +230,14 @@ mod tests {
         assert_eq!(many.next_path(), dir.join("drive-0002.mcap"));
         assert!(!many.due(9));
         assert!(many.due(10));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
     fn the_budget_removes_the_oldest_and_keeps_the_newest() {
         let dir = std::env::temp_dir().join(format!("skyloop-segments-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
+        let mut s = Segments::new(policy(&dir, Some(100), Some(250))).unwrap();
         let files: Vec<PathBuf> = (1..=4)
             .map(|i| {
                 let p = segment_path(&dir.join("drive.mcap"), i);
@@ -179,16 +245,59 @@ mod tests {
                 p
             })
             .collect();
-        let s = Segments::new(policy(&dir, Some(100), Some(250))).unwrap();
         let removed = s.enforce_budget(&files).unwrap();
         assert_eq!(removed, files[..2].to_vec());
         assert!(!files[0].exists() && !files[1].exists());
         assert!(files[2].exists() && files[3].exists());
-        let tiny = Segments::new(policy(&dir, None, None)).unwrap();
+        let mut tiny = Segments::new(policy(&dir, None, None)).unwrap();
         assert!(
             tiny.enforce_budget(&files[2..]).unwrap().is_empty(),
             "no budget"
         );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_new_recorder_goes_on_after_the_earlier_segments_and_counts_them_in_the_budget() {
+        let dir = std::env::temp_dir().join(format!("skyloop-earlier-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("drive.mcap");
+        // An earlier run: two finished segments and one it never finished (killed).
+        for name in ["drive-0001.mcap", "drive-0002.mcap", "drive-0003.mcap.part"] {
+            std::fs::write(dir.join(name), vec![0u8; 100]).unwrap();
+        }
+        // Not segments of this recording.
+        for name in [
+            "drive.mcap",
+            "drive-12.mcap",
+            "other-0009.mcap",
+            "drive-0007.txt",
+        ] {
+            std::fs::write(dir.join(name), vec![0u8; 100]).unwrap();
+        }
+        let mut s = Segments::new(policy(&dir, Some(100), Some(250))).unwrap();
+        assert_eq!(
+            s.earlier(),
+            &[
+                dir.join("drive-0001.mcap"),
+                dir.join("drive-0002.mcap"),
+                dir.join("drive-0003.mcap.part")
+            ]
+        );
+        let mine = s.next_path();
+        assert_eq!(mine, dir.join("drive-0004.mcap"), "never an earlier name");
+        std::fs::write(&mine, vec![0u8; 100]).unwrap();
+        let removed = s.enforce_budget(std::slice::from_ref(&mine)).unwrap();
+        assert_eq!(
+            removed,
+            vec![dir.join("drive-0001.mcap"), dir.join("drive-0002.mcap")]
+        );
+        assert_eq!(s.earlier(), &[dir.join("drive-0003.mcap.part")]);
+        assert!(mine.exists() && dir.join("drive.mcap").exists());
+        // Without splitting, `--out` is the one file, whatever is beside it.
+        let mut one = Segments::new(policy(&dir, None, None)).unwrap();
+        assert!(one.earlier().is_empty());
+        assert_eq!(one.next_path(), out);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
