@@ -18,7 +18,12 @@
 //!   `watchdog` in the journal, NRestarts + 1) and the loop ticks again;
 //! - stopping the target stops all three cleanly and leaves nothing of the instance in
 //!   /dev/shm or in iceoryx2's root directory (the units' `ExecStopPost=skyloop cleanup`);
-//! - `systemctl exit` ends the namespace with no process left (its cgroup is removed).
+//! - `systemctl exit` ends the namespace with no process left (its cgroup is removed);
+//! - (a second test, one namespace at a time) the flight recorder the target starts:
+//!   `Type=notify` and active before the plant starts, STATUS= counting messages,
+//!   SCHED_OTHER and never on the plant's CPU 0, its StateDirectory the `skyloop` user's;
+//!   at the stop its segment is finished and replays bit for bit from tick 0, exports to
+//!   CSV, and the next start goes on with the next segment.
 //!
 //! Needs root and systemd (installed with apt-get if missing); without them it says why
 //! it skips. Everything waits on state with generous timeouts; nothing is timed.
@@ -36,6 +41,12 @@ const PATIENCE: Duration = Duration::from_secs(120);
 /// Between two looks at the state.
 const POLL: Duration = Duration::from_millis(200);
 const SYSTEMD: &str = "/lib/systemd/systemd";
+/// The recorder's state directory (`StateDirectory=skyloop/recordings`).
+const RECORDINGS: &str = "/var/lib/skyloop/recordings";
+
+/// One namespace at a time: two real-time loops on the same CPU 0 would disturb each
+/// other's timing, and the tests of this file run on parallel threads.
+static ONE_NAMESPACE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -58,6 +69,8 @@ fn target() -> String {
 }
 
 const SERVICES: [&str; 3] = ["observer", "controller", "plant"];
+/// The loop's three services and the flight recorder: what the target starts.
+const ALL_UNITS: [&str; 4] = ["observer", "controller", "plant", "recorder"];
 
 /// A line on stderr that the test harness does not capture (`eprintln!` output of a
 /// passing test is swallowed): the skip reason, the scores and the duration are for the
@@ -261,6 +274,23 @@ fn missing_prerequisite() -> Option<String> {
             ));
         }
     }
+    // The units pin observer, controller and recorder to CPU 1 (CPUAffinity=1), off the
+    // plant's CPU 0: with no CPU 1 they cannot start.
+    let online = std::fs::read_to_string("/sys/devices/system/cpu/online").unwrap_or_default();
+    let has_cpu1 = online.trim().split(',').any(|part| {
+        let mut ends = part.split('-').map(|n| n.parse::<u32>().ok());
+        match (ends.next().flatten(), ends.next().flatten()) {
+            (Some(a), Some(b)) => a <= 1 && 1 <= b,
+            (Some(a), None) => a == 1,
+            _ => false,
+        }
+    });
+    if !has_cpu1 {
+        return Some(format!(
+            "CPU 1 is not online (online: {:?}); the units' CPUAffinity=1 needs it",
+            online.trim()
+        ));
+    }
     for tool in ["unshare", "nsenter"] {
         let found = Command::new("sh")
             .args(["-c", &format!("command -v {tool}")])
@@ -272,6 +302,39 @@ fn missing_prerequisite() -> Option<String> {
         }
     }
     None
+}
+
+/// `systemctl stop` the target: the three services and the recorder become inactive with
+/// result `success`, and nothing of the instance is left in /dev/shm or /run/skyloop.
+fn stop_target_without_leftovers(ns: &Namespace) {
+    ns.ok(&["systemctl", "stop", &target()]);
+    wait_for(
+        "the three services and the recorder to stop",
+        || {
+            ALL_UNITS
+                .iter()
+                .all(|s| ns.property(&unit(s), "ActiveState") == "inactive")
+                .then_some(())
+        },
+        || ns.ok(&["systemctl", "list-units", "--all", "--no-pager", "skyloop*"]),
+    );
+    for s in ALL_UNITS {
+        assert_eq!(
+            ns.property(&unit(s), "Result"),
+            "success",
+            "{}:\n{}",
+            unit(s),
+            ns.journal(&unit(s))
+        );
+    }
+    let prefix = format!("skyloop_{INSTANCE}_");
+    let shm = ns.ok(&["ls", "-a", "/dev/shm"]);
+    assert!(!shm.contains(&prefix), "left in /dev/shm:\n{shm}");
+    let root = ns.ok(&["find", "/run/skyloop"]);
+    assert!(
+        !root.contains(&prefix),
+        "left in iceoryx2's root /run/skyloop:\n{root}"
+    );
 }
 
 /// The overall exposure of `systemd-analyze security UNIT`: (score, verdict).
@@ -288,40 +351,54 @@ fn security(ns: &Namespace, unit: &str) -> (String, String) {
     )
 }
 
+/// Boots a namespace (its state under `name`) and installs skyloop into it (its
+/// /usr/local, /etc and user database are private); the installer's log.
+fn boot_and_install(name: &str) -> (Namespace, String) {
+    let state =
+        PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}-{}", std::process::id()));
+    let ns = Namespace::boot(state);
+    let log = install(&ns);
+    assert!(log.contains("created the system user 'skyloop'"), "{log}");
+    assert!(log.contains("systemctl daemon-reload done"), "{log}");
+    (ns, log)
+}
+
+/// `scripts/install-systemd.sh --bin-dir` (cargo's binaries) in the namespace; its log.
+fn install(ns: &Namespace) -> String {
+    let installer = repo().join("scripts/install-systemd.sh");
+    let bins = bin_dir();
+    ns.ok(&[
+        installer.to_str().unwrap(),
+        "--bin-dir",
+        bins.to_str().unwrap(),
+    ])
+}
+
+/// Takes the file's lock (a failed test before does not poison it for the next).
+fn one_namespace_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    ONE_NAMESPACE_AT_A_TIME
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 #[test]
 fn units_start_restart_on_kill_and_watchdog_and_stop_without_leftovers() {
+    let _one = one_namespace_at_a_time();
     let started = Instant::now();
     if let Some(reason) = missing_prerequisite() {
         report(&format!("skipping: {reason}"));
         return;
     }
-    let state = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("systemd-deploy-{}", std::process::id()));
-    let mut ns = Namespace::boot(state);
-
-    // Install into the namespace (its /usr/local, /etc and user database are private).
-    let installer = repo().join("scripts/install-systemd.sh");
-    let bins = bin_dir();
-    let log = ns.ok(&[
-        installer.to_str().unwrap(),
-        "--bin-dir",
-        bins.to_str().unwrap(),
-    ]);
-    assert!(log.contains("created the system user 'skyloop'"), "{log}");
-    assert!(log.contains("systemctl daemon-reload done"), "{log}");
+    let (mut ns, _) = boot_and_install("systemd-deploy");
     // Again: idempotent, and the configuration it wrote is kept as it is.
-    let again = ns.ok(&[
-        installer.to_str().unwrap(),
-        "--bin-dir",
-        bins.to_str().unwrap(),
-    ]);
+    let again = install(&ns);
     assert!(
         !again.contains("created") && !again.contains(".ron.new"),
         "{again}"
     );
 
     // Clean verification: not a word from systemd-analyze.
-    let mut names: Vec<String> = SERVICES.iter().map(|s| unit(s)).collect();
+    let mut names: Vec<String> = ALL_UNITS.iter().map(|s| unit(s)).collect();
     names.push(target());
     let mut verify = vec!["systemd-analyze", "verify"];
     verify.extend(names.iter().map(String::as_str));
@@ -462,29 +539,9 @@ fn units_start_restart_on_kill_and_watchdog_and_stop_without_leftovers() {
     );
     assert_eq!(ns.restarts(&unit("observer")), 0);
 
-    // Stop: all three inactive, cleanly, and nothing of the instance left.
-    ns.ok(&["systemctl", "stop", &target()]);
-    wait_for(
-        "the three services to stop",
-        || {
-            SERVICES
-                .iter()
-                .all(|s| ns.property(&unit(s), "ActiveState") == "inactive")
-                .then_some(())
-        },
-        || ns.ok(&["systemctl", "list-units", "--all", "--no-pager", "skyloop*"]),
-    );
-    for s in SERVICES {
-        assert_eq!(ns.property(&unit(s), "Result"), "success", "{}", unit(s));
-    }
-    let prefix = format!("skyloop_{INSTANCE}_");
-    let shm = ns.ok(&["ls", "-a", "/dev/shm"]);
-    assert!(!shm.contains(&prefix), "left in /dev/shm:\n{shm}");
-    let root = ns.ok(&["find", "/run/skyloop"]);
-    assert!(
-        !root.contains(&prefix),
-        "left in iceoryx2's root /run/skyloop:\n{root}"
-    );
+    // Stop: all three and the recorder inactive, cleanly, and nothing of the instance
+    // left.
+    stop_target_without_leftovers(&ns);
 
     // Exit: PID 1 ends, and with it every process of the namespace (its cgroup is gone).
     let cgroup = std::fs::read_to_string(ns.state.join("cgroup")).unwrap();
@@ -504,6 +561,270 @@ fn units_start_restart_on_kill_and_watchdog_and_stop_without_leftovers() {
         "the deployment test took {:.1} s",
         started.elapsed().as_secs_f64()
     ));
+}
+
+/// One thread of a process in the namespace: its name, scheduling policy (0 is
+/// SCHED_OTHER, 1 SCHED_FIFO), nice value and allowed CPUs (`Cpus_allowed_list`).
+#[derive(Debug)]
+struct ThreadSched {
+    name: String,
+    policy: u32,
+    nice: i32,
+    cpus: String,
+}
+
+/// Every thread of `pid` (a PID of the namespace), from its /proc there.
+fn threads(ns: &Namespace, pid: u32) -> Vec<ThreadSched> {
+    // stat's fields after `(comm) `: policy is field 41, nice 19 (counting from 1).
+    let script = format!(
+        "for t in /proc/{pid}/task/*; do \
+           echo \"$(sed 's/.*) //' $t/stat | awk '{{print $39, $17}}') \
+           $(awk '/^Cpus_allowed_list/ {{print $2}}' $t/status) $(cat $t/comm)\"; \
+         done"
+    );
+    ns.ok(&["sh", "-c", &script])
+        .lines()
+        .map(|l| {
+            let mut w = l.split_whitespace();
+            let mut next = || w.next().unwrap_or_else(|| panic!("thread line {l:?}"));
+            ThreadSched {
+                policy: next().parse().unwrap(),
+                nice: next().parse().unwrap(),
+                cpus: next().to_string(),
+                name: w.collect::<Vec<_>>().join(" "),
+            }
+        })
+        .collect()
+}
+
+/// The files of the recorder's state directory: `name owner group mode` each, sorted.
+fn recordings(ns: &Namespace) -> Vec<String> {
+    let mut files: Vec<String> = ns
+        .ok(&[
+            "find",
+            RECORDINGS,
+            "-mindepth",
+            "1",
+            "-printf",
+            "%f %u %g %m\n",
+        ])
+        .lines()
+        .map(str::to_string)
+        .collect();
+    files.sort();
+    files
+}
+
+#[test]
+fn recorder_unit_records_the_target_from_tick_0_and_finishes_its_segment_at_stop() {
+    let _one = one_namespace_at_a_time();
+    if let Some(reason) = missing_prerequisite() {
+        report(&format!("recorder: skipping: {reason}"));
+        return;
+    }
+    let (mut ns, _) = boot_and_install("systemd-recorder");
+    let recorder = unit("recorder");
+    let plant = unit("plant");
+    let o = ns.run(&["systemd-analyze", "verify", &recorder]);
+    assert!(
+        o.status.success() && o.stdout.is_empty() && o.stderr.is_empty(),
+        "{}",
+        describe("systemd-analyze verify", &o)
+    );
+
+    // The target starts the recorder too; Type=notify: active once subscribed (READY=1),
+    // and the plant (After= it) starts only then, so the recording has the loop's tick 0.
+    ns.ok(&["systemctl", "start", &target()]);
+    wait_for(
+        "the three services and the recorder to run",
+        || ALL_UNITS.iter().all(|s| ns.running(&unit(s))).then_some(()),
+        || ns.ok(&["systemctl", "list-units", "--all", "--no-pager", "skyloop*"]),
+    );
+    assert_eq!(ns.property(&recorder, "Type"), "notify");
+    let ready_at: u64 = ns
+        .property(&recorder, "ActiveEnterTimestampMonotonic")
+        .parse()
+        .unwrap();
+    let plant_exec: u64 = ns
+        .property(&plant, "ExecMainStartTimestampMonotonic")
+        .parse()
+        .unwrap();
+    assert!(
+        ready_at > 0 && ready_at <= plant_exec,
+        "the plant started (at {plant_exec} µs) before the recorder was ready (at {ready_at} µs)"
+    );
+    let journal = ns.journal(&recorder);
+    assert!(journal.contains("recording"), "{journal}");
+
+    // Its STATUS= counts messages, and they grow while the loop ticks.
+    let count = |status: &str| -> Option<u64> {
+        let tail = status.rsplit(": ").next()?;
+        tail.strip_suffix(" messages")?.parse().ok()
+    };
+    let first = wait_for(
+        "a recorder STATUS= with messages",
+        || count(&ns.property(&recorder, "StatusText")).filter(|&n| n > 0),
+        || ns.property(&recorder, "StatusText"),
+    );
+    wait_for(
+        "the recorder's count to grow",
+        || count(&ns.property(&recorder, "StatusText")).filter(|&n| n > first),
+        || ns.property(&recorder, "StatusText"),
+    );
+    let status = ns.property(&recorder, "StatusText");
+    report(&format!("recorder STATUS=\"{status}\""));
+
+    // An ordinary process: every thread SCHED_OTHER at nice 10 or lower priority (the
+    // sd-watchdog thread lowers itself to 19), none allowed on CPU 0 (the plant's core;
+    // the plant itself is FIFO there).
+    let recorder_threads = threads(&ns, ns.main_pid(&recorder));
+    assert!(!recorder_threads.is_empty());
+    for t in &recorder_threads {
+        assert!(
+            t.policy == 0 && t.nice >= 10 && !t.cpus.split([',', '-']).any(|c| c == "0"),
+            "recorder thread {t:?} (want policy 0 = SCHED_OTHER, nice >= 10, not on CPU 0): \
+             {recorder_threads:?}"
+        );
+    }
+    let plant_main = &threads(&ns, ns.main_pid(&plant))[0];
+    assert!(
+        plant_main.policy == 1 && plant_main.cpus == "0",
+        "{plant_main:?}"
+    );
+    report(&format!(
+        "recorder threads: {}",
+        recorder_threads
+            .iter()
+            .map(|t| format!("{} SCHED_OTHER nice {} CPUs {}", t.name, t.nice, t.cpus))
+            .collect::<Vec<_>>()
+            .join("; ")
+    ));
+
+    // Its state directory: the skyloop user's, 0750 (in /var/lib/skyloop, root's), and the
+    // open segment in it as `.part`, 0640 (UMask=0027).
+    let dir = ns.ok(&["stat", "-c", "%U %G %a", RECORDINGS]);
+    assert_eq!(dir.trim(), "skyloop skyloop 750", "{RECORDINGS}");
+    let parent = ns.ok(&["stat", "-c", "%U %G %a", "/var/lib/skyloop"]);
+    assert_eq!(parent.trim(), "root root 755", "/var/lib/skyloop");
+    let open = format!("{INSTANCE}-0001.mcap.part skyloop skyloop 640");
+    wait_for(
+        "the recorder's open segment",
+        || recordings(&ns).contains(&open).then_some(()),
+        || recordings(&ns).join(", "),
+    );
+
+    // Hardened like the three services or better.
+    let score = |u: &str| -> (f64, String) {
+        let (score, verdict) = security(&ns, u);
+        (score.parse().unwrap(), format!("{u} {score} {verdict}"))
+    };
+    let (recorder_score, recorder_line) = score(&recorder);
+    let (worst_service, _) = SERVICES
+        .iter()
+        .map(|s| score(&unit(s)))
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .unwrap();
+    assert!(
+        recorder_score <= worst_service,
+        "{recorder_line}: worse than the services' {worst_service}"
+    );
+    report(&format!("systemd-analyze security: {recorder_line}"));
+
+    // A few seconds of the loop, then the stop: the plant stops first (the reverse of the
+    // start order), the recorder last of the two finishes its segment.
+    let ticks = ns.plant_status().map_or(0, |s| s.ticks);
+    wait_for(
+        "the plant to tick for two more seconds",
+        || ns.plant_status().filter(|s| s.ticks >= ticks + 2000),
+        || ns.property(&plant, "StatusText"),
+    );
+    stop_target_without_leftovers(&ns);
+    let files = recordings(&ns);
+    let done = format!("{INSTANCE}-0001.mcap skyloop skyloop 640");
+    assert_eq!(files, vec![done], "{RECORDINGS} after the stop");
+    let journal = ns.journal(&recorder);
+    let said = journal
+        .lines()
+        .find(|l| l.starts_with("recorded "))
+        .unwrap_or_else(|| panic!("no `recorded …` line in the recorder's journal:\n{journal}"))
+        .to_string();
+    assert!(said.contains("into 1 file(s)"), "{said}");
+    report(&format!("recorder journal: {said}"));
+
+    // The finished segment is a recording: replayed bit for bit from tick 0, and exported.
+    let file = format!("{RECORDINGS}/{INSTANCE}-0001.mcap");
+    let as_skyloop = |args: &[&str]| -> Output {
+        let mut cmd = vec![
+            "setpriv",
+            "--reuid=skyloop",
+            "--regid=skyloop",
+            "--init-groups",
+            "/usr/local/bin/skyloop",
+        ];
+        cmd.extend_from_slice(args);
+        ns.run(&cmd)
+    };
+    let replay = as_skyloop(&["replay", &file]);
+    let out = text(&replay.stdout);
+    assert!(
+        replay.status.success() && out.contains("identical over"),
+        "{}",
+        describe(&format!("skyloop replay {file}"), &replay)
+    );
+    let identical = out.lines().find(|l| l.contains("identical over")).unwrap();
+    assert!(identical.contains("(0..="), "{identical}");
+    report(&format!("replay: {identical}"));
+    let csv = format!("/tmp/skyloop-export-{INSTANCE}");
+    let export = as_skyloop(&["export", &file, "--csv", &csv]);
+    assert!(
+        export.status.success(),
+        "{}",
+        describe("skyloop export", &export)
+    );
+    let tables = text(&export.stdout);
+    let truth = tables
+        .lines()
+        .find(|l| l.contains("truth") && l.ends_with("columns"))
+        .unwrap_or_else(|| panic!("no truth table in:\n{tables}"));
+    let rows: u64 = truth
+        .rsplit(": ")
+        .next()
+        .and_then(|t| t.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(0);
+    assert!(rows >= 2000, "{truth}");
+    report(&format!(
+        "export: {} table(s); {truth}",
+        tables.lines().count()
+    ));
+
+    // The target once more (the next boot): the new recorder goes on with the next
+    // segment and leaves the first as it was.
+    let first_size = ns.ok(&["stat", "-c", "%s", &file]);
+    ns.ok(&["systemctl", "start", &target()]);
+    wait_for(
+        "the second recorder's open segment",
+        || {
+            let files = recordings(&ns);
+            files
+                .iter()
+                .any(|f| f.starts_with(&format!("{INSTANCE}-0002.mcap.part ")))
+                .then_some(())
+        },
+        || recordings(&ns).join(", "),
+    );
+    stop_target_without_leftovers(&ns);
+    assert_eq!(
+        recordings(&ns),
+        vec![
+            format!("{INSTANCE}-0001.mcap skyloop skyloop 640"),
+            format!("{INSTANCE}-0002.mcap skyloop skyloop 640"),
+        ],
+        "{RECORDINGS} after the second run"
+    );
+    assert_eq!(ns.ok(&["stat", "-c", "%s", &file]), first_size, "{file}");
+
+    ns.shutdown().unwrap_or_else(|e| panic!("{e}"));
 }
 
 #[test]
