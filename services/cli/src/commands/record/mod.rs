@@ -25,7 +25,7 @@ use skyloop_runtime::notify::Supervision;
 use skyloop_runtime::shutdown::Shutdown;
 use skyloop_shared_types::config::embedded;
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 use std::sync::mpsc::{self, RecvTimeoutError};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -108,14 +108,25 @@ pub fn run(args: &RecordArgs) -> Result<()> {
             .with_context(|| format!("cannot write --ready-file {}", path.display()))?;
     }
     let recorded = Arc::new(AtomicU64::new(0));
-    let status_count = Arc::clone(&recorded);
-    let out_name = args.out.display().to_string();
-    let supervision = Supervision::start(move || {
-        format!(
-            "recording {out_name}: {} messages",
-            status_count.load(Ordering::Relaxed)
-        )
-    })?;
+    let segment = Arc::new(AtomicU32::new(0));
+    let supervision = {
+        let (recorded, segment) = (Arc::clone(&recorded), Arc::clone(&segment));
+        let (out, splits) = (args.out.clone(), segments.splits());
+        Supervision::start(move || {
+            // The file being written: the segment's, when the recording is split.
+            let index = segment.load(Ordering::Relaxed);
+            let file = if splits && index > 0 {
+                segments::segment_path(&out, index)
+            } else {
+                out.clone()
+            };
+            format!(
+                "recording {}: {} messages",
+                file.display(),
+                recorded.load(Ordering::Relaxed)
+            )
+        })?
+    };
     supervision.ready();
     tracing::info!(%instance, out = %args.out.display(), "recording");
     if let Some(last) = segments.earlier().last() {
@@ -126,7 +137,7 @@ pub fn run(args: &RecordArgs) -> Result<()> {
         );
     }
 
-    let mut sink = Sink::new(segments, base_metadata(&instance, args));
+    let mut sink = Sink::new(segments, base_metadata(&instance, args), segment);
     let deadline = args.duration.map(Duration::from_secs_f64);
     let mut outcome = "stopped";
     let mut failure = None;

@@ -93,6 +93,11 @@ impl Segments {
         &self.earlier
     }
 
+    /// True when the recording is split into numbered segments.
+    pub fn splits(&self) -> bool {
+        self.policy.splits()
+    }
+
     /// Number of the segment being written (1 for the first; 0 before).
     pub fn index(&self) -> u32 {
         self.index

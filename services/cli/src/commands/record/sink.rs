@@ -15,6 +15,8 @@ use skyloop_shared_types::messages::{
 };
 use std::collections::BTreeMap;
 use std::path::PathBuf;
+use std::sync::atomic::AtomicU32;
+use std::sync::Arc;
 
 /// Gap records listed in the summary (later ones are counted).
 const MAX_LISTED_GAPS: usize = 64;
@@ -75,12 +77,19 @@ pub struct Sink {
     followers: [TickFollower; 4],
     event_sequence: BTreeMap<EventSource, (u32, u64)>,
     report: SinkReport,
+    /// The number of the segment being written, for the `STATUS=` line.
+    segment: Arc<AtomicU32>,
 }
 
 impl Sink {
     /// Writes into `segments`; every segment starts with `base_metadata` (name
     /// `skyloop`).
-    pub fn new(segments: Segments, base_metadata: BTreeMap<String, String>) -> Self {
+    /// `segment` follows the number of the segment being written.
+    pub fn new(
+        segments: Segments,
+        base_metadata: BTreeMap<String, String>,
+        segment: Arc<AtomicU32>,
+    ) -> Self {
         Self {
             segments,
             writer: None,
@@ -89,6 +98,7 @@ impl Sink {
             followers: Default::default(),
             event_sequence: BTreeMap::new(),
             report: SinkReport::default(),
+            segment,
         }
     }
 
@@ -96,6 +106,8 @@ impl Sink {
     fn writer(&mut self) -> Result<&mut RecordingWriter> {
         if self.writer.is_none() {
             let path = self.segments.next_path();
+            self.segment
+                .store(self.segments.index(), std::sync::atomic::Ordering::Relaxed);
             let mut w = RecordingWriter::create(&path, "skyloop")
                 .with_context(|| format!("cannot create the recording {}", path.display()))?;
             let mut base = self.base_metadata.clone();
