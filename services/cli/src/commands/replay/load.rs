@@ -3,8 +3,9 @@
 //! that can be replayed — from tick 0 up to the first measurement missing, the first
 //! restart of a service, or the damaged end of the file — with every reason it stops.
 
-use super::engine::{parse_config, LawSpec, ReplaySetup};
+use super::engine::{parse_config, timing_fault, LawSpec, ReplaySetup, Replayer};
 use anyhow::{anyhow, Result};
+use skyloop_controller::ForcedFault;
 use skyloop_recording::{event_topic, Gap, Recording};
 use skyloop_shared_types::config::{
     ControllerConfig, LoopConfig, ObserverConfig, SensorConfig, VehicleConfig,
@@ -284,6 +285,27 @@ impl Recorded {
             }
         }
         Ok(r)
+    }
+
+    /// Does to `replayer` what the recording says happened to the laws at `tick`: offers
+    /// the swaps that took over then; returns how many, and the recorded timing fault to
+    /// re-enact at this tick, if any.
+    pub fn enact_at(
+        &self,
+        replayer: &mut Replayer,
+        tick: u64,
+    ) -> Result<(u64, Option<ForcedFault>)> {
+        let mut swaps = 0;
+        for swap in self.swaps.iter().filter(|s| s.tick == tick) {
+            replayer.offer_swap(&swap.law, swap.generation)?;
+            swaps += 1;
+        }
+        let forced = self
+            .faults
+            .iter()
+            .find(|f| f.tick == tick)
+            .and_then(|f| timing_fault(&f.kind, f.generation));
+        Ok((swaps, forced))
     }
 
     /// The observer's and the controller's configurations, as they started.

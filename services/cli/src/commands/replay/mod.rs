@@ -22,7 +22,7 @@ use crate::progress::RunProgress;
 use crate::recording_args::ReplayArgs;
 use anyhow::{anyhow, Context, Result};
 use compare::{first_difference, FieldDifference};
-use engine::{timing_fault, Replayer};
+use engine::Replayer;
 use load::Recorded;
 use serde::Serialize;
 use skyloop_recording::{read_recording, Recordable};
@@ -135,15 +135,8 @@ pub fn replay(file: &Path, loaded: &Recorded) -> Result<ReplayReport> {
     let mut progress = RunProgress::new(span.1 - span.0 + 1, "replay");
     for tick in span.0..=span.1 {
         progress.tick(tick - span.0);
-        for swap in loaded.swaps.iter().filter(|s| s.tick == tick) {
-            replayer.offer_swap(&swap.law, swap.generation)?;
-            report.swaps += 1;
-        }
-        let forced = loaded
-            .faults
-            .iter()
-            .find(|f| f.tick == tick)
-            .and_then(|f| timing_fault(&f.kind, f.generation));
+        let (swaps, forced) = loaded.enact_at(&mut replayer, tick)?;
+        report.swaps += swaps;
         report.timing_faults += u64::from(forced.is_some());
         let m = &loaded.measurements[&tick];
         let (estimate, command) = replayer.step(m, forced);

@@ -4,7 +4,7 @@
 //! shows both. It is open loop: the plant in the recording reacted to the recorded
 //! commands, not to these.
 
-use super::engine::{timing_fault, LawSpec, Replayer};
+use super::engine::{LawSpec, Replayer};
 use super::load::Recorded;
 use crate::output::say;
 use crate::recording_args::ReplayArgs;
@@ -62,17 +62,10 @@ pub fn run(args: &ReplayArgs, rec: &Recording, recorded: &Recorded) -> Result<()
     for tick in first..=last {
         // With the recorded law, its swaps and timing faults happen as recorded; another
         // law runs alone from tick 0.
-        let mut forced = None;
-        if law.is_none() {
-            for swap in recorded.swaps.iter().filter(|s| s.tick == tick) {
-                replayer.offer_swap(&swap.law, swap.generation)?;
-            }
-            forced = recorded
-                .faults
-                .iter()
-                .find(|f| f.tick == tick)
-                .and_then(|f| timing_fault(&f.kind, f.generation));
-        }
+        let forced = match law {
+            None => recorded.enact_at(&mut replayer, tick)?.1,
+            Some(_) => None,
+        };
         let m = &recorded.measurements[&tick];
         let (mut estimate, mut command) = replayer.step(m, forced);
         // Stamped with the measurement's publish time, so that a plot lines them up.
