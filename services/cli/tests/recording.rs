@@ -15,6 +15,17 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
+/// One test at a time: each runs a loop of four processes, and seven of them at once on
+/// a 2-core machine starve the observer until its subscriber buffer overflows — a real
+/// divergence that the replay then reports, but not what these tests are about.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 /// `skyloop replay FILE --json`: its exit status and document.
 fn replay_json(file: &Path) -> (Output, Value) {
     let o = skyloop(&["replay", &file.display().to_string(), "--json"]);
@@ -61,6 +72,7 @@ fn check_with_mcap_crate(file: &Path) -> BTreeMap<String, usize> {
 
 #[test]
 fn a_lockstep_run_recorded_replays_identically_and_a_changed_bit_is_found() {
+    let _serial = serial();
     let inst = Instance::new("rec-lockstep");
     let file = recording(&inst, "lockstep.mcap");
     let o = inst.run(&[
@@ -154,6 +166,7 @@ fn a_lockstep_run_recorded_replays_identically_and_a_changed_bit_is_found() {
 
 #[test]
 fn a_real_time_run_with_late_commands_replays_identically_and_its_misses_match_run_json() {
+    let _serial = serial();
     let inst = Instance::new("rec-late");
     let file = recording(&inst, "late.mcap");
     let o = inst.run(&[
@@ -214,6 +227,7 @@ fn interrupt(child: &mut std::process::Child, within: Duration) {
 
 #[test]
 fn laws_swapped_during_a_recorded_run_replay_identically_across_the_swaps() {
+    let _serial = serial();
     let inst = Instance::new("rec-swaps");
     let file = recording(&inst, "swaps.mcap");
     let out = inst.out();
@@ -241,6 +255,7 @@ fn laws_swapped_during_a_recorded_run_replay_identically_across_the_swaps() {
 
 #[test]
 fn a_recorder_that_joins_late_writes_the_gap_and_a_replay_names_it() {
+    let _serial = serial();
     let inst = Instance::new("rec-late-join");
     let out = inst.out();
     let mut run = Command::new(env!("CARGO_BIN_EXE_skyloop"))
@@ -258,6 +273,7 @@ fn a_recorder_that_joins_late_writes_the_gap_and_a_replay_names_it() {
     for name in ["first.mcap", "second.mcap"] {
         let file = recording(&inst, name);
         let summary = recording(&inst, &format!("{name}.json"));
+        let ready = recording(&inst, &format!("{name}.ready"));
         let mut rec = Running::spawn_skyloop(&[
             "record",
             "--instance",
@@ -266,7 +282,18 @@ fn a_recorder_that_joins_late_writes_the_gap_and_a_replay_names_it() {
             &file.display().to_string(),
             "--summary",
             &summary.display().to_string(),
+            "--ready-file",
+            &ready.display().to_string(),
         ]);
+        // Subscribed to every topic, then 400 ticks more.
+        let start = Instant::now();
+        while !ready.exists() {
+            assert!(
+                start.elapsed() < Duration::from_secs(60),
+                "the recorder did not subscribe"
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
         let now = common::TickProbe::commands(&inst.name).wait_for(0, "a command");
         wait_for_commands(&inst.name, now + 400);
         rec.interrupt();
@@ -319,6 +346,7 @@ fn a_recorder_that_joins_late_writes_the_gap_and_a_replay_names_it() {
 
 #[test]
 fn a_truncated_recording_is_an_error_naming_the_offset_and_what_it_holds_is_exported() {
+    let _serial = serial();
     let inst = Instance::new("rec-cut");
     let file = recording(&inst, "whole.mcap");
     let o = inst.run(&[
@@ -405,6 +433,7 @@ fn a_truncated_recording_is_an_error_naming_the_offset_and_what_it_holds_is_expo
 
 #[test]
 fn a_long_recording_rotates_into_segments_and_keeps_within_its_disk_budget() {
+    let _serial = serial();
     let inst = Instance::new("rec-rotate");
     let out = inst.out();
     let mut run = Command::new(env!("CARGO_BIN_EXE_skyloop"))
@@ -516,6 +545,7 @@ fn a_long_recording_rotates_into_segments_and_keeps_within_its_disk_budget() {
 
 #[test]
 fn a_controller_restarted_mid_recording_is_recorded_as_such_and_replay_stops_before_it() {
+    let _serial = serial();
     use common::{spawn, stop, TickProbe};
     let inst = Instance::new("rec-restart");
     let file = recording(&inst, "restart.mcap");
