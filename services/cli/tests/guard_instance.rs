@@ -287,6 +287,25 @@ fn a_claim_left_by_a_killed_service_is_taken_over() {
         .spawn()
         .unwrap();
     assert_eq!(wait_for_claim(&inst.name, "plant").pid, plant.id());
+    // Killed once its ports are up (its start event is out), not while it creates a
+    // service: a creator killed mid-creation leaves that service hanging in creation
+    // for the next one (iceoryx2's HangsInCreation), which is not what this is about.
+    let ipc = Ipc::new(&inst.name, "probe").unwrap();
+    let events = ipc
+        .polling_receiver::<skyloop_shared_types::messages::ServiceEvent>(Topic::Events(
+            skyloop_shared_types::messages::EventSource::Plant,
+        ))
+        .unwrap();
+    let start = std::time::Instant::now();
+    while events.try_receive().unwrap().is_none() {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the plant never started"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    drop(events);
+    drop(ipc);
     plant.kill().unwrap();
     plant.wait().unwrap();
     let o = inst.run(&["--lockstep"]);
