@@ -76,6 +76,13 @@ fn an_injected_delay_is_counted_as_misses_and_fails_the_miss_budget() {
     // its .hgrm file holds the same histogram.
     let recorded = number(&report, "report", "steps_recorded") as u64;
     let incomplete = number(&report, "report", "steps_incomplete") as u64;
+    // Every applied command's step is recorded: all ticks but tick 0 (no command due yet)
+    // and the missed ones. How many are missed depends on the machine (a VM with a
+    // quarter of its time stolen misses most of them), so the counts are checked against
+    // each other, never against a fixed number.
+    let ticks = number(&report, "report", "ticks") as u64;
+    let misses = number(&report, "report", "misses") as u64;
+    assert_eq!(recorded, ticks - 1 - misses, "{report}");
     let e2e = &report["stages"]["end_to_end"];
     for stage in [
         "release_lateness",
@@ -89,7 +96,7 @@ fn an_injected_delay_is_counted_as_misses_and_fails_the_miss_budget() {
     ] {
         let s = &report["stages"][stage];
         let count = number(s, stage, "count") as u64;
-        assert!(count > 1000, "{stage}: {s}");
+        assert!(count > 0, "{stage}: {s}");
         // A stage is recorded once per step whose stamps for it are sound.
         assert!(
             (recorded - incomplete..=recorded).contains(&count),
