@@ -8,6 +8,6 @@
 pub mod budgets;
 pub mod console;
 pub mod cyclictest;
-pub mod histograms;
+pub use skyloop_runtime::stats::histograms;
 pub mod ipc_floor;
 pub mod stages;

@@ -5,30 +5,12 @@ use crate::histograms::StageHistograms;
 use skyloop_shared_types::config::LatencyStage;
 use skyloop_shared_types::timing::StepTiming;
 
-/// The duration of every stage of one step, ns, in [`LatencyStage::ALL`] order; `None`
-/// where a stamp is missing (0) or out of order (a clock cannot run backwards, so such a
-/// step is not trusted).
-pub fn stage_durations(t: &StepTiming) -> [Option<u64>; 8] {
-    let s = &t.stamps;
-    let span = |from: u64, to: u64| (from > 0 && to >= from).then(|| to - from);
-    [
-        span(s.release_ns, s.plant_wake_ns),
-        span(s.plant_wake_ns, s.measurement_publish_ns),
-        span(s.measurement_publish_ns, s.observer_input_ns),
-        span(s.observer_input_ns, s.estimate_publish_ns),
-        span(s.estimate_publish_ns, s.controller_input_ns),
-        span(s.controller_input_ns, s.command_publish_ns),
-        span(s.command_publish_ns, t.command_arrival_ns),
-        span(s.release_ns, t.command_arrival_ns),
-    ]
-}
-
 /// Records every stage of every step; returns the steps with a missing or inconsistent
 /// stamp (whose stages are recorded where they are sound).
 pub fn record_steps(h: &mut StageHistograms, steps: &[StepTiming]) -> u64 {
     let mut incomplete = 0;
     for t in steps {
-        let durations = stage_durations(t);
+        let durations = t.stage_durations();
         if durations.iter().any(Option::is_none) {
             incomplete += 1;
         }
@@ -78,7 +60,7 @@ mod tests {
 
     #[test]
     fn every_stage_of_a_step_is_its_stamp_difference() {
-        let d = stage_durations(&step(0, 1_000_000));
+        let d = step(0, 1_000_000).stage_durations();
         assert_eq!(
             d,
             [50_000, 10_000, 20_000, 70_000, 20_000, 10_000, 20_000, 200_000].map(Some)
@@ -93,7 +75,7 @@ mod tests {
         let mut t = step(3, 5_000_000);
         t.stamps.observer_input_ns = 0; // not stamped
         t.stamps.controller_input_ns = t.stamps.estimate_publish_ns - 1; // backwards
-        let d = stage_durations(&t);
+        let d = t.stage_durations();
         assert_eq!(d[2], None);
         assert_eq!(d[3], None);
         assert_eq!(d[4], None);

@@ -9,6 +9,7 @@ pub mod config;
 pub mod messages;
 pub mod state;
 pub mod stations;
+pub mod telemetry;
 pub mod timing;
 
 pub use config::{ConfigError, ScenarioConfig, VehicleConfig};

@@ -19,6 +19,26 @@ pub struct StepTiming {
 pub const CSV_HEADER: &str = "tick,release_ns,plant_wake_ns,measurement_publish_ns,observer_input_ns,estimate_publish_ns,controller_input_ns,command_publish_ns,command_arrival_ns";
 
 impl StepTiming {
+    /// The duration of every stage of this step, ns, in
+    /// [`crate::config::LatencyStage::ALL`] order; `None` where a stamp is missing (0) or
+    /// out of order (a clock cannot run backwards, so such a step is not trusted). A step
+    /// seen before it ended (by the observer or the controller) has its later stages
+    /// `None`.
+    pub fn stage_durations(&self) -> [Option<u64>; 8] {
+        let s = &self.stamps;
+        let span = |from: u64, to: u64| (from > 0 && to >= from).then(|| to - from);
+        [
+            span(s.release_ns, s.plant_wake_ns),
+            span(s.plant_wake_ns, s.measurement_publish_ns),
+            span(s.measurement_publish_ns, s.observer_input_ns),
+            span(s.observer_input_ns, s.estimate_publish_ns),
+            span(s.estimate_publish_ns, s.controller_input_ns),
+            span(s.controller_input_ns, s.command_publish_ns),
+            span(s.command_publish_ns, self.command_arrival_ns),
+            span(s.release_ns, self.command_arrival_ns),
+        ]
+    }
+
     /// The values in [`CSV_HEADER`] order.
     pub fn values(&self) -> [u64; 9] {
         let s = &self.stamps;

@@ -27,9 +27,11 @@ pub use law_runner::{ForcedFault, LawRunner};
 use skyloop_law_abi::LawInput;
 use skyloop_runtime::clock::{now_ns, sleep_until_ns};
 use skyloop_runtime::ports::{Receiver, Sender, TransferError};
+use skyloop_runtime::stats::{LoopSample, StatsFeed};
 use skyloop_shared_types::messages::{
     Command, CommandStatus, Estimate, EstimateStatus, MessageHeader, StepStamps,
 };
+use skyloop_shared_types::timing::StepTiming;
 
 /// A delay injected into some commands (test hook).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -46,8 +48,12 @@ pub struct ControllerLoop {
     commands: Sender<Command>,
     laws: LawRunner,
     inject: Option<InjectedDelay>,
+    /// Where each command's stamps and law go for the stats thread (none in tests).
+    stats: Option<StatsFeed>,
     /// Commands published.
     pub handled: u64,
+    /// The tick of the latest command published.
+    pub last_tick: Option<u64>,
 }
 
 impl ControllerLoop {
@@ -63,8 +69,17 @@ impl ControllerLoop {
             commands,
             laws,
             inject,
+            stats: None,
             handled: 0,
+            last_tick: None,
         }
+    }
+
+    /// Hands every published command's stamps and law to `feed` (wait-free, no
+    /// allocation).
+    pub fn with_stats_feed(mut self, feed: StatsFeed) -> Self {
+        self.stats = Some(feed);
+        self
     }
 
     /// The estimate receiver (to block on).
@@ -91,7 +106,19 @@ impl ControllerLoop {
             command.header.publish_ns = now_ns();
             command.stamps.command_publish_ns = command.header.publish_ns;
             self.commands.send(command)?;
+            if let Some(feed) = &mut self.stats {
+                feed.push(LoopSample {
+                    law_name: command.law_name,
+                    law_generation: self.laws.current_generation(),
+                    ..LoopSample::timing(StepTiming {
+                        tick: command.header.tick,
+                        stamps: command.stamps,
+                        command_arrival_ns: 0,
+                    })
+                });
+            }
             self.handled += 1;
+            self.last_tick = Some(command.header.tick);
             n += 1;
         }
         Ok(n)

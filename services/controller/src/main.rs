@@ -17,12 +17,11 @@ use skyloop_controller::active_law::StepLimits;
 use skyloop_controller::args::ControllerArgs;
 use skyloop_controller::law_loader::LawLoader;
 use skyloop_controller::manager::LawManager;
-use skyloop_controller::service::{ControllerSummary, COUNTERS, WATCHED};
+use skyloop_controller::service::{fill_stats, ControllerSummary, COUNTERS, WATCHED};
 use skyloop_controller::swap_channels;
 use skyloop_controller::{ControllerLoop, LawRunner};
 use skyloop_model::checks::{check_loop_setup, LoopSetup};
 use skyloop_runtime::events::StartedBuilder;
-use skyloop_runtime::live::LiveCounters;
 use skyloop_runtime::service::{Role, ServiceContext};
 use skyloop_runtime::skeleton::{self, serve_until_shutdown, write_summary};
 use skyloop_runtime::skeleton::{SummaryHeader, Supervised};
@@ -94,7 +93,7 @@ fn run(args: &ControllerArgs) -> Result<()> {
         config.swap.clone(),
     );
     let manager_thread = manager.spawn(instance, ctx.shutdown.clone())?;
-    let mut lp = ControllerLoop::new(
+    let lp = ControllerLoop::new(
         ctx.ipc.receiver(Topic::Estimate)?,
         ctx.ipc.sender(Topic::Command)?,
         runner,
@@ -102,7 +101,9 @@ fn run(args: &ControllerArgs) -> Result<()> {
     );
     ctx.startup_finished();
     // WATCHDOG=1 follows the loop's progress only, never the law manager's.
-    let supervised = Supervised::start(&ctx, &COUNTERS, WATCHED, LiveCounters::line, started)?;
+    let (supervised, stats_feed) =
+        Supervised::start(&ctx, &COUNTERS, WATCHED, fill_stats, started)?;
+    let mut lp = lp.with_stats_feed(stats_feed);
     supervised.ready();
     let result = serve_until_shutdown(&mut lp, &ctx.shutdown, &supervised);
     supervised.finish(result.is_ok());

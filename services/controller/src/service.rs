@@ -1,5 +1,5 @@
 //! The controller as a service: its loop body served until shutdown
-//! ([`skyloop_runtime::skeleton::EventDriven`]), the live counters of its `STATUS=` line
+//! ([`skyloop_runtime::skeleton::EventDriven`]), the live counters its stats (and `STATUS=`) are made of
 //! and the summary it writes when it stops, with the run's law history.
 
 use crate::law_history::{law_name, LawHistory};
@@ -9,11 +9,27 @@ use crate::ControllerLoop;
 use skyloop_runtime::live::LiveCounters;
 use skyloop_runtime::ports::{TransferError, Wake};
 use skyloop_runtime::skeleton::{EventDriven, SummaryHeader, Watched};
-use skyloop_shared_types::messages::Topic;
+use skyloop_shared_types::messages::{Stats, Topic, NO_TICK};
 use std::time::Duration;
 
-/// The counters of `STATUS=`, in order.
-pub const COUNTERS: [&str; 4] = ["commands", "law swaps", "law faults", "foreign estimates"];
+/// The live counters, in order.
+pub const COUNTERS: [&str; 5] = [
+    "commands",
+    "law swaps",
+    "law faults",
+    "foreign estimates",
+    "ticks up to",
+];
+
+/// Copies the controller's live counters into its stats (the law's name and generation
+/// come with the loop's samples).
+pub fn fill_stats(live: &LiveCounters, stats: &mut Stats) {
+    stats.counters.handled = live.load(0);
+    stats.law.swaps = live.load(1);
+    stats.law.faults = live.load(2);
+    stats.counters.foreign_samples = live.load(3);
+    stats.counters.tick = live.load(4).checked_sub(1).unwrap_or(NO_TICK);
+}
 
 /// The topic whose foreign samples the supervision thread reports: estimates.
 pub const WATCHED: Watched = Watched {
@@ -36,6 +52,7 @@ impl EventDriven for ControllerLoop {
             self.laws().swaps,
             self.laws().faults,
             self.input().foreign(),
+            self.last_tick.map_or(0, |k| k + 1),
         ]);
     }
 }

@@ -14,7 +14,9 @@ pub use filter::{Estimator, FilterOutput};
 
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{Receiver, Sender, TransferError};
+use skyloop_runtime::stats::{LoopSample, StatsFeed};
 use skyloop_shared_types::messages::{Estimate, EstimateStatus, Measurement};
+use skyloop_shared_types::timing::StepTiming;
 
 /// The observer's ports, estimator and counters.
 pub struct ObserverLoop {
@@ -27,6 +29,11 @@ pub struct ObserverLoop {
     pub bad_inputs: u64,
     /// Covariance resets.
     pub resets: u64,
+    /// The tick of the latest estimate published.
+    pub last_tick: Option<u64>,
+    /// Where each estimate's stamps and health go for the stats thread (none in tests and
+    /// the simulator).
+    stats: Option<StatsFeed>,
 }
 
 impl ObserverLoop {
@@ -43,7 +50,16 @@ impl ObserverLoop {
             handled: 0,
             bad_inputs: 0,
             resets: 0,
+            last_tick: None,
+            stats: None,
         }
+    }
+
+    /// Hands every published estimate's stamps, NIS and rejected channels to `feed`
+    /// (wait-free, no allocation).
+    pub fn with_stats_feed(mut self, feed: StatsFeed) -> Self {
+        self.stats = Some(feed);
+        self
     }
 
     /// The measurement receiver (to block on).
@@ -65,7 +81,20 @@ impl ObserverLoop {
             estimate.header.publish_ns = now_ns();
             estimate.stamps.estimate_publish_ns = estimate.header.publish_ns;
             self.estimates.send(estimate)?;
+            if let Some(feed) = &mut self.stats {
+                feed.push(LoopSample {
+                    nis: estimate.nis,
+                    nis_dof: estimate.nis_dof,
+                    rejected_channels: estimate.status.rejected_channels,
+                    ..LoopSample::timing(StepTiming {
+                        tick: estimate.header.tick,
+                        stamps: estimate.stamps,
+                        command_arrival_ns: 0,
+                    })
+                });
+            }
             self.handled += 1;
+            self.last_tick = Some(estimate.header.tick);
             n += 1;
         }
         Ok(n)

@@ -11,10 +11,9 @@
 use anyhow::Result;
 use skyloop_model::checks::{check_loop_setup, LoopSetup};
 use skyloop_model::VehicleModel;
-use skyloop_observer::service::{ObserverSummary, COUNTERS, WATCHED};
+use skyloop_observer::service::{fill_stats, ObserverSummary, COUNTERS, WATCHED};
 use skyloop_observer::{Estimator, ObserverLoop};
 use skyloop_runtime::events::StartedBuilder;
-use skyloop_runtime::live::LiveCounters;
 use skyloop_runtime::service::{Role, ServiceArgs, ServiceContext};
 use skyloop_runtime::skeleton::{self, serve_until_shutdown, write_summary};
 use skyloop_runtime::skeleton::{SummaryHeader, Supervised};
@@ -60,7 +59,7 @@ fn run(args: &ServiceArgs) -> Result<()> {
         ?riccati_iterations,
         "estimator ready"
     );
-    let mut lp = ObserverLoop::new(
+    let lp = ObserverLoop::new(
         ctx.ipc.receiver(Topic::Measurement)?,
         ctx.ipc.sender(Topic::Estimate)?,
         estimator,
@@ -72,7 +71,9 @@ fn run(args: &ServiceArgs) -> Result<()> {
         .config("sensors", &*sensors)?
         .config("observer", &*config)?
         .build();
-    let supervised = Supervised::start(&ctx, &COUNTERS, WATCHED, LiveCounters::line, started)?;
+    let (supervised, stats_feed) =
+        Supervised::start(&ctx, &COUNTERS, WATCHED, fill_stats, started)?;
+    let mut lp = lp.with_stats_feed(stats_feed);
     supervised.ready();
     let result = serve_until_shutdown(&mut lp, &ctx.shutdown, &supervised);
     supervised.finish(result.is_ok());

@@ -1,20 +1,21 @@
 //! The observer as a service: its loop body served until shutdown
-//! ([`skyloop_runtime::skeleton::EventDriven`]), the live counters of its `STATUS=` line
+//! ([`skyloop_runtime::skeleton::EventDriven`]), the live counters its stats (and `STATUS=`) are made of
 //! and the summary it writes when it stops.
 
 use crate::ObserverLoop;
 use skyloop_runtime::live::LiveCounters;
 use skyloop_runtime::ports::{TransferError, Wake};
 use skyloop_runtime::skeleton::{EventDriven, SummaryHeader, Watched};
-use skyloop_shared_types::messages::Topic;
+use skyloop_shared_types::messages::{Stats, Topic, NO_TICK};
 use std::time::Duration;
 
-/// The counters of `STATUS=`, in order.
-pub const COUNTERS: [&str; 4] = [
+/// The live counters, in order.
+pub const COUNTERS: [&str; 5] = [
     "estimates",
     "bad measurements",
     "covariance resets",
     "foreign measurements",
+    "ticks up to",
 ];
 
 /// The topic whose foreign samples the supervision thread reports: measurements.
@@ -22,6 +23,15 @@ pub const WATCHED: Watched = Watched {
     topic: Topic::Measurement,
     counter: 3,
 };
+
+/// Copies the observer's live counters into its stats.
+pub fn fill_stats(live: &LiveCounters, stats: &mut Stats) {
+    stats.counters.handled = live.load(0);
+    stats.observer.bad_measurements = live.load(1);
+    stats.observer.covariance_resets = live.load(2);
+    stats.counters.foreign_samples = live.load(3);
+    stats.counters.tick = live.load(4).checked_sub(1).unwrap_or(NO_TICK);
+}
 
 impl EventDriven for ObserverLoop {
     fn wait(&self, timeout: Duration) -> Result<Wake, TransferError> {
@@ -38,6 +48,7 @@ impl EventDriven for ObserverLoop {
             self.bad_inputs,
             self.resets,
             self.input().foreign(),
+            self.last_tick.map_or(0, |k| k + 1),
         ]);
     }
 }

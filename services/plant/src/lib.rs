@@ -28,6 +28,7 @@ use skyloop_model::sim::measurement_at;
 use skyloop_model::{Evaluation, Plant, TickSample};
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{Receiver, Sender, TransferError, Wake};
+use skyloop_runtime::stats::{LoopSample, StatsFeed};
 use skyloop_shared_types::messages::{Command, Measurement, TickStatus, Truth};
 use skyloop_shared_types::state::DamperCurrents;
 use skyloop_shared_types::timing::StepTiming;
@@ -84,6 +85,9 @@ pub struct PlantLoop {
     /// Most records each per-tick vector above keeps (its prefaulted capacity), so that
     /// a run without end keeps its memory flat and never reallocates in the loop.
     record_limit: usize,
+    /// Where every applied command's step timing goes for the stats thread (none in
+    /// tests and the simulator): the percentiles of every run, `--forever` included.
+    stats: Option<StatsFeed>,
 }
 
 /// An empty vector with room for `n` records whose memory is already touched, so that
@@ -150,7 +154,14 @@ impl PlantLoop {
             timings: prefaulted(ticks),
             safe_intervals: Vec::with_capacity(MAX_SAFE_INTERVALS),
             record_limit: ticks as usize,
+            stats: None,
         }
+    }
+
+    /// Hands every applied command's step timing to `feed` (wait-free, no allocation).
+    pub fn with_stats_feed(mut self, feed: StatsFeed) -> Self {
+        self.stats = Some(feed);
+        self
     }
 
     /// Tick period, ns.
@@ -260,6 +271,13 @@ impl PlantLoop {
             return Ok(false);
         }
         let was_fresh = fresh.is_some();
+        if let (Some(c), Some(feed)) = (&fresh, &mut self.stats) {
+            feed.push(LoopSample::timing(StepTiming {
+                tick: c.header.tick,
+                stamps: c.stamps,
+                command_arrival_ns: arrival_ns,
+            }));
+        }
         if let Some(c) = &fresh {
             if c.header.release_ns > 0 && arrival_ns >= c.header.release_ns {
                 let limit = self.record_limit;

@@ -14,7 +14,7 @@
 use anyhow::{bail, Result};
 use skyloop_plant::args::PlantArgs;
 use skyloop_plant::setup::PlantSetup;
-use skyloop_plant::status::{status_line, COUNTERS, WATCHED};
+use skyloop_plant::status::{fill_stats, COUNTERS, WATCHED};
 use skyloop_plant::summary::{timing_csv, RunContext};
 use skyloop_plant::{Ending, RunSummary};
 use skyloop_runtime::results::write_atomically;
@@ -42,8 +42,9 @@ fn run(args: PlantArgs) -> Result<()> {
     // The loop stores its counters and beats the heartbeat; the supervision thread sends
     // WATCHDOG=1 (on progress) and STATUS=, and logs foreign commands once.
     let started = setup.started.clone().config("loop", &cfg)?.build();
-    let mut lp = setup.into_loop(ports, &cfg);
-    let supervised = Supervised::start(&ctx, &COUNTERS, WATCHED, status_line, started)?;
+    let (supervised, stats_feed) =
+        Supervised::start(&ctx, &COUNTERS, WATCHED, fill_stats, started)?;
+    let mut lp = setup.into_loop(ports, &cfg).with_stats_feed(stats_feed);
 
     let peers = lp.wait_for_peers(
         usize::from(args.readers),

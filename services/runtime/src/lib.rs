@@ -22,4 +22,5 @@ pub mod results;
 pub mod service;
 pub mod shutdown;
 pub mod skeleton;
+pub mod stats;
 pub mod transfer;

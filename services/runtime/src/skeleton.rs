@@ -1,10 +1,12 @@
 //! The skeleton the three service mains share, so that each `main` is glue (configuration
 //! → ports → loop → summary): the binary's entry ([`main`]), the loop's live counters and
-//! the supervision thread that turns them into systemd's `STATUS=` line and logs foreign
-//! samples, and publishes the service's start event ([`Supervised`]), serving an event-driven loop until shutdown
+//! the supervision thread that turns them into the service's stats (published once a
+//! second, and systemd's `STATUS=` line made from them), logs foreign samples and
+//! publishes the service's start event ([`Supervised`]), serving an event-driven loop until shutdown
 //! ([`serve_until_shutdown`]) and the summary every service writes when it stops
 //! ([`SummaryHeader`], [`write_summary`]).
 
+use crate::clock::now_ns;
 use crate::events::StartedEvents;
 use crate::live::{ForeignWatch, LiveCounters};
 use crate::notify::{Heartbeat, Supervision, WatchdogStats};
@@ -12,7 +14,10 @@ use crate::ports::{TransferError, Wake};
 use crate::results::{write_json, WriteError, SCHEMA_VERSION};
 use crate::service::{exit_status, Role, ServiceContext};
 use crate::shutdown::Shutdown;
-use skyloop_shared_types::messages::{StartedInfo, Topic};
+use crate::stats::publisher::stats_source;
+use crate::stats::{stats_feed, StatsCollector, StatsFeed, StatsPublisher, FEED_CAPACITY};
+use skyloop_shared_types::messages::{StartedInfo, Stats, Topic};
+use skyloop_shared_types::telemetry;
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
@@ -58,31 +63,45 @@ pub struct Supervised {
 pub struct SupervisionError(#[from] std::io::Error);
 
 impl Supervised {
-    /// Counters named `counters` (in `STATUS=` order); `status` makes the `STATUS=` text
-    /// from them ([`LiveCounters::line`] for `name value, …`); `started` is published as
-    /// the service's start event.
+    /// Counters named `counters`; `fill` copies them into the service's [`Stats`] each
+    /// second (the stats thread adds the stage percentiles from the samples the loop
+    /// pushes into the returned [`StatsFeed`], and the process's resources), which is
+    /// published on the service's stats topic and makes `STATUS=`
+    /// ([`telemetry::status_line`]); `started` is published as the service's start
+    /// event. Call from the loop's thread (its CPU time is reported).
     pub fn start(
         ctx: &ServiceContext,
         counters: &'static [&'static str],
         watched: Watched,
-        status: fn(&LiveCounters) -> String,
+        fill: fn(&LiveCounters, &mut Stats),
         started: StartedInfo,
-    ) -> Result<Self, SupervisionError> {
+    ) -> Result<(Self, StatsFeed), SupervisionError> {
         let live = Arc::new(LiveCounters::new(counters));
+        let (feed, drain) = stats_feed(FEED_CAPACITY);
+        let loop_tid = nix::unistd::gettid().as_raw();
+        let started_ns = now_ns();
         let supervision = {
             let live = Arc::clone(&live);
             let mut foreign = ForeignWatch::new(ctx.ipc.names().data(watched.topic));
             let (instance, role) = (ctx.loop_config.instance.clone(), ctx.role);
             Supervision::start_with(move || {
                 let mut events = StartedEvents::start(&instance, role, &started);
+                let mut publisher = StatsPublisher::open(&instance, role);
+                let mut collector =
+                    StatsCollector::new(stats_source(role), drain, loop_tid, started_ns);
                 move || {
                     events.refresh();
                     foreign.check(live.load(watched.counter));
-                    status(&live)
+                    let stats = collector.collect(now_ns(), |s| fill(&live, s));
+                    publisher.publish(&stats);
+                    if role == Role::Plant && !live.running() {
+                        return "waiting for the observer and the controller".into();
+                    }
+                    telemetry::status_line(&stats)
                 }
             })?
         };
-        Ok(Self { live, supervision })
+        Ok((Self { live, supervision }, feed))
     }
 
     /// The counters the loop stores into after each iteration.

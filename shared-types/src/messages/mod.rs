@@ -13,6 +13,7 @@ mod law_control;
 mod measurement;
 mod service_event;
 mod service_names;
+mod stats;
 mod truth;
 
 pub use command::{Command, CommandStatus, LAW_NAME_BYTES};
@@ -30,4 +31,8 @@ pub use service_event::{
     EVENT_TEXT_BYTES, NO_TICK,
 };
 pub use service_names::{EventSource, ServiceNames, Topic, DEFAULT_INSTANCE};
+pub use stats::{
+    LawStats, ObserverHealth, Percentiles, ProcessStats, StageStats, Stats, StatsCounters,
+    StatsSource, STAGES,
+};
 pub use truth::{TickStatus, Truth};

@@ -19,6 +19,9 @@ pub enum Topic {
     /// A service's events ([`super::ServiceEvent`]): starts, law take-overs, refusals,
     /// faults. Written off the loop thread; its services keep a short history.
     Events(EventSource),
+    /// A service's [`super::Stats`], once a second, written by its supervision thread.
+    /// Its services keep a short history: a late reader gets the latest at once.
+    Stats(super::StatsSource),
 }
 
 /// The writer of an event topic (one writer per topic: the controller's start and its law
@@ -66,6 +69,9 @@ impl Topic {
             Topic::Events(EventSource::Observer) => "events/observer",
             Topic::Events(EventSource::Controller) => "events/controller",
             Topic::Events(EventSource::Laws) => "events/laws",
+            Topic::Stats(super::StatsSource::Plant) => "stats/plant",
+            Topic::Stats(super::StatsSource::Observer) => "stats/observer",
+            Topic::Stats(super::StatsSource::Controller) => "stats/controller",
         }
     }
 
@@ -74,9 +80,11 @@ impl Topic {
         self.leaf()
     }
 
-    /// True for an event topic (a short history for late readers, small buffers).
+    /// True for an event or stats topic (a short history for late readers, small
+    /// buffers), false for the loop's data topics (no history: a tick's message is stale
+    /// at once).
     pub fn is_event_log(self) -> bool {
-        matches!(self, Topic::Events(_))
+        matches!(self, Topic::Events(_) | Topic::Stats(_))
     }
 }
 

@@ -186,6 +186,57 @@ pub fn any_holder(root: &Path, prefix: &str) -> Result<Option<(String, Holder)>,
     Ok(None)
 }
 
+/// A running instance found under an IPC root: the roles whose claims are held now.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RunningInstance {
+    /// The instance name.
+    pub instance: String,
+    /// The held claims, in [`ROLES`] order, with their holders.
+    pub roles: Vec<(String, Holder)>,
+}
+
+/// Every instance under `root` with at least one held claim (a process of it alive), by
+/// name. Lock files nobody holds (left by stopped instances) are not listed.
+pub fn running_instances(root: &Path) -> Result<Vec<RunningInstance>, GuardError> {
+    let entries = match std::fs::read_dir(root) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(io_error) => {
+            return Err(GuardError::Io {
+                path: root.to_path_buf(),
+                io_error,
+            })
+        }
+    };
+    let mut names: Vec<String> = entries
+        .filter_map(|e| e.ok())
+        .filter_map(|e| instance_of_lock_file(&e.file_name().to_string_lossy()))
+        .collect();
+    names.sort();
+    names.dedup();
+    let mut running = Vec::new();
+    for instance in names {
+        let prefix = format!("skyloop_{instance}_");
+        let mut roles = Vec::new();
+        for role in ROLES {
+            if let Some(h) = holder(root, &prefix, role)? {
+                roles.push((role.to_string(), h));
+            }
+        }
+        if !roles.is_empty() {
+            running.push(RunningInstance { instance, roles });
+        }
+    }
+    Ok(running)
+}
+
+/// The instance of a claim's lock file name (`skyloop_<instance>_claim_<role>.lock`).
+fn instance_of_lock_file(name: &str) -> Option<String> {
+    let rest = name.strip_prefix("skyloop_")?.strip_suffix(".lock")?;
+    let (instance, role) = rest.rsplit_once("_claim_")?;
+    (ROLES.contains(&role) && !instance.is_empty()).then(|| instance.to_string())
+}
+
 /// Removes the lock files of the prefix that nobody holds (taking each lock first, so
 /// that no holder loses its file). Returns how many were removed.
 pub fn remove_unheld(root: &Path, prefix: &str) -> usize {
@@ -310,6 +361,31 @@ mod tests {
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         dir
+    }
+
+    #[test]
+    fn running_instances_are_those_with_a_held_claim() {
+        let root = scratch("running");
+        let a = acquire(&root, "loop_a", "skyloop_loop_a_", "plant").unwrap();
+        let b = acquire(&root, "b", "skyloop_b_", "controller").unwrap();
+        std::fs::write(root.join("skyloop_gone_claim_plant.lock"), "pid 1\n").unwrap();
+        std::fs::write(root.join("unrelated.lock"), "").unwrap();
+        let found = running_instances(&root).unwrap();
+        let names: Vec<_> = found.iter().map(|r| r.instance.as_str()).collect();
+        assert_eq!(names, ["b", "loop_a"]);
+        assert_eq!(found[1].roles[0].0, "plant");
+        assert_eq!(found[1].roles[0].1.pid, std::process::id());
+        drop(a);
+        let names: Vec<_> = running_instances(&root)
+            .unwrap()
+            .into_iter()
+            .map(|r| r.instance)
+            .collect();
+        assert_eq!(names, ["b"]);
+        drop(b);
+        assert!(running_instances(&root.join("absent")).unwrap().is_empty());
+        assert_eq!(instance_of_lock_file("skyloop_x_claim_bogus.lock"), None);
+        let _ = std::fs::remove_dir_all(&root);
     }
 
     #[test]

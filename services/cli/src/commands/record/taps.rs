@@ -44,6 +44,9 @@ pub enum Tapped {
     Event(EventSource, Box<ServiceEvent>, u64),
 }
 
+/// Slots of [`Behind`]: the four data topics, four event topics, three stats topics.
+pub const TOPIC_SLOTS: usize = 11;
+
 /// Index of a data topic in [`Behind`].
 pub fn topic_index(topic: Topic) -> usize {
     match topic {
@@ -52,6 +55,8 @@ pub fn topic_index(topic: Topic) -> usize {
         Topic::Estimate => 2,
         Topic::Command => 3,
         Topic::Events(s) => 4 + s as usize,
+        // Not recorded yet; indexed so that every topic has a slot.
+        Topic::Stats(s) => 7 + s as usize,
     }
 }
 
@@ -59,9 +64,9 @@ pub fn topic_index(topic: Topic) -> usize {
 /// counts of messages the queue refused.
 #[derive(Default)]
 pub struct Behind {
-    flags: [AtomicBool; 8],
+    flags: [AtomicBool; TOPIC_SLOTS],
     /// Messages dropped because the queue to the writer was full, per topic.
-    pub dropped: [AtomicU64; 8],
+    pub dropped: [AtomicU64; TOPIC_SLOTS],
 }
 
 impl Behind {

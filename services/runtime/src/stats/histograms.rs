@@ -86,6 +86,14 @@ impl StageHistograms {
         let _ = self.stages[stage.index()].record(ns.clamp(1, MAX_NS));
     }
 
+    /// Empties every stage (keeps the allocation: a window's histograms are reused).
+    pub fn reset(&mut self) {
+        for h in &mut self.stages {
+            h.reset();
+        }
+        self.clamped = 0;
+    }
+
     /// The histogram of `stage`.
     pub fn get(&self, stage: LatencyStage) -> &Histogram<u64> {
         &self.stages[stage.index()]
