@@ -12,6 +12,7 @@ use skyloop_model::{LawKind, LawParams, VehicleModel};
 use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
+use skyloop_runtime::stats::stats_feed;
 use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::{Command, Estimate, EstimateStatus, MessageHeader, Topic};
 use skyloop_shared_types::VehicleState;
@@ -44,12 +45,15 @@ fn controller_serves_estimates_with_only_the_iceoryx2_loans() {
             limits(&config),
             &config.swap,
         );
+        let (feed, mut drain) = stats_feed(2048);
         let mut lp = ControllerLoop::new(
             ipc.receiver(Topic::Estimate).unwrap(),
             ipc.sender(Topic::Command).unwrap(),
             runner,
             None,
-        );
+        )
+        // The stats path is part of the loop body: its pushes must not allocate either.
+        .with_stats_feed(feed);
         let plugin_allocations_before = library.allocations();
         let mut reference = LawKind::SkyhookNonlinear.instantiate(&LawParams::from_model(&model));
         let mut total = 0;
@@ -93,6 +97,14 @@ fn controller_serves_estimates_with_only_the_iceoryx2_loans() {
             );
         }
         assert_eq!(total, 1000, "one iceoryx2 loan per command, nothing else");
+        let mut laws = 0;
+        let samples =
+            drain.drain(|s| laws += usize::from(&s.law_name[..17] == b"skyhook-nonlinear"));
+        assert_eq!(
+            (samples, laws),
+            (1100, 1100),
+            "a stats sample per command, with its law"
+        );
         assert_eq!(
             library.allocations(),
             plugin_allocations_before,

@@ -11,6 +11,7 @@ use skyloop_observer::{Estimator, ObserverLoop};
 use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
+use skyloop_runtime::stats::stats_feed;
 use skyloop_shared_types::config::{embedded, ObserverKind};
 use skyloop_shared_types::messages::{Estimate, EstimateStatus, Measurement, Topic};
 
@@ -35,11 +36,14 @@ fn serve_with(kind: ObserverKind) {
         let peer = Ipc::new(&instance, "test-peer").unwrap();
         let measurements = peer.sender::<Measurement>(Topic::Measurement).unwrap();
         let estimates = peer.receiver::<Estimate>(Topic::Estimate).unwrap();
+        let (feed, mut drain) = stats_feed(2048);
         let mut lp = ObserverLoop::new(
             ipc.receiver(Topic::Measurement).unwrap(),
             ipc.sender(Topic::Estimate).unwrap(),
             estimator,
-        );
+        )
+        // The stats path is part of the loop body: its pushes must not allocate either.
+        .with_stats_feed(feed);
         let mut eval = Evaluation::default();
         let mut previous = *plant.applied();
         let mut total = 0;
@@ -68,6 +72,7 @@ fn serve_with(kind: ObserverKind) {
             plant.advance(&mut eval);
         }
         assert_eq!(total, 1000, "one iceoryx2 loan per estimate, nothing else");
+        assert_eq!(drain.drain(|_| {}), 1100, "a stats sample per estimate");
         let expected_bad = u64::from(kind == ObserverKind::Truth);
         assert_eq!(lp.bad_inputs, expected_bad);
     }

@@ -10,6 +10,7 @@ use common::bump_plant_loop;
 use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
+use skyloop_runtime::stats::stats_feed;
 use skyloop_shared_types::messages::{Command, CommandStatus, Measurement, MessageHeader, Topic};
 
 #[global_allocator]
@@ -23,7 +24,9 @@ fn plant_tick_allocates_only_the_iceoryx2_loans() {
         let peer = Ipc::new(&instance, "test-peer").unwrap();
         let measurements = peer.receiver::<Measurement>(Topic::Measurement).unwrap();
         let commands = peer.sender::<Command>(Topic::Command).unwrap();
-        let mut lp = bump_plant_loop(&ipc, 3000);
+        let (feed, mut drain) = stats_feed(4096);
+        // The stats path is part of the tick: its pushes must not allocate either.
+        let mut lp = bump_plant_loop(&ipc, 3000).with_stats_feed(feed);
         let answer = |k: u64| {
             let m = measurements
                 .try_receive()
@@ -53,6 +56,11 @@ fn plant_tick_allocates_only_the_iceoryx2_loans() {
             answer(k);
         }
         assert_eq!(lp.counters().misses, 0, "every command was taken");
+        assert_eq!(
+            drain.drain(|_| {}),
+            2099,
+            "a stats sample per applied command"
+        );
         assert_eq!(
             total,
             2 * 2000,

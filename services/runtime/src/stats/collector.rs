@@ -198,7 +198,7 @@ mod tests {
         let (mut feed, drain) = stats_feed(4096);
         let mut c = StatsCollector::new(StatsSource::Plant, drain, 0, 1_000);
         for k in 0..1000 {
-            feed.push(step(k, 1_000_000 * k, 100_000 + k));
+            feed.push(step(k, 1_000_000 * (k + 1), 100_000 + k));
         }
         let first = c.collect(1_000_000_000, |s| s.counters.handled = 1000);
         let e2e = LatencyStage::EndToEnd.index();
@@ -207,7 +207,7 @@ mod tests {
         assert_eq!(first.sequence, 0);
         assert_eq!(first.window_ns, 1_000_000_000 - 1_000);
         // One slow step in the second window: its max, not the first window's.
-        feed.push(step(1000, 0, 5_000_000));
+        feed.push(step(1000, 1, 5_000_000));
         let second = c.collect(2_000_000_000, |s| s.counters.handled = 1001);
         assert_eq!(second.stages[e2e].window.count, 1);
         assert_eq!(second.stages[e2e].total.count, 1001);
