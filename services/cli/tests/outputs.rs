@@ -1,8 +1,9 @@
 //! What the `skyloop` binary writes and prints, as documents: every JSON file of `sim`,
 //! `estimate` and `run` starts with `schema_version` and names the unit of every
 //! physical key; `--json` puts that document, and nothing else, on standard output;
-//! no progress bar reaches a standard error that is not a terminal; `show-config`
-//! lists exactly the names it accepts.
+//! no progress bar reaches a standard error that is not a terminal; `skyloop run` puts
+//! its children's lines on its stderr, each whole and prefixed with its service's name;
+//! `show-config` lists exactly the names it accepts.
 
 mod common;
 
@@ -152,9 +153,9 @@ fn sim_and_estimate_json_print_their_document_alone_on_stdout() {
     assert!(!stdout(&o).contains("schema_version"), "{}", stdout(&o));
 }
 
-#[test]
-fn run_json_prints_run_json_alone_on_stdout() {
-    let instance = Instance::new("outputs-run");
+/// A short lockstep `skyloop run --json` of a new instance for `test`.
+fn short_json_run(test: &str) -> (Instance, std::process::Output) {
+    let instance = Instance::new(test);
     let o = instance.run(&[
         "--lockstep",
         "--scenario",
@@ -163,6 +164,12 @@ fn run_json_prints_run_json_alone_on_stdout() {
         "0.2",
         "--json",
     ]);
+    (instance, o)
+}
+
+#[test]
+fn run_json_prints_run_json_alone_on_stdout() {
+    let (instance, o) = short_json_run("outputs-run");
     assert!(o.status.success(), "{}", stderr(&o));
     let mut printed = stdout_document(&o);
     // run.json itself is written by `skyloop run` (with its own schema_version).
@@ -173,6 +180,51 @@ fn run_json_prints_run_json_alone_on_stdout() {
     }
     assert_eq!(printed, written);
     assert!(stderr(&o).contains("wrote"), "{}", stderr(&o));
+}
+
+/// The services of a run, as their lines on `skyloop run`'s stderr are prefixed.
+const PREFIXED: [(&str, &str); 3] = [
+    ("observer  │ ", "skyloop-observer"),
+    ("controller│ ", "skyloop-controller"),
+    ("plant     │ ", "skyloop-plant"),
+];
+
+#[test]
+fn run_prefixes_each_childs_lines_with_its_name_on_stderr_and_never_mixes_two() {
+    let (_instance, o) = short_json_run("outputs-prefix");
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    // Nothing of the children on stdout: the document alone.
+    stdout_document(&o);
+    for (prefix, service) in PREFIXED {
+        let started = err
+            .lines()
+            .find(|l| l.starts_with(prefix) && l.contains(" started "))
+            .unwrap_or_else(|| panic!("no `{prefix}… started` line:\n{err}"));
+        // The service's own line under its own name.
+        assert!(
+            started.contains(&format!("service=\"{service}\"")),
+            "{started}"
+        );
+    }
+    for line in err.lines() {
+        match PREFIXED.iter().find(|(p, _)| line.starts_with(p)) {
+            Some((prefix, service)) => {
+                let rest = &line[prefix.len()..];
+                // A whole tracing line (it starts with its time stamp), of one service.
+                assert!(rest.starts_with(|c: char| c.is_ascii_digit()), "{line:?}");
+                assert!(!rest.contains('│'), "two lines in one: {line:?}");
+                for (_, other) in PREFIXED.iter().filter(|(_, s)| s != service) {
+                    assert!(!rest.contains(other), "{line:?}");
+                }
+            }
+            // The CLI's own lines (human text on stderr under --json).
+            None => assert!(
+                ["run: ", "wrote "].iter().any(|p| line.starts_with(p)),
+                "a line of no service: {line:?}\n{err}"
+            ),
+        }
+    }
 }
 
 #[test]

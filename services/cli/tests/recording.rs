@@ -85,6 +85,13 @@ fn a_lockstep_run_recorded_replays_identically_and_a_changed_bit_is_found() {
         &file.display().to_string(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
+    // The recorder's last words (on its stdout, as it stops) reach `run`'s stderr under
+    // its name.
+    let err = stderr(&o);
+    assert!(
+        err.lines().any(|l| l.starts_with("recorder  │ recorded ")),
+        "no `recorder  │ recorded …` line:\n{err}"
+    );
     let run = inst.run_json();
     let ticks = run["ticks"].as_u64().unwrap();
     assert_eq!(ticks, 2000);

@@ -3,6 +3,7 @@
 
 mod bench;
 mod bench_observer;
+mod child_output;
 mod cleanup;
 mod demo;
 mod estimate;

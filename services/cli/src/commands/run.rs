@@ -9,6 +9,9 @@
 //! is written whatever happened, with an `outcome` (`completed`, `interrupted`,
 //! `child-died: NAME (SIGNAL)`, `child-failed: NAME (exit status N)`) and every summary
 //! the services left. At the end the resources of any process that died are reclaimed.
+//! Each child's standard output and error come out on this process's standard error, line
+//! by line, prefixed with its name (`plant     │ …`, [`super::child_output`]); none of it
+//! reaches standard output, which `--json` keeps for run.json's document.
 //!
 //! run.json starts with `schema_version`; its top level is the plant's results (ticks,
 //! misses, digest, metrics, latencies) with the run's `outcome`; `law` is the law the run
@@ -16,6 +19,7 @@
 //! swap and fault the controller recorded, `final_law` the law running at the end; and
 //! `services` keeps the three services' own summaries whole.
 
+use super::child_output::{self, Forwarder};
 use crate::args::RunArgs;
 use crate::output::{say, say_err};
 use anyhow::{bail, Context, Result};
@@ -47,6 +51,11 @@ const RECORDER_GRACE: Duration = Duration::from_secs(120);
 /// The service binaries, in the order they start.
 const SERVICES: [&str; 3] = ["skyloop-observer", "skyloop-controller", "skyloop-plant"];
 
+/// What a service's forwarded lines are prefixed with: its name without `skyloop-`.
+fn label(service: &'static str) -> &'static str {
+    service.strip_prefix("skyloop-").unwrap_or(service)
+}
+
 /// Where the service binaries are: `SKYLOOP_BIN_DIR`, else beside this executable.
 pub fn service_binary(name: &str) -> Result<PathBuf> {
     let dir = match std::env::var_os("SKYLOOP_BIN_DIR") {
@@ -71,21 +80,39 @@ struct Service {
     name: &'static str,
     child: Child,
     status: Option<ExitStatus>,
+    /// Forwards its stdout and stderr to ours, each line prefixed with its label; taken
+    /// by [`Service::finish_output`].
+    output: Option<Forwarder>,
 }
 
 impl Service {
-    fn spawn(name: &'static str, args: &[String]) -> Result<Self> {
-        let child = Command::new(service_binary(name)?)
+    /// Starts the binary `name` with `args`, its output forwarded under `label`.
+    fn spawn(name: &'static str, label: &'static str, args: &[String]) -> Result<Self> {
+        let mut command = Command::new(service_binary(name)?);
+        command
             .args(args)
             .env(SUPERVISED_ENV, std::process::id().to_string())
-            .stdin(Stdio::null())
+            .stdin(Stdio::null());
+        let output = child_output::forward(&mut command, label)
+            .with_context(|| format!("cannot forward the output of {name}"))?;
+        let child = command
             .spawn()
             .with_context(|| format!("cannot start {name}"))?;
+        // Its copies of the pipe's write end: the child's exit must be the pipe's end.
+        drop(command);
         Ok(Self {
             name,
             child,
             status: None,
+            output: Some(output),
         })
+    }
+
+    /// Once the child has exited: waits until its last line is out.
+    fn finish_output(&mut self) {
+        if let Some(output) = self.output.take() {
+            output.finish();
+        }
     }
 
     fn poll(&mut self) -> Result<Option<ExitStatus>> {
@@ -203,16 +230,18 @@ const RECORDER_START: Duration = Duration::from_secs(30);
 /// services' start events reach it as they are published.
 fn start_recorder(r: &Recorder) -> Result<Service> {
     let _ = std::fs::remove_file(&r.ready_file);
-    let mut s = Service::spawn("skyloop", &r.args)?;
+    let mut s = Service::spawn("skyloop", "recorder", &r.args)?;
     let start = Instant::now();
     while !r.ready_file.exists() {
         if let Some(status) = s.poll()? {
+            s.finish_output();
             bail!(
                 "the flight recorder stopped before it subscribed ({status}); see its error above"
             );
         }
         if start.elapsed() > RECORDER_START {
             s.stop();
+            s.finish_output();
             bail!(
                 "the flight recorder did not subscribe within {} s",
                 RECORDER_START.as_secs()
@@ -409,7 +438,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<RunResult> {
     let mut services: Vec<Service> = Vec::with_capacity(3);
     let mut started = Ok(());
     for (name, child_args) in SERVICES.iter().zip(&plan.children) {
-        match Service::spawn(name, child_args) {
+        match Service::spawn(name, label(name), child_args) {
             Ok(s) => services.push(s),
             Err(e) => {
                 started = Err(e);
@@ -433,6 +462,10 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<RunResult> {
     // Last: it writes out what the loop published before it stopped.
     if let Some(r) = recorder.as_mut() {
         r.stop_within(RECORDER_GRACE);
+    }
+    // Every child has exited: their last lines, before anything of ours that follows.
+    for s in services.iter_mut().chain(recorder.as_mut()) {
+        s.finish_output();
     }
     // Released first: the clean-up does nothing while a claim of the instance is held.
     drop(claim);
