@@ -8,7 +8,11 @@
 //!   `systemd-analyze security` verdict is OK or better (the scores are printed);
 //! - `skyloop@t1.target` brings up observer, controller and plant (`Type=notify`: active
 //!   only after READY=1), with SCHED_FIFO and mlockall granted under the hardening, their
-//!   logs in the journal under their own identifiers, and the plant's STATUS= ticking;
+//!   logs in the journal under their own identifiers as native entries (the events'
+//!   fields, `SERVICE`, `INSTANCE`, info at priority 6), and the plant's STATUS= ticking;
+//! - a swap the controller refuses is a warning (priority 4, with `SERVICE` and
+//!   `INSTANCE`) that `journalctl -p warning` shows without the info entries, and the
+//!   accepted swap's entry has its `TICK`;
 //! - the CLI, as the `skyloop` user with `SKYLOOP_IPC_ROOT=/run/skyloop`, reaches the
 //!   controller (`law status`) and swaps its law (a plugin dlopen'ed under
 //!   `MemoryDenyWriteExecute=`);
@@ -139,6 +143,22 @@ impl Namespace {
             .expect("run a command in the namespace")
     }
 
+    /// Runs the installed `skyloop ARGS` inside the namespace as the `skyloop` user,
+    /// through the services' iceoryx2 root.
+    fn as_skyloop(&self, args: &[&str]) -> Output {
+        let mut cmd = vec![
+            "setpriv",
+            "--reuid=skyloop",
+            "--regid=skyloop",
+            "--init-groups",
+            "env",
+            "SKYLOOP_IPC_ROOT=/run/skyloop",
+            "/usr/local/bin/skyloop",
+        ];
+        cmd.extend_from_slice(args);
+        self.run(&cmd)
+    }
+
     /// Runs `args` inside the namespace; it must succeed. Its standard output.
     fn ok(&self, args: &[&str]) -> String {
         let o = self.run(args);
@@ -169,6 +189,17 @@ impl Namespace {
     /// The unit's journal (its own lines and systemd's about it).
     fn journal(&self, unit: &str) -> String {
         self.ok(&["journalctl", "--no-pager", "-o", "cat", "-u", unit])
+    }
+
+    /// The journal entries `journalctl ARGS` selects, each as `-o json` gives it (one
+    /// object per entry, every field a string).
+    fn journal_entries(&self, args: &[&str]) -> Vec<serde_json::Value> {
+        let mut cmd = vec!["journalctl", "--no-pager", "-o", "json"];
+        cmd.extend_from_slice(args);
+        self.ok(&cmd)
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}")))
+            .collect()
     }
 
     /// The plant's STATUS= line, parsed.
@@ -337,6 +368,86 @@ fn stop_target_without_leftovers(ns: &Namespace) {
     );
 }
 
+/// A swap the controller refuses is a warning in its journal: priority 4, with the
+/// service, the instance and its syslog identifier, and `-p warning` shows it without
+/// the info entries, which `journalctl -u` alone has too (`started`, and the accepted
+/// swap at its tick, `TICK`, the tick `law swap` reported: `swap_tick`).
+fn journal_priorities_and_fields(ns: &Namespace, swap_tick: &str) {
+    let refused = ns.as_skyloop(&[
+        "law",
+        "swap",
+        "--instance",
+        INSTANCE,
+        "--law",
+        "no-such-law",
+    ]);
+    assert_eq!(
+        refused.status.code(),
+        Some(1),
+        "{}",
+        describe("law swap --law no-such-law", &refused)
+    );
+    let controller = unit("controller");
+    let is_refusal = |e: &serde_json::Value| {
+        e["MESSAGE"]
+            .as_str()
+            .is_some_and(|m| m.starts_with("swap refused: ") && m.contains("no-such-law"))
+    };
+    let warnings = wait_for(
+        "the refused swap's warning in the controller's journal",
+        || {
+            let w = ns.journal_entries(&["-p", "warning", "-u", &controller]);
+            w.iter().any(is_refusal).then_some(w)
+        },
+        || ns.journal(&controller),
+    );
+    let refusal = warnings.iter().find(|e| is_refusal(e)).unwrap();
+    for (field, value) in [
+        ("PRIORITY", "4"),
+        ("SERVICE", "skyloop-controller"),
+        ("INSTANCE", INSTANCE),
+        ("SYSLOG_IDENTIFIER", "skyloop-controller"),
+    ] {
+        assert_eq!(refusal[field], value, "{field} of {refusal:#}");
+    }
+    let messages = |entries: &[serde_json::Value]| -> Vec<String> {
+        entries
+            .iter()
+            .filter_map(|e| e["MESSAGE"].as_str().map(str::to_string))
+            .collect()
+    };
+    let warned = messages(&warnings);
+    assert!(
+        !warned
+            .iter()
+            .any(|m| m == "started" || m.starts_with("law swapped")),
+        "info entries among the warnings: {warned:#?}"
+    );
+
+    let everything = ns.journal_entries(&["-u", &controller]);
+    let started = everything
+        .iter()
+        .find(|e| e["MESSAGE"] == "started")
+        .unwrap_or_else(|| panic!("no `started`: {:#?}", messages(&everything)));
+    assert_eq!(started["PRIORITY"], "6", "{started:#}");
+    let swapped = everything
+        .iter()
+        .find(|e| {
+            e["MESSAGE"]
+                .as_str()
+                .is_some_and(|m| m.starts_with("law swapped: skyhook-linear"))
+        })
+        .unwrap_or_else(|| panic!("no accepted swap: {:#?}", messages(&everything)));
+    assert_eq!(swapped["TICK"], swap_tick, "{swapped:#}");
+    assert_eq!(swapped["INSTANCE"], INSTANCE, "{swapped:#}");
+    report(&format!(
+        "journal: {} warning entr(ies) of {} for {controller}; refusal: {}",
+        warnings.len(),
+        everything.len(),
+        refusal["MESSAGE"]
+    ));
+}
+
 /// The overall exposure of `systemd-analyze security UNIT`: (score, verdict).
 fn security(ns: &Namespace, unit: &str) -> (String, String) {
     let report = ns.ok(&["systemd-analyze", "security", "--no-pager", unit]);
@@ -422,18 +533,32 @@ fn units_start_restart_on_kill_and_watchdog_and_stop_without_leftovers() {
         || ns.plant_status().filter(|s| s.ticks > first.ticks),
         || ns.property(&unit("plant"), "StatusText"),
     );
+    // Native journal entries: the event's fields by their own names, the service and
+    // the instance, info at priority 6.
     for s in SERVICES {
-        let journal = ns.ok(&[
-            "journalctl",
-            "--no-pager",
-            "-o",
-            "cat",
-            "-t",
-            &format!("skyloop-{s}"),
-        ]);
-        assert!(journal.contains("ready (notified systemd)"), "{journal}");
-        assert!(journal.contains("fifo=Some(80) mlock=true"), "{journal}");
-        assert!(!journal.contains("refused"), "{journal}");
+        let service = format!("skyloop-{s}");
+        let entries = ns.journal_entries(&["-t", &service]);
+        let all = || format!("{entries:#?}");
+        let messages: Vec<&str> = entries
+            .iter()
+            .filter_map(|e| e["MESSAGE"].as_str())
+            .collect();
+        assert!(messages.contains(&"ready (notified systemd)"), "{}", all());
+        assert!(!messages.iter().any(|m| m.contains("refused")), "{}", all());
+        let started = entries
+            .iter()
+            .find(|e| e["MESSAGE"] == "started")
+            .unwrap_or_else(|| panic!("no `started` entry of {service}: {}", all()));
+        for (field, value) in [
+            ("FIFO", "Some(80)"),
+            ("MLOCK", "true"),
+            ("SERVICE", service.as_str()),
+            ("INSTANCE", INSTANCE),
+            ("SYSLOG_IDENTIFIER", service.as_str()),
+            ("PRIORITY", "6"),
+        ] {
+            assert_eq!(started[field], value, "{field} of {started:#}");
+        }
     }
     let mut scores = Vec::new();
     for s in SERVICES {
@@ -448,17 +573,9 @@ fn units_start_restart_on_kill_and_watchdog_and_stop_without_leftovers() {
 
     // The CLI as the service user, through the shared iceoryx2 root.
     let as_skyloop = |args: &[&str]| -> String {
-        let mut cmd = vec![
-            "setpriv",
-            "--reuid=skyloop",
-            "--regid=skyloop",
-            "--init-groups",
-            "env",
-            "SKYLOOP_IPC_ROOT=/run/skyloop",
-            "/usr/local/bin/skyloop",
-        ];
-        cmd.extend_from_slice(args);
-        ns.ok(&cmd)
+        let o = ns.as_skyloop(args);
+        assert!(o.status.success(), "{}", describe(&args.join(" "), &o));
+        text(&o.stdout)
     };
     let status = as_skyloop(&["law", "status", "--instance", INSTANCE]);
     assert!(
@@ -474,6 +591,8 @@ fn units_start_restart_on_kill_and_watchdog_and_stop_without_leftovers() {
         "skyhook-linear",
     ]);
     assert!(swap.starts_with("accepted: skyhook-linear"), "{swap}");
+    let swap_tick = swap.rsplit("tick ").next().unwrap().trim().to_string();
+    journal_priorities_and_fields(&ns, &swap_tick);
 
     // kill -9 the controller: systemd restarts it; the plant holds the safe state meanwhile.
     let controller = unit("controller");
