@@ -23,10 +23,14 @@ fn prefix(instance: &str) -> String {
 /// Waits (bounded: 60 s of 10 ms polls) until some process holds `role` of `instance`.
 fn wait_for_claim(instance: &str, role: &str) -> claim::Holder {
     for _ in 0..6000 {
+        // Between taking the lock and writing its PID the holder's file is still empty
+        // (read as PID 0): wait for the PID.
         if let Some(h) =
             claim::holder(Path::new(DEFAULT_IPC_ROOT), &prefix(instance), role).unwrap()
         {
-            return h;
+            if h.pid != 0 {
+                return h;
+            }
         }
         std::thread::sleep(Duration::from_millis(10));
     }
