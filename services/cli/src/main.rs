@@ -19,6 +19,7 @@ mod output;
 mod plot;
 mod progress;
 mod ranges;
+mod reach;
 mod recording_args;
 mod usage;
 

@@ -3,7 +3,8 @@
 //! path, the parameter file's content), sends it to the controller's law manager with
 //! [`LawControlClient`] and prints the reply; everything that can be checked here (an
 //! unreadable or oversized parameter file, a name that does not fit) is refused before
-//! anything is sent.
+//! anything is sent. The loop's iceoryx2 root is found as for `skyloop top`
+//! ([`crate::reach`]): as root on a systemd host it is `/run/skyloop`, opened as its owner.
 
 use crate::args::{LawStatusArgs, LawSwapArgs, LawTargetArgs};
 use crate::output::{print_document, say, say_err, say_raw};
@@ -145,6 +146,8 @@ fn params_file(
 /// Sends `request` to the controller of `instance` and waits for its reply.
 fn ask(instance: &str, request: &LawRequest, target: &LawTargetArgs) -> Result<LawReply> {
     let timeout = Duration::from_millis(target.timeout_ms);
+    // The loop's root, and the right to open it (root becomes the root's owner).
+    let reached = crate::reach::reach(Some(instance))?;
     let answer = {
         let ipc = Ipc::new(instance, NODE_NAME)?;
         LawControlClient::new(&ipc).and_then(|client| client.request(request, timeout))
@@ -156,8 +159,12 @@ fn ask(instance: &str, request: &LawRequest, target: &LawTargetArgs) -> Result<L
         let _ = remove_instance_leftovers(instance);
     }
     answer.map_err(|e| match e {
-        // These name the instance already.
-        ControlError::NoController { .. } | ControlError::Timeout { .. } => e.into(),
+        ControlError::NoController { .. } => match &reached.hint {
+            Some(hint) => anyhow::anyhow!("{e}; {hint}"),
+            None => e.into(),
+        },
+        // It names the instance already.
+        ControlError::Timeout { .. } => e.into(),
         e => {
             anyhow::Error::new(e).context(format!("asking the controller of instance `{instance}`"))
         }

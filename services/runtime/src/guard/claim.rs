@@ -332,7 +332,7 @@ fn read_holder(file: &mut File) -> Option<Holder> {
 }
 
 /// `YYYY-MM-DDTHH:MM:SSZ` of a Unix time (civil-from-days, proleptic Gregorian).
-fn utc_text(unix_s: u64) -> String {
+pub fn utc_text(unix_s: u64) -> String {
     let days = (unix_s / 86_400) as i64;
     let secs = unix_s % 86_400;
     let z = days + 719_468;
