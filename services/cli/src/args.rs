@@ -19,7 +19,7 @@ use std::path::PathBuf;
 #[command(name = "skyloop", version, about, long_about = None)]
 pub struct Cli {
     /// Vehicle configuration (RON). Default: the embedded configs/vehicle-2s1.ron. Not
-    /// for `show-config`, `cleanup` and `law`, which do not read it.
+    /// for `show-config`, `cleanup`, `law`, `list` and `top`, which do not read it.
     #[arg(long, global = true, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// What to do.
@@ -66,6 +66,13 @@ pub enum Command {
     Export(crate::recording_args::ExportArgs),
     /// Draw a recording as the simulator's SVG panels.
     Plot(crate::recording_args::PlotArgs),
+    /// The loops running on this machine: their instances, the services up (pid, since
+    /// when) and, from their stats, rate and misses.
+    List(crate::telemetry_args::ListArgs),
+    /// Live telemetry of the running loops: a terminal screen of every service's rate,
+    /// misses, law, observer health, resources and stage latencies (q quits); `--json`
+    /// streams the stats instead, `--once --json` prints them once.
+    Top(crate::telemetry_args::TopArgs),
     /// Print an embedded configuration (vehicle, loop, sensors, observer, controller,
     /// budgets, or a scenario by name).
     ShowConfig {
@@ -78,7 +85,7 @@ pub enum Command {
 
 impl Command {
     /// Whether the command line asks for its result as JSON on standard output
-    /// (`--json` of `sim`, `estimate`, `run` and `law status`).
+    /// (`--json` of `sim`, `estimate`, `run`, `law status`, `list` and `top`).
     pub fn json_stdout(&self) -> bool {
         match self {
             Command::Sim(a) => a.json,
@@ -86,6 +93,8 @@ impl Command {
             Command::Run(a) => a.json,
             Command::Replay(a) => a.json,
             Command::Law(LawCommand::Status(a)) => a.json,
+            Command::List(a) => a.json,
+            Command::Top(a) => a.json,
             _ => false,
         }
     }

@@ -1,7 +1,7 @@
 //! `skyloop`: the command-line entry point. Offline simulation of one scenario (`sim`),
 //! reproduction of the paper's experiments (`paper`), benchmarks (`bench`), the law of a
-//! running controller (`law swap`, `law status`), and the flight recorder (`record`,
-//! `replay`, `export`, `plot`).
+//! running controller (`law swap`, `law status`), live telemetry of the running loops
+//! (`list`, `top`), and the flight recorder (`record`, `replay`, `export`, `plot`).
 //!
 //! Exit status (see [`exit`]): 0 success (or standard output's reader has gone); 1 a run
 //! failed (bad configuration, unwritable output, …), with the reason on stderr; 2 the
@@ -21,6 +21,7 @@ mod progress;
 mod ranges;
 mod reach;
 mod recording_args;
+mod telemetry_args;
 mod usage;
 
 use std::process::ExitCode;

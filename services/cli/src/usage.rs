@@ -61,6 +61,8 @@ fn reads_no_vehicle_config(command: &Command) -> Option<&'static [&'static str]>
     match command {
         Command::ShowConfig { .. } => Some(&["show-config"]),
         Command::Cleanup(_) => Some(&["cleanup"]),
+        Command::List(_) => Some(&["list"]),
+        Command::Top(_) => Some(&["top"]),
         Command::Law(LawCommand::Swap(_)) => Some(&["law", "swap"]),
         Command::Law(LawCommand::Status(_)) => Some(&["law", "status"]),
         Command::Bench(BenchCommand::Hog) => Some(&["bench", "hog"]),

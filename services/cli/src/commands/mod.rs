@@ -10,6 +10,7 @@ mod export;
 mod figures;
 pub mod latency;
 pub mod law;
+mod list;
 mod paper;
 pub mod record;
 pub mod replay;
@@ -17,6 +18,7 @@ mod run;
 mod show_config;
 mod sim;
 mod swapper;
+mod top;
 
 use crate::args::{BenchCommand, Cli, Command, LawCommand};
 use anyhow::Result;
@@ -64,6 +66,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Law(LawCommand::Swap(args)) => law::swap(args),
         Command::Law(LawCommand::Status(args)) => law::status(args),
         Command::Cleanup(args) => cleanup::run(args),
+        Command::List(args) => list::run(args),
+        Command::Top(args) => top::run(args),
         Command::Record(args) => record::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Export(args) => export::run_export(args),
