@@ -3,11 +3,12 @@
 # The loop tests start the real service binaries (skyloop-plant, -observer, -controller)
 # and the control-law plugins (cdylibs, which `cargo test` does not build) from the target
 # directory, so the whole workspace is built first with the test profile.
-# System tools: the latency harness's test uses cyclictest (rt-tests) as its baseline;
-# it is installed here, idempotently. If it cannot be installed, the suite still runs and
-# that test says the baseline is absent.
+# System tools: the latency harness's test uses cyclictest (rt-tests) as its baseline, and
+# `skyloop top`'s screen test runs it in tmux; both are installed here, idempotently. If
+# one cannot be installed, the suite still runs and that test says what is absent.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-rt-tests.sh || echo "test.sh: cyclictest could not be installed; the latency harness test will report its baseline as absent" >&2
+scripts/install-debian-package.sh tmux tmux || echo "test.sh: tmux could not be installed; the screen test of skyloop top will say it skipped" >&2
 cargo build --workspace --profile test --locked
 cargo test --workspace --locked "$@"

@@ -147,6 +147,18 @@ impl Running {
         Self(Some(spawn(name, args)))
     }
 
+    /// Starts `command` (another user, another environment), its output discarded.
+    pub fn from_command(command: &mut Command) -> Self {
+        Self(Some(
+            command
+                .stdin(Stdio::null())
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap(),
+        ))
+    }
+
     /// Starts `skyloop` itself with `args` (e.g. `record`), its output discarded.
     pub fn spawn_skyloop(args: &[&str]) -> Self {
         Self(Some(
