@@ -42,7 +42,8 @@ impl Reached {
             .with_context(|| format!("cannot list the instances under {}", self.root.display()))
     }
 
-    /// `no skyloop instance is running under ROOT` with the hint, for `command`.
+    /// `no skyloop instance is running under ROOT` (or that the instance asked for is not),
+    /// with the hint.
     pub fn nothing_runs(&self, instance: Option<&str>) -> String {
         let what = match instance {
             Some(i) => format!("instance `{i}` is not running"),

@@ -11,7 +11,9 @@
 //!   logs in the journal under their own identifiers, and the plant's STATUS= ticking;
 //! - the CLI, as the `skyloop` user with `SKYLOOP_IPC_ROOT=/run/skyloop`, reaches the
 //!   controller (`law status`) and swaps its law (a plugin dlopen'ed under
-//!   `MemoryDenyWriteExecute=`);
+//!   `MemoryDenyWriteExecute=`); and as root without `SKYLOOP_IPC_ROOT`, as an operator
+//!   types it, `skyloop top --once --json`, `list` and `law status` find `/run/skyloop`,
+//!   become the `skyloop` user and reach the loop (issue 15);
 //! - a `kill -9`ed controller is restarted by systemd (NRestarts + 1, a new MainPID), the
 //!   plant goes to the safe state meanwhile and leaves it once the new controller runs;
 //! - a SIGSTOPped plant stops its WATCHDOG=1, systemd kills and restarts it (result
@@ -474,6 +476,33 @@ fn units_start_restart_on_kill_and_watchdog_and_stop_without_leftovers() {
         "skyhook-linear",
     ]);
     assert!(swap.starts_with("accepted: skyhook-linear"), "{swap}");
+
+    // The CLI as root, typed as an operator types it (no SKYLOOP_IPC_ROOT): it finds the
+    // units' root and becomes their user, says both on stderr, and reaches the loop.
+    let as_root = |args: &[&str]| -> (String, String) {
+        let mut cmd = vec!["/usr/local/bin/skyloop"];
+        cmd.extend_from_slice(args);
+        let o = ns.run(&cmd);
+        assert!(o.status.success(), "{}", describe(&cmd.join(" "), &o));
+        (text(&o.stdout), text(&o.stderr))
+    };
+    let (top, said) = as_root(&["top", "--once", "--json", "--instance", INSTANCE]);
+    assert!(
+        said.contains("using /run/skyloop") && said.contains("running as skyloop"),
+        "{said}"
+    );
+    let top: serde_json::Value = serde_json::from_str(&top).unwrap();
+    let plant = &top["instances"][0]["services"]["plant"];
+    assert!(plant["handled"].as_u64() > Some(0), "{top}");
+    assert!(plant["rate_hz"].as_f64() > Some(0.0), "{top}");
+    assert_eq!(
+        top["instances"][0]["services"]["controller"]["law"]["name"], "skyhook-linear",
+        "{top}"
+    );
+    let (list, _) = as_root(&["list"]);
+    assert!(list.contains("t1 (under /run/skyloop)"), "{list}");
+    let (status, _) = as_root(&["law", "status", "--instance", INSTANCE]);
+    assert!(status.contains("skyhook_linear"), "{status}");
 
     // kill -9 the controller: systemd restarts it; the plant holds the safe state meanwhile.
     let controller = unit("controller");

@@ -29,6 +29,7 @@ pub fn run(args: &ListArgs) -> Result<()> {
     if !running.is_empty() {
         source.rescan()?;
         source.gather(STATS_WAIT, Duration::from_millis(50))?;
+        super::top::report_problems(&source);
     }
     let stats = |instance: &str, role: &str| {
         StatsSource::from_name(role).and_then(|s| source.latest(instance, s))

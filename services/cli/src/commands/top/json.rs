@@ -73,6 +73,7 @@ pub fn once(mut source: LocalSource, reached: &Reached, instance: Option<&str>) 
     };
     let text = serde_json::to_string_pretty(&doc).context("cannot format the stats")?;
     stdout_fmt(format_args!("{text}\n"))?;
+    super::report_problems(&source);
     for (instance, service) in silent {
         say_err!(
             "skyloop: top: no stats from the {} of instance `{instance}` within {} s",

@@ -38,6 +38,15 @@ pub fn run(args: &TopArgs) -> Result<()> {
     }
 }
 
+/// Says on stderr why an instance's stats cannot be read (`--once`, `list`).
+pub fn report_problems(source: &LocalSource) {
+    for (instance, problem) in source.problems() {
+        crate::output::say_err!(
+            "skyloop: cannot read the stats of instance `{instance}`: {problem}"
+        );
+    }
+}
+
 /// Leaves raw mode and the alternate screen when dropped.
 struct Restore;
 

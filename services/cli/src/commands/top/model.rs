@@ -137,14 +137,10 @@ impl Model {
         let view = self.instances.entry(key).or_default();
         view.seen = Some(now);
         view.problem = None;
-        if source == StatsSource::Plant {
-            if let Some(stage) = report.stage(LatencyStage::EndToEnd) {
-                if view.e2e_p99_us.len() == HISTORY_LEN {
-                    view.e2e_p99_us.pop_front();
-                }
-                view.e2e_p99_us.push_back(stage.window.p99_us);
-            }
-        }
+        let e2e_p99_us = (source == StatsSource::Plant)
+            .then(|| report.stage(LatencyStage::EndToEnd))
+            .flatten()
+            .map(|stage| stage.window.p99_us);
         match view.services.get_mut(&source) {
             None => {
                 view.services.insert(source, ServiceView::new(report, now));
@@ -174,6 +170,12 @@ impl Model {
                     misses_since_last,
                 };
             }
+        }
+        if let Some(p99_us) = e2e_p99_us {
+            if view.e2e_p99_us.len() == HISTORY_LEN {
+                view.e2e_p99_us.pop_front();
+            }
+            view.e2e_p99_us.push_back(p99_us);
         }
     }
 
@@ -286,6 +288,8 @@ pub(crate) mod tests {
             // The other services have no end-to-end stage: they add nothing.
             m.ingest(at, None, report("a", StatsSource::Observer, 8, k, 1));
         }
+        // A repeated report adds nothing.
+        m.ingest(t0, None, report("a", StatsSource::Plant, 7, 99, 99_000));
         let view = m.nth(0).unwrap().1;
         assert_eq!(view.e2e_p99_us.len(), HISTORY_LEN);
         assert_eq!(view.e2e_p99_us.front(), Some(&40.0));

@@ -155,6 +155,13 @@ impl LocalSource {
         }
     }
 
+    /// The followed instances whose stats cannot be read, with why.
+    pub fn problems(&self) -> impl Iterator<Item = (&str, &str)> {
+        self.followed
+            .iter()
+            .filter_map(|(name, f)| Some((name.as_str(), f.problem.as_deref()?)))
+    }
+
     /// The latest stats of `source` in `instance` received so far.
     pub fn latest(&self, instance: &str, source: StatsSource) -> Option<StatsReport> {
         let reader = self.followed.get(instance)?.reader.as_ref()?;
