@@ -16,7 +16,9 @@ use iceoryx2::port::server::Server;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::request_response::RequestResponseOpenError;
 use iceoryx2::service::port_factory::request_response::PortFactory as ReqResFactory;
-use skyloop_shared_types::messages::{LawReply, LawRequest};
+use skyloop_shared_types::messages::{
+    FixedText, LawOutcome, LawReply, LawRequest, LawRequestKind,
+};
 use std::fmt::Debug;
 use std::time::{Duration, Instant};
 
@@ -280,4 +282,87 @@ impl LawControlClient {
             Err(e) => Err(transfer_error("receive", &self.name, e).into()),
         }
     }
+}
+
+/// The request of a law status (`skyloop law status`, the zenoh bridge's queryable).
+pub fn status_request() -> LawRequest {
+    LawRequest {
+        kind: LawRequestKind::Status,
+        law: FixedText::EMPTY,
+        params: FixedText::EMPTY,
+        params_origin: FixedText::EMPTY,
+    }
+}
+
+/// A controller's law status: the JSON document `skyloop law status --json` prints, and
+/// the tick of the reply.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LawStatus {
+    /// The controller's status document.
+    pub document: serde_json::Value,
+    /// The tick the controller answered at.
+    pub tick: u64,
+}
+
+/// Why a status reply holds no status.
+#[derive(Debug, thiserror::Error)]
+pub enum StatusError {
+    /// The reply's text cannot be read.
+    #[error("the controller's reply is unreadable: {0}")]
+    Unreadable(&'static str),
+    /// The controller could not read the request.
+    #[error("the controller of instance `{instance}` could not read the request: {text}")]
+    BadRequest {
+        /// The instance asked.
+        instance: String,
+        /// The controller's reason.
+        text: String,
+    },
+    /// The controller answered with something else than a status.
+    #[error("the controller of instance `{instance}` answered a status request with {outcome:?}: {text}")]
+    Unexpected {
+        /// The instance asked.
+        instance: String,
+        /// What it answered.
+        outcome: LawOutcome,
+        /// Its text.
+        text: String,
+    },
+    /// The status is not JSON.
+    #[error("the status of instance `{instance}` is not JSON; it reads: {text}")]
+    NotJson {
+        /// The instance asked.
+        instance: String,
+        /// The reply's text.
+        text: String,
+    },
+}
+
+/// The status in `reply`, the controller of `instance`'s answer to [`status_request`].
+pub fn parse_status(instance: &str, reply: &LawReply) -> Result<LawStatus, StatusError> {
+    let text = reply.text.as_str().map_err(StatusError::Unreadable)?;
+    match reply.outcome {
+        LawOutcome::Status => {}
+        LawOutcome::BadRequest => {
+            return Err(StatusError::BadRequest {
+                instance: instance.to_string(),
+                text: text.to_string(),
+            })
+        }
+        outcome => {
+            return Err(StatusError::Unexpected {
+                instance: instance.to_string(),
+                outcome,
+                text: text.to_string(),
+            })
+        }
+    }
+    let document = serde_json::from_str(text).map_err(|_| StatusError::NotJson {
+        instance: instance.to_string(),
+        text: text.to_string(),
+    })?;
+    Ok(LawStatus {
+        document,
+        tick: reply.tick,
+    })
 }

@@ -9,7 +9,7 @@ use crate::args::{LawStatusArgs, LawSwapArgs, LawTargetArgs};
 use crate::output::{print_document, say, say_err, say_raw};
 use anyhow::{bail, Context, Result};
 use serde_json::Value;
-use skyloop_runtime::law_control::{ControlError, LawControlClient};
+use skyloop_runtime::law_control::{parse_status, status_request, ControlError, LawControlClient};
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
 use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::{FixedText, LawOutcome, LawReply, LawRequest, LawRequestKind};
@@ -50,31 +50,13 @@ pub fn swap(args: &LawSwapArgs) -> Result<()> {
 
 /// `skyloop law status`.
 pub fn status(args: &LawStatusArgs) -> Result<()> {
-    let request = LawRequest {
-        kind: LawRequestKind::Status,
-        law: FixedText::EMPTY,
-        params: FixedText::EMPTY,
-        params_origin: FixedText::EMPTY,
-    };
     let instance = instance(&args.target)?;
-    let reply = ask(&instance, &request, &args.target)?;
-    let text = reply_text(&reply)?;
-    match reply.outcome {
-        LawOutcome::Status => {}
-        LawOutcome::BadRequest => {
-            bail!("the controller of instance `{instance}` could not read the request: {text}")
-        }
-        other => bail!(
-            "the controller of instance `{instance}` answered a status request with {other:?}: {text}"
-        ),
-    }
-    let status: Value = serde_json::from_str(text).with_context(|| {
-        format!("the status of instance `{instance}` is not JSON; it reads: {text}")
-    })?;
+    let reply = ask(&instance, &status_request(), &args.target)?;
+    let status = parse_status(&instance, &reply)?;
     if args.json {
-        print_document(&status)?;
+        print_document(&status.document)?;
     } else {
-        say_raw!("{}", summary(&status, reply.tick))?;
+        say_raw!("{}", summary(&status.document, status.tick))?;
     }
     Ok(())
 }
