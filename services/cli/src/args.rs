@@ -66,6 +66,13 @@ pub enum Command {
     Export(crate::recording_args::ExportArgs),
     /// Draw a recording as the simulator's SVG panels.
     Plot(crate::recording_args::PlotArgs),
+    /// Live telemetry over zenoh: forward a running loop's stats, a decimated stream of
+    /// estimates and commands, and its law status (a queryable) to other hosts; an
+    /// ordinary process that never slows the loop (keys: `skyloop bridge --help`).
+    Bridge(crate::bridge_args::BridgeArgs),
+    /// Print what bridges publish (NDJSON), a query's reply, or the bridges alive: the
+    /// other end of `skyloop bridge`, for scripts and tests.
+    BridgeListen(crate::bridge_args::BridgeListenArgs),
     /// Print an embedded configuration (vehicle, loop, sensors, observer, controller,
     /// budgets, or a scenario by name).
     ShowConfig {

@@ -5,7 +5,9 @@
 //! - 1: the run failed (bad configuration, unwritable output, standard output full, …),
 //!   with `skyloop: error: <reason>` on stderr; `law swap`: the controller rejected the
 //!   swap (its `rejected: <reason>` already on stderr).
-//! - 2: the command line is invalid (clap's message, printed before anything runs).
+//! - 2: the command line is invalid (clap's message, printed before anything runs; or a
+//!   [`UsageError`] found once the command runs, e.g. a hostname that is no zenoh key
+//!   segment: `skyloop: error: <reason>`).
 //! - `bench latency`: 0 every budget passed, 1 a budget failed, 2 the run itself failed
 //!   (including a failure to write standard output, a closed pipe too: it gives no
 //!   verdict).
@@ -14,6 +16,12 @@ use crate::commands::latency::LatencyOutcome;
 use crate::commands::law::Reported;
 use crate::output::{say_err, StdoutError};
 use std::process::ExitCode;
+
+/// An invalid command line found once the command runs (a default that cannot be used):
+/// one line on stderr, exit status 2, like clap's own errors.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct UsageError(pub String);
 
 /// The exit status of `outcome`, after reporting its error on stderr.
 pub fn status(outcome: anyhow::Result<()>) -> ExitCode {
@@ -26,6 +34,10 @@ pub fn status(outcome: anyhow::Result<()>) -> ExitCode {
             LatencyOutcome::BudgetFailed(_) => ExitCode::from(1),
             LatencyOutcome::RunFailed(_) => ExitCode::from(2),
         };
+    }
+    if e.is::<UsageError>() {
+        say_err!("skyloop: error: {e:#}");
+        return ExitCode::from(2);
     }
     if e.is::<Reported>() {
         return ExitCode::from(1);

@@ -61,6 +61,7 @@ fn reads_no_vehicle_config(command: &Command) -> Option<&'static [&'static str]>
     match command {
         Command::ShowConfig { .. } => Some(&["show-config"]),
         Command::Cleanup(_) => Some(&["cleanup"]),
+        Command::BridgeListen(_) => Some(&["bridge-listen"]),
         Command::Law(LawCommand::Swap(_)) => Some(&["law", "swap"]),
         Command::Law(LawCommand::Status(_)) => Some(&["law", "status"]),
         Command::Bench(BenchCommand::Hog) => Some(&["bench", "hog"]),

@@ -3,6 +3,8 @@
 
 mod bench;
 mod bench_observer;
+mod bridge;
+mod bridge_listen;
 mod cleanup;
 mod demo;
 mod estimate;
@@ -10,6 +12,7 @@ mod export;
 mod figures;
 pub mod latency;
 pub mod law;
+mod off_the_loop;
 mod paper;
 pub mod record;
 pub mod replay;
@@ -68,6 +71,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Replay(args) => replay::run(args),
         Command::Export(args) => export::run_export(args),
         Command::Plot(args) => export::run_plot(args),
+        Command::Bridge(args) => bridge::run(cli.config.as_deref(), args),
+        Command::BridgeListen(args) => bridge_listen::run(args),
         Command::ShowConfig { name } => show_config::run(name),
     }
 }
