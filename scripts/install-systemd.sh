@@ -9,7 +9,7 @@
 #   PREFIX/lib/skyloop/laws/libskyloop_law_{passive,skyhook_linear,skyhook_nonlinear,hybrid}.so
 #                                                    0644 files, 0755 dirs, root-owned
 #   PREFIX/share/doc/skyloop/README.md, PREFIX/share/doc/skyloop/docs/*.md
-#   /etc/systemd/system/skyloop-{plant,observer,controller,recorder}@.service, skyloop@.target
+#   /etc/systemd/system/skyloop-{plant,observer,controller,recorder,bridge}@.service, skyloop@.target
 #                                                    (@PREFIX@ replaced by PREFIX)
 #   /etc/skyloop/{vehicle-2s1,loop,sensors,observer,controller}.ron, only where absent
 #                                                    (else NAME.ron.new beside it, and says so)
@@ -25,6 +25,8 @@
 # and units; it keeps /etc/skyloop (edited configuration) and the user, and says so.
 #
 # Then: systemctl enable --now skyloop@NAME.target   (NAME: the iceoryx2 instance)
+# and, for live telemetry over zenoh (the one unit with a network; opt-in):
+#       systemctl enable --now skyloop-bridge@NAME.service
 set -euo pipefail
 
 REPO="$(cd "$(dirname "$0")/.." && pwd)"
@@ -36,7 +38,7 @@ UNIT_DIR=/etc/systemd/system
 USER_NAME=skyloop
 BINARIES=(skyloop skyloop-plant skyloop-observer skyloop-controller)
 LAWS=(passive skyhook_linear skyhook_nonlinear hybrid)
-UNITS=(skyloop-plant@.service skyloop-observer@.service skyloop-controller@.service skyloop-recorder@.service skyloop@.target)
+UNITS=(skyloop-plant@.service skyloop-observer@.service skyloop-controller@.service skyloop-recorder@.service skyloop-bridge@.service skyloop@.target)
 
 say() { echo "install-systemd: $*"; }
 die() {
@@ -45,7 +47,7 @@ die() {
 }
 
 usage() {
-    sed -n '2,27p' "$0" | sed 's/^# \{0,1\}//'
+    sed -n '2,29p' "$0" | sed 's/^# \{0,1\}//'
     exit 2
 }
 
@@ -96,7 +98,8 @@ if ((UNINSTALL)); then
         # Every loaded instance of the four templates.
         mapfile -t loaded < <(systemctl list-units --all --plain --no-legend \
             'skyloop@*.target' 'skyloop-plant@*.service' 'skyloop-observer@*.service' \
-            'skyloop-controller@*.service' 'skyloop-recorder@*.service' | awk '{print $1}')
+            'skyloop-controller@*.service' 'skyloop-recorder@*.service' \
+            'skyloop-bridge@*.service' | awk '{print $1}')
         if ((${#loaded[@]})); then
             systemctl disable --now "${loaded[@]}" >/dev/null 2>&1 || systemctl stop "${loaded[@]}" || true
             say "stopped ${loaded[*]}"

@@ -25,6 +25,11 @@
 //!   at the stop its segment is finished and replays bit for bit from tick 0, exports to
 //!   CSV, and the next start goes on with the next segment.
 //!
+//! - (a third test, no systemd needed) the unit files themselves: the telemetry bridge is
+//!   the only unit with a network, every other one keeps `PrivateNetwork=yes`,
+//!   `IPAddressDeny=any` and `RestrictAddressFamilies=AF_UNIX`, and the installer installs
+//!   every unit file there is.
+//!
 //! Needs root and systemd (installed with apt-get if missing); without them it says why
 //! it skips. Everything waits on state with generous timeouts; nothing is timed.
 
@@ -400,6 +405,8 @@ fn units_start_restart_on_kill_and_watchdog_and_stop_without_leftovers() {
     // Clean verification: not a word from systemd-analyze.
     let mut names: Vec<String> = ALL_UNITS.iter().map(|s| unit(s)).collect();
     names.push(target());
+    // The telemetry bridge too (installed, not started by the target unless enabled).
+    names.push(unit("bridge"));
     let mut verify = vec!["systemd-analyze", "verify"];
     verify.extend(names.iter().map(String::as_str));
     let o = ns.run(&verify);
@@ -841,4 +848,70 @@ fn plant_status_line_is_parsed() {
         PlantStatus::parse("waiting for the observer and the controller"),
         None
     );
+}
+
+/// `key=value` lines of a unit file (continuation lines joined), in order.
+fn directives(file: &Path) -> Vec<(String, String)> {
+    let text = std::fs::read_to_string(file).unwrap();
+    let joined = text.replace("\\\n", " ");
+    joined
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.starts_with('#') && !l.starts_with('['))
+        .filter_map(|l| l.split_once('='))
+        .map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
+        .collect()
+}
+
+#[test]
+fn only_the_bridge_unit_has_a_network_and_the_installer_installs_every_unit() {
+    let dir = repo().join("configs/systemd");
+    let mut services = Vec::new();
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let name = entry.unwrap().file_name().to_string_lossy().into_owned();
+        if name.ends_with(".service") {
+            services.push(name);
+        }
+    }
+    services.sort();
+    assert!(services.len() >= 5, "{services:?}");
+    let value = |d: &[(String, String)], key: &str| -> Vec<String> {
+        d.iter().filter(|(k, _)| k == key).map(|(_, v)| v.clone()).collect()
+    };
+    for name in &services {
+        let d = directives(&dir.join(name));
+        let families = value(&d, "RestrictAddressFamilies");
+        if name == "skyloop-bridge@.service" {
+            assert!(value(&d, "PrivateNetwork").is_empty(), "{name}");
+            assert!(value(&d, "IPAddressDeny").is_empty(), "{name}");
+            assert_eq!(families, ["AF_UNIX AF_INET AF_INET6 AF_NETLINK"], "{name}");
+            assert!(value(&d, "ExecStart")[0].contains("bridge --instance %i"), "{name}");
+            assert_eq!(value(&d, "PartOf"), ["skyloop@%i.target"], "{name}");
+            assert_eq!(value(&d, "WantedBy"), ["skyloop@%i.target"], "{name}");
+            for (key, v) in [
+                ("NoNewPrivileges", "yes"),
+                ("ProtectSystem", "strict"),
+                ("CapabilityBoundingSet", ""),
+                ("MemoryDenyWriteExecute", "yes"),
+                ("RestrictRealtime", "yes"),
+                ("Type", "notify"),
+                ("RestartPreventExitStatus", "2"),
+            ] {
+                assert_eq!(value(&d, key), [v], "{name}: {key}");
+            }
+        } else {
+            assert_eq!(value(&d, "PrivateNetwork"), ["yes"], "{name} lost PrivateNetwork=yes");
+            assert_eq!(value(&d, "IPAddressDeny"), ["any"], "{name} lost IPAddressDeny=any");
+            assert_eq!(families, ["AF_UNIX"], "{name}: RestrictAddressFamilies");
+        }
+    }
+    let installer = std::fs::read_to_string(repo().join("scripts/install-systemd.sh")).unwrap();
+    let units = installer
+        .lines()
+        .find(|l| l.starts_with("UNITS=("))
+        .expect("the installer's UNITS=( line");
+    for name in &services {
+        assert!(units.contains(name.as_str()), "the installer does not install {name}: {units}");
+    }
+    assert!(units.contains("skyloop@.target"), "{units}");
 }
