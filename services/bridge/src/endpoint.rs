@@ -25,7 +25,8 @@ impl Endpoint {
         };
         let parsed = zenoh::config::EndPoint::from_str(text).map_err(|e| {
             bad(format!(
-                "{e} (expected PROTOCOL/HOST:PORT, e.g. tcp/127.0.0.1:7447)"
+                "{} (expected PROTOCOL/HOST:PORT, e.g. tcp/127.0.0.1:7447)",
+                crate::error::zenoh_message(e)
             ))
         })?;
         let protocol = parsed.protocol().as_str().to_string();

@@ -69,7 +69,31 @@ impl BridgeError {
     pub(crate) fn zenoh(what: &'static str, e: impl std::fmt::Display) -> Self {
         Self::Zenoh {
             what,
-            detail: e.to_string(),
+            detail: zenoh_message(e),
         }
+    }
+}
+
+/// zenoh's error text without the source location it appends (` at /…/file.rs:615.`):
+/// a user's error line names the problem, not zenoh's code.
+pub(crate) fn zenoh_message(e: impl std::fmt::Display) -> String {
+    let text = e.to_string();
+    match text.find(" at /") {
+        Some(at) if text[at..].contains(".rs:") => text[..at].trim_end_matches('.').to_string(),
+        _ => text,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn zenoh_s_source_locations_are_cut() {
+        assert_eq!(
+            super::zenoh_message(
+                "Endpoints must be of the form x: y at /root/.cargo/z/endpoint.rs:615."
+            ),
+            "Endpoints must be of the form x: y"
+        );
+        assert_eq!(super::zenoh_message("plain at noon"), "plain at noon");
     }
 }

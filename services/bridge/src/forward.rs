@@ -70,7 +70,7 @@ struct Taps {
 impl Forwarder {
     /// Opens the subscribers, reports on `ready`, then forwards until the stop flag.
     pub fn run(self, ready: Sender<Result<(), String>>) -> Result<(), BridgeError> {
-        let taps = match self.open() {
+        let mut taps = match self.open() {
             Ok(t) => {
                 let _ = ready.send(Ok(()));
                 t
@@ -80,7 +80,6 @@ impl Forwarder {
                 return Err(e);
             }
         };
-        let mut taps = taps;
         let mut next_ns = now_ns();
         while !self.stop.requested() {
             self.forward_stats(&mut taps.stats);
@@ -178,7 +177,10 @@ impl Forwarder {
         // The first, then one in a thousand: an error that repeats every poll is not
         // logged a hundred times a second.
         if n == 1 || n % 1000 == 0 {
-            tracing::warn!("reading instance `{}` failed ({n} so far): {e}", self.instance);
+            tracing::warn!(
+                "reading instance `{}` failed ({n} so far): {e}",
+                self.instance
+            );
         }
     }
 }

@@ -71,7 +71,9 @@ impl HostName {
         Self::parse(&name).map_err(|e| match e {
             BridgeError::Host { host, reason } => BridgeError::Host {
                 host,
-                reason: format!("{reason}; this machine's hostname cannot be used: give --host NAME"),
+                reason: format!(
+                    "{reason}; this machine's hostname cannot be used: give --host NAME"
+                ),
             },
             e => e,
         })
@@ -157,7 +159,8 @@ pub fn parse_stats_key(key: &str) -> Option<(&str, &str, &str)> {
         parts.next()?,
         parts.next()?,
     );
-    (root == ROOT && stats == "stats" && parts.next().is_none()).then_some((host, instance, service))
+    (root == ROOT && stats == "stats" && parts.next().is_none())
+        .then_some((host, instance, service))
 }
 
 #[cfg(test)]
@@ -167,7 +170,10 @@ mod tests {
     #[test]
     fn the_keys_of_an_instance() {
         let k = InstanceKeys::new(HostName::parse("veh-1.local").unwrap(), "skyloop").unwrap();
-        assert_eq!(k.stats(StatsSource::Plant), "skyloop/veh-1.local/skyloop/stats/plant");
+        assert_eq!(
+            k.stats(StatsSource::Plant),
+            "skyloop/veh-1.local/skyloop/stats/plant"
+        );
         assert_eq!(k.estimate(), "skyloop/veh-1.local/skyloop/estimate");
         assert_eq!(k.command(), "skyloop/veh-1.local/skyloop/command");
         assert_eq!(k.law_status(), "skyloop/veh-1.local/skyloop/law/status");
@@ -188,7 +194,17 @@ mod tests {
 
     #[test]
     fn host_names_must_be_one_segment() {
-        for bad in ["", "a/b", "a*", "$x", "a b", "a?", "a#b", "@x", &"h".repeat(65)] {
+        for bad in [
+            "",
+            "a/b",
+            "a*",
+            "$x",
+            "a b",
+            "a?",
+            "a#b",
+            "@x",
+            &"h".repeat(65),
+        ] {
             let e = HostName::parse(bad).unwrap_err();
             assert!(e.is_usage(), "{bad}");
             assert!(e.to_string().starts_with("invalid host name"), "{e}");

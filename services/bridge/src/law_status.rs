@@ -43,7 +43,9 @@ pub fn serve(
         };
         let answer = ask(&ipc, &instance);
         let sent = match &answer {
-            Ok(document) => query.reply(query.key_expr().clone(), document.clone()).wait(),
+            Ok(document) => query
+                .reply(query.key_expr().clone(), document.clone())
+                .wait(),
             Err(error) => {
                 let reply = serde_json::to_string(&QueryError::new(&instance, error))
                     .expect("an error reply is JSON");

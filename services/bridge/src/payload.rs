@@ -208,8 +208,7 @@ impl CommandSample {
     pub fn new(instance: &str, c: &Command, read_ns: u64) -> Self {
         let [right_1, right_7, left_1, left_7] = c.current_a;
         let st = &c.stamps;
-        let release_to_command_us = if st.release_ns > 0 && st.command_publish_ns > st.release_ns
-        {
+        let release_to_command_us = if st.release_ns > 0 && st.command_publish_ns > st.release_ns {
             (st.command_publish_ns - st.release_ns) as f64 / 1000.0
         } else {
             0.0
@@ -336,7 +335,10 @@ mod tests {
         };
         let s = EstimateSample::new("i", &e, 11);
         assert_eq!((s.tick, s.sim_time_s), (40, 0.04));
-        assert_eq!((s.heave_m, s.pitch_rad, s.roll_rate_rad_s), (0.01, -0.002, 0.3));
+        assert_eq!(
+            (s.heave_m, s.pitch_rad, s.roll_rate_rad_s),
+            (0.01, -0.002, 0.3)
+        );
         assert_eq!(s.wheel_heave_m.len(), NUM_STATIONS);
         assert_eq!(s.wheel_heave_m[0], 0.05);
         assert!((s.body_std[0] - 2e-3).abs() < 1e-12);

@@ -142,7 +142,11 @@ impl RemoteListener {
     }
 
     /// Queries `key_expr` and collects the replies that come within `timeout`.
-    pub fn query(&self, key_expr: &str, timeout: Duration) -> Result<Vec<RemoteReply>, BridgeError> {
+    pub fn query(
+        &self,
+        key_expr: &str,
+        timeout: Duration,
+    ) -> Result<Vec<RemoteReply>, BridgeError> {
         let key = key(key_expr)?;
         let replies = self
             .session
@@ -200,6 +204,6 @@ impl RemoteListener {
 fn key(key_expr: &str) -> Result<zenoh::key_expr::KeyExpr<'static>, BridgeError> {
     zenoh::key_expr::KeyExpr::try_from(key_expr.to_string()).map_err(|e| BridgeError::Key {
         key: crate::endpoint::cut(key_expr),
-        reason: e.to_string(),
+        reason: crate::error::zenoh_message(e),
     })
 }

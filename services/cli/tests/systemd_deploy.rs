@@ -876,7 +876,10 @@ fn only_the_bridge_unit_has_a_network_and_the_installer_installs_every_unit() {
     services.sort();
     assert!(services.len() >= 5, "{services:?}");
     let value = |d: &[(String, String)], key: &str| -> Vec<String> {
-        d.iter().filter(|(k, _)| k == key).map(|(_, v)| v.clone()).collect()
+        d.iter()
+            .filter(|(k, _)| k == key)
+            .map(|(_, v)| v.clone())
+            .collect()
     };
     for name in &services {
         let d = directives(&dir.join(name));
@@ -885,7 +888,10 @@ fn only_the_bridge_unit_has_a_network_and_the_installer_installs_every_unit() {
             assert!(value(&d, "PrivateNetwork").is_empty(), "{name}");
             assert!(value(&d, "IPAddressDeny").is_empty(), "{name}");
             assert_eq!(families, ["AF_UNIX AF_INET AF_INET6 AF_NETLINK"], "{name}");
-            assert!(value(&d, "ExecStart")[0].contains("bridge --instance %i"), "{name}");
+            assert!(
+                value(&d, "ExecStart")[0].contains("bridge --instance %i"),
+                "{name}"
+            );
             assert_eq!(value(&d, "PartOf"), ["skyloop@%i.target"], "{name}");
             assert_eq!(value(&d, "WantedBy"), ["skyloop@%i.target"], "{name}");
             for (key, v) in [
@@ -900,8 +906,16 @@ fn only_the_bridge_unit_has_a_network_and_the_installer_installs_every_unit() {
                 assert_eq!(value(&d, key), [v], "{name}: {key}");
             }
         } else {
-            assert_eq!(value(&d, "PrivateNetwork"), ["yes"], "{name} lost PrivateNetwork=yes");
-            assert_eq!(value(&d, "IPAddressDeny"), ["any"], "{name} lost IPAddressDeny=any");
+            assert_eq!(
+                value(&d, "PrivateNetwork"),
+                ["yes"],
+                "{name} lost PrivateNetwork=yes"
+            );
+            assert_eq!(
+                value(&d, "IPAddressDeny"),
+                ["any"],
+                "{name} lost IPAddressDeny=any"
+            );
             assert_eq!(families, ["AF_UNIX"], "{name}: RestrictAddressFamilies");
         }
     }
@@ -911,7 +925,10 @@ fn only_the_bridge_unit_has_a_network_and_the_installer_installs_every_unit() {
         .find(|l| l.starts_with("UNITS=("))
         .expect("the installer's UNITS=( line");
     for name in &services {
-        assert!(units.contains(name.as_str()), "the installer does not install {name}: {units}");
+        assert!(
+            units.contains(name.as_str()),
+            "the installer does not install {name}: {units}"
+        );
     }
     assert!(units.contains("skyloop@.target"), "{units}");
 }

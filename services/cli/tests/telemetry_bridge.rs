@@ -54,11 +54,7 @@ struct Proc {
 
 impl Proc {
     /// `skyloop ARGS`, each line of its stdout sent to the receiver.
-    fn skyloop(
-        inst: &Instance,
-        name: &str,
-        args: &[&str],
-    ) -> (Self, Receiver<String>) {
+    fn skyloop(inst: &Instance, name: &str, args: &[&str]) -> (Self, Receiver<String>) {
         let log = inst.dir.join(format!("{name}.stderr"));
         let mut child = Command::new(env!("CARGO_BIN_EXE_skyloop"))
             .args(args)
@@ -253,14 +249,21 @@ impl Samples {
 const SERVICES: [&str; 3] = ["plant", "observer", "controller"];
 
 fn ticks(samples: &[Value]) -> Vec<u64> {
-    samples.iter().map(|s| s["tick"].as_u64().unwrap()).collect()
+    samples
+        .iter()
+        .map(|s| s["tick"].as_u64().unwrap())
+        .collect()
 }
 
 /// Ticks all multiples of the decimation, and increasing.
 fn assert_decimated_and_increasing(what: &str, ticks: &[u64]) {
     assert!(!ticks.is_empty(), "no {what}");
     for t in ticks {
-        assert_eq!(t % EVERY_TICKS, 0, "{what} tick {t} is not a multiple of {EVERY_TICKS}: {ticks:?}");
+        assert_eq!(
+            t % EVERY_TICKS,
+            0,
+            "{what} tick {t} is not a multiple of {EVERY_TICKS}: {ticks:?}"
+        );
     }
     for w in ticks.windows(2) {
         assert!(w[0] < w[1], "{what} ticks not increasing: {ticks:?}");
@@ -270,7 +273,15 @@ fn assert_decimated_and_increasing(what: &str, ticks: &[u64]) {
 /// `skyloop bridge-listen --query KEY` against `port`: exit status, stdout lines.
 fn query(port: u16, key: &str) -> (Option<i32>, Vec<Value>, String) {
     let connect = format!("tcp/127.0.0.1:{port}");
-    let o = skyloop(&["bridge-listen", "--connect", &connect, "--query", key, "--timeout-s", "60"]);
+    let o = skyloop(&[
+        "bridge-listen",
+        "--connect",
+        &connect,
+        "--query",
+        key,
+        "--timeout-s",
+        "60",
+    ]);
     let lines = stdout(&o)
         .lines()
         .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}")))
@@ -288,27 +299,50 @@ fn a_remote_subscriber_gets_stats_decimated_estimates_and_commands_and_the_law_s
     let (sub, mut samples) = subscriber(&inst, port);
     let mut run = run_loop(&inst, "run");
 
-    samples.until("stats of every service, estimates, commands and info", &sub, |s| {
-        SERVICES.iter().all(|svc| s.stats.get(*svc).is_some_and(|v| !v.is_empty()))
-            && s.estimates.len() >= 25
-            && s.commands.len() >= 25
-            && !s.infos.is_empty()
-    });
+    samples.until(
+        "stats of every service, estimates, commands and info",
+        &sub,
+        |s| {
+            SERVICES
+                .iter()
+                .all(|svc| s.stats.get(*svc).is_some_and(|v| !v.is_empty()))
+                && s.estimates.len() >= 25
+                && s.commands.len() >= 25
+                && !s.infos.is_empty()
+        },
+    );
     let seen = &samples.seen;
     assert_decimated_and_increasing("estimate", &ticks(&seen.estimates));
     assert_decimated_and_increasing("command", &ticks(&seen.commands));
     for e in &seen.estimates {
         assert_eq!(e["instance"], inst.name.as_str());
-        for field in ["heave_m", "pitch_rad", "roll_rad", "heave_rate_m_s", "pitch_rate_rad_s", "roll_rate_rad_s", "sim_time_s"] {
-            assert!(e[field].as_f64().is_some_and(f64::is_finite), "{field}: {e}");
+        for field in [
+            "heave_m",
+            "pitch_rad",
+            "roll_rad",
+            "heave_rate_m_s",
+            "pitch_rate_rad_s",
+            "roll_rate_rad_s",
+            "sim_time_s",
+        ] {
+            assert!(
+                e[field].as_f64().is_some_and(f64::is_finite),
+                "{field}: {e}"
+            );
         }
         assert_eq!(e["wheel_heave_m"].as_array().unwrap().len(), 14, "{e}");
-        assert!(e["stamps"]["estimate_publish_mono_ns"].as_u64().unwrap() > 0, "{e}");
+        assert!(
+            e["stamps"]["estimate_publish_mono_ns"].as_u64().unwrap() > 0,
+            "{e}"
+        );
     }
     let law = seen.commands[0]["law"].as_str().unwrap().to_string();
     for c in &seen.commands {
         for damper in ["right_1", "right_7", "left_1", "left_7"] {
-            assert!(c["currents_a"][damper].as_f64().is_some_and(f64::is_finite), "{c}");
+            assert!(
+                c["currents_a"][damper].as_f64().is_some_and(f64::is_finite),
+                "{c}"
+            );
         }
         assert!(c["release_to_command_us"].as_f64().unwrap() > 0.0, "{c}");
     }
@@ -335,7 +369,14 @@ fn a_remote_subscriber_gets_stats_decimated_estimates_and_commands_and_the_law_s
 
     // The bridge is listed by its liveliness token.
     let connect = format!("tcp/127.0.0.1:{port}");
-    let o = skyloop(&["bridge-listen", "--connect", &connect, "--bridges", "--timeout-s", "60"]);
+    let o = skyloop(&[
+        "bridge-listen",
+        "--connect",
+        &connect,
+        "--bridges",
+        "--timeout-s",
+        "60",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let bridge_key = format!("skyloop/{HOST}/{}/bridge", inst.name);
     assert!(stdout(&o).contains(&bridge_key), "{}", stdout(&o));
@@ -350,7 +391,11 @@ fn a_remote_subscriber_gets_stats_decimated_estimates_and_commands_and_the_law_s
 
     let status = bridge.interrupt();
     assert!(status.success(), "bridge: {status}: {}", bridge.stderr());
-    assert!(bridge.stderr().contains("stopped; forwarded"), "{}", bridge.stderr());
+    assert!(
+        bridge.stderr().contains("stopped; forwarded"),
+        "{}",
+        bridge.stderr()
+    );
     drop(sub);
 }
 
@@ -363,10 +408,16 @@ fn the_same_bridge_forwards_a_loop_that_was_stopped_and_started_again() {
     let (sub, mut samples) = subscriber(&inst, port);
 
     let mut first = run_loop(&inst, "first");
-    samples.until("the first loop's stats (three each) and estimates", &sub, |s| {
-        SERVICES.iter().all(|svc| s.stats.get(*svc).is_some_and(|v| v.len() >= 3))
-            && s.estimates.len() >= 10
-    });
+    samples.until(
+        "the first loop's stats (three each) and estimates",
+        &sub,
+        |s| {
+            SERVICES
+                .iter()
+                .all(|svc| s.stats.get(*svc).is_some_and(|v| v.len() >= 3))
+                && s.estimates.len() >= 10
+        },
+    );
     assert!(first.interrupt().success(), "{}", first.stderr());
     // Whatever was still on its way from the first loop.
     std::thread::sleep(Duration::from_millis(500));
@@ -383,15 +434,19 @@ fn the_same_bridge_forwards_a_loop_that_was_stopped_and_started_again() {
     let (old_stats, old_estimates) = (samples.seen.stats.clone(), samples.seen.estimates.len());
 
     let mut second = run_loop(&inst, "second");
-    samples.until("the second loop's stats of every service and estimates", &sub, |s| {
-        SERVICES.iter().all(|svc| {
-            s.stats[*svc]
-                .iter()
-                .filter(|(pid, _)| !old_pids[*svc].contains(pid))
-                .count()
-                >= 2
-        }) && s.estimates.len() >= old_estimates + 10
-    });
+    samples.until(
+        "the second loop's stats of every service and estimates",
+        &sub,
+        |s| {
+            SERVICES.iter().all(|svc| {
+                s.stats[*svc]
+                    .iter()
+                    .filter(|(pid, _)| !old_pids[*svc].contains(pid))
+                    .count()
+                    >= 2
+            }) && s.estimates.len() >= old_estimates + 10
+        },
+    );
     for svc in SERVICES {
         let new: Vec<(u32, u64)> = samples.seen.stats[svc]
             .iter()
@@ -408,7 +463,10 @@ fn the_same_bridge_forwards_a_loop_that_was_stopped_and_started_again() {
         }
     }
     let new_ticks = ticks(&samples.seen.estimates[old_estimates..]);
-    assert!(new_ticks[0] < last_old_estimate, "the ticks start again: {new_ticks:?} after {last_old_estimate}");
+    assert!(
+        new_ticks[0] < last_old_estimate,
+        "the ticks start again: {new_ticks:?} after {last_old_estimate}"
+    );
     assert_decimated_and_increasing("second loop's estimate", &new_ticks);
 
     assert!(second.interrupt().success(), "{}", second.stderr());
@@ -430,17 +488,49 @@ fn refused(args: &[&str], needle: &str) {
 
 #[test]
 fn bad_endpoints_hosts_instances_and_keys_are_refused_with_one_line_and_status_2() {
-    refused(&["bridge", "--instance", "i", "--connect", "localhost:7447"], "PROTOCOL/HOST:PORT");
-    refused(&["bridge", "--instance", "i", "--listen", "quic/127.0.0.1:7447"], "protocol `quic` is not built in");
-    refused(&["bridge", "--instance", "i", "--listen", "tcp/127.0.0.1"], "is not HOST:PORT");
-    refused(&["bridge", "--instance", "i", "--host", "a/b"], "key segment");
+    refused(
+        &["bridge", "--instance", "i", "--connect", "localhost:7447"],
+        "PROTOCOL/HOST:PORT",
+    );
+    refused(
+        &[
+            "bridge",
+            "--instance",
+            "i",
+            "--listen",
+            "quic/127.0.0.1:7447",
+        ],
+        "protocol `quic` is not built in",
+    );
+    refused(
+        &["bridge", "--instance", "i", "--listen", "tcp/127.0.0.1"],
+        "is not HOST:PORT",
+    );
+    refused(
+        &["bridge", "--instance", "i", "--host", "a/b"],
+        "key segment",
+    );
     refused(&["bridge", "--instance", "i", "--host", "*"], "key segment");
     refused(&["bridge", "--instance", "a b"], "invalid instance name");
-    refused(&["bridge", "--instance", "i", "--rate-hz", "0"], "--rate-hz");
-    refused(&["bridge-listen", "--connect", "tcp/127.0.0.1:99999"], "is not HOST:PORT");
+    refused(
+        &["bridge", "--instance", "i", "--rate-hz", "0"],
+        "--rate-hz",
+    );
+    refused(
+        &["bridge-listen", "--connect", "tcp/127.0.0.1:99999"],
+        "is not HOST:PORT",
+    );
     refused(&["bridge-listen"], "--connect");
     refused(
-        &["bridge-listen", "--connect", "tcp/127.0.0.1:9", "--key", "skyloop//x", "--timeout-s", "1"],
+        &[
+            "bridge-listen",
+            "--connect",
+            "tcp/127.0.0.1:9",
+            "--key",
+            "skyloop//x",
+            "--timeout-s",
+            "1",
+        ],
         "invalid key expression",
     );
 }

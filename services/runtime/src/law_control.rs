@@ -16,9 +16,7 @@ use iceoryx2::port::server::Server;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::request_response::RequestResponseOpenError;
 use iceoryx2::service::port_factory::request_response::PortFactory as ReqResFactory;
-use skyloop_shared_types::messages::{
-    FixedText, LawOutcome, LawReply, LawRequest, LawRequestKind,
-};
+use skyloop_shared_types::messages::{FixedText, LawOutcome, LawReply, LawRequest, LawRequestKind};
 use std::fmt::Debug;
 use std::time::{Duration, Instant};
 

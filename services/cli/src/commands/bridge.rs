@@ -10,7 +10,9 @@
 use crate::bridge_args::{BridgeArgs, DEFAULT_LISTEN};
 use crate::exit::UsageError;
 use anyhow::{Context, Result};
-use skyloop_bridge::{Bridge, BridgeConfig, BridgeError, Endpoint, HostName, InstanceKeys, Network};
+use skyloop_bridge::{
+    Bridge, BridgeConfig, BridgeError, Endpoint, HostName, InstanceKeys, Network,
+};
 use skyloop_runtime::notify::Supervision;
 use skyloop_runtime::shutdown::Shutdown;
 use skyloop_shared_types::config::embedded;

@@ -30,7 +30,12 @@ pub fn run(args: &BridgeListenArgs) -> Result<()> {
     let started = Instant::now();
     let timeout = args.timeout_s.map(Duration::from_secs_f64);
     if let Some(key) = &args.query {
-        return query(&listener, key, timeout.unwrap_or(DEFAULT_ASK_TIMEOUT), &shutdown);
+        return query(
+            &listener,
+            key,
+            timeout.unwrap_or(DEFAULT_ASK_TIMEOUT),
+            &shutdown,
+        );
     }
     if args.bridges {
         return bridges(&listener, timeout.unwrap_or(DEFAULT_ASK_TIMEOUT), &shutdown);
@@ -74,11 +79,15 @@ pub fn run(args: &BridgeListenArgs) -> Result<()> {
 fn query(listener: &RemoteListener, key: &str, timeout: Duration, stop: &Shutdown) -> Result<()> {
     let started = Instant::now();
     loop {
-        let replies = listener.query(key, QUERY_WAIT.min(timeout)).map_err(usage_or)?;
+        let replies = listener
+            .query(key, QUERY_WAIT.min(timeout))
+            .map_err(usage_or)?;
         let mut failed = None;
         for reply in &replies {
             match reply {
-                RemoteReply::Sample(s) => line(&json!({"key": s.key, "reply": payload(&s.payload)}))?,
+                RemoteReply::Sample(s) => {
+                    line(&json!({"key": s.key, "reply": payload(&s.payload)}))?
+                }
                 RemoteReply::Error(e) => {
                     let error = payload(e);
                     line(&json!({"key": key, "error": error}))?;
@@ -87,14 +96,23 @@ fn query(listener: &RemoteListener, key: &str, timeout: Duration, stop: &Shutdow
             }
         }
         if let Some(error) = failed {
-            let why = error.get("error").and_then(Value::as_str).map(str::to_string);
-            bail!("the query of `{key}` was answered with an error: {}", why.unwrap_or(error.to_string()));
+            let why = error
+                .get("error")
+                .and_then(Value::as_str)
+                .map(str::to_string);
+            bail!(
+                "the query of `{key}` was answered with an error: {}",
+                why.unwrap_or_else(|| error.to_string())
+            );
         }
         if !replies.is_empty() {
             return Ok(());
         }
         if stop.requested() || started.elapsed() >= timeout {
-            bail!("no reply to the query of `{key}` within {:.1} s", started.elapsed().as_secs_f64());
+            bail!(
+                "no reply to the query of `{key}` within {:.1} s",
+                started.elapsed().as_secs_f64()
+            );
         }
         std::thread::sleep(Duration::from_millis(200));
     }
@@ -114,7 +132,8 @@ fn bridges(listener: &RemoteListener, timeout: Duration, stop: &Shutdown) -> Res
 
 /// A payload as JSON when it is, else as text.
 fn payload(bytes: &[u8]) -> Value {
-    serde_json::from_slice(bytes).unwrap_or_else(|_| Value::String(String::from_utf8_lossy(bytes).into_owned()))
+    serde_json::from_slice(bytes)
+        .unwrap_or_else(|_| Value::String(String::from_utf8_lossy(bytes).into_owned()))
 }
 
 /// One NDJSON line on standard output, flushed.
