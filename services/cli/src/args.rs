@@ -73,6 +73,13 @@ pub enum Command {
     /// misses, law, observer health, resources and stage latencies (q quits); `--json`
     /// streams the stats instead, `--once --json` prints them once.
     Top(crate::telemetry_args::TopArgs),
+    /// Live telemetry over zenoh: forward a running loop's stats, a decimated stream of
+    /// estimates and commands, and its law status (a queryable) to other hosts; an
+    /// ordinary process that never slows the loop (keys: `skyloop bridge --help`).
+    Bridge(crate::bridge_args::BridgeArgs),
+    /// Print what bridges publish (NDJSON), a query's reply, or the bridges alive: the
+    /// other end of `skyloop bridge`, for scripts and tests.
+    BridgeListen(crate::bridge_args::BridgeListenArgs),
     /// Print an embedded configuration (vehicle, loop, sensors, observer, controller,
     /// budgets, or a scenario by name).
     ShowConfig {

@@ -1,7 +1,8 @@
 //! `skyloop`: the command-line entry point. Offline simulation of one scenario (`sim`),
 //! reproduction of the paper's experiments (`paper`), benchmarks (`bench`), the law of a
 //! running controller (`law swap`, `law status`), live telemetry of the running loops
-//! (`list`, `top`), and the flight recorder (`record`, `replay`, `export`, `plot`).
+//! (`list`, `top`, and over zenoh `bridge`, `bridge-listen`), and the flight recorder
+//! (`record`, `replay`, `export`, `plot`).
 //!
 //! Exit status (see [`exit`]): 0 success (or standard output's reader has gone); 1 a run
 //! failed (bad configuration, unwritable output, …), with the reason on stderr; 2 the
@@ -12,6 +13,7 @@
 //! nothing could be replayed.
 
 mod args;
+mod bridge_args;
 mod commands;
 mod exit;
 mod observing;

@@ -63,6 +63,7 @@ fn reads_no_vehicle_config(command: &Command) -> Option<&'static [&'static str]>
         Command::Cleanup(_) => Some(&["cleanup"]),
         Command::List(_) => Some(&["list"]),
         Command::Top(_) => Some(&["top"]),
+        Command::BridgeListen(_) => Some(&["bridge-listen"]),
         Command::Law(LawCommand::Swap(_)) => Some(&["law", "swap"]),
         Command::Law(LawCommand::Status(_)) => Some(&["law", "status"]),
         Command::Bench(BenchCommand::Hog) => Some(&["bench", "hog"]),

@@ -4,6 +4,8 @@
 mod bench;
 mod bench_observer;
 mod child_output;
+mod bridge;
+mod bridge_listen;
 mod cleanup;
 mod demo;
 mod estimate;
@@ -12,6 +14,7 @@ mod figures;
 pub mod latency;
 pub mod law;
 mod list;
+mod off_the_loop;
 mod paper;
 pub mod record;
 pub mod replay;
@@ -73,6 +76,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Replay(args) => replay::run(args),
         Command::Export(args) => export::run_export(args),
         Command::Plot(args) => export::run_plot(args),
+        Command::Bridge(args) => bridge::run(cli.config.as_deref(), args),
+        Command::BridgeListen(args) => bridge_listen::run(args),
         Command::ShowConfig { name } => show_config::run(name),
     }
 }
