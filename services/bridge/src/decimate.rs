@@ -39,7 +39,7 @@ impl Decimation {
 
     /// True when tick `tick` is forwarded.
     pub fn keeps(&self, tick: u64) -> bool {
-        tick % self.every_ticks == 0
+        tick.is_multiple_of(self.every_ticks)
     }
 }
 

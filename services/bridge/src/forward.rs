@@ -176,7 +176,7 @@ impl Forwarder {
         let n = self.counters.snapshot().receive_errors;
         // The first, then one in a thousand: an error that repeats every poll is not
         // logged a hundred times a second.
-        if n == 1 || n % 1000 == 0 {
+        if n == 1 || n.is_multiple_of(1000) {
             tracing::warn!(
                 "reading instance `{}` failed ({n} so far): {e}",
                 self.instance

@@ -31,7 +31,8 @@ Subscribe to every host's stats with skyloop/*/*/stats/*; README \"Live telemetr
 zenoh\" documents every field. Congestion control is Drop: a slow network loses
 telemetry, never slows the loop. No multicast scouting: give the endpoints.";
 
-fn endpoint(text: &str) -> Result<Endpoint, String> {
+/// clap's parser of a zenoh endpoint (the reason alone: clap names the argument).
+pub(crate) fn endpoint(text: &str) -> Result<Endpoint, String> {
     Endpoint::parse(text).map_err(|e| match e {
         skyloop_bridge::BridgeError::Endpoint { reason, .. } => reason,
         e => e.to_string(),

@@ -23,6 +23,11 @@ pub struct TopArgs {
     /// print them as one `skyloop.top.v1` document and exit.
     #[arg(long, requires = "json")]
     pub once: bool,
+    /// Show the instances of other hosts instead of this machine's: connect to this zenoh
+    /// endpoint (a `skyloop bridge --listen`, or a router that bridges reach), e.g.
+    /// tcp/192.0.2.7:7447; repeatable. Every instance whose stats it sees is shown, by host.
+    #[arg(long, value_name = "ENDPOINT", value_parser = crate::bridge_args::endpoint)]
+    pub zenoh: Vec<skyloop_bridge::Endpoint>,
 }
 
 /// `skyloop list`.

@@ -165,6 +165,18 @@ fn run_loop(inst: &Instance, name: &str) -> Proc {
     Proc::skyloop(inst, name, &args).0
 }
 
+/// Stops a loop of [`run_loop`] with SIGINT: `skyloop run` then says the run was
+/// interrupted and exits 1, its run.json written.
+fn stop_loop(run: &mut Proc) {
+    let status = run.interrupt();
+    let err = run.stderr();
+    assert_eq!(status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("the run did not complete: interrupted"),
+        "{err}"
+    );
+}
+
 /// What the subscriber printed, by kind.
 #[derive(Default)]
 struct Seen {
@@ -381,8 +393,45 @@ fn a_remote_subscriber_gets_stats_decimated_estimates_and_commands_and_the_law_s
     let bridge_key = format!("skyloop/{HOST}/{}/bridge", inst.name);
     assert!(stdout(&o).contains(&bridge_key), "{}", stdout(&o));
 
+    // `skyloop top --zenoh` sees the instance by its host, with every service's stats.
+    let o = skyloop(&["top", "--zenoh", &connect, "--once", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let top: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(top["schema"], "skyloop.top.v1", "{top}");
+    let remote = top["instances"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|i| i["instance"] == inst.name.as_str())
+        .unwrap_or_else(|| panic!("{top}"));
+    assert_eq!(remote["host"], HOST, "{top}");
+    for svc in SERVICES {
+        let report: StatsReport = serde_json::from_value(remote["services"][svc].clone())
+            .unwrap_or_else(|e| panic!("{svc}: {e}: {top}"));
+        assert_eq!(report.service, svc);
+        assert!(report.handled > 0, "{top}");
+    }
+    // Another instance's name: nothing of it comes, and top says so (exit 1, one line).
+    let o = skyloop(&[
+        "top",
+        "--zenoh",
+        &connect,
+        "--instance",
+        "absent",
+        "--once",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
+    assert!(stdout(&o).is_empty(), "{}", stdout(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains("no stats from any skyloop bridge at zenoh tcp/127.0.0.1"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+
     // No controller: an error reply that says so.
-    assert!(run.interrupt().success(), "{}", run.stderr());
+    stop_loop(&mut run);
     let (code, lines, err) = query(port, &status_key);
     assert_eq!(code, Some(1), "{lines:?}");
     let error = lines[0]["error"]["error"].as_str().unwrap_or_default();
@@ -418,7 +467,7 @@ fn the_same_bridge_forwards_a_loop_that_was_stopped_and_started_again() {
                 && s.estimates.len() >= 10
         },
     );
-    assert!(first.interrupt().success(), "{}", first.stderr());
+    stop_loop(&mut first);
     // Whatever was still on its way from the first loop.
     std::thread::sleep(Duration::from_millis(500));
     while let Ok(line) = samples.rx.try_recv() {
@@ -469,7 +518,7 @@ fn the_same_bridge_forwards_a_loop_that_was_stopped_and_started_again() {
     );
     assert_decimated_and_increasing("second loop's estimate", &new_ticks);
 
-    assert!(second.interrupt().success(), "{}", second.stderr());
+    stop_loop(&mut second);
     let status = bridge.interrupt();
     assert!(status.success(), "bridge: {status}: {}", bridge.stderr());
     drop(sub);
@@ -520,7 +569,8 @@ fn bad_endpoints_hosts_instances_and_keys_are_refused_with_one_line_and_status_2
         &["bridge-listen", "--connect", "tcp/127.0.0.1:99999"],
         "is not HOST:PORT",
     );
-    refused(&["bridge-listen"], "--connect");
+    refused(&["bridge-listen"], "required arguments were not provided");
+    refused(&["top", "--zenoh", "localhost:7447"], "PROTOCOL/HOST:PORT");
     refused(
         &[
             "bridge-listen",

@@ -143,7 +143,7 @@ fn line(value: &Value) -> Result<()> {
 }
 
 /// A usage error of the bridge library (a bad key expression) as one; others as they are.
-fn usage_or(e: skyloop_bridge::BridgeError) -> anyhow::Error {
+pub(crate) fn usage_or(e: skyloop_bridge::BridgeError) -> anyhow::Error {
     if e.is_usage() {
         crate::exit::UsageError(e.to_string()).into()
     } else {

@@ -3,9 +3,9 @@
 
 mod bench;
 mod bench_observer;
-mod child_output;
 mod bridge;
 mod bridge_listen;
+mod child_output;
 mod cleanup;
 mod demo;
 mod estimate;

@@ -5,7 +5,8 @@
 //! waits at most [`ONCE_WAIT`] for the latest stats of every running service and prints
 //! one `skyloop.top.v1` document; the services that sent nothing are named on stderr.
 
-use super::source::LocalSource;
+use super::remote::ZenohSource;
+use super::source::{LocalSource, ReportSource};
 use crate::output::say_err;
 use crate::reach::Reached;
 use crate::telemetry_args::TopArgs;
@@ -15,7 +16,8 @@ use skyloop_latency::console::stdout_fmt;
 use skyloop_runtime::shutdown::Shutdown;
 use skyloop_shared_types::messages::StatsSource;
 use skyloop_shared_types::telemetry::StatsReport;
-use std::time::Duration;
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
 
 /// `schema` of the `--once --json` document.
 pub const TOP_SCHEMA: &str = "skyloop.top.v1";
@@ -24,6 +26,11 @@ pub const TOP_SCHEMA: &str = "skyloop.top.v1";
 pub const ONCE_WAIT: Duration = Duration::from_secs(3);
 /// Between two polls while `--once` waits.
 const ONCE_POLL: Duration = Duration::from_millis(50);
+/// How long `--once --zenoh` waits for a bridge's first report (connecting included).
+pub const REMOTE_ONCE_WAIT: Duration = Duration::from_secs(6);
+/// How long `--once --zenoh` keeps listening after the first report: one stats period and
+/// a margin, so every service of every bridge reached has sent its latest.
+const REMOTE_SETTLE: Duration = Duration::from_millis(1300);
 
 /// The `--once --json` document.
 #[derive(Debug, Serialize)]
@@ -35,6 +42,9 @@ struct TopDocument {
 /// One instance of it: the latest report of each service that sent one, in loop order.
 #[derive(Debug, Serialize)]
 struct TopInstance {
+    /// The host (with `--zenoh`; absent for this machine's instances).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    host: Option<String>,
     instance: String,
     services: Services,
 }
@@ -59,6 +69,7 @@ pub fn once(mut source: LocalSource, reached: &Reached, instance: Option<&str>) 
     let instances = source
         .followed()
         .map(|(name, _)| TopInstance {
+            host: None,
             instance: name.to_string(),
             services: Services {
                 plant: source.latest(name, StatsSource::Plant),
@@ -100,13 +111,100 @@ pub fn stream(
     let mut reports = pending;
     loop {
         reports.extend(source.poll()?);
-        for (_, report) in reports.drain(..) {
-            let line = serde_json::to_string(&report).context("cannot format the stats")?;
-            stdout_fmt(format_args!("{line}\n"))?;
-        }
+        print_lines(reports.drain(..))?;
         if source.all_stopped() || shutdown.requested() {
             return Ok(());
         }
         std::thread::sleep(interval);
     }
+}
+
+/// One JSON line per report; a remote one with its `host` first.
+fn print_lines(reports: impl Iterator<Item = (Option<String>, StatsReport)>) -> Result<()> {
+    for (host, report) in reports {
+        let line = match host {
+            None => serde_json::to_string(&report),
+            Some(host) => serde_json::to_value(&report).and_then(|mut v| {
+                if let serde_json::Value::Object(map) = &mut v {
+                    let mut with_host = serde_json::Map::with_capacity(map.len() + 1);
+                    with_host.insert("host".into(), host.into());
+                    with_host.append(map);
+                    v = serde_json::Value::Object(with_host);
+                }
+                serde_json::to_string(&v)
+            }),
+        }
+        .context("cannot format the stats")?;
+        stdout_fmt(format_args!("{line}\n"))?;
+    }
+    Ok(())
+}
+
+/// `--zenoh … --json`: one line per report, with its host, until a signal.
+pub fn stream_remote(mut source: ZenohSource, args: &TopArgs, shutdown: &Shutdown) -> Result<()> {
+    let interval = Duration::from_millis(args.interval_ms);
+    while !shutdown.requested() {
+        print_lines(source.poll()?.into_iter())?;
+        std::thread::sleep(interval);
+    }
+    Ok(())
+}
+
+/// `--zenoh … --once --json`: the latest report of every service the endpoints show.
+pub fn once_remote(mut source: ZenohSource) -> Result<()> {
+    let start = Instant::now();
+    let mut first: Option<Instant> = None;
+    let mut latest: BTreeMap<(String, String), Services> = BTreeMap::new();
+    loop {
+        for (host, report) in source.poll()? {
+            first.get_or_insert_with(Instant::now);
+            let services = latest
+                .entry((host.unwrap_or_default(), report.instance.clone()))
+                .or_insert(Services {
+                    plant: None,
+                    observer: None,
+                    controller: None,
+                });
+            match StatsSource::from_name(&report.service) {
+                Some(StatsSource::Plant) => services.plant = Some(report),
+                Some(StatsSource::Observer) => services.observer = Some(report),
+                Some(StatsSource::Controller) => services.controller = Some(report),
+                None => {}
+            }
+        }
+        let settled = first.is_some_and(|t| t.elapsed() >= REMOTE_SETTLE);
+        if settled || (first.is_none() && start.elapsed() >= REMOTE_ONCE_WAIT) {
+            break;
+        }
+        std::thread::sleep(ONCE_POLL);
+    }
+    if latest.is_empty() {
+        bail!(
+            "no stats from any skyloop bridge at {} within {} s ({} zenoh peer(s) reached): is \
+             `skyloop bridge` running there, with --listen on that endpoint?",
+            source.label(),
+            REMOTE_ONCE_WAIT.as_secs(),
+            source.peers()
+        );
+    }
+    let doc = TopDocument {
+        schema: TOP_SCHEMA,
+        instances: latest
+            .into_iter()
+            .map(|((host, instance), services)| TopInstance {
+                host: Some(host),
+                instance,
+                services,
+            })
+            .collect(),
+    };
+    let text = serde_json::to_string_pretty(&doc).context("cannot format the stats")?;
+    stdout_fmt(format_args!("{text}\n"))?;
+    if source.malformed() > 0 {
+        say_err!(
+            "skyloop: top: {} sample(s) under the stats keys were no stats report",
+            source.malformed()
+        );
+    }
+    Ok(())
 }

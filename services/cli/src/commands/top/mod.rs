@@ -4,14 +4,16 @@
 //! Ctrl-C quit, ←/→ (Tab) choose the instance, `s` the service whose stages are shown.
 //! The terminal is restored however it ends: on return, on error, on SIGTERM/SIGINT
 //! (checked every turn) and on a panic (ratatui's hook). `--json` and `--once --json`
-//! print instead ([`json`]).
+//! print instead ([`json`]). `--zenoh ENDPOINT` shows other hosts' loops through their
+//! bridges ([`remote`]) on the same screen.
 
 mod json;
 pub mod model;
+pub mod remote;
 pub mod source;
 pub mod view;
 
-use crate::reach::{reach, Reached};
+use crate::reach::reach;
 use crate::telemetry_args::TopArgs;
 use anyhow::{bail, Context, Result};
 use model::Model;
@@ -25,6 +27,9 @@ use view::Ui;
 
 /// `skyloop top`.
 pub fn run(args: &TopArgs) -> Result<()> {
+    if !args.zenoh.is_empty() {
+        return run_remote(args);
+    }
     let reached = reach(args.instance.as_deref())?;
     let source = LocalSource::new(reached.root.clone(), args.instance.clone());
     if args.once {
@@ -34,7 +39,22 @@ pub fn run(args: &TopArgs) -> Result<()> {
     if args.json {
         json::stream(source, &reached, args, &shutdown)
     } else {
-        screen(source, &reached, args, &shutdown)
+        screen(source, reached.root.display().to_string(), args, &shutdown)
+    }
+}
+
+/// `skyloop top --zenoh ENDPOINT…`: the same, from other hosts' bridges.
+fn run_remote(args: &TopArgs) -> Result<()> {
+    let source = remote::ZenohSource::connect(&args.zenoh, args.instance.clone())?;
+    if args.once {
+        return json::once_remote(source);
+    }
+    let shutdown = Shutdown::install().context("cannot install the SIGINT/SIGTERM handlers")?;
+    if args.json {
+        json::stream_remote(source, args, &shutdown)
+    } else {
+        let label = source.label();
+        screen(source, label, args, &shutdown)
     }
 }
 
@@ -91,7 +111,7 @@ fn next_source(s: StatsSource) -> StatsSource {
 /// The screen, until a quit key or a signal.
 fn screen(
     mut source: impl ReportSource,
-    reached: &Reached,
+    watched: String,
     args: &TopArgs,
     shutdown: &Shutdown,
 ) -> Result<()> {
@@ -105,7 +125,7 @@ fn screen(
     let mut ui = Ui {
         selected: 0,
         stages_of: StatsSource::Plant,
-        root: reached.root.display().to_string(),
+        root: watched,
         interval,
     };
     let mut model = Model::new();
