@@ -42,7 +42,7 @@ for w in $WATCHERS; do
         bridge) available+=(bridge) ;;
         top)
             if ! "$SKYLOOP" top --help >/dev/null 2>&1; then
-                say "skipping top: this skyloop has no \`top\` command (it is on branch top)"
+                say "skipping top: this skyloop has no \`top\` command"
             elif ! command -v tmux >/dev/null; then
                 say "skipping top: tmux is not installed (apt-get install tmux)"
             else
