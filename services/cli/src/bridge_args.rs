@@ -68,7 +68,7 @@ pub struct BridgeArgs {
     #[arg(long, value_name = "ENDPOINT", value_parser = endpoint)]
     pub connect: Vec<Endpoint>,
     /// Listen on this zenoh endpoint, e.g. tcp/127.0.0.1:7447; repeatable. Default, when
-    /// neither --listen nor --connect is given: tcp/[::]:7447.
+    /// neither --listen nor --connect is given: `tcp/[::]:7447`.
     #[arg(long, value_name = "ENDPOINT", value_parser = endpoint)]
     pub listen: Vec<Endpoint>,
     /// Estimates and commands forwarded per second, Hz, in (0, 1000]: every Nth tick by
