@@ -19,9 +19,10 @@ impl Endpoint {
     /// Parses `text` (`PROTOCOL/ADDRESS[?METADATA][#CONFIG]`) and refuses a protocol this
     /// build does not link, or an address without a port.
     pub fn parse(text: &str) -> Result<Self, BridgeError> {
+        // Both parts shortened: zenoh's message and the address can quote the whole text.
         let bad = |reason: String| BridgeError::Endpoint {
             endpoint: cut(text),
-            reason,
+            reason: cut_to(&reason, REASON_CHARS),
         };
         let parsed = zenoh::config::EndPoint::from_str(text).map_err(|e| {
             bad(format!(
@@ -70,10 +71,18 @@ impl fmt::Display for Endpoint {
 
 /// `text`, cut to 80 characters (an error line never echoes a huge argument whole).
 pub(crate) fn cut(text: &str) -> String {
-    if text.chars().count() <= 80 {
+    cut_to(text, 80)
+}
+
+/// The longest reason an endpoint error gives, in characters.
+const REASON_CHARS: usize = 160;
+
+/// `text`, or its first `max_chars − 3` characters and `...`.
+fn cut_to(text: &str, max_chars: usize) -> String {
+    if text.chars().count() <= max_chars {
         return text.to_string();
     }
-    let head: String = text.chars().take(77).collect();
+    let head: String = text.chars().take(max_chars - 3).collect();
     format!("{head}...")
 }
 
