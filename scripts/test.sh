@@ -10,5 +10,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-rt-tests.sh || echo "test.sh: cyclictest could not be installed; the latency harness test will report its baseline as absent" >&2
 scripts/install-debian-package.sh tmux tmux || echo "test.sh: tmux could not be installed; the screen test of skyloop top will say it skipped" >&2
-cargo build --workspace --profile test --locked
+# --lib --bins --tests: the same targets, hence the same features (dev-dependencies
+# unified in), as `cargo test` builds, so that it links what is built here instead of
+# building most of the tree a second time; --lib builds the plugins' cdylibs.
+cargo build --workspace --profile test --lib --bins --tests --locked
 cargo test --workspace --locked "$@"
