@@ -1,0 +1,120 @@
+//! The cost of one EKF step (prediction, update, checks) on the measurements of a real
+//! closed-loop run (ISO 8608 class C and the bump, recorded once in process under
+//! skyhook-nonlinear fed by the EKF), as `skyloop bench observer` measures it but
+//! inside the observer crate, so that the filter can be measured without building the
+//! CLI. Prints p50, p99, p99.9 and max per scenario and the ratio of p99 to issue 16's
+//! aim (EKF ≤ 40 µs). Asserts nothing: these machines are shared and noisy.
+//!
+//! `cargo bench -p skyloop-observer --bench ekf_step [-- SECONDS [CPU]]`: SECONDS of
+//! simulated measurements per scenario (20 by default), pinned to CPU if given.
+
+use skyloop_model::{LawKind, VehicleModel};
+use skyloop_observer::Estimator;
+use skyloop_runtime::clock::now_ns;
+use skyloop_runtime::realtime::RealtimeSettings;
+use skyloop_shared_types::config::{embedded, ObserverConfig, ObserverKind, SensorConfig};
+use skyloop_shared_types::messages::{Estimate, Measurement};
+
+/// Issue 16's aim for the EKF's p99.
+const AIM_US: f64 = 40.0;
+
+/// Keeps every measurement it is shown and passes it on to the estimator.
+struct Recorder<'a> {
+    inner: Estimator,
+    measurements: &'a mut Vec<Measurement>,
+}
+
+impl skyloop_model::sim::Observe for Recorder<'_> {
+    fn observe(&mut self, m: &Measurement) -> Estimate {
+        self.measurements.push(*m);
+        self.inner.estimate(m, 0)
+    }
+}
+
+/// The measurements of `scenario` (`seconds` long) run under skyhook-nonlinear fed by
+/// the EKF.
+fn record(
+    model: &VehicleModel,
+    sensor_config: &SensorConfig,
+    config: &ObserverConfig,
+    scenario: &str,
+    seconds: f64,
+) -> Vec<Measurement> {
+    let mut s = embedded::scenario(scenario).expect("embedded scenario");
+    s.duration_s = seconds;
+    let mut recorded = Vec::new();
+    let mut sensors = skyloop_model::sensors::Sensors::new(sensor_config, model).expect("sensors");
+    let mut recorder = Recorder {
+        inner: Estimator::new(model, sensor_config, config).expect("estimator"),
+        measurements: &mut recorded,
+    };
+    skyloop_model::sim::simulate_observed(
+        model,
+        &s,
+        LawKind::SkyhookNonlinear,
+        Some(&mut sensors),
+        &mut recorder,
+        None,
+        |_, _| {},
+    );
+    recorded
+}
+
+fn percentile_us(sorted_ns: &[u64], q: f64) -> f64 {
+    sorted_ns[((sorted_ns.len() - 1) as f64 * q).round() as usize] as f64 / 1e3
+}
+
+fn main() {
+    // `cargo bench` passes `--bench` to a harness-less bench: skip flags.
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
+    let seconds: f64 = args.first().map_or(20.0, |a| a.parse().expect("SECONDS"));
+    if let Some(cpu) = args.get(1).map(|a| a.parse::<usize>().expect("CPU")) {
+        let outcome = skyloop_runtime::realtime::apply(&RealtimeSettings {
+            cpu: Some(cpu),
+            ..RealtimeSettings::default()
+        });
+        match outcome.pinned_cpu {
+            Some(cpu) => println!("pinned to CPU {cpu}"),
+            None => println!("warning: {}; running unpinned", outcome.warnings.join("; ")),
+        }
+    }
+    let model = VehicleModel::new(&embedded::vehicle()).expect("vehicle");
+    let sensor_config = embedded::sensors_or_file(None).expect("sensors");
+    let mut config = embedded::observer_or_file(None).expect("observer");
+    config.kind = ObserverKind::Ekf;
+    println!("EKF step cost on recorded closed-loop measurements ({seconds} s per scenario)");
+    println!(
+        "{:<10} {:>8} {:>9} {:>9} {:>10} {:>9} {:>8} {:>10}",
+        "scenario", "steps", "p50 µs", "p99 µs", "p99.9 µs", "max µs", "aim µs", "p99 / aim"
+    );
+    for scenario in ["iso8608", "bump"] {
+        let stream = record(&model, &sensor_config, &config, scenario, seconds);
+        let mut estimator = Estimator::new(&model, &sensor_config, &config).expect("estimator");
+        let mut ns = Vec::with_capacity(stream.len());
+        let mut sink = 0.0;
+        for m in &stream {
+            let t0 = now_ns();
+            let out = estimator.step(m);
+            let t1 = now_ns();
+            sink += out.state.velocity[0];
+            ns.push(t1 - t0);
+        }
+        std::hint::black_box(sink);
+        ns.sort_unstable();
+        let p99 = percentile_us(&ns, 0.99);
+        println!(
+            "{:<10} {:>8} {:>9.2} {:>9.2} {:>10.2} {:>9.1} {:>8.0} {:>10.2}",
+            scenario,
+            ns.len(),
+            percentile_us(&ns, 0.5),
+            p99,
+            percentile_us(&ns, 0.999),
+            *ns.last().unwrap_or(&0) as f64 / 1e3,
+            AIM_US,
+            p99 / AIM_US,
+        );
+    }
+}
