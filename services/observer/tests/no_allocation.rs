@@ -1,7 +1,7 @@
 //! The observer's steady-state body allocates nothing of its own, with every estimator:
 //! over real ports, `ObserverLoop::serve_pending` makes exactly the one allocation
 //! iceoryx2 0.10 makes per loaned sample (see skyloop-plant's test) per estimate it
-//! publishes — the EKF's prediction, covariance propagation, update and Cholesky check
+//! publishes — the EKF's prediction, covariance propagation, update and covariance checks
 //! included. The measurements come from the real plant and sensors on the bump.
 
 use skyloop_model::sensors::Sensors;

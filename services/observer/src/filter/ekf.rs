@@ -1,17 +1,19 @@
 //! The extended Kalman filter: at every tick [`Ekf::predict`] moves the mean by the
 //! plant's nonlinear model and the covariance by the model linearised at the last
 //! estimate (spring packages at their tangent stiffness), and [`Ekf::update`] lets the
-//! healthy channels update both, one at a time in Joseph form. The covariance is checked
-//! for symmetric positive definiteness (Cholesky) after every update and reset to its
-//! initial value if the check fails. [`Ekf::step`] does both and does not allocate.
+//! healthy channels update both, one channel at a time. After every update the mean is
+//! checked for finiteness and the covariance's diagonal for finite positive entries, and
+//! every `CHOLESKY_EVERY_UPDATES` updates the whole covariance for positive definiteness
+//! (Cholesky; see `covariance_check.rs`); a failure resets it to its initial value.
+//! [`Ekf::step`] does both and does not allocate.
 
+use super::covariance_check::CovarianceCheck;
 use super::health::Verdict;
 use super::kalman::KalmanCore;
 use super::layout::{vehicle_variance, wheel_block, Covariance, StateVector, M};
 use super::linearisation::{Discretisation, SparseRow, Tangents};
 use super::update::update_scalar;
 use super::{catch_up, FilterOutput, ObserverError, Predicting};
-use nalgebra::Cholesky;
 use skyloop_model::VehicleModel;
 use skyloop_shared_types::config::{ObserverConfig, SensorConfig};
 use skyloop_shared_types::messages::{EstimateStatus, Measurement, DEFLECTION0};
@@ -23,6 +25,7 @@ pub struct Ekf {
     p: Covariance,
     rows: [SparseRow; M],
     road_event_gate_sq: f64,
+    check: CovarianceCheck,
 }
 
 /// What a measurement update did.
@@ -51,6 +54,7 @@ impl Ekf {
             p,
             rows: [SparseRow::default(); M],
             road_event_gate_sq: config.road_event_gate_sigma.powi(2),
+            check: CovarianceCheck::default(),
         }))
     }
 
@@ -103,8 +107,9 @@ impl Ekf {
     /// The measurement update with Measurement{k} at the predicted estimate: the sensors'
     /// readings predicted and linearised at x̂, then each channel `verdict` accepts, in
     /// turn, updates x̂ and P (a deflection beyond the road-event gate first widens its
-    /// wheel's variances). A non-finite x̂ restarts the filter; a P that is no longer
-    /// positive definite goes back to its initial value.
+    /// wheel's variances). A non-finite x̂ restarts the filter; a P found no longer
+    /// positive definite (its diagonal at every update, Cholesky on a cadence) goes back
+    /// to its initial value.
     pub fn update(&mut self, m: &Measurement, verdict: &Verdict) -> MeasurementUpdate {
         let mut flags = 0;
         self.core.evaluate(m);
@@ -138,7 +143,7 @@ impl Ekf {
         if !self.core.x.iter().all(|v| v.is_finite()) {
             self.reset();
             flags |= EstimateStatus::COVARIANCE_RESET;
-        } else if Cholesky::new(self.p).is_none() {
+        } else if self.check.fails(&self.p) {
             self.p = self.core.process.initial_covariance();
             flags |= EstimateStatus::COVARIANCE_RESET;
         }

@@ -12,6 +12,7 @@
 //! [`Ekf::predict`] and [`Ekf::update`], the fixed gain in [`FixedGain::step`]; what
 //! the two share is in `kalman.rs`, the scalar Joseph update in [`update`].
 
+mod covariance_check;
 mod ekf;
 mod fixed_gain;
 mod health;
