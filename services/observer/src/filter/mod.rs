@@ -10,7 +10,7 @@
 //! disturbances and 3 biases, 68 states. Each filter predicts over the elapsed ticks
 //! (`catch_up`) and then updates with the healthy channels: the EKF in
 //! [`Ekf::predict`] and [`Ekf::update`], the fixed gain in [`FixedGain::step`]; what
-//! the two share is in `kalman.rs`, the scalar Joseph update in [`update`].
+//! the two share is in `kalman.rs`, the scalar update in [`update`].
 
 mod covariance_check;
 mod ekf;
