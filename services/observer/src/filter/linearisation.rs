@@ -297,11 +297,12 @@ impl Discretisation {
         }
     }
 
-    /// Overwrites the `LANES` contiguous columns starting at `cols[0]` with `A⁻¹` times
-    /// them: [`Self::solve_in_place`] on several columns at once.
-    fn solve_lanes(&self, cols: &mut [f64]) {
-        debug_assert_eq!(cols.len(), LANES * N);
-        let at = |i: usize, l: usize| i + l * N;
+    /// [`Self::solve_in_place`] on `LANES` vectors of `m` at once: vector `l`'s state `i`
+    /// is `m[base + i·STATE + l·LANE]` (`STATE = 1, LANE = N`: columns of a column-major
+    /// matrix; `STATE = N, LANE = 1`: its rows).
+    fn solve_lanes<const STATE: usize, const LANE: usize>(&self, m: &mut [f64], base: usize) {
+        let cols = &mut m[base..base + (N - 1) * STATE + (LANES - 1) * LANE + 1];
+        let at = |i: usize, l: usize| i * STATE + l * LANE;
         let mut wheel = [[[0.0; LANES]; 4]; NUM_STATIONS];
         let mut rhs = [[0.0; LANES]; NB];
         for (i, &bi) in BODY.iter().enumerate() {
@@ -364,7 +365,7 @@ impl Discretisation {
         let slice = p.as_mut_slice();
         let mut c = 0;
         while c + LANES <= N {
-            self.solve_lanes(&mut slice[c * N..(c + LANES) * N]);
+            self.solve_lanes::<1, N>(slice, c * N);
             c += LANES;
         }
         while c < N {
@@ -373,16 +374,25 @@ impl Discretisation {
         }
     }
 
-    /// `P ← A⁻¹ P A⁻ᵀ`, symmetric to the last bit.
+    /// `P ← P A⁻ᵀ`, row by row (`A⁻¹` times each row), `LANES` rows at a time (the
+    /// lanes contiguous in memory).
+    fn solve_rows(&self, p: &mut Covariance) {
+        const _: () = assert!(N % LANES == 0, "solve_rows has no remainder loop");
+        let slice = p.as_mut_slice();
+        for r in (0..N).step_by(LANES) {
+            self.solve_lanes::<N, 1>(slice, r);
+        }
+    }
+
+    /// `P ← A⁻¹ P A⁻ᵀ`: the columns solved, then the rows (no transpose), then the upper
+    /// triangle mirrored into the lower one, so that P is symmetric to the last bit.
     pub fn propagate(&self, p: &mut Covariance) {
         self.solve_columns(p);
-        p.transpose_mut();
-        self.solve_columns(p);
-        for c in 0..N {
+        self.solve_rows(p);
+        let pm = p.as_mut_slice();
+        for c in 1..N {
             for r in 0..c {
-                let v = 0.5 * (p[(r, c)] + p[(c, r)]);
-                p[(r, c)] = v;
-                p[(c, r)] = v;
+                pm[r * N + c] = pm[c * N + r];
             }
         }
     }
