@@ -3,14 +3,16 @@
 //! skyhook-nonlinear fed by the EKF), as `skyloop bench observer` measures it but
 //! inside the observer crate, so that the filter can be measured without building the
 //! CLI. Prints p50, p99, p99.9 and max per scenario and the ratio of p99 to issue 16's
-//! aim (EKF ≤ 40 µs). Asserts nothing: these machines are shared and noisy.
+//! aim (EKF ≤ 40 µs), of the wall-clock time and of the thread's CPU time (the step's
+//! cost without the time it was preempted, the steadier of the two on a shared machine).
+//! Asserts nothing: these machines are shared and noisy.
 //!
 //! `cargo bench -p skyloop-observer --bench ekf_step [-- SECONDS [CPU]]`: SECONDS of
 //! simulated measurements per scenario (20 by default), pinned to CPU if given.
 
 use skyloop_model::{LawKind, VehicleModel};
 use skyloop_observer::Estimator;
-use skyloop_runtime::clock::now_ns;
+use skyloop_runtime::clock::{now_ns, thread_cpu_ns};
 use skyloop_runtime::realtime::RealtimeSettings;
 use skyloop_shared_types::config::{embedded, ObserverConfig, ObserverKind, SensorConfig};
 use skyloop_shared_types::messages::{Estimate, Measurement};
@@ -87,34 +89,49 @@ fn main() {
     config.kind = ObserverKind::Ekf;
     println!("EKF step cost on recorded closed-loop measurements ({seconds} s per scenario)");
     println!(
-        "{:<10} {:>8} {:>9} {:>9} {:>10} {:>9} {:>8} {:>10}",
-        "scenario", "steps", "p50 µs", "p99 µs", "p99.9 µs", "max µs", "aim µs", "p99 / aim"
+        "{:<10} {:<5} {:>8} {:>9} {:>9} {:>10} {:>9} {:>8} {:>10}",
+        "scenario",
+        "clock",
+        "steps",
+        "p50 µs",
+        "p99 µs",
+        "p99.9 µs",
+        "max µs",
+        "aim µs",
+        "p99 / aim"
     );
     for scenario in ["iso8608", "bump"] {
         let stream = record(&model, &sensor_config, &config, scenario, seconds);
         let mut estimator = Estimator::new(&model, &sensor_config, &config).expect("estimator");
-        let mut ns = Vec::with_capacity(stream.len());
+        let mut wall_ns = Vec::with_capacity(stream.len());
+        let mut cpu_ns = Vec::with_capacity(stream.len());
         let mut sink = 0.0;
         for m in &stream {
+            let c0 = thread_cpu_ns();
             let t0 = now_ns();
             let out = estimator.step(m);
             let t1 = now_ns();
+            let c1 = thread_cpu_ns();
             sink += out.state.velocity[0];
-            ns.push(t1 - t0);
+            wall_ns.push(t1 - t0);
+            cpu_ns.push(c1 - c0);
         }
         std::hint::black_box(sink);
-        ns.sort_unstable();
-        let p99 = percentile_us(&ns, 0.99);
-        println!(
-            "{:<10} {:>8} {:>9.2} {:>9.2} {:>10.2} {:>9.1} {:>8.0} {:>10.2}",
-            scenario,
-            ns.len(),
-            percentile_us(&ns, 0.5),
-            p99,
-            percentile_us(&ns, 0.999),
-            *ns.last().unwrap_or(&0) as f64 / 1e3,
-            AIM_US,
-            p99 / AIM_US,
-        );
+        for (clock, mut ns) in [("wall", wall_ns), ("cpu", cpu_ns)] {
+            ns.sort_unstable();
+            let p99 = percentile_us(&ns, 0.99);
+            println!(
+                "{:<10} {:<5} {:>8} {:>9.2} {:>9.2} {:>10.2} {:>9.1} {:>8.0} {:>10.2}",
+                scenario,
+                clock,
+                ns.len(),
+                percentile_us(&ns, 0.5),
+                p99,
+                percentile_us(&ns, 0.999),
+                *ns.last().unwrap_or(&0) as f64 / 1e3,
+                AIM_US,
+                p99 / AIM_US,
+            );
+        }
     }
 }
