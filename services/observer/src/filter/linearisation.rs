@@ -377,7 +377,7 @@ impl Discretisation {
     /// `P ← P A⁻ᵀ`, row by row (`A⁻¹` times each row), `LANES` rows at a time (the
     /// lanes contiguous in memory).
     fn solve_rows(&self, p: &mut Covariance) {
-        const _: () = assert!(N % LANES == 0, "solve_rows has no remainder loop");
+        const _: () = assert!(N.is_multiple_of(LANES), "solve_rows has no remainder loop");
         let slice = p.as_mut_slice();
         for r in (0..N).step_by(LANES) {
             self.solve_lanes::<N, 1>(slice, r);
