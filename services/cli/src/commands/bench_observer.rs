@@ -1,7 +1,7 @@
 //! `skyloop bench observer`: the cost of one observer step (prediction, update, checks)
 //! for each estimator, on the measurements of a real closed-loop run (ISO 8608 class C
 //! and the bump, recorded once in process). Prints p50, p99, p99.9 and max per variant
-//! and the ratio of p99 to the issue's aims (EKF ≤ 100 µs, fixed gain ≤ 10 µs). Asserts
+//! and the ratio of p99 to the aims (EKF ≤ 40 µs, issue 16; fixed gain ≤ 10 µs). Asserts
 //! nothing: these machines are shared and noisy.
 
 use crate::args::BenchObserverArgs;
@@ -91,7 +91,7 @@ pub fn run(model: &VehicleModel, args: &BenchObserverArgs) -> Result<()> {
         let stream = record(model, &setup, scenario, args.seconds)
             .with_context(|| format!("cannot record the {scenario} measurements"))?;
         for (kind, aim_us) in [
-            (ObserverKind::Ekf, 100.0),
+            (ObserverKind::Ekf, 40.0),
             (ObserverKind::Fixed, 10.0),
             (ObserverKind::Truth, f64::NAN),
         ] {
