@@ -10,28 +10,16 @@
 //! `cargo bench -p skyloop-observer --bench ekf_step [-- SECONDS [CPU]]`: SECONDS of
 //! simulated measurements per scenario (20 by default), pinned to CPU if given.
 
-use skyloop_model::{LawKind, VehicleModel};
+use skyloop_model::VehicleModel;
+use skyloop_observer::recorded::{closed_loop_measurements, percentile_us};
 use skyloop_observer::Estimator;
 use skyloop_runtime::clock::{now_ns, thread_cpu_ns};
 use skyloop_runtime::realtime::RealtimeSettings;
 use skyloop_shared_types::config::{embedded, ObserverConfig, ObserverKind, SensorConfig};
-use skyloop_shared_types::messages::{Estimate, Measurement};
+use skyloop_shared_types::messages::Measurement;
 
 /// Issue 16's aim for the EKF's p99.
 const AIM_US: f64 = 40.0;
-
-/// Keeps every measurement it is shown and passes it on to the estimator.
-struct Recorder<'a> {
-    inner: Estimator,
-    measurements: &'a mut Vec<Measurement>,
-}
-
-impl skyloop_model::sim::Observe for Recorder<'_> {
-    fn observe(&mut self, m: &Measurement) -> Estimate {
-        self.measurements.push(*m);
-        self.inner.estimate(m, 0)
-    }
-}
 
 /// The measurements of `scenario` (`seconds` long) run under skyhook-nonlinear fed by
 /// the EKF.
@@ -44,26 +32,9 @@ fn record(
 ) -> Vec<Measurement> {
     let mut s = embedded::scenario(scenario).expect("embedded scenario");
     s.duration_s = seconds;
-    let mut recorded = Vec::new();
     let mut sensors = skyloop_model::sensors::Sensors::new(sensor_config, model).expect("sensors");
-    let mut recorder = Recorder {
-        inner: Estimator::new(model, sensor_config, config).expect("estimator"),
-        measurements: &mut recorded,
-    };
-    skyloop_model::sim::simulate_observed(
-        model,
-        &s,
-        LawKind::SkyhookNonlinear,
-        Some(&mut sensors),
-        &mut recorder,
-        None,
-        |_, _| {},
-    );
-    recorded
-}
-
-fn percentile_us(sorted_ns: &[u64], q: f64) -> f64 {
-    sorted_ns[((sorted_ns.len() - 1) as f64 * q).round() as usize] as f64 / 1e3
+    let estimator = Estimator::new(model, sensor_config, config).expect("estimator");
+    closed_loop_measurements(model, &s, &mut sensors, estimator)
 }
 
 fn main() {

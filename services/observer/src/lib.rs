@@ -8,6 +8,7 @@
 
 pub mod accuracy;
 pub mod filter;
+pub mod recorded;
 pub mod service;
 
 pub use filter::{Estimator, FilterOutput};

@@ -8,7 +8,8 @@ use crate::args::BenchObserverArgs;
 use crate::observing::ObserverSetup;
 use crate::output::say;
 use anyhow::{Context, Result};
-use skyloop_model::{LawKind, VehicleModel};
+use skyloop_model::VehicleModel;
+use skyloop_observer::recorded::{closed_loop_measurements, percentile_us};
 use skyloop_observer::Estimator;
 use skyloop_runtime::clock::now_ns;
 use skyloop_shared_types::config::{embedded, ObserverKind};
@@ -24,40 +25,10 @@ fn record(
     let mut s = embedded::scenario_loaded(scenario)?;
     s.duration_s = seconds;
     skyloop_model::checks::check_scenario(model, &s, None)?;
-    let mut recorded = Vec::new();
     let mut sensors =
         skyloop_model::sensors::Sensors::new(&setup.sensors, model).map_err(anyhow::Error::msg)?;
-    let mut recorder = Recorder {
-        inner: Estimator::new(model, &setup.sensors, &setup.observer)?,
-        measurements: &mut recorded,
-    };
-    skyloop_model::sim::simulate_observed(
-        model,
-        &s,
-        LawKind::SkyhookNonlinear,
-        Some(&mut sensors),
-        &mut recorder,
-        None,
-        |_, _| {},
-    );
-    Ok(recorded)
-}
-
-/// Keeps every measurement it is shown and passes it on to the EKF.
-struct Recorder<'a> {
-    inner: Estimator,
-    measurements: &'a mut Vec<Measurement>,
-}
-
-impl skyloop_model::sim::Observe for Recorder<'_> {
-    fn observe(&mut self, m: &Measurement) -> skyloop_shared_types::messages::Estimate {
-        self.measurements.push(*m);
-        self.inner.estimate(m, 0)
-    }
-}
-
-fn percentile_us(sorted_ns: &[u64], q: f64) -> f64 {
-    sorted_ns[((sorted_ns.len() - 1) as f64 * q).round() as usize] as f64 / 1e3
+    let estimator = Estimator::new(model, &setup.sensors, &setup.observer)?;
+    Ok(closed_loop_measurements(model, &s, &mut sensors, estimator))
 }
 
 /// Runs `skyloop bench observer`.
