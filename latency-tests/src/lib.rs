@@ -1,6 +1,6 @@
 //! The latency harness's library: per-stage latency histograms, budgets, the baselines
-//! measured in the same invocation (cyclictest, an iceoryx2 ping-pong floor) and the
-//! report. `skyloop bench latency` (services/cli/src/commands/latency.rs) drives it; the
+//! measured in the same invocation (cyclictest, an iceoryx2 ping-pong floor), the stall
+//! witness that tells the machine's misses from the loop's, and the report. `skyloop bench latency` (services/cli/src/commands/latency.rs) drives it; the
 //! `skyloop-latency` binary only re-runs that command beside it with the same arguments.
 //! Its logic is tested here without a wall-clock bound. [`console`] is the panic-free
 //! standard output both binaries share.
@@ -11,3 +11,4 @@ pub mod cyclictest;
 pub use skyloop_runtime::stats::histograms;
 pub mod ipc_floor;
 pub mod stages;
+pub mod stall_witness;

@@ -7,7 +7,7 @@
 use crate::ranges::{
     BENCH_OBSERVER_S, BENCH_SIM_S, COUNT, DURATION_S, FIFO_OR_NONE, FREQUENCY_HZ, INJECT_DELAY_US,
     JOBS, LATENCY_DURATION_S, LOAD_HOGS, PERIOD, REFERENCE_SUBSTEPS, RELEASE_SPIN_US, SPEED_M_S,
-    SWAP_EVERY_MS, SWEEP_COUNT,
+    STALL_TRIGGER_US, SWAP_EVERY_MS, SWEEP_COUNT,
 };
 use clap::{Args, Parser, Subcommand};
 use skyloop_model::LawKind;
@@ -478,6 +478,15 @@ pub struct LatencyArgs {
     /// it compare side by side.
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<PathBuf>,
+    /// Do not run the stall witness (a second cyclictest beside the loop, one thread per
+    /// loop CPU, that tells which misses fell in a stall of the machine).
+    #[arg(long)]
+    pub no_stall_witness: bool,
+    /// The stall witness records wake-ups later than this (µs).
+    #[arg(long, default_value_t = skyloop_latency::stall_witness::DEFAULT_TRIGGER_US,
+          value_name = "MICROSECONDS", allow_negative_numbers = true,
+          value_parser = STALL_TRIGGER_US.parser::<u64>())]
+    pub stall_trigger_us: u64,
 }
 
 /// `skyloop bench observer`.

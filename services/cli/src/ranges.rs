@@ -152,6 +152,8 @@ pub const INJECT_DELAY_US: IntRange = IntRange::within(1, 1_000_000);
 pub const SWAP_EVERY_MS: IntRange = IntRange::within(1, 3_600_000);
 /// `skyloop top`'s poll interval, ms (the services publish once a second).
 pub const TOP_INTERVAL_MS: IntRange = IntRange::within(20, 10_000);
+/// The stall witness's trigger, µs (a wake-up later than it is a stall; up to a second).
+pub const STALL_TRIGGER_US: IntRange = IntRange::within(1, 1_000_000);
 /// Seconds of a recording, or of one of its segments (up to a week).
 pub const RECORD_S: FloatRange = FloatRange::above(0.0, 604_800.0, "s");
 /// Megabytes of a recording segment or of a recording's disk budget (up to 1 TB).

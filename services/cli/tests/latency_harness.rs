@@ -158,6 +158,29 @@ fn an_injected_delay_is_counted_as_misses_and_fails_the_miss_budget() {
         println!("cyclictest absent: {}", c["reason"]);
         assert!(c["reason"].as_str().unwrap().contains("install-rt-tests"));
     }
+    // The stall witness ran beside the loop: it accounts for every missed tick, and the
+    // injected delays (a sleep in the controller, which no CPU sees as a stall) are the
+    // loop's own misses, not all explained by the machine.
+    let w = &report["stall_witness"];
+    if w["available"] == true {
+        let a = &w["attribution"];
+        assert_eq!(a["misses"].as_u64(), Some(misses), "{w}");
+        let explained = a["explained"].as_u64().unwrap();
+        assert!(
+            explained < misses,
+            "every injected miss called a stall: {w}"
+        );
+        let unexplained = a["unexplained_ticks"].as_array().unwrap();
+        assert!(!unexplained.is_empty(), "{w}");
+        assert_eq!(w["witness"]["cpus"], serde_json::json!([0, 1]), "{w}");
+        assert!(stdout.contains("stall witness:"), "{stdout}");
+    } else {
+        println!("stall witness absent: {}", w["reason"]);
+        assert!(
+            w["reason"].as_str().unwrap().contains("install-rt-tests"),
+            "{w}"
+        );
+    }
     assert!(std::fs::read_to_string(dir.join("latency.svg"))
         .unwrap()
         .contains("<svg"));

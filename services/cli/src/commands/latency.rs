@@ -4,12 +4,15 @@
 //! between two pinned processes — then runs the real three services pinned, with
 //! SCHED_FIFO and mlockall where permitted, records every control step's stamps, and
 //! reports each stage's percentiles, the budgets of `configs/budgets.ron` (pass or fail)
-//! and the ratios to the baselines. Optional CPU hogs (`--load N`) and an injected
+//! and the ratios to the baselines; a second cyclictest beside the loop (the stall witness,
+//! [`crate::commands::latency_witness`]) says which misses fell in a stall of the machine.
+//! Optional CPU hogs (`--load N`) and an injected
 //! controller delay show what happens under stress.
 //!
 //! Exit status: 0 every budget passed; 1 a budget failed; 2 the run itself failed.
 
 use crate::args::{LatencyArgs, RunArgs, ScenarioArgs};
+use crate::commands::latency_witness;
 use crate::commands::swapper::{SwapPlan, Swapper};
 use crate::output::{ensure_dir, say, write_atomically, write_figure, write_json};
 use crate::plot::{Panel, Scale, Series};
@@ -216,6 +219,13 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
         args.controller_cpu,
         fifo
     )?;
+    let (witness, witness_unavailable) = latency_witness::start(
+        !args.no_stall_witness,
+        &[args.plant_cpu, args.observer_cpu, args.controller_cpu],
+        fifo,
+        args.duration,
+        args.stall_trigger_us,
+    )?;
     let run_dir = args.out.join("run");
     let swapper = match args.swap_every_ms {
         Some(every_ms) => {
@@ -281,6 +291,13 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
     let misses = run["misses"].as_u64().unwrap_or(0);
     let late = run["late"].as_u64().unwrap_or(0);
     let results = evaluate(&budgets, &h, misses, ticks);
+    let stall_witness = latency_witness::finish(
+        witness,
+        witness_unavailable,
+        &steps,
+        ticks,
+        h.summary(LatencyStage::EndToEnd).p50_us,
+    )?;
 
     let mut stages = serde_json::Map::new();
     for stage in LatencyStage::ALL {
@@ -341,6 +358,7 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
         "ticks": ticks,
         "misses": misses,
         "late": late,
+        "stall_witness": stall_witness,
         "steps_recorded": steps.len(),
         "recorder": run.get("recorder").cloned().unwrap_or(Value::Null),
         "steps_incomplete": incomplete,

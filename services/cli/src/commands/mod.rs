@@ -12,6 +12,7 @@ mod estimate;
 mod export;
 mod figures;
 pub mod latency;
+pub mod latency_witness;
 pub mod law;
 mod list;
 mod off_the_loop;
