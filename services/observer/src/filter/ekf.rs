@@ -3,8 +3,9 @@
 //! estimate (spring packages at their tangent stiffness), and [`Ekf::update`] lets the
 //! healthy channels update both, one channel at a time. After every update the mean is
 //! checked for finiteness and the covariance's diagonal for finite positive entries, and
-//! every `CHOLESKY_EVERY_UPDATES` updates the whole covariance for positive definiteness
-//! (Cholesky; see `covariance_check.rs`); a failure resets it to its initial value.
+//! every `CHOLESKY_EVERY_UPDATES` updates a copy of the whole covariance for positive
+//! definiteness (Cholesky, spread over the next `CHOLESKY_SLICES` updates; see
+//! `covariance_check.rs`); a failure resets it to its initial value.
 //! [`Ekf::step`] does both and does not allocate.
 
 use super::covariance_check::CovarianceCheck;
