@@ -13,7 +13,7 @@ use super::health::Verdict;
 use super::kalman::KalmanCore;
 use super::layout::{vehicle_variance, wheel_block, Covariance, StateVector, M};
 use super::linearisation::{Discretisation, SparseRow, Tangents};
-use super::update::update_scalar;
+use super::update::{mirror_upper, update_scalar, Stored};
 use super::{catch_up, FilterOutput, ObserverError, Predicting};
 use skyloop_model::VehicleModel;
 use skyloop_shared_types::config::{ObserverConfig, SensorConfig};
@@ -68,12 +68,14 @@ impl Ekf {
     /// Widens the variance of the wheel's position, velocity, road height and road rate
     /// by the surprise (ν², ν/T squared), so that this and the next updates move the
     /// wheel and its road to the sensor rather than the body. Returns whether it fired.
-    fn road_event(&mut self, j: usize, row: &SparseRow, nu: f64, channel: usize) -> bool {
+    fn road_event(&mut self, j: usize, nu: f64, channel: usize) -> bool {
+        let row = &self.rows[channel];
         let s = {
             let mut a = 0.0;
             for (c, hc) in row.entries() {
                 for (r, hr) in row.entries() {
-                    a += hc * hr * self.p[(r, c)];
+                    // P's upper triangle (the lower one is stale during an update).
+                    a += hc * hr * self.p[(r.min(c), r.max(c))];
                 }
             }
             a + self.core.sensors.variance[channel]
@@ -125,22 +127,26 @@ impl Ekf {
         let prior = self.core.x;
         let mut nis = 0.0;
         let mut dof = 0;
+        let mut stored = Stored::Whole;
         for i in 0..M {
             if !verdict.accepts(i) {
                 continue;
             }
-            let row = self.rows[i];
+            let row = &self.rows[i];
             let nu =
                 m.sensors[i] - self.core.predicted[i] - (row.dot(&self.core.x) - row.dot(&prior));
-            if i >= DEFLECTION0 && self.road_event(i - DEFLECTION0, &row, nu, i) {
+            if i >= DEFLECTION0 && self.road_event(i - DEFLECTION0, nu, i) {
                 flags |= EstimateStatus::ROAD_EVENT;
             }
             let variance = self.core.sensors.variance[i];
-            if let Some(term) = update_scalar(&mut self.core.x, &mut self.p, &row, nu, variance) {
+            let (x, row) = (&mut self.core.x, &self.rows[i]);
+            if let Some(term) = update_scalar(x, &mut self.p, stored, row, nu, variance) {
                 nis += term;
                 dof += 1;
+                stored = Stored::Upper;
             }
         }
+        mirror_upper(&mut self.p);
         if !self.core.x.iter().all(|v| v.is_finite()) {
             self.reset();
             flags |= EstimateStatus::COVARIANCE_RESET;

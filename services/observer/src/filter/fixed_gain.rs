@@ -8,7 +8,7 @@
 use super::kalman::KalmanCore;
 use super::layout::{set_vehicle_state, Covariance, StateVector, M, N, V0};
 use super::linearisation::{Discretisation, SparseRow, Tangents};
-use super::update::update_scalar;
+use super::update::{mirror_upper, update_scalar, Stored};
 use super::{catch_up, FilterOutput, ObserverError, Predicting};
 use nalgebra::{SMatrix, SVector};
 use skyloop_model::{Evaluation, VehicleModel};
@@ -134,8 +134,10 @@ impl FixedGain {
                 return Err(GainNotConverged { iterations, change }.into());
             }
             for (i, row) in rows.iter().enumerate() {
-                update_scalar(&mut dummy, &mut p, row, 0.0, sensors.variance[i]);
+                let stored = if i == 0 { Stored::Whole } else { Stored::Upper };
+                update_scalar(&mut dummy, &mut p, stored, row, 0.0, sensors.variance[i]);
             }
+            mirror_upper(&mut p);
         }
     }
 

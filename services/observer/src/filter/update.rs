@@ -1,14 +1,17 @@
 //! The measurement update, one scalar channel at a time (the noise of the channels is
 //! independent, so R is diagonal). With `a = P hᵀ`, `s = h a + r` and the optimal gain
 //! `k = a / s`, the Joseph form `P ← (I − k h) P (I − k h)ᵀ + k r kᵀ` is exactly
-//! `P − a aᵀ / s` = `P − a kᵀ`, which is what is computed: one triangle (row ≤ column),
-//! a multiply and a subtract per entry, then mirrored, so that P is exactly symmetric by
+//! `P − a aᵀ / s` = `P − a kᵀ`, which is what is computed, on the upper triangle only
+//! (row ≤ column, a multiply and a subtract per entry): the channels of one measurement
+//! read and write only that triangle (`a` gathered from it), and [`mirror_upper`] copies
+//! it into the lower one once after the last channel, so that P is exactly symmetric by
 //! construction — about a sixth of the work of the Joseph form written out over the
-//! whole matrix. The Joseph form's advantage, staying positive semi-definite under
-//! rounding and for any gain, is not needed here: the gain is the optimal one and the
-//! EKF checks P's definiteness itself (its diagonal after every update, a Cholesky
-//! factorisation every `CHOLESKY_EVERY_UPDATES`, a reset to the initial covariance on
-//! failure; see `covariance_check.rs`).
+//! whole matrix, and one mirror per measurement instead of one per channel. The Joseph
+//! form's advantage, staying positive semi-definite under rounding and for any gain, is
+//! not needed here: the gain is the optimal one and the EKF checks P's definiteness
+//! itself (its diagonal after every update, a Cholesky factorisation every
+//! `CHOLESKY_EVERY_UPDATES`, a reset to the initial covariance on failure; see
+//! `covariance_check.rs`).
 //!
 //! The innovations of a sequential update are those of the batch update with the
 //! measurement linearised at the prediction, and their normalised squares add up to the
@@ -17,38 +20,65 @@
 use super::layout::{Covariance, StateVector, N};
 use super::linearisation::SparseRow;
 
-/// One channel's update: `x`, `P` updated in place with the linearised innovation `nu`
-/// (measured − predicted at x) of a channel with H row `h` and noise variance `r`.
-/// Returns `ν²/s`, or `None` (and leaves `x`, `P` alone) if `s` is not positive.
+/// Which of P's entries hold it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stored {
+    /// All of them (P symmetric, as after the propagation or [`mirror_upper`]).
+    Whole,
+    /// The upper triangle (row ≤ column); the lower one is stale.
+    Upper,
+}
+
+/// One channel's update: `x` and the upper triangle of `P` updated in place with the
+/// linearised innovation `nu` (measured − predicted at x) of a channel with H row `h`
+/// and noise variance `r`. P is read where `stored` says it is held, and its lower
+/// triangle is left as it was ([`mirror_upper`] makes P whole again). Returns `ν²/s`,
+/// or `None` (and leaves `x`, `P` alone) if `s` is not positive.
 pub fn update_scalar(
     x: &mut StateVector,
     p: &mut Covariance,
+    stored: Stored,
     h: &SparseRow,
     nu: f64,
     r: f64,
 ) -> Option<f64> {
-    let mut a = StateVector::zeros();
-    {
-        let ps = p.as_slice();
-        for (i, v) in h.entries() {
-            for (ar, &pc) in a.iter_mut().zip(&ps[i * N..(i + 1) * N]) {
-                *ar += v * pc;
-            }
-        }
-    }
+    let a = times_row(p, stored, h);
     let s = h.dot(&a) + r;
     if !(s > 0.0 && s.is_finite()) {
         return None;
     }
     let k = a / s;
     x.axpy(nu, &k, 1.0);
-    subtract_outer_symmetric(p, &a, &k);
+    subtract_outer_upper(p, &a, &k);
     Some(nu * nu / s)
 }
 
-/// `P ← P − a kᵀ` for `k` parallel to `a` (so the product is symmetric): the upper
-/// triangle over contiguous column prefixes, then mirrored into the lower one.
-fn subtract_outer_symmetric(p: &mut Covariance, a: &StateVector, k: &StateVector) {
+/// `P hᵀ` for the symmetric P held as `stored`: column `i` of P is stored column `i`
+/// (whole), or its prefix `0..=i` and then row `i` of the columns after it (upper).
+/// Each entry of the result adds the row's terms in the row's order, so both give the
+/// same sums to the bit.
+fn times_row(p: &Covariance, stored: Stored, h: &SparseRow) -> StateVector {
+    let mut a = StateVector::zeros();
+    let ps = p.as_slice();
+    let am = a.as_mut_slice();
+    for (i, v) in h.entries() {
+        let prefix = match stored {
+            Stored::Whole => N - 1,
+            Stored::Upper => i,
+        };
+        for (ar, &pc) in am[..=prefix].iter_mut().zip(&ps[i * N..=i * N + prefix]) {
+            *ar += v * pc;
+        }
+        for (r, ar) in am.iter_mut().enumerate().skip(prefix + 1) {
+            *ar += v * ps[r * N + i];
+        }
+    }
+    a
+}
+
+/// `P ← P − a kᵀ` on the upper triangle, over contiguous column prefixes (`k` parallel
+/// to `a`, so the product is symmetric and the lower triangle is its mirror).
+fn subtract_outer_upper(p: &mut Covariance, a: &StateVector, k: &StateVector) {
     let (as_, ks) = (a.as_slice(), k.as_slice());
     let pm = p.as_mut_slice();
     for c in 0..N {
@@ -57,6 +87,12 @@ fn subtract_outer_symmetric(p: &mut Covariance, a: &StateVector, k: &StateVector
             *pr -= ar * kc;
         }
     }
+}
+
+/// Copies P's upper triangle into its lower one (after the last channel's
+/// [`update_scalar`]), so that P is symmetric to the last bit.
+pub fn mirror_upper(p: &mut Covariance) {
+    let pm = p.as_mut_slice();
     for c in 1..N {
         for r in 0..c {
             pm[r * N + c] = pm[c * N + r];
@@ -109,7 +145,8 @@ mod tests {
         let r = 1e-4;
         let mut p = p0;
         let mut x = StateVector::zeros();
-        let nis = update_scalar(&mut x, &mut p, &h, 0.01, r).unwrap();
+        let nis = update_scalar(&mut x, &mut p, Stored::Whole, &h, 0.01, r).unwrap();
+        mirror_upper(&mut p);
         assert!(nis.is_finite() && nis > 0.0);
         let reference = joseph(&p0, &h, r);
         for c in 0..N {
@@ -127,12 +164,64 @@ mod tests {
         }
     }
 
+    /// The update as it was before the upper-triangle form: the product on the triangle,
+    /// mirrored after every channel.
+    fn update_mirrored_each_channel(
+        x: &mut StateVector,
+        p: &mut Covariance,
+        h: &SparseRow,
+        nu: f64,
+        r: f64,
+    ) {
+        let mut a = StateVector::zeros();
+        for (i, v) in h.entries() {
+            for rr in 0..N {
+                a[rr] += v * p[(rr, i)];
+            }
+        }
+        let s = h.dot(&a) + r;
+        let k = a / s;
+        x.axpy(nu, &k, 1.0);
+        for c in 0..N {
+            for rr in 0..=c {
+                p[(rr, c)] -= a[rr] * k[c];
+            }
+        }
+        mirror_upper(p);
+    }
+
+    #[test]
+    fn channels_on_the_upper_triangle_mirrored_once_equal_mirroring_after_each_bit_for_bit() {
+        let mut rows = [SparseRow::default(); 4];
+        rows[0] = row();
+        rows[1].push(0, 1.0);
+        rows[1].push(7, -1.3);
+        rows[2].push(67, 0.4);
+        rows[2].push(12, 1.0);
+        rows[3].push(5, 1.0);
+        rows[3].push(5, 0.5); // repeated index: the entries add
+        let (mut p, mut x) = (covariance(), StateVector::zeros());
+        let (mut p_ref, mut x_ref) = (p, x);
+        for (n, h) in rows.iter().enumerate() {
+            let nu = 0.01 * (n as f64 + 1.0);
+            let stored = if n == 0 { Stored::Whole } else { Stored::Upper };
+            update_scalar(&mut x, &mut p, stored, h, nu, 1e-4).unwrap();
+            update_mirrored_each_channel(&mut x_ref, &mut p_ref, h, nu, 1e-4);
+        }
+        mirror_upper(&mut p);
+        assert_eq!(x, x_ref);
+        assert_eq!(p, p_ref);
+    }
+
     #[test]
     fn a_non_positive_innovation_variance_leaves_the_estimate_alone() {
         let p0 = Covariance::zeros();
         let mut p = p0;
         let mut x = StateVector::zeros();
-        assert_eq!(update_scalar(&mut x, &mut p, &row(), 1.0, 0.0), None);
+        assert_eq!(
+            update_scalar(&mut x, &mut p, Stored::Whole, &row(), 1.0, 0.0),
+            None
+        );
         assert_eq!(p, p0);
         assert_eq!(x, StateVector::zeros());
     }
