@@ -181,13 +181,6 @@ pub struct Discretisation {
     schur_inverse: SMatrix<f64, NB, NB>,
 }
 
-/// First non-zero column of each row of a wheel block's `A_jj⁻¹`. `A_jj` is block upper
-/// triangular (the road height and rate do not see the wheel) with an upper triangular
-/// road block, so its inverse is too: rows r, ṙ are zero under the wheel's columns, and
-/// row ṙ under r's. The 4×4 inverse computes these entries as sums of products with a
-/// zero factor, so they are exact zeros and skipping them changes no bit.
-const WHEEL_INVERSE_FIRST: [usize; NW] = [0, 0, 2, 3];
-
 /// Columns solved together by [`Discretisation::propagate`] (the lanes the compiler
 /// vectorises over).
 const LANES: usize = 4;
@@ -321,8 +314,7 @@ impl Discretisation {
             let idx = wheel_block(j);
             let inv = &self.wheel_inverse[j];
             for (r, wr) in w.iter_mut().enumerate() {
-                // The structural zeros of A_jj⁻¹ skipped (they would add exact zeros).
-                for (c, &ic) in idx.iter().enumerate().skip(WHEEL_INVERSE_FIRST[r]) {
+                for (c, &ic) in idx.iter().enumerate() {
                     let m = inv[(r, c)];
                     for l in 0..LANES {
                         wr[l] += m * cols[at(ic, l)];
@@ -512,19 +504,6 @@ mod tests {
         d.solve_in_place(sol.as_mut_slice());
         let residual = (a * sol - y).amax();
         assert!(residual < 1e-6 * y.amax(), "residual {residual:e}");
-    }
-
-    #[test]
-    fn the_wheel_inverses_have_exact_zeros_where_the_solve_skips_them() {
-        let Linearised { d, .. } = linearised();
-        for (j, inv) in d.wheel_inverse.iter().enumerate() {
-            for (r, &first) in WHEEL_INVERSE_FIRST.iter().enumerate() {
-                for c in 0..first {
-                    assert_eq!(inv[(r, c)], 0.0, "station {j}, ({r}, {c})");
-                }
-                assert_ne!(inv[(r, first)], 0.0, "station {j}, ({r}, {first})");
-            }
-        }
     }
 
     #[test]
