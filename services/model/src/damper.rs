@@ -6,7 +6,7 @@
 //! Inverse: Eq. (26) picks the wrong root for v < 0; the model is odd in v, so it is solved
 //! with magnitudes and the sign is restored by the clipping rule `F·v > 0`.
 
-use crate::smooth::smooth_sign;
+use crate::smooth::{smooth_sign, smooth_sign_only};
 use skyloop_shared_types::config::BinghamConfig;
 
 /// A quadratic in the coil current i, `i2·i² + i1·i + i0`: the form of f_a and f_c,
@@ -87,6 +87,14 @@ impl BinghamDamper {
             force_n: fa * s + fc * velocity_m_s,
             damping_n_s_m: fa * ds + fc,
         }
+    }
+
+    /// The force alone of [`BinghamDamper::response`], bit for bit, N (Eq. 2).
+    #[inline]
+    pub fn force_n(&self, current_a: f64, velocity_m_s: f64) -> f64 {
+        let fa = self.coulomb_force_n(current_a);
+        let fc = self.viscous_coefficient_n_s_m(current_a);
+        fa * smooth_sign_only(velocity_m_s, self.smoothing_m_s) + fc * velocity_m_s
     }
 
     /// Eq. (2) with the exact sign, N: the model the inverse inverts.

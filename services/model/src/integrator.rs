@@ -106,6 +106,35 @@ impl Rosenbrock2 {
         state: &mut VehicleState,
         first: &mut Evaluation,
     ) -> u32 {
+        let mut road_start = RoadInput::default();
+        road.road_at(t0_s, &mut road_start);
+        self.advance_from(
+            model,
+            road,
+            &road_start,
+            currents,
+            t0_s,
+            duration_s,
+            state,
+            first,
+        )
+    }
+
+    /// [`Rosenbrock2::advance`] with the road at `t0_s` already known (`road_at_start`,
+    /// which must be `road.road_at(t0_s)`): the plant samples it for the tick anyway, so
+    /// it is not evaluated twice.
+    #[allow(clippy::too_many_arguments)]
+    pub fn advance_from(
+        &self,
+        model: &VehicleModel,
+        road: &impl RoadSource,
+        road_at_start: &RoadInput,
+        currents: &DamperCurrents,
+        t0_s: f64,
+        duration_s: f64,
+        state: &mut VehicleState,
+        first: &mut Evaluation,
+    ) -> u32 {
         let c = &self.control;
         let end = t0_s + duration_s;
         let h_min = duration_s / f64::from(c.max_substeps);
@@ -115,11 +144,12 @@ impl Rosenbrock2 {
         let mut t = t0_s;
         let mut eval = Evaluation::default();
         let mut stage2 = Evaluation::default();
-        let mut first_done = false;
+        // f(t, y) at the present state: a rejected step is retried from the same state, so
+        // its first stage is kept and only W is factored anew.
+        let mut start_evaluated = false;
         // The road at the start of the next step is the road at the end of the last.
-        let mut road_start = RoadInput::default();
+        let mut road_start = *road_at_start;
         let mut road_end = RoadInput::default();
-        road.road_at(t, &mut road_start);
         let mut attempts = 0;
         let mut accepted = 0;
         let mut splits = 0;
@@ -140,25 +170,32 @@ impl Rosenbrock2 {
             }
             let step = stop - t;
             let mut trial = *state;
-            let out = if first_done { &mut eval } else { &mut *first };
+            let at_start = if accepted == 0 {
+                &mut *first
+            } else {
+                &mut eval
+            };
+            if !start_evaluated {
+                model.evaluate(state, &road_start, currents, at_start);
+                start_evaluated = true;
+            }
             road.road_at(stop, &mut road_end);
             let error = ros2_step(
                 model,
-                &road_start,
                 &road_end,
                 currents,
                 step,
                 &mut trial,
-                out,
+                at_start,
                 &mut stage2,
                 c,
             );
-            first_done = true;
             let shortest = step <= h_min * (1.0 + 1e-9);
             if fixed || error <= 1.0 || shortest || attempts >= max_attempts {
                 *state = trial;
                 t = stop;
                 accepted += 1;
+                start_evaluated = false;
                 std::mem::swap(&mut road_start, &mut road_end);
             }
             if !fixed {
@@ -175,22 +212,20 @@ impl Rosenbrock2 {
     }
 }
 
-/// One ROS2 step of length `h`, in place, with the road at the step's start and end;
-/// `at_start` receives f(t, y). Returns the scaled local error estimate (≤ 1 is within
-/// tolerance).
+/// One ROS2 step of length `h`, in place, from the state whose equations of motion
+/// f(t, y) are `at_start`, with the road at the step's end. Returns the scaled local error
+/// estimate (≤ 1 is within tolerance).
 #[allow(clippy::too_many_arguments)]
 fn ros2_step(
     model: &VehicleModel,
-    road_start: &RoadInput,
     road_end: &RoadInput,
     currents: &DamperCurrents,
     h: f64,
     state: &mut VehicleState,
-    at_start: &mut Evaluation,
+    at_start: &Evaluation,
     stage2: &mut Evaluation,
     control: &StepControl,
 ) -> f64 {
-    model.evaluate(state, road_start, currents, at_start);
     let w = factor(model, at_start, h);
 
     // Stage 1: W k1 = f(t, y).
@@ -202,7 +237,7 @@ fn ros2_step(
         trial.position[i] += h * k1_pos[i];
         trial.velocity[i] += h * k1_vel[i];
     }
-    model.evaluate(&trial, road_end, currents, stage2);
+    model.evaluate_accelerations(&trial, road_end, currents, stage2);
     let mut r_pos = trial.velocity;
     let mut r_vel = stage2.acceleration;
     for i in 0..NUM_DOF {
@@ -234,14 +269,21 @@ fn ros2_step(
     }
 }
 
-/// The factored W matrix of one step.
+/// The factored W matrix of one step. The lever of station j is `(1, x_j, y_j)`; its
+/// leading 1 is left out of every product (multiplying by 1 is exact, so the bits are
+/// those of the full products).
 struct Factored {
     gamma_h: f64,
-    lever: [[f64; 3]; NUM_STATIONS],
-    element_stiffness: [f64; NUM_STATIONS],
-    ground_stiffness: f64,
+    x_m: [f64; NUM_STATIONS],
+    y_m: [f64; NUM_STATIONS],
+    /// γh·k_j, the stiffness term of `rhs = M r_vel + γh K r_pos`.
+    gamma_h_stiffness: [f64; NUM_STATIONS],
+    /// γh·k_t.
+    gamma_h_ground_stiffness: f64,
     coupling: [f64; NUM_STATIONS],
     wheel_pivot_inv: [f64; NUM_STATIONS],
+    /// coupling_j / pivot_j, the weight of a wheel's right-hand side in the body's.
+    coupling_over_pivot: [f64; NUM_STATIONS],
     schur_inv: Matrix3<f64>,
 }
 
@@ -250,33 +292,45 @@ fn factor(model: &VehicleModel, e: &Evaluation, h: f64) -> Factored {
     let gh = GAMMA * h;
     let gh2 = gh * gh;
     let ground = gh * model.ground_damping_n_s_m + gh2 * model.ground_stiffness_n_m;
+    let (x_m, y_m) = (model.geometry.x_m, model.geometry.y_m);
     let mut schur =
         Matrix3::from_diagonal(&Vector3::new(model.mass[0], model.mass[1], model.mass[2]));
-    let mut lever = [[0.0; 3]; NUM_STATIONS];
     let mut coupling = [0.0; NUM_STATIONS];
     let mut wheel_pivot_inv = [0.0; NUM_STATIONS];
+    let mut coupling_over_pivot = [0.0; NUM_STATIONS];
+    let mut gamma_h_stiffness = [0.0; NUM_STATIONS];
     for j in 0..NUM_STATIONS {
-        let g = model.geometry.lever(j);
+        let (x, y) = (x_m[j], y_m[j]);
         let coupling_j = gh * e.station_damping_n_s_m[j] + gh2 * e.station_stiffness_n_m[j];
         let pivot = model.mass[WHEEL0 + j] + coupling_j + ground;
         let keep = coupling_j - coupling_j * coupling_j / pivot;
-        for r in 0..3 {
-            for c in 0..3 {
-                schur[(r, c)] += keep * g[r] * g[c];
-            }
-        }
-        lever[j] = g;
+        // keep·g gᵀ with g = (1, x, y), each entry as (keep·g_r)·g_c.
+        let (keep_x, keep_y) = (keep * x, keep * y);
+        schur[(0, 0)] += keep;
+        schur[(0, 1)] += keep * x;
+        schur[(0, 2)] += keep * y;
+        schur[(1, 0)] += keep_x;
+        schur[(1, 1)] += keep_x * x;
+        schur[(1, 2)] += keep_x * y;
+        schur[(2, 0)] += keep_y;
+        schur[(2, 1)] += keep_y * x;
+        schur[(2, 2)] += keep_y * y;
         coupling[j] = coupling_j;
-        wheel_pivot_inv[j] = 1.0 / pivot;
+        let pivot_inv = 1.0 / pivot;
+        wheel_pivot_inv[j] = pivot_inv;
+        coupling_over_pivot[j] = coupling_j * pivot_inv;
+        gamma_h_stiffness[j] = gh * e.station_stiffness_n_m[j];
     }
     let schur_inv = schur.try_inverse().unwrap_or_else(Matrix3::zeros);
     Factored {
         gamma_h: gh,
-        lever,
-        element_stiffness: e.station_stiffness_n_m,
-        ground_stiffness: model.ground_stiffness_n_m,
+        x_m,
+        y_m,
+        gamma_h_stiffness,
+        gamma_h_ground_stiffness: gh * model.ground_stiffness_n_m,
         coupling,
         wheel_pivot_inv,
+        coupling_over_pivot,
         schur_inv,
     }
 }
@@ -296,23 +350,22 @@ impl Factored {
             rhs[i] = model.mass[i] * r_vel[i];
         }
         for j in 0..NUM_STATIONS {
-            let g = &self.lever[j];
+            let (x, y) = (self.x_m[j], self.y_m[j]);
             let u = WHEEL0 + j;
-            let stretch = g[0] * r_pos[0] + g[1] * r_pos[1] + g[2] * r_pos[2] - r_pos[u];
-            let f = gh * self.element_stiffness[j] * stretch;
-            rhs[0] -= f * g[0];
-            rhs[1] -= f * g[1];
-            rhs[2] -= f * g[2];
-            rhs[u] += f - gh * self.ground_stiffness * r_pos[u];
+            let stretch = r_pos[0] + x * r_pos[1] + y * r_pos[2] - r_pos[u];
+            let f = self.gamma_h_stiffness[j] * stretch;
+            rhs[0] -= f;
+            rhs[1] -= f * x;
+            rhs[2] -= f * y;
+            rhs[u] += f - self.gamma_h_ground_stiffness * r_pos[u];
         }
         // Arrowhead solve: eliminate the wheels into the body's 3×3 Schur complement.
         let mut body_rhs = Vector3::new(rhs[0], rhs[1], rhs[2]);
         for j in 0..NUM_STATIONS {
-            let g = &self.lever[j];
-            let w = self.coupling[j] * self.wheel_pivot_inv[j] * rhs[WHEEL0 + j];
-            body_rhs[0] += w * g[0];
-            body_rhs[1] += w * g[1];
-            body_rhs[2] += w * g[2];
+            let w = self.coupling_over_pivot[j] * rhs[WHEEL0 + j];
+            body_rhs[0] += w;
+            body_rhs[1] += w * self.x_m[j];
+            body_rhs[2] += w * self.y_m[j];
         }
         let body = self.schur_inv * body_rhs;
         let mut b = [0.0; NUM_DOF];
@@ -320,8 +373,7 @@ impl Factored {
         b[1] = body[1];
         b[2] = body[2];
         for j in 0..NUM_STATIONS {
-            let g = &self.lever[j];
-            let point = g[0] * body[0] + g[1] * body[1] + g[2] * body[2];
+            let point = body[0] + self.x_m[j] * body[1] + self.y_m[j] * body[2];
             b[WHEEL0 + j] = (rhs[WHEEL0 + j] + self.coupling[j] * point) * self.wheel_pivot_inv[j];
         }
         let mut a = [0.0; NUM_DOF];

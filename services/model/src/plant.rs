@@ -6,7 +6,7 @@
 
 use crate::integrator::{RoadSource, Rosenbrock2, StepControl};
 use crate::road::Road;
-use crate::vehicle::{Evaluation, VehicleModel};
+use crate::vehicle::{Evaluation, RoadInput, VehicleModel};
 use skyloop_shared_types::state::{DamperCurrents, VehicleState};
 
 /// The plant at tick k: state x_k and the currents applied over `[t_k, t_{k+1})`.
@@ -17,6 +17,9 @@ pub struct Plant {
     integrator: Rosenbrock2,
     state: VehicleState,
     applied: DamperCurrents,
+    /// The road under the wheels at t_k (what the tick samples and where its first
+    /// integrator step starts).
+    road_now: RoadInput,
     tick: u64,
     tick_s: f64,
     current_range_a: (f64, f64),
@@ -37,12 +40,15 @@ impl Plant {
         let tick_s = c.tick_period_s;
         let current_range_a = c.damper.current_range_a;
         let applied = DamperCurrents::uniform(c.control.initial_current_a);
+        let mut road_now = RoadInput::default();
+        road.road_at(0.0, &mut road_now);
         Self {
             model,
             road,
             integrator,
             state: VehicleState::AT_REST,
             applied,
+            road_now,
             tick: 0,
             tick_s,
             current_range_a,
@@ -102,9 +108,10 @@ impl Plant {
     /// the number of integrator steps the tick took.
     pub fn advance(&mut self, at_sample: &mut Evaluation) -> u32 {
         let t0 = self.time_s();
-        let steps = self.integrator.advance(
+        let steps = self.integrator.advance_from(
             &self.model,
             &self.road,
+            &self.road_now,
             &self.applied,
             t0,
             self.tick_s,
@@ -112,20 +119,55 @@ impl Plant {
             at_sample,
         );
         self.tick += 1;
+        self.road.road_at(self.time_s(), &mut self.road_now);
         steps
     }
 
     /// The equations of motion at x_k with the currents applied from t_k (what the
     /// sensors read at t_k).
     pub fn evaluate_now(&self, out: &mut Evaluation) {
-        let road = self.road_now();
-        self.model.evaluate(&self.state, &road, &self.applied, out);
+        self.model
+            .evaluate(&self.state, &self.road_now, &self.applied, out);
     }
 
     /// Road under the wheels at the present tick.
-    pub fn road_now(&self) -> crate::vehicle::RoadInput {
-        let mut input = crate::vehicle::RoadInput::default();
-        self.road.road_at(self.time_s(), &mut input);
-        input
+    pub fn road_now(&self) -> RoadInput {
+        self.road_now
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use skyloop_shared_types::config::embedded;
+
+    /// The plant's cached road is the road at t_k, and a tick advanced from it is bit for
+    /// bit the integrator's own tick (which evaluates the road at t_k itself).
+    #[test]
+    fn cached_road_gives_the_integrators_own_tick() {
+        let model = VehicleModel::new(&embedded::vehicle()).unwrap();
+        for name in ["bump", "iso8608"] {
+            let road = Road::new(&embedded::scenario(name).unwrap(), &model);
+            let mut plant = Plant::new(model.clone(), road.clone());
+            let mut state = *plant.state();
+            let (mut a, mut b) = (Evaluation::default(), Evaluation::default());
+            for _ in 0..1500 {
+                let t0 = plant.time_s();
+                let mut expected = RoadInput::default();
+                road.road_at(t0, &mut expected);
+                assert_eq!(plant.road_now(), expected, "{name} at {t0}");
+                let steps = plant.integrator.advance(
+                    &model,
+                    &road,
+                    plant.applied(),
+                    t0,
+                    plant.tick_s(),
+                    &mut state,
+                    &mut b,
+                );
+                assert_eq!(plant.advance(&mut a), steps);
+                assert_eq!((plant.state(), &a), (&state, &b), "{name} at {t0}");
+            }
+        }
     }
 }

@@ -8,15 +8,22 @@
 /// `(tanh(v/ε), d tanh(v/ε)/dv)`.
 #[inline]
 pub fn smooth_sign(velocity_m_s: f64, smoothing_m_s: f64) -> (f64, f64) {
+    let s = smooth_sign_only(velocity_m_s, smoothing_m_s);
+    (s, (1.0 - s * s) / smoothing_m_s)
+}
+
+/// `tanh(v/ε)` alone, bit for bit the first half of [`smooth_sign`] (for the
+/// evaluations that need no slope).
+#[inline]
+pub fn smooth_sign_only(velocity_m_s: f64, smoothing_m_s: f64) -> f64 {
     let x = velocity_m_s / smoothing_m_s;
-    let s = if x > 20.0 {
+    if x > 20.0 {
         1.0
     } else if x < -20.0 {
         -1.0
     } else {
         1.0 - 2.0 / (1.0 + (2.0 * x).exp())
-    };
-    (s, (1.0 - s * s) / smoothing_m_s)
+    }
 }
 
 #[cfg(test)]
@@ -29,6 +36,14 @@ mod tests {
             let v = f64::from(i) * 1e-6;
             let (s, _) = smooth_sign(v, 1e-3);
             assert!((s - (v / 1e-3).tanh()).abs() < 1e-15, "v = {v}");
+        }
+    }
+
+    #[test]
+    fn the_sign_alone_is_the_first_half_of_the_pair_bit_for_bit() {
+        for i in -30_000..=30_000 {
+            let v = f64::from(i) * 1e-6;
+            assert_eq!(smooth_sign_only(v, 1e-3), smooth_sign(v, 1e-3).0, "v = {v}");
         }
     }
 

@@ -6,7 +6,7 @@
 //! of Eq. (20) is [`SpiralSpring::tangent_stiffness_n_m`]; the plant's Jacobian and the
 //! nonlinear skyhook law both use it, so the law sees exactly the stiffness the model has.
 
-use crate::smooth::smooth_sign;
+use crate::smooth::{smooth_sign, smooth_sign_only};
 use skyloop_shared_types::config::SpringConfig;
 
 /// One spring package (all 14 are equal).
@@ -77,6 +77,13 @@ impl SpiralSpring {
                 + s * self.friction_n_m * deflection_m.signum(),
             damping_n_s_m: ds * friction_scale,
         }
+    }
+
+    /// The force alone of [`SpiralSpring::response`], bit for bit, N (Eq. 1).
+    #[inline]
+    pub fn force_n(&self, deflection_m: f64, deflection_rate_m_s: f64) -> f64 {
+        let s = smooth_sign_only(deflection_rate_m_s, self.smoothing_m_s);
+        self.elastic_force_n(deflection_m) + s * (self.friction_n_m * deflection_m.abs())
     }
 
     /// Tangent stiffness ∂F_s/∂z_w at the present deflection and rate, Eq. (20), N/m.

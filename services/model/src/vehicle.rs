@@ -17,7 +17,7 @@ use nalgebra::{Matrix3, Vector3};
 use skyloop_shared_types::config::{cut_long_runs, embedded, short_number, Loaded, VehicleConfig};
 use skyloop_shared_types::state::{DamperCurrents, VehicleState, HEAVE, PITCH, ROLL, WHEEL0};
 use skyloop_shared_types::stations::{
-    damper_at_station, station_axle, station_side, Side, NUM_DAMPERS, NUM_DOF, NUM_STATIONS,
+    station_axle, station_side, Side, DAMPER_STATIONS, NUM_DAMPERS, NUM_DOF, NUM_STATIONS,
 };
 
 /// Road height and vertical velocity under each of the 14 wheels.
@@ -361,23 +361,68 @@ impl VehicleModel {
         currents: &DamperCurrents,
         out: &mut Evaluation,
     ) {
+        self.equations_of_motion::<true>(state, road, currents, out);
+    }
+
+    /// The accelerations alone of [`VehicleModel::evaluate`], bit for bit the same: fills
+    /// `out.acceleration` and leaves every other field of `out` as it was. The integrator's
+    /// second stage needs nothing else, so it skips the slopes and the records.
+    pub fn evaluate_accelerations(
+        &self,
+        state: &VehicleState,
+        road: &RoadInput,
+        currents: &DamperCurrents,
+        out: &mut Evaluation,
+    ) {
+        self.equations_of_motion::<false>(state, road, currents, out);
+    }
+
+    /// The stations' elements (the 14 packages, then the 4 dampers on their stations),
+    /// then the ground contacts and the body. With `FULL` it also records the element
+    /// forces and the Jacobian's slopes. Every force is summed in the same order as a
+    /// station-by-station pass would, so the bits do not depend on the grouping.
+    #[inline(always)]
+    fn equations_of_motion<const FULL: bool>(
+        &self,
+        state: &VehicleState,
+        road: &RoadInput,
+        currents: &DamperCurrents,
+        out: &mut Evaluation,
+    ) {
         let geo = &self.geometry;
-        let mut body_force = [-self.mass[HEAVE] * self.gravity_m_s2, 0.0, 0.0];
+        // Element force pushing body up and wheel down: spring minus damper (Eqs. 1, 2).
+        let mut element_force_n = [0.0; NUM_STATIONS];
+        let mut deflection_rate_m_s = [0.0; NUM_STATIONS];
         for j in 0..NUM_STATIONS {
             let deflection = geo.deflection_m(state, j, self.static_deflection_m[j]);
-            let deflection_rate = geo.deflection_rate_m_s(state, j);
-            let spring = self.spring.response(deflection, deflection_rate);
-            // Element force pushing body up and wheel down: spring minus damper (Eq. 1, 2).
-            let mut element_force = spring.force_n;
-            let mut damping = spring.damping_n_s_m;
-            if let Some(slot) = damper_at_station(j) {
-                let velocity = -deflection_rate;
-                let d = self.damper.response(currents.current_a[slot], velocity);
-                element_force -= d.force_n;
-                damping += d.damping_n_s_m;
+            let rate = geo.deflection_rate_m_s(state, j);
+            deflection_rate_m_s[j] = rate;
+            if FULL {
+                let spring = self.spring.response(deflection, rate);
+                element_force_n[j] = spring.force_n;
+                out.spring_force_n[j] = spring.force_n;
+                out.spring_deflection_m[j] = deflection;
+                out.station_stiffness_n_m[j] = spring.stiffness_n_m;
+                out.station_damping_n_s_m[j] = spring.damping_n_s_m;
+            } else {
+                element_force_n[j] = self.spring.force_n(deflection, rate);
+            }
+        }
+        for (slot, &j) in DAMPER_STATIONS.iter().enumerate() {
+            let velocity = -deflection_rate_m_s[j];
+            let current_a = currents.current_a[slot];
+            if FULL {
+                let d = self.damper.response(current_a, velocity);
+                element_force_n[j] -= d.force_n;
+                out.station_damping_n_s_m[j] += d.damping_n_s_m;
                 out.damper_force_n[slot] = d.force_n;
                 out.damper_velocity_m_s[slot] = velocity;
+            } else {
+                element_force_n[j] -= self.damper.force_n(current_a, velocity);
             }
+        }
+        let mut body_force = [-self.mass[HEAVE] * self.gravity_m_s2, 0.0, 0.0];
+        for (j, &element_force) in element_force_n.iter().enumerate() {
             let ground = self.ground_preload_n[j]
                 + self.ground_stiffness_n_m * (road.height_m[j] - state.position[WHEEL0 + j])
                 + self.ground_damping_n_s_m * (road.rate_m_s[j] - state.velocity[WHEEL0 + j]);
@@ -386,11 +431,9 @@ impl VehicleModel {
             body_force[2] += geo.y_m[j] * element_force;
             let m_u = self.mass[WHEEL0 + j];
             out.acceleration[WHEEL0 + j] = (ground - element_force) / m_u - self.gravity_m_s2;
-            out.spring_force_n[j] = spring.force_n;
-            out.spring_deflection_m[j] = deflection;
-            out.ground_force_n[j] = ground;
-            out.station_stiffness_n_m[j] = spring.stiffness_n_m;
-            out.station_damping_n_s_m[j] = damping;
+            if FULL {
+                out.ground_force_n[j] = ground;
+            }
         }
         for (i, f) in body_force.iter().enumerate() {
             out.acceleration[i] = f / self.mass[i];

@@ -26,6 +26,10 @@ pub struct Road {
     kind: RoadKind,
     /// Distance of each axle behind axle 1, m.
     axle_offset_m: [f64; NUM_AXLES],
+    /// Distance of each station's axle behind axle 1, m (looked up once, not per call).
+    station_offset_m: [f64; NUM_STATIONS],
+    /// The side of each station.
+    station_side: [Side; NUM_STATIONS],
 }
 
 #[derive(Debug, Clone)]
@@ -73,8 +77,6 @@ fn raised_cosine(t: f64, length: f64) -> (f64, f64) {
 impl Road {
     /// The road of `scenario` for `model`'s axle layout.
     pub fn new(scenario: &ScenarioConfig, model: &VehicleModel) -> Self {
-        let x = model.config.geometry.axle_x_m;
-        let axle_offset_m = x.map(|xa| xa - x[0]);
         let kind = match &scenario.road {
             RoadConfig::Flat => RoadKind::Flat,
             RoadConfig::Step(s) => {
@@ -131,9 +133,18 @@ impl Road {
                 }
             }
         };
+        Self::with_kind(kind, model)
+    }
+
+    /// A road of `kind` on `model`'s axle layout, with the per-station tables.
+    fn with_kind(kind: RoadKind, model: &VehicleModel) -> Self {
+        let x = model.config.geometry.axle_x_m;
+        let axle_offset_m = x.map(|xa| xa - x[0]);
         Self {
             kind,
             axle_offset_m,
+            station_offset_m: std::array::from_fn(|j| axle_offset_m[station_axle(j)]),
+            station_side: std::array::from_fn(station_side),
         }
     }
 
@@ -145,11 +156,10 @@ impl Road {
         frequency_hz: f64,
         ramp_periods: f64,
     ) -> Self {
-        let x = model.config.geometry.axle_x_m;
-        Self {
-            kind: Self::sine_kind(case, amplitude_m, frequency_hz, ramp_periods),
-            axle_offset_m: x.map(|xa| xa - x[0]),
-        }
+        Self::with_kind(
+            Self::sine_kind(case, amplitude_m, frequency_hz, ramp_periods),
+            model,
+        )
     }
 
     fn sine_kind(
@@ -258,12 +268,11 @@ impl RoadSource for Road {
                 for j in 0..NUM_STATIONS {
                     out.height_m[j] = 0.0;
                     out.rate_m_s[j] = 0.0;
-                    if station_side(j) != *side {
+                    if self.station_side[j] != *side {
                         continue;
                     }
                     // Distance travelled over the bump by this wheel.
-                    let xi = speed_m_s * (t_s - leading_edge_at_axle1_s)
-                        - self.axle_offset_m[station_axle(j)];
+                    let xi = speed_m_s * (t_s - leading_edge_at_axle1_s) - self.station_offset_m[j];
                     if xi > 0.0 && xi < *base_m {
                         if xi <= half {
                             out.height_m[j] = slope * xi;
@@ -305,12 +314,12 @@ impl RoadSource for Road {
             } => {
                 let (env, denv) = raised_cosine(t_s, RANDOM_FADE_IN_S);
                 for j in 0..NUM_STATIONS {
-                    let profile = match station_side(j) {
+                    let profile = match self.station_side[j] {
                         Side::Right => right,
                         Side::Left => left,
                     };
                     // The rear axle starts at the beginning of the generated road.
-                    let x = speed_m_s * t_s + (wheelbase_m - self.axle_offset_m[station_axle(j)]);
+                    let x = speed_m_s * t_s + (wheelbase_m - self.station_offset_m[j]);
                     let (h, slope) = profile.height_and_slope(x);
                     out.height_m[j] = env * h;
                     out.rate_m_s[j] = env * slope * speed_m_s + denv * h;
