@@ -498,7 +498,11 @@ pub struct BenchObserverArgs {
 /// `skyloop bench accuracy`.
 #[derive(Debug, Args)]
 pub struct BenchAccuracyArgs {
-    /// Bump speed, m/s, in (0, 50].
+    /// Scenario: `bump` (the default) or `iso8608` (the random road, where the step
+    /// control takes several steps per tick), or any other with a vehicle speed.
+    #[arg(long, default_value = "bump", value_name = "NAME")]
+    pub scenario: String,
+    /// Vehicle speed, m/s, in (0, 50].
     #[arg(long, default_value_t = 12.0, value_name = "M_PER_S", allow_negative_numbers = true,
           value_parser = SPEED_M_S.parser())]
     pub speed: f64,

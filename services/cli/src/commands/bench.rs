@@ -67,7 +67,7 @@ pub fn run_sim(model: &VehicleModel, args: &BenchSimArgs) -> Result<()> {
 
 /// Runs `skyloop bench accuracy`.
 pub fn run_accuracy(config: &VehicleConfig, args: &BenchAccuracyArgs) -> Result<()> {
-    let mut scenario = embedded::scenario("bump")?;
+    let mut scenario = embedded::scenario(&args.scenario)?;
     scenario
         .set_speed_m_s(args.speed)
         .map_err(anyhow::Error::msg)?;
@@ -98,7 +98,8 @@ pub fn run_accuracy(config: &VehicleConfig, args: &BenchAccuracyArgs) -> Result<
     ];
     let reference_model = with(fixed(args.reference_substeps))?;
     say!(
-        "integrator accuracy on the bump at {} m/s against fixed {} steps/tick; relative errors",
+        "integrator accuracy on {} at {} m/s against fixed {} steps/tick; relative errors",
+        args.scenario,
         args.speed,
         args.reference_substeps
     )?;
