@@ -98,7 +98,7 @@ pub fn run_accuracy(config: &VehicleConfig, args: &BenchAccuracyArgs) -> Result<
     ];
     let reference_model = with(fixed(args.reference_substeps))?;
     say!(
-        "integrator accuracy on {} at {} m/s against fixed {} steps/tick; relative errors",
+        "integrator accuracy on the {} scenario at {} m/s against fixed {} steps/tick; relative errors",
         args.scenario,
         args.speed,
         args.reference_substeps
