@@ -310,7 +310,12 @@ fn observer_kind_parses_from_the_command_line_names() {
 #[test]
 fn every_shipped_configuration_file_is_valid() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
-    for name in ["loop.ron", "loop-one-core.ron", "loop-fifo.ron"] {
+    for name in [
+        "loop.ron",
+        "loop-one-core.ron",
+        "loop-fifo.ron",
+        "loop-low-latency.ron",
+    ] {
         from_ron_file::<skyloop_shared_types::config::LoopConfig>(&dir.join(name)).unwrap();
     }
     from_ron_file::<VehicleConfig>(&dir.join("vehicle-2s1.ron")).unwrap();

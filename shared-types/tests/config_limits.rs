@@ -87,6 +87,13 @@ fn loop_files_written_before_the_new_fields_still_load_with_their_defaults() {
         .join("\n");
     let c = from_ron_str::<LoopConfig>(&old, "old-loop.ron").unwrap();
     assert_eq!(c.max_miss_ratio, DEFAULT_MAX_MISS_RATIO);
+    let before_pacing: String = embedded::LOOP
+        .lines()
+        .filter(|l| !l.contains("poll_window_us") && !l.contains("poll_lead_us"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let c = from_ron_str::<LoopConfig>(&before_pacing, "old-loop.ron").unwrap();
+    assert_eq!((c.poll_window_us, c.poll_lead_us), (0, 0), "no polling");
     assert_eq!(c.setup_timeout_s, DEFAULT_SETUP_TIMEOUT_S);
     assert_eq!(
         (DEFAULT_MAX_MISS_RATIO, DEFAULT_SETUP_TIMEOUT_S),
@@ -97,12 +104,51 @@ fn loop_files_written_before_the_new_fields_still_load_with_their_defaults() {
 #[test]
 fn the_shipped_loop_files_state_the_new_fields() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
-    for name in ["loop.ron", "loop-fifo.ron", "loop-one-core.ron"] {
+    for name in [
+        "loop.ron",
+        "loop-fifo.ron",
+        "loop-one-core.ron",
+        "loop-low-latency.ron",
+    ] {
         let text = std::fs::read_to_string(dir.join(name)).unwrap();
         assert!(text.contains("max_miss_ratio: 0.01,"), "{name}");
         assert!(text.contains("setup_timeout_s: 5.0,"), "{name}");
+        assert!(text.contains("poll_window_us: "), "{name}");
+        assert!(text.contains("poll_lead_us: "), "{name}");
         from_ron_file::<LoopConfig>(&dir.join(name)).unwrap();
     }
+}
+
+#[test]
+fn the_poll_window_is_bounded_and_the_lead_within_it() {
+    let l = embedded::LOOP;
+    for (needle, bad, field, says) in [
+        (
+            "poll_window_us: 0,",
+            "poll_window_us: 501,",
+            "poll_window_us",
+            "[0, 500]",
+        ),
+        (
+            "poll_lead_us: 0,",
+            "poll_lead_us: 1,",
+            "poll_lead_us",
+            "poll_window_us = 0",
+        ),
+    ] {
+        assert_refused::<LoopConfig>(l, needle, bad, field, says);
+    }
+    let (lead_above_window, _) = edit(l, "poll_window_us: 0,", "poll_window_us: 100,");
+    assert_refused::<LoopConfig>(
+        &lead_above_window,
+        "poll_lead_us: 0,",
+        "poll_lead_us: 101,",
+        "poll_lead_us",
+        "poll_window_us = 100",
+    );
+    let (ok, _) = edit(&lead_above_window, "poll_lead_us: 0,", "poll_lead_us: 100,");
+    let c = from_ron_str::<LoopConfig>(&ok, "edited.ron").unwrap();
+    assert_eq!((c.poll_window_us, c.poll_lead_us), (100, 100));
 }
 
 #[test]

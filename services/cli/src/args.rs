@@ -6,8 +6,8 @@
 
 use crate::ranges::{
     BENCH_OBSERVER_S, BENCH_SIM_S, COUNT, DURATION_S, FIFO_OR_NONE, FREQUENCY_HZ, INJECT_DELAY_US,
-    JOBS, LATENCY_DURATION_S, LOAD_HOGS, PERIOD, REFERENCE_SUBSTEPS, RELEASE_SPIN_US, SPEED_M_S,
-    SWAP_EVERY_MS, SWEEP_COUNT,
+    JOBS, LATENCY_DURATION_S, LOAD_HOGS, PERIOD, POLL_WINDOW_US, REFERENCE_SUBSTEPS,
+    RELEASE_SPIN_US, SPEED_M_S, SWAP_EVERY_MS, SWEEP_COUNT,
 };
 use clap::{Args, Parser, Subcommand};
 use skyloop_model::LawKind;
@@ -432,10 +432,22 @@ pub struct LatencyArgs {
     /// Do not lock the services' memory.
     #[arg(long)]
     pub no_mlock: bool,
-    /// Hybrid release: spin this long before each tick, µs, 0–500 (0: sleep).
-    #[arg(long, default_value_t = 0, value_name = "MICROSECONDS", allow_negative_numbers = true,
+    /// Hybrid release: spin this long before each tick, µs, 0–500 (0: sleep; default:
+    /// the loop configuration's `release_spin_us`).
+    #[arg(long, value_name = "MICROSECONDS", allow_negative_numbers = true,
           value_parser = RELEASE_SPIN_US.parser::<u32>())]
-    pub release_spin_us: u32,
+    pub release_spin_us: Option<u32>,
+    /// Paced input: each receiver polls this long around its input's due time before the
+    /// event wait, µs, 0–500 (0: event wait only; default: the loop configuration's
+    /// `poll_window_us`).
+    #[arg(long, value_name = "MICROSECONDS", allow_negative_numbers = true,
+          value_parser = POLL_WINDOW_US.parser::<u32>())]
+    pub poll_window_us: Option<u32>,
+    /// Paced input: how long before the earliest recent arrival the window opens, µs,
+    /// 0–500 and at most the window (default: the loop configuration's `poll_lead_us`).
+    #[arg(long, value_name = "MICROSECONDS", allow_negative_numbers = true,
+          value_parser = POLL_WINDOW_US.parser::<u32>())]
+    pub poll_lead_us: Option<u32>,
     /// CPU hogs to run during the whole measurement, 0–8.
     #[arg(long, default_value_t = 0, allow_negative_numbers = true,
           value_parser = LOAD_HOGS.parser::<u32>())]

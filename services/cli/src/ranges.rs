@@ -144,6 +144,8 @@ pub const REFERENCE_SUBSTEPS: IntRange = IntRange::within(1, 4096);
 pub const FIFO_OR_NONE: IntRange = IntRange::within(0, 99);
 /// Hybrid release spin, µs (as the loop configuration's `release_spin_us`).
 pub const RELEASE_SPIN_US: IntRange = IntRange::within(0, 500);
+/// Paced input's window and lead, µs (as the loop configuration's `poll_window_us`).
+pub const POLL_WINDOW_US: IntRange = IntRange::within(0, 500);
 /// CPU hogs of the latency harness.
 pub const LOAD_HOGS: IntRange = IntRange::within(0, 8);
 /// The controller's injected delay, µs (a test hook; up to a second).
@@ -201,7 +203,7 @@ mod tests {
     }
 
     #[test]
-    fn fifo_and_release_spin_agree_with_the_loop_configuration() {
+    fn fifo_release_spin_and_poll_window_agree_with_the_loop_configuration() {
         let base = embedded::loop_or_file(None).unwrap();
         let accepts = |config: &LoopConfig| {
             let text = ron::ser::to_string(config).unwrap();
@@ -224,6 +226,13 @@ mod tests {
                 RELEASE_SPIN_US.parse::<u32>(&v.to_string()).is_ok(),
                 accepts(&c),
                 "--release-spin-us {v}"
+            );
+            let mut c = base.clone();
+            c.poll_window_us = v;
+            assert_eq!(
+                POLL_WINDOW_US.parse::<u32>(&v.to_string()).is_ok(),
+                accepts(&c),
+                "--poll-window-us {v}"
             );
         }
     }

@@ -125,6 +125,74 @@ fn real_time_run_equals_the_simulator_when_nothing_was_missed_and_its_replay_alw
     assert!(run["end_to_end_us"]["count"].as_u64().unwrap() > 1000);
 }
 
+/// A shipped loop configuration, by file name.
+fn shipped_loop(name: &str) -> String {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../configs")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+#[test]
+fn the_low_latency_layout_keeps_the_digest_contract() {
+    // Real time, every receiver polling for its input: a run without misses is the
+    // simulator's trajectory, and every run is its own misses' replay.
+    let inst = Instance::new("lowlat");
+    let out = inst.out();
+    let config = shipped_loop("loop-low-latency.ron");
+    let o = skyloop(&[
+        "run",
+        "--max-miss-ratio",
+        "1",
+        "--scenario",
+        "bump",
+        "--duration",
+        "2",
+        "--loop-config",
+        &config,
+        "--instance",
+        &inst.name,
+        "--out",
+        &out,
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let run = inst.run_json();
+    assert_eq!(run["clock"], "real-time");
+    assert_eq!(run["ticks"], 2000);
+    let digest = run["trajectory_digest"].as_str().unwrap().to_string();
+    let run_json = inst.dir.join("run.json").display().to_string();
+    assert_eq!(
+        digest,
+        sim_digest(&["--duration", "2", "--misses-from", &run_json])
+    );
+    if run["misses"].as_u64().unwrap() == 0 {
+        assert_eq!(digest, sim_digest(&["--duration", "2"]));
+    }
+    // Lockstep with the polled hand-overs: exactly the simulator's trajectory.
+    let inst = Instance::new("lowlat-lockstep");
+    let out = inst.out();
+    let o = skyloop(&[
+        "run",
+        "--lockstep",
+        "--scenario",
+        "bump",
+        "--loop-config",
+        &config,
+        "--instance",
+        &inst.name,
+        "--out",
+        &out,
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let run = inst.run_json();
+    assert_eq!(run["misses"], 0);
+    assert_eq!(
+        run["trajectory_digest"].as_str().unwrap(),
+        sim_digest(&["--scenario", "bump"])
+    );
+}
+
 #[test]
 fn every_applied_command_carries_the_timing_of_its_whole_step() {
     use skyloop_shared_types::timing::{StepTiming, CSV_HEADER};

@@ -27,6 +27,7 @@ pub use law_runner::{ForcedFault, LawRunner};
 use skyloop_law_abi::LawInput;
 use skyloop_runtime::clock::{now_ns, sleep_until_ns};
 use skyloop_runtime::ports::{Receiver, Sender, TransferError};
+use skyloop_runtime::skeleton::InputStamps;
 use skyloop_runtime::stats::{LoopSample, StatsFeed};
 use skyloop_shared_types::messages::{
     Command, CommandStatus, Estimate, EstimateStatus, MessageHeader, StepStamps,
@@ -54,6 +55,8 @@ pub struct ControllerLoop {
     pub handled: u64,
     /// The tick of the latest command published.
     pub last_tick: Option<u64>,
+    /// Release and publish stamps of the latest estimate served (for the pacer).
+    pub last_input: Option<InputStamps>,
 }
 
 impl ControllerLoop {
@@ -72,6 +75,7 @@ impl ControllerLoop {
             stats: None,
             handled: 0,
             last_tick: None,
+            last_input: None,
         }
     }
 
@@ -119,6 +123,10 @@ impl ControllerLoop {
             }
             self.handled += 1;
             self.last_tick = Some(command.header.tick);
+            self.last_input = Some(InputStamps {
+                release_ns: estimate.header.release_ns,
+                publish_ns: estimate.header.publish_ns,
+            });
             n += 1;
         }
         Ok(n)

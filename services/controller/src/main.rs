@@ -1,6 +1,7 @@
 //! `skyloop-controller`: runs the control-law plugin on Estimate{k} and publishes
-//! Command{k} ([`skyloop_controller`]). Event-driven: the loop blocks on the estimate event
-//! and never polls. A second, ordinary thread (the law manager) serves `skyloop law
+//! Command{k} ([`skyloop_controller`]). Event-driven: the loop blocks on the estimate event;
+//! with loop.ron's `poll_window_us` it polls, bounded, around the time each estimate is
+//! due ([`skyloop_runtime::pacing`]). A second, ordinary thread (the law manager) serves `skyloop law
 //! swap|status`, prepares new laws and records the law history; it shares only wait-free
 //! channels with the loop. Under systemd the service notifies `READY=1` once its ports are
 //! up, `STATUS=` every second and `WATCHDOG=1` while the loop (not the law manager) turns,
@@ -22,6 +23,7 @@ use skyloop_controller::swap_channels;
 use skyloop_controller::{ControllerLoop, LawRunner};
 use skyloop_model::checks::{check_loop_setup, LoopSetup};
 use skyloop_runtime::events::StartedBuilder;
+use skyloop_runtime::pacing::pacer_for;
 use skyloop_runtime::service::{Role, ServiceContext};
 use skyloop_runtime::skeleton::{self, serve_until_shutdown, write_summary};
 use skyloop_runtime::skeleton::{SummaryHeader, Supervised};
@@ -105,7 +107,16 @@ fn run(args: &ControllerArgs) -> Result<()> {
         Supervised::start(&ctx, &COUNTERS, WATCHED, fill_stats, started)?;
     let mut lp = lp.with_stats_feed(stats_feed);
     supervised.ready();
-    let result = serve_until_shutdown(&mut lp, &ctx.shutdown, &supervised);
+    let mut pacer = pacer_for(&ctx.loop_config, vehicle.tick_period_s);
+    let result = serve_until_shutdown(&mut lp, &ctx.shutdown, &supervised, &mut pacer);
+    if let Some(p) = &pacer {
+        let (caught, missed) = p.windows();
+        tracing::info!(
+            caught,
+            missed,
+            "paced input: estimate windows that caught their input, and that closed without it"
+        );
+    }
     supervised.finish(result.is_ok());
     // Whatever ended the loop, the manager stops with it, and reads the loop's last events.
     ctx.shutdown.request();

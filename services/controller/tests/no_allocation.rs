@@ -1,7 +1,9 @@
 //! The controller's steady-state body allocates nothing of its own: over real ports,
 //! `ControllerLoop::serve_pending` with the nonlinear skyhook plugin makes exactly the one
 //! allocation iceoryx2 0.10 makes per loaned sample per command it publishes, and the
-//! plugin itself (its own allocator, counted by the export macro) makes none.
+//! plugin itself (its own allocator, counted by the export macro) makes none. The paced
+//! turn ([`serve_once`] with an input pacer: sleep to the window, poll, discard the stale
+//! wake, serve) allocates nothing more.
 
 mod common;
 
@@ -11,18 +13,35 @@ use skyloop_controller::{ControllerLoop, LawRunner};
 use skyloop_model::{LawKind, LawParams, VehicleModel};
 use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_runtime::clock::now_ns;
+use skyloop_runtime::pacing::{InputPacer, PollSettings};
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
+use skyloop_runtime::skeleton::serve_once;
 use skyloop_runtime::stats::stats_feed;
 use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::{Command, Estimate, EstimateStatus, MessageHeader, Topic};
 use skyloop_shared_types::VehicleState;
+use std::time::Duration;
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn controller_serves_estimates_with_only_the_iceoryx2_loans() {
-    let instance = format!("ctlalloc{}", std::process::id());
+    serve(None);
+}
+
+#[test]
+fn paced_turns_poll_and_serve_with_only_the_iceoryx2_loans() {
+    // A 20 µs tick with a 1 s window: every estimate after the first is polled for.
+    serve(InputPacer::new(PollSettings::from_us(0, 1_000_000), 20_000));
+}
+
+fn serve(mut paced: Option<InputPacer>) {
+    let instance = format!(
+        "ctlalloc{}{}",
+        u8::from(paced.is_some()),
+        std::process::id()
+    );
     {
         let model = VehicleModel::new(&embedded::vehicle()).unwrap();
         let ipc = Ipc::new(&instance, "test-controller").unwrap();
@@ -60,9 +79,15 @@ fn controller_serves_estimates_with_only_the_iceoryx2_loans() {
         for k in 0..1100u64 {
             let mut state = VehicleState::AT_REST;
             state.velocity[0] = 0.05 * ((k as f64) * 0.01).sin();
+            let publish_ns = now_ns();
             let header = MessageHeader {
                 tick: k,
-                publish_ns: now_ns(),
+                publish_ns,
+                release_ns: if paced.is_some() {
+                    publish_ns - 1_000
+                } else {
+                    0
+                },
                 ..MessageHeader::default()
             };
             estimates
@@ -79,7 +104,12 @@ fn controller_serves_estimates_with_only_the_iceoryx2_loans() {
                     stamps: Default::default(),
                 })
                 .unwrap();
-            let (served, n) = allocations_in(|| lp.serve_pending());
+            let (served, n) = match paced.as_mut() {
+                Some(_) => {
+                    allocations_in(|| serve_once(&mut lp, &mut paced, Duration::from_secs(1)))
+                }
+                None => allocations_in(|| lp.serve_pending()),
+            };
             assert_eq!(served.unwrap(), 1);
             if k >= 100 {
                 total += n;
@@ -97,6 +127,13 @@ fn controller_serves_estimates_with_only_the_iceoryx2_loans() {
             );
         }
         assert_eq!(total, 1000, "one iceoryx2 loan per command, nothing else");
+        if let Some(p) = &paced {
+            assert_eq!(
+                p.windows(),
+                (1099, 0),
+                "every input after the first polled for"
+            );
+        }
         let mut laws = 0;
         let samples =
             drain.drain(|s| laws += usize::from(&s.law_name[..17] == b"skyhook-nonlinear"));

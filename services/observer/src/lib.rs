@@ -15,6 +15,7 @@ pub use filter::{Estimator, FilterOutput};
 
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{Receiver, Sender, TransferError};
+use skyloop_runtime::skeleton::InputStamps;
 use skyloop_runtime::stats::{LoopSample, StatsFeed};
 use skyloop_shared_types::messages::{Estimate, EstimateStatus, Measurement};
 use skyloop_shared_types::timing::StepTiming;
@@ -32,6 +33,8 @@ pub struct ObserverLoop {
     pub resets: u64,
     /// The tick of the latest estimate published.
     pub last_tick: Option<u64>,
+    /// Release and publish stamps of the latest measurement served (for the pacer).
+    pub last_input: Option<InputStamps>,
     /// Where each estimate's stamps and health go for the stats thread (none in tests and
     /// the simulator).
     stats: Option<StatsFeed>,
@@ -52,6 +55,7 @@ impl ObserverLoop {
             bad_inputs: 0,
             resets: 0,
             last_tick: None,
+            last_input: None,
             stats: None,
         }
     }
@@ -96,6 +100,10 @@ impl ObserverLoop {
             }
             self.handled += 1;
             self.last_tick = Some(estimate.header.tick);
+            self.last_input = Some(InputStamps {
+                release_ns: m.header.release_ns,
+                publish_ns: m.header.publish_ns,
+            });
             n += 1;
         }
         Ok(n)

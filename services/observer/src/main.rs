@@ -1,5 +1,6 @@
 //! `skyloop-observer`: turns Measurement{k} into Estimate{k} ([`skyloop_observer`]).
-//! Event-driven: it blocks on the measurement event and never polls. Under systemd it
+//! Event-driven: it blocks on the measurement event; with loop.ron's `poll_window_us` it
+//! polls, bounded, around the time each measurement is due ([`skyloop_runtime::pacing`]). Under systemd it
 //! notifies `READY=1` once its ports are up, `STATUS=` every second and `WATCHDOG=1` while
 //! its loop turns ([`skyloop_runtime::skeleton`]); that thread also publishes its start
 //! event (the effective configurations) on `events/observer`. A measurement from a
@@ -14,6 +15,7 @@ use skyloop_model::VehicleModel;
 use skyloop_observer::service::{fill_stats, ObserverSummary, COUNTERS, WATCHED};
 use skyloop_observer::{Estimator, ObserverLoop};
 use skyloop_runtime::events::StartedBuilder;
+use skyloop_runtime::pacing::pacer_for;
 use skyloop_runtime::service::{Role, ServiceArgs, ServiceContext};
 use skyloop_runtime::skeleton::{self, serve_until_shutdown, write_summary};
 use skyloop_runtime::skeleton::{SummaryHeader, Supervised};
@@ -75,7 +77,16 @@ fn run(args: &ServiceArgs) -> Result<()> {
         Supervised::start(&ctx, &COUNTERS, WATCHED, fill_stats, started)?;
     let mut lp = lp.with_stats_feed(stats_feed);
     supervised.ready();
-    let result = serve_until_shutdown(&mut lp, &ctx.shutdown, &supervised);
+    let mut pacer = pacer_for(&ctx.loop_config, vehicle.tick_period_s);
+    let result = serve_until_shutdown(&mut lp, &ctx.shutdown, &supervised, &mut pacer);
+    if let Some(p) = &pacer {
+        let (caught, missed) = p.windows();
+        tracing::info!(
+            caught,
+            missed,
+            "paced input: measurement windows that caught their input, and that closed without it"
+        );
+    }
     supervised.finish(result.is_ok());
     let outcome = if result.is_ok() { "stopped" } else { "failed" };
     let summary = ObserverSummary::of(

@@ -5,7 +5,7 @@
 use crate::ObserverLoop;
 use skyloop_runtime::live::LiveCounters;
 use skyloop_runtime::ports::{TransferError, Wake};
-use skyloop_runtime::skeleton::{EventDriven, SummaryHeader, Watched};
+use skyloop_runtime::skeleton::{EventDriven, InputStamps, SummaryHeader, Watched};
 use skyloop_shared_types::messages::{Stats, Topic, NO_TICK};
 use std::time::Duration;
 
@@ -40,6 +40,18 @@ impl EventDriven for ObserverLoop {
 
     fn serve_pending(&mut self) -> Result<usize, TransferError> {
         ObserverLoop::serve_pending(self)
+    }
+
+    fn input_pending(&self) -> Result<bool, TransferError> {
+        self.input().has_pending()
+    }
+
+    fn discard_wakes(&self) -> Result<(), TransferError> {
+        self.input().discard_wakes()
+    }
+
+    fn last_input(&self) -> Option<InputStamps> {
+        self.last_input
     }
 
     fn store_counters(&self, live: &LiveCounters) {

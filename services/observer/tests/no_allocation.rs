@@ -2,7 +2,9 @@
 //! over real ports, `ObserverLoop::serve_pending` makes exactly the one allocation
 //! iceoryx2 0.10 makes per loaned sample (see skyloop-plant's test) per estimate it
 //! publishes — the EKF's prediction, covariance propagation, update and covariance checks
-//! included. The measurements come from the real plant and sensors on the bump.
+//! included. The measurements come from the real plant and sensors on the bump. The paced
+//! turn ([`serve_once`] with an input pacer: sleep to the window, poll, discard the stale
+//! wake, serve) allocates nothing more.
 
 use skyloop_model::sensors::Sensors;
 use skyloop_model::sim::measurement_at;
@@ -10,16 +12,29 @@ use skyloop_model::{Evaluation, Plant, Road, VehicleModel};
 use skyloop_observer::{Estimator, ObserverLoop};
 use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_runtime::clock::now_ns;
+use skyloop_runtime::pacing::{InputPacer, PollSettings};
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
+use skyloop_runtime::skeleton::serve_once;
 use skyloop_runtime::stats::stats_feed;
 use skyloop_shared_types::config::{embedded, ObserverKind};
 use skyloop_shared_types::messages::{Estimate, EstimateStatus, Measurement, Topic};
+use std::time::Duration;
+
+/// A pacer of a 20 µs tick with a 1 s window: every input after the first is polled for.
+fn pacer() -> Option<InputPacer> {
+    InputPacer::new(PollSettings::from_us(0, 1_000_000), 20_000)
+}
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
 
-fn serve_with(kind: ObserverKind) {
-    let instance = format!("obsalloc{}{}", kind.name(), std::process::id());
+fn serve_with(kind: ObserverKind, mut paced: Option<InputPacer>) {
+    let instance = format!(
+        "obsalloc{}{}{}",
+        kind.name(),
+        u8::from(paced.is_some()),
+        std::process::id()
+    );
     {
         let model = VehicleModel::new(&embedded::vehicle()).unwrap();
         let sensor_config = embedded::sensors_or_file(None).unwrap();
@@ -53,8 +68,16 @@ fn serve_with(kind: ObserverKind) {
                 m.state.velocity[1] = f64::NAN; // one bad measurement
             }
             m.header.publish_ns = now_ns();
+            if paced.is_some() {
+                m.header.release_ns = m.header.publish_ns - 1_000;
+            }
             measurements.send(m).unwrap();
-            let (served, n) = allocations_in(|| lp.serve_pending());
+            let (served, n) = match paced.as_mut() {
+                Some(_) => {
+                    allocations_in(|| serve_once(&mut lp, &mut paced, Duration::from_secs(1)))
+                }
+                None => allocations_in(|| lp.serve_pending()),
+            };
             assert_eq!(served.unwrap(), 1);
             if k >= 100 {
                 total += n; // after the warm-up that sets up the connections
@@ -73,6 +96,13 @@ fn serve_with(kind: ObserverKind) {
         }
         assert_eq!(total, 1000, "one iceoryx2 loan per estimate, nothing else");
         assert_eq!(drain.drain(|_| {}), 1100, "a stats sample per estimate");
+        if let Some(p) = &paced {
+            assert_eq!(
+                p.windows(),
+                (1099, 0),
+                "every input after the first polled for"
+            );
+        }
         let expected_bad = u64::from(kind == ObserverKind::Truth);
         assert_eq!(lp.bad_inputs, expected_bad);
     }
@@ -81,15 +111,21 @@ fn serve_with(kind: ObserverKind) {
 
 #[test]
 fn pass_through_serves_with_only_the_iceoryx2_loans() {
-    serve_with(ObserverKind::Truth);
+    serve_with(ObserverKind::Truth, None);
 }
 
 #[test]
 fn ekf_serves_with_only_the_iceoryx2_loans() {
-    serve_with(ObserverKind::Ekf);
+    serve_with(ObserverKind::Ekf, None);
 }
 
 #[test]
 fn fixed_gain_serves_with_only_the_iceoryx2_loans() {
-    serve_with(ObserverKind::Fixed);
+    serve_with(ObserverKind::Fixed, None);
+}
+
+#[test]
+fn paced_turns_poll_and_serve_with_only_the_iceoryx2_loans() {
+    serve_with(ObserverKind::Truth, pacer());
+    serve_with(ObserverKind::Ekf, pacer());
 }

@@ -27,6 +27,7 @@ use skyloop_model::sensors::Sensors;
 use skyloop_model::sim::measurement_at;
 use skyloop_model::{Evaluation, Plant, TickSample};
 use skyloop_runtime::clock::now_ns;
+use skyloop_runtime::pacing::{pacer_for, poll_within, InputPacer};
 use skyloop_runtime::ports::{Receiver, Sender, TransferError, Wake};
 use skyloop_runtime::stats::{LoopSample, StatsFeed};
 use skyloop_shared_types::messages::{Command, Measurement, TickStatus, Truth};
@@ -88,6 +89,8 @@ pub struct PlantLoop {
     /// Where every applied command's step timing goes for the stats thread (none in
     /// tests and the simulator): the percentiles of every run, `--forever` included.
     stats: Option<StatsFeed>,
+    /// Paced command input (loop.ron's `poll_window_us` > 0): when Command{k} is due.
+    pacer: Option<InputPacer>,
 }
 
 /// An empty vector with room for `n` records whose memory is already touched, so that
@@ -155,7 +158,15 @@ impl PlantLoop {
             safe_intervals: Vec::with_capacity(MAX_SAFE_INTERVALS),
             record_limit: ticks as usize,
             stats: None,
+            pacer: None,
         }
+    }
+
+    /// Polls for each command, bounded, around the time it is due, before the event
+    /// wait (loop.ron's `poll_window_us`, `poll_lead_us`; nothing when the window is 0).
+    pub fn with_pacing(mut self, cfg: &skyloop_shared_types::config::LoopConfig) -> Self {
+        self.pacer = pacer_for(cfg, self.plant.tick_s());
+        self
     }
 
     /// Hands every applied command's step timing to `feed` (wait-free, no allocation).
@@ -338,6 +349,9 @@ impl PlantLoop {
                 if c.header.tick == k {
                     self.stash = Some(c);
                     self.stash_arrival_ns = now_ns();
+                    if let Some(p) = &mut self.pacer {
+                        p.record(c.header.release_ns, c.header.publish_ns);
+                    }
                     return Ok(true);
                 }
                 if c.header.tick < k {
@@ -353,6 +367,38 @@ impl PlantLoop {
         }
     }
 
+    /// Paced command input: polls (bounded, yielding between looks) for the command of
+    /// the tick released at `release_ns` (0 in lockstep: from now) in the pacer's window,
+    /// cut at `deadline_ns`; the next [`Self::await_command`] takes what it found. Does
+    /// nothing without a pacer or, in real time, before the first command.
+    pub fn poll_for_command(
+        &mut self,
+        release_ns: u64,
+        deadline_ns: u64,
+    ) -> Result<bool, TransferError> {
+        let Some(p) = &mut self.pacer else {
+            return Ok(false);
+        };
+        let window = if release_ns == 0 {
+            p.window_from(now_ns())
+        } else {
+            match p.window_for(release_ns) {
+                Some(w) => w,
+                None => return Ok(false),
+            }
+        };
+        let commands = &self.commands;
+        let caught = poll_within(window.until(deadline_ns), || commands.has_pending())?;
+        p.note(caught);
+        Ok(caught)
+    }
+
+    /// Paced command input: windows whose command came within them, and windows that
+    /// closed without it (`(0, 0)` unpaced).
+    pub fn poll_windows(&self) -> (u64, u64) {
+        self.pacer.as_ref().map_or((0, 0), InputPacer::windows)
+    }
+
     /// Lockstep: blocks until Command{k} (k = the tick just run) arrives; false after
     /// `timeout` without it, or within [`STOP_CHECK_NS`] of a stop being requested (the
     /// controller may be stopping too: its command would never come).
@@ -362,6 +408,7 @@ impl PlantLoop {
         shutdown: &skyloop_runtime::shutdown::Shutdown,
     ) -> Result<bool, TransferError> {
         let deadline = now_ns() + timeout.as_nanos() as u64;
+        self.poll_for_command(0, deadline)?;
         while now_ns() < deadline && !shutdown.requested() {
             if self.await_command(deadline.min(now_ns() + STOP_CHECK_NS))? {
                 return Ok(true);

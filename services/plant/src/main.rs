@@ -68,6 +68,14 @@ fn run(args: PlantArgs) -> Result<()> {
     let wall_s = started.elapsed().as_secs_f64();
     let watchdog = supervised.finish(true);
     let (foreign, writer_changes) = (lp.foreign_commands(), lp.command_writer_changes());
+    let (poll_caught, poll_missed) = lp.poll_windows();
+    if cfg.poll_window_us > 0 {
+        tracing::info!(
+            caught = poll_caught,
+            missed = poll_missed,
+            "paced input: command windows that caught their input, and that closed without it"
+        );
+    }
     let results = lp.finish();
     let context = RunContext {
         header: SummaryHeader::new(Role::Plant, &ctx, ending.name()),

@@ -141,7 +141,7 @@ impl PlantLoop {
 
     /// Real time: releases tick k at `start + k · tick` (20 ms from now), spinning the
     /// last `spin_ns` before each release, and takes Command{k} event-driven until the
-    /// next release begins. A command that has not come by then is the next tick's miss.
+    /// next release begins (after polling for it in the pacer's window, when paced). A command that has not come by then is the next tick's miss.
     pub fn run_realtime(
         &mut self,
         ticks: u64,
@@ -158,7 +158,9 @@ impl PlantLoop {
             self.tick(schedule.release_ns(k), wake)?;
             progress.ticked(self);
             if k + 1 < ticks {
-                self.await_command(schedule.release_ns(k + 1).saturating_sub(spin_ns))?;
+                let deadline = schedule.release_ns(k + 1).saturating_sub(spin_ns);
+                self.poll_for_command(schedule.release_ns(k), deadline)?;
+                self.await_command(deadline)?;
             }
             if k == 0 {
                 // Once, after Measurement{0} is out and the wait for Command{0} ended: no

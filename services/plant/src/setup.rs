@@ -125,5 +125,6 @@ impl PlantSetup {
             cfg.miss_limit_ticks,
             cfg.safe_current_a,
         )
+        .with_pacing(cfg)
     }
 }

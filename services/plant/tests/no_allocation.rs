@@ -11,6 +11,7 @@ use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
 use skyloop_runtime::stats::stats_feed;
+use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::{Command, CommandStatus, Measurement, MessageHeader, Topic};
 
 #[global_allocator]
@@ -66,6 +67,55 @@ fn plant_tick_allocates_only_the_iceoryx2_loans() {
             2 * 2000,
             "allocations in 2000 ticks: {total} (2 iceoryx2 loans per tick expected)"
         );
+    }
+    remove_instance_leftovers(&instance).unwrap();
+}
+
+/// The paced command input (loop.ron's `poll_window_us`): polling for the command in its
+/// window and taking it allocates nothing, and every command after the first is caught
+/// by its window.
+#[test]
+fn paced_command_input_allocates_nothing() {
+    let instance = format!("noallocpaced{}", std::process::id());
+    {
+        let ipc = Ipc::new(&instance, "test-plant").unwrap();
+        let peer = Ipc::new(&instance, "test-peer").unwrap();
+        let measurements = peer.receiver::<Measurement>(Topic::Measurement).unwrap();
+        let commands = peer.sender::<Command>(Topic::Command).unwrap();
+        let mut cfg = embedded::loop_or_file(None).unwrap();
+        cfg.poll_window_us = 500;
+        let mut lp = bump_plant_loop(&ipc, 3000).with_pacing(&cfg);
+        let mut total = 0;
+        for k in 0..1100u64 {
+            let release = now_ns();
+            lp.tick(release, release).unwrap();
+            let m = measurements.try_receive().unwrap().expect("Measurement{k}");
+            commands
+                .send(Command {
+                    header: MessageHeader::following(&m.header, now_ns()),
+                    current_a: [0.2; 4],
+                    law_name: Command::encode_law_name("test"),
+                    status: CommandStatus::default(),
+                    stamps: Default::default(),
+                })
+                .unwrap();
+            let deadline = now_ns() + 1_000_000_000;
+            let (came, n) = allocations_in(|| {
+                lp.poll_for_command(release, deadline)?;
+                lp.await_command(deadline)
+            });
+            assert!(came.unwrap(), "Command{{{k}}} taken");
+            if k >= 100 {
+                total += n;
+            }
+        }
+        assert_eq!(total, 0, "allocations while polling for commands");
+        assert_eq!(
+            lp.poll_windows(),
+            (1099, 0),
+            "every command after the first"
+        );
+        assert_eq!(lp.counters().misses, 0);
     }
     remove_instance_leftovers(&instance).unwrap();
 }

@@ -16,6 +16,7 @@ pub mod law_control;
 pub mod live;
 pub mod logging;
 pub mod notify;
+pub mod pacing;
 pub mod ports;
 pub mod realtime;
 pub mod results;

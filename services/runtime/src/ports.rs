@@ -641,6 +641,21 @@ impl<T: Message> Receiver<T> {
         Ok(None)
     }
 
+    /// True when a sample waits (of any publisher; [`Self::try_receive`] sorts them), without
+    /// taking it or touching the event: what a paced receiver polls
+    /// ([`crate::pacing::poll_within`]). Does not allocate.
+    pub fn has_pending(&self) -> Result<bool, TransferError> {
+        self.subscriber
+            .has_samples()
+            .map_err(|e| self.error(Operation::Receive, Cause::Connect(e)))
+    }
+
+    /// Consumes the notifications pending on the listener, so that a sample taken by
+    /// polling does not wake the next event wait for nothing.
+    pub fn discard_wakes(&self) -> Result<(), TransferError> {
+        self.drain().map(|_| ())
+    }
+
     /// True while the publisher `id` is connected to the data service.
     fn is_connected(&self, id: u128) -> bool {
         let mut connected = false;

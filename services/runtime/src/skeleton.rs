@@ -2,7 +2,7 @@
 //! → ports → loop → summary): the binary's entry ([`main`]), the loop's live counters and
 //! the supervision thread that turns them into the service's stats (published once a
 //! second, and systemd's `STATUS=` line made from them), logs foreign samples and
-//! publishes the service's start event ([`Supervised`]), serving an event-driven loop until shutdown
+//! publishes the service's start event ([`Supervised`]), serving an event-driven (optionally paced) loop until shutdown
 //! ([`serve_until_shutdown`]) and the summary every service writes when it stops
 //! ([`SummaryHeader`], [`write_summary`]).
 
@@ -10,6 +10,7 @@ use crate::clock::now_ns;
 use crate::events::StartedEvents;
 use crate::live::{ForeignWatch, LiveCounters};
 use crate::notify::{Heartbeat, Supervision, WatchdogStats};
+use crate::pacing::{poll_within, InputPacer};
 use crate::ports::{TransferError, Wake};
 use crate::results::{write_json, WriteError, SCHEMA_VERSION};
 use crate::service::{exit_status, Role, ServiceContext};
@@ -137,22 +138,73 @@ pub trait EventDriven {
     /// Stores the loop's counters for the supervision thread (relaxed stores; allocates
     /// nothing).
     fn store_counters(&self, live: &LiveCounters);
+    /// True when input waits, without taking it (what a paced loop polls).
+    fn input_pending(&self) -> Result<bool, TransferError>;
+    /// Consumes the input's pending notifications (after polling found the input).
+    fn discard_wakes(&self) -> Result<(), TransferError>;
+    /// The latest input served: its tick's release (0 in lockstep) and the time its
+    /// producer published it, ns.
+    fn last_input(&self) -> Option<InputStamps>;
 }
 
-/// Serves `body` until a stop is requested: wait (at most [`WAIT`]), serve, store the
-/// counters, beat the heartbeat. Returns the first transfer error.
+/// When the input of a tick was released and published, ns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct InputStamps {
+    /// The tick's release t_k (0 in lockstep).
+    pub release_ns: u64,
+    /// The producer published the input.
+    pub publish_ns: u64,
+}
+
+/// Serves `body` until a stop is requested: [`serve_once`] (waiting at most [`WAIT`]),
+/// store the counters, beat the heartbeat. With a `pacer` (loop.ron's `poll_window_us` >
+/// 0) each input is polled for in the window the pacer predicts ([`crate::pacing`]).
+/// Returns the first transfer error.
 pub fn serve_until_shutdown(
     body: &mut impl EventDriven,
     shutdown: &Shutdown,
     supervised: &Supervised,
+    pacer: &mut Option<InputPacer>,
 ) -> Result<(), TransferError> {
     while !shutdown.requested() {
-        body.wait(WAIT)?;
-        body.serve_pending()?;
+        serve_once(body, pacer, WAIT)?;
         body.store_counters(supervised.live());
         supervised.heartbeat().beat();
     }
     Ok(())
+}
+
+/// One turn of a service loop: when the pacer has a window armed, polls for the input in
+/// it; when it has none, or the input did not come by the window's end, waits on the
+/// input's event (at most `timeout`); then serves what is pending and arms the pacer's
+/// window for the next input. Returns how many inputs it served. Bounded (the window and
+/// `timeout`); allocates nothing of its own.
+pub fn serve_once(
+    body: &mut impl EventDriven,
+    pacer: &mut Option<InputPacer>,
+    timeout: Duration,
+) -> Result<usize, TransferError> {
+    let mut polled = false;
+    if let Some(p) = pacer.as_mut() {
+        if let Some(w) = p.take_window() {
+            polled = poll_within(w, || body.input_pending())?;
+            p.note(polled);
+        }
+    }
+    if !polled {
+        body.wait(timeout)?;
+    }
+    let mut served = body.serve_pending()?;
+    if polled {
+        // Off the hop: the input is served and its notification is stale. Whatever came
+        // between the serve and the discard is served now, its wake being gone.
+        body.discard_wakes()?;
+        served += body.serve_pending()?;
+    }
+    if let (true, Some(p), Some(input)) = (served > 0, pacer.as_mut(), body.last_input()) {
+        p.served(input.release_ns, input.publish_ns, now_ns());
+    }
+    Ok(served)
 }
 
 /// The fields every service summary starts with.

@@ -73,7 +73,8 @@ pub enum Cause {
     Wait(ListenerWaitError),
     /// From `ppoll`.
     Os(nix::errno::Errno),
-    /// From `Publisher::update_connections`.
+    /// From `Publisher::update_connections` (or `Subscriber::has_samples`, which updates
+    /// them first).
     Connect(ConnectionFailure),
 }
 

@@ -37,7 +37,7 @@ pub use observer::{
 };
 pub use runtime::{
     LoopConfig, ServiceRealtime, DEFAULT_MAX_MISS_RATIO, DEFAULT_SETUP_TIMEOUT_S,
-    MAX_MISS_LIMIT_TICKS,
+    MAX_MISS_LIMIT_TICKS, MAX_POLL_WINDOW_US,
 };
 pub use scenario::{
     BumpRoad, Iso8608Road, RoadClass, RoadConfig, ScenarioConfig, SineCase, SineRoad, StepPattern,

@@ -40,6 +40,19 @@ pub struct LoopConfig {
     /// Hybrid release: the plant sleeps until this long before t_k and spins on the clock
     /// for the rest, µs, in [0, 500] (0: sleep to t_k).
     pub release_spin_us: u32,
+    /// Paced input: each receiver (the observer for Measurement{k}, the controller for
+    /// Estimate{k}, the plant for Command{k}) polls its subscriber for at most this long
+    /// around the time its input is due, yielding the CPU between looks, before it falls
+    /// back to the event wait, µs, in [0, [`MAX_POLL_WINDOW_US`]]; default 0 (no polling:
+    /// event wait only). In lockstep the window opens as soon as the receiver has
+    /// published its own output.
+    #[serde(default)]
+    pub poll_window_us: u32,
+    /// Paced input: how long before its input's earliest recent arrival (the tick's
+    /// release plus the smallest offset of the last ticks) a receiver wakes to poll, µs,
+    /// in [0, `poll_window_us`]; default 0.
+    #[serde(default)]
+    pub poll_lead_us: u32,
     /// Plant process.
     pub plant: ServiceRealtime,
     /// Observer process.
@@ -50,6 +63,10 @@ pub struct LoopConfig {
 
 /// Most consecutive missing commands before the safe state that a loop file may ask for.
 pub const MAX_MISS_LIMIT_TICKS: u32 = 10_000;
+
+/// Longest poll window a loop file may ask for, µs (half a tick at the shortest real-time
+/// tick, 0.5 ms: beyond it a receiver would poll through the tick).
+pub const MAX_POLL_WINDOW_US: u32 = 500;
 
 /// `max_miss_ratio` of a loop file that does not set it.
 pub const DEFAULT_MAX_MISS_RATIO: f64 = 0.01;
@@ -103,6 +120,26 @@ impl LoadableConfig for LoopConfig {
             v.fail(
                 "release_spin_us",
                 format!("must be within [0, 500], got {}", self.release_spin_us),
+            );
+        }
+        if self.poll_window_us > MAX_POLL_WINDOW_US {
+            v.fail(
+                "poll_window_us",
+                format!(
+                    "must be within [0, {MAX_POLL_WINDOW_US}] µs, got {}",
+                    self.poll_window_us
+                ),
+            );
+        }
+        if self.poll_lead_us > self.poll_window_us.min(MAX_POLL_WINDOW_US) {
+            v.fail(
+                "poll_lead_us",
+                format!(
+                    "must be within [0, poll_window_us = {}] µs (a receiver that wakes \
+                     earlier than its window is long stops polling before its input is \
+                     due), got {}",
+                    self.poll_window_us, self.poll_lead_us
+                ),
             );
         }
         for (name, s) in [

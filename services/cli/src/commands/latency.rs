@@ -103,7 +103,23 @@ fn loop_config(args: &LatencyArgs) -> Result<LoopConfig> {
         s.fifo_priority = (args.fifo > 0).then_some(args.fifo);
         s.lock_memory = !args.no_mlock;
     }
-    c.release_spin_us = args.release_spin_us;
+    if let Some(v) = args.release_spin_us {
+        c.release_spin_us = v;
+    }
+    if let Some(v) = args.poll_window_us {
+        c.poll_window_us = v;
+    }
+    if let Some(v) = args.poll_lead_us {
+        c.poll_lead_us = v;
+    }
+    if c.poll_lead_us > c.poll_window_us {
+        bail!(
+            "--poll-lead-us {} is longer than the poll window ({} µs): the window would close \
+             before the input is due",
+            c.poll_lead_us,
+            c.poll_window_us
+        );
+    }
     Ok(c)
 }
 
