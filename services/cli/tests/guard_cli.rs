@@ -189,6 +189,7 @@ fn a_value_out_of_range_is_a_usage_error_naming_the_option() {
                 "bench latency --release-spin-us 501",
                 &["'--release-spin-us"],
             ),
+            ("bench latency --poll-window-us 501", &["'--poll-window-us"]),
             (
                 "bench latency --load 9",
                 &["invalid value", "'--load <LOAD>'"],

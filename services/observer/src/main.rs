@@ -77,16 +77,8 @@ fn run(args: &ServiceArgs) -> Result<()> {
         Supervised::start(&ctx, &COUNTERS, WATCHED, fill_stats, started)?;
     let mut lp = lp.with_stats_feed(stats_feed);
     supervised.ready();
-    let mut pacer = pacer_for(&ctx.loop_config, vehicle.tick_period_s);
-    let result = serve_until_shutdown(&mut lp, &ctx.shutdown, &supervised, &mut pacer);
-    if let Some(p) = &pacer {
-        let (caught, missed) = p.windows();
-        tracing::info!(
-            caught,
-            missed,
-            "paced input: measurement windows that caught their input, and that closed without it"
-        );
-    }
+    let pacer = pacer_for(&ctx.loop_config, vehicle.tick_period_s);
+    let result = serve_until_shutdown(&mut lp, &ctx.shutdown, &supervised, pacer);
     supervised.finish(result.is_ok());
     let outcome = if result.is_ok() { "stopped" } else { "failed" };
     let summary = ObserverSummary::of(

@@ -158,20 +158,34 @@ pub struct InputStamps {
 
 /// Serves `body` until a stop is requested: [`serve_once`] (waiting at most [`WAIT`]),
 /// store the counters, beat the heartbeat. With a `pacer` (loop.ron's `poll_window_us` >
-/// 0) each input is polled for in the window the pacer predicts ([`crate::pacing`]).
-/// Returns the first transfer error.
+/// 0) each input is polled for in the window the pacer predicts ([`crate::pacing`]), and
+/// how many windows caught their input is logged at the end. Returns the first transfer
+/// error.
 pub fn serve_until_shutdown(
     body: &mut impl EventDriven,
     shutdown: &Shutdown,
     supervised: &Supervised,
-    pacer: &mut Option<InputPacer>,
+    mut pacer: Option<InputPacer>,
 ) -> Result<(), TransferError> {
+    let mut result = Ok(());
     while !shutdown.requested() {
-        serve_once(body, pacer, WAIT)?;
+        if let Err(e) = serve_once(body, &mut pacer, WAIT) {
+            result = Err(e);
+            break;
+        }
         body.store_counters(supervised.live());
         supervised.heartbeat().beat();
     }
-    Ok(())
+    // Off the loop, once: how well the pacer's windows matched the input.
+    if let Some(p) = &pacer {
+        let (caught, missed) = p.windows();
+        tracing::info!(
+            caught,
+            missed,
+            "paced input: windows that caught their input, and that closed without it"
+        );
+    }
+    result
 }
 
 /// One turn of a service loop: when the pacer has a window armed, polls for the input in
