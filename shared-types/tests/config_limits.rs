@@ -576,5 +576,5 @@ fn every_file_in_configs_loads_as_its_kind() {
         from_ron_file::<ScenarioConfig>(&entry.unwrap().path()).unwrap();
         loaded += 1;
     }
-    assert_eq!(loaded, 8 + embedded::SCENARIOS.len());
+    assert_eq!(loaded, 9 + embedded::SCENARIOS.len());
 }
