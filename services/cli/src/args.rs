@@ -372,7 +372,7 @@ pub enum BenchCommand {
     /// The latency harness: the real loop pinned, with cyclictest and IPC-floor baselines
     /// and the budgets of configs/budgets.ron (exit 0 pass, 1 a budget failed, 2 the run
     /// failed).
-    Latency(LatencyArgs),
+    Latency(Box<LatencyArgs>),
     /// Internal: a CPU hog for `bench latency --load`.
     #[command(hide = true)]
     Hog,
