@@ -13,7 +13,7 @@ use super::health::Verdict;
 use super::kalman::KalmanCore;
 use super::layout::{vehicle_variance, wheel_block, Covariance, StateVector, M};
 use super::linearisation::{Discretisation, SparseRow, Tangents};
-use super::update::{mirror_upper, update_scalar, Stored};
+use super::update::{mirror_upper, ChannelUpdates, Stored};
 use super::{catch_up, FilterOutput, ObserverError, Predicting};
 use skyloop_model::VehicleModel;
 use skyloop_shared_types::config::{ObserverConfig, SensorConfig};
@@ -27,6 +27,9 @@ pub struct Ekf {
     rows: [SparseRow; M],
     road_event_gate_sq: f64,
     check: CovarianceCheck,
+    /// Whether channel updates are fused in pairs (always, but for the test that they
+    /// equal the sequential ones).
+    fuse: bool,
 }
 
 /// What a measurement update did.
@@ -56,6 +59,7 @@ impl Ekf {
             rows: [SparseRow::default(); M],
             road_event_gate_sq: config.road_event_gate_sigma.powi(2),
             check: CovarianceCheck::default(),
+            fuse: true,
         }))
     }
 
@@ -68,14 +72,20 @@ impl Ekf {
     /// Widens the variance of the wheel's position, velocity, road height and road rate
     /// by the surprise (ν², ν/T squared), so that this and the next updates move the
     /// wheel and its road to the sensor rather than the body. Returns whether it fired.
-    fn road_event(&mut self, j: usize, nu: f64, channel: usize) -> bool {
+    fn road_event(
+        &mut self,
+        j: usize,
+        nu: f64,
+        channel: usize,
+        updates: &mut ChannelUpdates,
+    ) -> bool {
         let row = &self.rows[channel];
         let s = {
             let mut a = 0.0;
             for (c, hc) in row.entries() {
                 for (r, hr) in row.entries() {
                     // P's upper triangle (the lower one is stale during an update).
-                    a += hc * hr * self.p[(r.min(c), r.max(c))];
+                    a += hc * hr * updates.upper(&self.p, r.min(c), r.max(c));
                 }
             }
             a + self.core.sensors.variance[channel]
@@ -83,6 +93,7 @@ impl Ekf {
         if nu * nu <= self.road_event_gate_sq * s {
             return false;
         }
+        updates.flush(&mut self.p);
         let rate = nu / self.core.process.structure.tick_s;
         let [z, v, r, u] = wheel_block(j);
         self.p[(z, z)] += nu * nu;
@@ -128,6 +139,7 @@ impl Ekf {
         let mut nis = 0.0;
         let mut dof = 0;
         let mut stored = Stored::Whole;
+        let mut updates = ChannelUpdates::new(self.fuse);
         for i in 0..M {
             if !verdict.accepts(i) {
                 continue;
@@ -135,17 +147,18 @@ impl Ekf {
             let row = &self.rows[i];
             let nu =
                 m.sensors[i] - self.core.predicted[i] - (row.dot(&self.core.x) - row.dot(&prior));
-            if i >= DEFLECTION0 && self.road_event(i - DEFLECTION0, nu, i) {
+            if i >= DEFLECTION0 && self.road_event(i - DEFLECTION0, nu, i, &mut updates) {
                 flags |= EstimateStatus::ROAD_EVENT;
             }
             let variance = self.core.sensors.variance[i];
             let (x, row) = (&mut self.core.x, &self.rows[i]);
-            if let Some(term) = update_scalar(x, &mut self.p, stored, row, nu, variance) {
+            if let Some(term) = updates.update(x, &mut self.p, stored, row, nu, variance) {
                 nis += term;
                 dof += 1;
                 stored = Stored::Upper;
             }
         }
+        updates.flush(&mut self.p);
         mirror_upper(&mut self.p);
         if !self.core.x.iter().all(|v| v.is_finite()) {
             self.reset();
@@ -185,5 +198,51 @@ impl Predicting for Ekf {
 
     fn restart(&mut self) {
         self.reset();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::recorded::closed_loop_measurements;
+    use crate::Estimator;
+    use skyloop_shared_types::config::{embedded, ObserverKind};
+
+    /// On the bump run's measurements (road events included), the channel updates fused
+    /// in pairs give the estimate, the covariance and the NIS of the sequential ones to
+    /// the bit, at every step.
+    #[test]
+    fn fused_channel_updates_equal_the_sequential_ones_bit_for_bit() {
+        let model = VehicleModel::new(&embedded::vehicle()).unwrap();
+        let sensors = embedded::sensors_or_file(None).unwrap();
+        let mut config = embedded::observer_or_file(None).unwrap();
+        config.kind = ObserverKind::Ekf;
+        let mut scenario = embedded::scenario("bump").unwrap();
+        scenario.duration_s = scenario.duration_s.min(3.0);
+        let mut plant_sensors = skyloop_model::sensors::Sensors::new(&sensors, &model).unwrap();
+        let estimator = Estimator::new(&model, &sensors, &config).unwrap();
+        let stream = closed_loop_measurements(&model, &scenario, &mut plant_sensors, estimator);
+        let mut fused = Ekf::new(&model, &sensors, &config).unwrap();
+        let mut sequential = Ekf::new(&model, &sensors, &config).unwrap();
+        sequential.fuse = false;
+        let mut road_events = 0;
+        for m in &stream {
+            let a = fused.step(m);
+            let b = sequential.step(m);
+            assert_eq!(a.nis.to_bits(), b.nis.to_bits(), "tick {}", m.header.tick);
+            assert_eq!(a.status, b.status, "tick {}", m.header.tick);
+            for (u, v) in fused.core.x.iter().zip(sequential.core.x.iter()) {
+                assert_eq!(u.to_bits(), v.to_bits(), "tick {}", m.header.tick);
+            }
+            for (u, v) in fused.p.iter().zip(sequential.p.iter()) {
+                assert_eq!(u.to_bits(), v.to_bits(), "tick {}", m.header.tick);
+            }
+            road_events += usize::from(a.status.flags & EstimateStatus::ROAD_EVENT != 0);
+        }
+        assert!(stream.len() > 100);
+        assert!(
+            road_events > 0,
+            "the run should exercise the road-event flush"
+        );
     }
 }

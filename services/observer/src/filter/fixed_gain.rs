@@ -8,7 +8,7 @@
 use super::kalman::KalmanCore;
 use super::layout::{set_vehicle_state, Covariance, StateVector, M, N, V0};
 use super::linearisation::{Discretisation, SparseRow, Tangents};
-use super::update::{mirror_upper, update_scalar, Stored};
+use super::update::{mirror_upper, ChannelUpdates, Stored};
 use super::{catch_up, FilterOutput, ObserverError, Predicting};
 use nalgebra::{SMatrix, SVector};
 use skyloop_model::{Evaluation, VehicleModel};
@@ -133,10 +133,12 @@ impl FixedGain {
             if iterations >= config.fixed_gain_max_iterations {
                 return Err(GainNotConverged { iterations, change }.into());
             }
+            let mut updates = ChannelUpdates::new(true);
             for (i, row) in rows.iter().enumerate() {
                 let stored = if i == 0 { Stored::Whole } else { Stored::Upper };
-                update_scalar(&mut dummy, &mut p, stored, row, 0.0, sensors.variance[i]);
+                updates.update(&mut dummy, &mut p, stored, row, 0.0, sensors.variance[i]);
             }
+            updates.flush(&mut p);
             mirror_upper(&mut p);
         }
     }

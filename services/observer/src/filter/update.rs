@@ -13,6 +13,9 @@
 //! `CHOLESKY_EVERY_UPDATES`, a reset to the initial covariance on failure; see
 //! `covariance_check.rs`).
 //!
+//! [`ChannelUpdates`] stores two channels' updates in one pass over the triangle, with
+//! the operations of each entry those of the one-at-a-time updates, in their order.
+//!
 //! The innovations of a sequential update are those of the batch update with the
 //! measurement linearised at the prediction, and their normalised squares add up to the
 //! batch NIS `νᵀ S⁻¹ ν`.
@@ -29,28 +32,87 @@ pub enum Stored {
     Upper,
 }
 
-/// One channel's update: `x` and the upper triangle of `P` updated in place with the
-/// linearised innovation `nu` (measured − predicted at x) of a channel with H row `h`
-/// and noise variance `r`. P is read where `stored` says it is held, and its lower
-/// triangle is left as it was ([`mirror_upper`] makes P whole again). Returns `ν²/s`,
-/// or `None` (and leaves `x`, `P` alone) if `s` is not positive.
-pub fn update_scalar(
-    x: &mut StateVector,
-    p: &mut Covariance,
-    stored: Stored,
-    h: &SparseRow,
-    nu: f64,
-    r: f64,
-) -> Option<f64> {
-    let a = times_row(p, stored, h);
-    let s = h.dot(&a) + r;
-    if !(s > 0.0 && s.is_finite()) {
-        return None;
+/// The channels of one measurement updated in turn (see [`ChannelUpdates::update`]),
+/// with P's upper triangle rewritten once per two channels: a channel's `a`, `k` are
+/// kept pending (x is updated at once), the next channel's `a = P hᵀ` reads each entry
+/// of P as `p − a₁ k₁` (the very operation storing the first update would have done),
+/// and one pass then stores `(p − a₁ k₁) − a₂ k₂` per entry. Every entry goes through
+/// the same floating-point operations in the same order as in updates made one at a
+/// time, so P, x and the NIS are the same to the bit, with half the passes over the
+/// triangle. [`ChannelUpdates::flush`] stores a pending update alone, before anything
+/// but [`ChannelUpdates::upper`] reads P or anything writes it.
+pub struct ChannelUpdates {
+    a: StateVector,
+    k: StateVector,
+    pending: bool,
+    fuse: bool,
+}
+
+impl ChannelUpdates {
+    /// Updates fused in pairs (`fuse`), or stored one at a time.
+    pub fn new(fuse: bool) -> Self {
+        Self {
+            a: StateVector::zeros(),
+            k: StateVector::zeros(),
+            pending: false,
+            fuse,
+        }
     }
-    let k = a / s;
-    x.axpy(nu, &k, 1.0);
-    subtract_outer_upper(p, &a, &k);
-    Some(nu * nu / s)
+
+    /// Entry `(r, c)` (`r ≤ c`) of P's upper triangle with the pending update applied.
+    pub fn upper(&self, p: &Covariance, r: usize, c: usize) -> f64 {
+        if self.pending {
+            p[(r, c)] - self.a[r] * self.k[c]
+        } else {
+            p[(r, c)]
+        }
+    }
+
+    /// One channel's update: `x` and the upper triangle of `P` updated in place with the
+    /// linearised innovation `nu` (measured − predicted at x) of a channel with H row
+    /// `h` and noise variance `r`. P is read where `stored` says it is held (with the
+    /// pending update, if any, applied), and its lower triangle is left as it was
+    /// ([`mirror_upper`] after [`ChannelUpdates::flush`] makes P whole again). Returns
+    /// `ν²/s`, or `None` (and leaves `x`, `P` and what is pending alone) if `s` is not
+    /// positive.
+    pub fn update(
+        &mut self,
+        x: &mut StateVector,
+        p: &mut Covariance,
+        stored: Stored,
+        h: &SparseRow,
+        nu: f64,
+        r: f64,
+    ) -> Option<f64> {
+        let a = if self.pending {
+            times_row_pending(p, h, &self.a, &self.k)
+        } else {
+            times_row(p, stored, h)
+        };
+        let s = h.dot(&a) + r;
+        if !(s > 0.0 && s.is_finite()) {
+            return None;
+        }
+        let k = a / s;
+        x.axpy(nu, &k, 1.0);
+        if self.pending {
+            subtract_two_outer_upper(p, &self.a, &self.k, &a, &k);
+            self.pending = false;
+        } else if self.fuse {
+            (self.a, self.k, self.pending) = (a, k, true);
+        } else {
+            subtract_outer_upper(p, &a, &k);
+        }
+        Some(nu * nu / s)
+    }
+
+    /// Stores the pending update, if any, in P's upper triangle.
+    pub fn flush(&mut self, p: &mut Covariance) {
+        if self.pending {
+            subtract_outer_upper(p, &self.a, &self.k);
+            self.pending = false;
+        }
+    }
 }
 
 /// `P hᵀ` for the symmetric P held as `stored`: column `i` of P is stored column `i`
@@ -76,6 +138,49 @@ fn times_row(p: &Covariance, stored: Stored, h: &SparseRow) -> StateVector {
     a
 }
 
+/// [`times_row`] on the upper triangle of `P − a₁ k₁ᵀ`, each entry of which is formed
+/// as [`subtract_outer_upper`] would store it.
+fn times_row_pending(
+    p: &Covariance,
+    h: &SparseRow,
+    a1: &StateVector,
+    k1: &StateVector,
+) -> StateVector {
+    let mut a = StateVector::zeros();
+    let ps = p.as_slice();
+    let (a1, k1) = (a1.as_slice(), k1.as_slice());
+    let am = a.as_mut_slice();
+    for (i, v) in h.entries() {
+        let k1i = k1[i];
+        for ((ar, &pc), &a1r) in am[..=i].iter_mut().zip(&ps[i * N..=i * N + i]).zip(a1) {
+            *ar += v * (pc - a1r * k1i);
+        }
+        let a1i = a1[i];
+        for (r, ar) in am.iter_mut().enumerate().skip(i + 1) {
+            *ar += v * (ps[r * N + i] - a1i * k1[r]);
+        }
+    }
+    a
+}
+
+/// [`subtract_outer_upper`] with `a₁, k₁` and then with `a₂, k₂`, in one pass.
+fn subtract_two_outer_upper(
+    p: &mut Covariance,
+    a1: &StateVector,
+    k1: &StateVector,
+    a2: &StateVector,
+    k2: &StateVector,
+) {
+    let (a1, k1, a2, k2) = (a1.as_slice(), k1.as_slice(), a2.as_slice(), k2.as_slice());
+    let pm = p.as_mut_slice();
+    for c in 0..N {
+        let (k1c, k2c) = (k1[c], k2[c]);
+        for ((pr, &a1r), &a2r) in pm[c * N..=c * N + c].iter_mut().zip(a1).zip(a2) {
+            *pr = (*pr - a1r * k1c) - a2r * k2c;
+        }
+    }
+}
+
 /// `P ← P − a kᵀ` on the upper triangle, over contiguous column prefixes (`k` parallel
 /// to `a`, so the product is symmetric and the lower triangle is its mirror).
 fn subtract_outer_upper(p: &mut Covariance, a: &StateVector, k: &StateVector) {
@@ -89,8 +194,8 @@ fn subtract_outer_upper(p: &mut Covariance, a: &StateVector, k: &StateVector) {
     }
 }
 
-/// Copies P's upper triangle into its lower one (after the last channel's
-/// [`update_scalar`]), so that P is symmetric to the last bit.
+/// Copies P's upper triangle into its lower one (after the last channel's update and
+/// [`ChannelUpdates::flush`]), so that P is symmetric to the last bit.
 pub fn mirror_upper(p: &mut Covariance) {
     let pm = p.as_mut_slice();
     for c in 1..N {
@@ -145,7 +250,9 @@ mod tests {
         let r = 1e-4;
         let mut p = p0;
         let mut x = StateVector::zeros();
-        let nis = update_scalar(&mut x, &mut p, Stored::Whole, &h, 0.01, r).unwrap();
+        let nis = ChannelUpdates::new(false)
+            .update(&mut x, &mut p, Stored::Whole, &h, 0.01, r)
+            .unwrap();
         mirror_upper(&mut p);
         assert!(nis.is_finite() && nis > 0.0);
         let reference = joseph(&p0, &h, r);
@@ -192,7 +299,7 @@ mod tests {
 
     #[test]
     fn channels_on_the_upper_triangle_mirrored_once_equal_mirroring_after_each_bit_for_bit() {
-        let mut rows = [SparseRow::default(); 4];
+        let mut rows = [SparseRow::default(); 5];
         rows[0] = row();
         rows[1].push(0, 1.0);
         rows[1].push(7, -1.3);
@@ -200,17 +307,27 @@ mod tests {
         rows[2].push(12, 1.0);
         rows[3].push(5, 1.0);
         rows[3].push(5, 0.5); // repeated index: the entries add
-        let (mut p, mut x) = (covariance(), StateVector::zeros());
-        let (mut p_ref, mut x_ref) = (p, x);
-        for (n, h) in rows.iter().enumerate() {
-            let nu = 0.01 * (n as f64 + 1.0);
-            let stored = if n == 0 { Stored::Whole } else { Stored::Upper };
-            update_scalar(&mut x, &mut p, stored, h, nu, 1e-4).unwrap();
-            update_mirrored_each_channel(&mut x_ref, &mut p_ref, h, nu, 1e-4);
+        rows[4].push(41, 1.0); // an odd channel count: the last one is flushed alone
+        for fuse in [false, true] {
+            let (mut p, mut x) = (covariance(), StateVector::zeros());
+            let (mut p_ref, mut x_ref) = (p, x);
+            let mut updates = ChannelUpdates::new(fuse);
+            for (n, h) in rows.iter().enumerate() {
+                let nu = 0.01 * (n as f64 + 1.0);
+                let stored = if n == 0 { Stored::Whole } else { Stored::Upper };
+                updates.update(&mut x, &mut p, stored, h, nu, 1e-4).unwrap();
+                update_mirrored_each_channel(&mut x_ref, &mut p_ref, h, nu, 1e-4);
+            }
+            updates.flush(&mut p);
+            mirror_upper(&mut p);
+            for (u, v) in x
+                .iter()
+                .chain(p.iter())
+                .zip(x_ref.iter().chain(p_ref.iter()))
+            {
+                assert_eq!(u.to_bits(), v.to_bits(), "fuse {fuse}");
+            }
         }
-        mirror_upper(&mut p);
-        assert_eq!(x, x_ref);
-        assert_eq!(p, p_ref);
     }
 
     #[test]
@@ -219,7 +336,7 @@ mod tests {
         let mut p = p0;
         let mut x = StateVector::zeros();
         assert_eq!(
-            update_scalar(&mut x, &mut p, Stored::Whole, &row(), 1.0, 0.0),
+            ChannelUpdates::new(true).update(&mut x, &mut p, Stored::Whole, &row(), 1.0, 0.0),
             None
         );
         assert_eq!(p, p0);
