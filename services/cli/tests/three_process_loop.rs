@@ -122,7 +122,14 @@ fn real_time_run_equals_the_simulator_when_nothing_was_missed_and_its_replay_alw
     if misses == 0 {
         assert_eq!(digest, sim_digest(&["--duration", "2"]));
     }
-    assert!(run["end_to_end_us"]["count"].as_u64().unwrap() > 1000);
+    // One end-to-end sample per applied command: at every tick but tick 0 (no command is
+    // due there) that did not miss. A loaded machine misses more, so the count is
+    // checked against the misses, never against a fixed number.
+    assert_eq!(
+        run["end_to_end_us"]["count"].as_u64().unwrap(),
+        2000 - 1 - misses,
+        "{run}"
+    );
 }
 
 /// A shipped loop configuration, by file name.
