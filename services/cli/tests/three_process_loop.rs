@@ -89,11 +89,13 @@ fn lockstep_run_reproduces_the_in_process_digest() {
     }
 }
 
-#[test]
-fn real_time_run_equals_the_simulator_when_nothing_was_missed_and_its_replay_always() {
-    let inst = Instance::new("realtime");
+/// A 2 s real-time run of the bump with `extra` arguments, checked against the digest
+/// contract: the run, misses and all, is reproduced bit for bit by the in-process replay
+/// of its misses, and equals the simulator when it missed nothing. Returns run.json.
+fn real_time_run_keeps_the_digest_contract(name: &str, extra: &[&str]) -> serde_json::Value {
+    let inst = Instance::new(name);
     let out = inst.out();
-    let o = skyloop(&[
+    let mut args = vec![
         "run",
         // A stall of the shared VM must not fail the run: this test is about exactness.
         "--max-miss-ratio",
@@ -106,7 +108,9 @@ fn real_time_run_equals_the_simulator_when_nothing_was_missed_and_its_replay_alw
         &inst.name,
         "--out",
         &out,
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    let o = skyloop(&args);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let run = inst.run_json();
     assert_eq!(run["clock"], "real-time");
@@ -114,7 +118,6 @@ fn real_time_run_equals_the_simulator_when_nothing_was_missed_and_its_replay_alw
     let misses = run["misses"].as_u64().unwrap();
     let digest = run["trajectory_digest"].as_str().unwrap().to_string();
     let run_json = inst.dir.join("run.json").display().to_string();
-    // The run, misses and all, is reproduced bit for bit by the in-process replay.
     assert_eq!(
         digest,
         sim_digest(&["--duration", "2", "--misses-from", &run_json])
@@ -122,6 +125,13 @@ fn real_time_run_equals_the_simulator_when_nothing_was_missed_and_its_replay_alw
     if misses == 0 {
         assert_eq!(digest, sim_digest(&["--duration", "2"]));
     }
+    run
+}
+
+#[test]
+fn real_time_run_equals_the_simulator_when_nothing_was_missed_and_its_replay_always() {
+    let run = real_time_run_keeps_the_digest_contract("realtime", &[]);
+    let misses = run["misses"].as_u64().unwrap();
     // One end-to-end sample per applied command: at every tick but tick 0 (no command is
     // due there) that did not miss. A loaded machine misses more, so the count is
     // checked against the misses, never against a fixed number.
@@ -145,37 +155,8 @@ fn shipped_loop(name: &str) -> String {
 fn the_low_latency_layout_keeps_the_digest_contract() {
     // Real time, every receiver polling for its input: a run without misses is the
     // simulator's trajectory, and every run is its own misses' replay.
-    let inst = Instance::new("lowlat");
-    let out = inst.out();
     let config = shipped_loop("loop-low-latency.ron");
-    let o = skyloop(&[
-        "run",
-        "--max-miss-ratio",
-        "1",
-        "--scenario",
-        "bump",
-        "--duration",
-        "2",
-        "--loop-config",
-        &config,
-        "--instance",
-        &inst.name,
-        "--out",
-        &out,
-    ]);
-    assert!(o.status.success(), "{}", text(&o.stderr));
-    let run = inst.run_json();
-    assert_eq!(run["clock"], "real-time");
-    assert_eq!(run["ticks"], 2000);
-    let digest = run["trajectory_digest"].as_str().unwrap().to_string();
-    let run_json = inst.dir.join("run.json").display().to_string();
-    assert_eq!(
-        digest,
-        sim_digest(&["--duration", "2", "--misses-from", &run_json])
-    );
-    if run["misses"].as_u64().unwrap() == 0 {
-        assert_eq!(digest, sim_digest(&["--duration", "2"]));
-    }
+    real_time_run_keeps_the_digest_contract("lowlat", &["--loop-config", &config]);
     // Lockstep with the polled hand-overs: exactly the simulator's trajectory.
     let inst = Instance::new("lowlat-lockstep");
     let out = inst.out();

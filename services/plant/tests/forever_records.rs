@@ -8,12 +8,12 @@
 
 mod common;
 
-use common::bump_plant_loop;
+use common::{bump_plant_loop, test_command};
 use skyloop_plant::{LoopResults, PlantLoop};
 use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
-use skyloop_shared_types::messages::{Command, CommandStatus, Measurement, MessageHeader, Topic};
+use skyloop_shared_types::messages::{Command, Measurement, Topic};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
@@ -39,15 +39,7 @@ fn run(instance: &str, records: u64) -> (LoopResults, usize) {
             .expect("the measurement of this tick");
         assert_eq!(m.header.tick, k);
         if k % 3 != 2 {
-            commands
-                .send(Command {
-                    header: MessageHeader::following(&m.header, now_ns()),
-                    current_a: [0.2; 4],
-                    law_name: Command::encode_law_name("test"),
-                    status: CommandStatus::default(),
-                    stamps: Default::default(),
-                })
-                .unwrap();
+            commands.send(test_command(&m, 0.2)).unwrap();
         }
     };
     // A release in the past of the wake: real-time stamps, so that every record is due.

@@ -8,12 +8,11 @@
 
 mod common;
 
-use common::bump_plant_loop;
+use common::{bump_plant_loop, test_command};
 use skyloop_plant::{Ending, LoopResults, RunError};
-use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
 use skyloop_runtime::shutdown::Shutdown;
-use skyloop_shared_types::messages::{Command, CommandStatus, Measurement, MessageHeader, Topic};
+use skyloop_shared_types::messages::{Command, Measurement, Topic};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
@@ -38,15 +37,7 @@ fn fake_controller(
                     continue;
                 }
                 let current = 0.1 + 0.001 * (m.header.tick % 100) as f64;
-                commands
-                    .send(Command {
-                        header: MessageHeader::following(&m.header, now_ns()),
-                        current_a: [current; 4],
-                        law_name: Command::encode_law_name("test"),
-                        status: CommandStatus::default(),
-                        stamps: Default::default(),
-                    })
-                    .unwrap();
+                commands.send(test_command(&m, current)).unwrap();
             }
         }
     })

@@ -6,13 +6,13 @@
 
 mod common;
 
-use common::bump_plant_loop;
+use common::{bump_plant_loop, test_command};
 use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
 use skyloop_runtime::stats::stats_feed;
 use skyloop_shared_types::config::embedded;
-use skyloop_shared_types::messages::{Command, CommandStatus, Measurement, MessageHeader, Topic};
+use skyloop_shared_types::messages::{Command, Measurement, Topic};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
@@ -34,15 +34,7 @@ fn plant_tick_allocates_only_the_iceoryx2_loans() {
                 .unwrap()
                 .expect("the measurement of this tick");
             assert_eq!(m.header.tick, k);
-            commands
-                .send(Command {
-                    header: MessageHeader::following(&m.header, now_ns()),
-                    current_a: [0.2; 4],
-                    law_name: Command::encode_law_name("test"),
-                    status: CommandStatus::default(),
-                    stamps: Default::default(),
-                })
-                .unwrap();
+            commands.send(test_command(&m, 0.2)).unwrap();
         };
         // Warm-up: the first sends set up the connections (iceoryx2 allocates then).
         for k in 0..100 {
@@ -90,15 +82,7 @@ fn paced_command_input_allocates_nothing() {
             let release = now_ns();
             lp.tick(release, release).unwrap();
             let m = measurements.try_receive().unwrap().expect("Measurement{k}");
-            commands
-                .send(Command {
-                    header: MessageHeader::following(&m.header, now_ns()),
-                    current_a: [0.2; 4],
-                    law_name: Command::encode_law_name("test"),
-                    status: CommandStatus::default(),
-                    stamps: Default::default(),
-                })
-                .unwrap();
+            commands.send(test_command(&m, 0.2)).unwrap();
             let deadline = now_ns() + 1_000_000_000;
             let (came, n) = allocations_in(|| {
                 lp.poll_for_command(release, deadline)?;
