@@ -356,8 +356,12 @@ fn a_truncated_recording_is_an_error_naming_the_offset_and_what_it_holds_is_expo
     let _serial = serial();
     let inst = Instance::new("rec-cut");
     let file = recording(&inst, "whole.mcap");
+    // Real time, not lockstep: the services publish their start events from their
+    // supervision threads, which a loaded machine can delay past the first 60 % of a
+    // lockstep run that lasts a few tenths of a second (the cut below must hold them).
     let o = inst.run(&[
-        "--lockstep",
+        "--max-miss-ratio",
+        "1",
         "--scenario",
         "bump",
         "--duration",
