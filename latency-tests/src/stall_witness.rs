@@ -114,8 +114,20 @@ pub fn command_line(run: &WitnessRun) -> Vec<String> {
 /// A running witness.
 #[derive(Debug)]
 pub struct Witness {
-    child: Child,
+    /// `None` once [`Witness::finish`] has taken it.
+    child: Option<Child>,
     run: WitnessRun,
+}
+
+impl Drop for Witness {
+    /// A witness dropped unfinished (the harness's run failed) is stopped, not left
+    /// running for its safety limit.
+    fn drop(&mut self) {
+        if let Some(mut child) = self.child.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
 }
 
 impl Witness {
@@ -136,18 +148,22 @@ impl Witness {
                 std::io::ErrorKind::NotFound => CyclictestError::NotInstalled,
                 _ => CyclictestError::Io(e),
             })?;
-        Ok(Self { child, run })
+        Ok(Self {
+            child: Some(child),
+            run,
+        })
     }
 
     /// Stops the witness (SIGINT: cyclictest then prints its summary and spikes) and
     /// parses what it saw.
-    pub fn finish(self) -> Result<WitnessResult, CyclictestError> {
+    pub fn finish(mut self) -> Result<WitnessResult, CyclictestError> {
         use nix::sys::signal::{kill, Signal};
         use nix::unistd::Pid;
-        let pid = Pid::from_raw(self.child.id() as i32);
+        let child = self.child.take().expect("a witness is finished once");
+        let pid = Pid::from_raw(child.id() as i32);
         // It may have ended by itself (refused to start, or its safety limit).
         let _ = kill(pid, Signal::SIGINT);
-        let output = self.child.wait_with_output()?;
+        let output = child.wait_with_output()?;
         let stdout = String::from_utf8_lossy(&output.stdout);
         // Killed by our SIGINT before it installed its handler, or refused to start.
         if !output.status.success() && !stdout.contains("spikes = ") {
@@ -551,6 +567,17 @@ T: 1 Spike:     263: TS:    269624289
     fn a_witness_that_is_not_installed_says_so() {
         let e = Witness::start_program(Path::new("/nonexistent/cyclictest"), run()).unwrap_err();
         assert!(matches!(e, CyclictestError::NotInstalled), "{e}");
+    }
+
+    #[test]
+    fn a_witness_dropped_unfinished_is_stopped() {
+        let w = Witness::start_program(Path::new("/bin/sleep"), run()).unwrap();
+        let pid = w.child.as_ref().unwrap().id();
+        drop(w);
+        assert!(
+            !Path::new(&format!("/proc/{pid}")).exists(),
+            "the witness {pid} outlived its drop"
+        );
     }
 
     #[test]
