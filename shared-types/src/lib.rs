@@ -7,6 +7,7 @@
 
 pub mod config;
 pub mod messages;
+pub mod signal_names;
 pub mod state;
 pub mod stations;
 pub mod telemetry;

@@ -3,3 +3,4 @@
 //! in the runtime and iceoryx2.
 
 pub mod alloc_count;
+pub mod fmpy;

@@ -15,7 +15,8 @@ use skyloop_model::metrics::{exposure_times_s, Axis};
 use skyloop_model::sim::Misses;
 use skyloop_model::{LawKind, RunOutput, VehicleModel};
 use skyloop_shared_types::config::{embedded, Loaded, RoadConfig, ScenarioConfig};
-use skyloop_shared_types::stations::{DAMPER_NAMES, NUM_AXLES};
+use skyloop_shared_types::signal_names as names;
+use skyloop_shared_types::stations::NUM_STATIONS;
 use std::fmt::Write as _;
 
 /// Runs `skyloop sim`.
@@ -175,37 +176,19 @@ fn summary_text(scenario: &ScenarioConfig, law: LawKind, out: &RunOutput) -> Str
     s
 }
 
-/// Column names of the time series, in order.
+/// Column names of the time series, in order (the shared signal names, so that a column
+/// is named as the FMU variable of the same signal).
 fn csv_header() -> String {
-    let mut cols: Vec<String> = [
-        "tick",
-        "time_s",
-        "heave_m",
-        "pitch_rad",
-        "roll_rad",
-        "heave_rate_m_s",
-        "pitch_rate_rad_s",
-        "roll_rate_rad_s",
-        "heave_acc_m_s2",
-        "pitch_acc_rad_s2",
-        "roll_acc_rad_s2",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    for prefix in ["applied_current", "commanded_current"] {
-        cols.extend(DAMPER_NAMES.iter().map(|d| format!("{prefix}_{d}_a")));
-    }
-    cols.extend(DAMPER_NAMES.iter().map(|d| format!("damper_force_{d}_n")));
-    cols.extend(
-        DAMPER_NAMES
-            .iter()
-            .map(|d| format!("damper_velocity_{d}_m_s")),
-    );
+    let mut cols: Vec<String> = vec!["tick".to_string(), names::TIME.to_string()];
+    cols.extend((0..3).map(names::position));
+    cols.extend((0..3).map(names::rate));
+    cols.extend(names::BODY_ACCELERATION.iter().map(|s| s.to_string()));
+    cols.extend(names::per_damper(names::applied_current));
+    cols.extend(names::per_damper(names::commanded_current));
+    cols.extend(names::per_damper(names::damper_force));
+    cols.extend(names::per_damper(names::damper_velocity));
     // Stations in their index order: right 1–7, then left 1–7.
-    for side in ["right", "left"] {
-        cols.extend((1..=NUM_AXLES).map(|a| format!("road_{side}-{a}_m")));
-    }
+    cols.extend((0..NUM_STATIONS).map(names::road_height));
     cols.join(",")
 }
 
