@@ -32,6 +32,11 @@ use skyloop_shared_types::messages::StartedInfo;
 use skyloop_shared_types::messages::Topic;
 use std::process::ExitCode;
 
+// Every allocation call of every thread is counted (C laws and FMUs call libc's malloc,
+// which no Rust allocator sees), so a law that allocates in its step is caught whatever
+// language it is written in (skyloop_law_abi::host::thread_allocations).
+skyloop_law_abi::count_thread_allocations!();
+
 fn main() -> ExitCode {
     skeleton::main(Role::Controller, |args: ControllerArgs| run(&args))
 }

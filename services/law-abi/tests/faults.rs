@@ -9,18 +9,13 @@
 mod common;
 
 use common::*;
-use skyloop_law_abi::{LawInput, PluginError, PluginLibrary, StepFault, StepSide};
-use skyloop_shared_types::state::VehicleState;
+use skyloop_law_abi::{PluginError, PluginLibrary, StepFault, StepSide};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 fn faulty(dir: &TempDir) -> Arc<PluginLibrary> {
     PluginLibrary::open("faulty", &dir.policy()).unwrap()
-}
-
-fn input(tick: u64) -> LawInput {
-    LawInput::new(tick, tick as f64 * 1e-3, &VehicleState::AT_REST)
 }
 
 #[test]

@@ -293,18 +293,84 @@ fn a_relative_policy_directory_is_refused() {
 }
 
 #[test]
-fn a_file_that_is_not_a_shared_library_is_refused_by_the_loader() {
+fn a_file_that_is_not_a_shared_library_is_refused_before_the_loader_sees_it() {
     let dir = TempDir::new();
     let garbage = dir.join("libskyloop_law_garbage.so");
     std::fs::write(&garbage, b"this is not an ELF file\n").unwrap();
     set_mode(&garbage, 0o644);
     match refusal("garbage", &dir.policy()) {
-        PluginError::Load { path, message } => {
+        PluginError::NotLoadable { path, reason } => {
             assert_eq!(path, std::fs::canonicalize(&garbage).unwrap());
-            assert!(!message.is_empty());
+            assert!(reason.contains("not an ELF file"), "{reason}");
         }
         other => panic!("{other:?}"),
     }
+}
+
+/// Found by a user: a plugin cut to its first 20,000 bytes was loaded and the first touch
+/// of a page past its end killed the controller with SIGBUS; one cut by 1 MB (its loaded
+/// segments whole, its section table gone) was accepted. Both are refused now, naming
+/// what the cut removed.
+#[test]
+fn a_truncated_plugin_is_refused_with_what_is_missing() {
+    let dir = TempDir::new();
+    let whole = std::fs::read(built_plugin("libskyloop_law_passive.so")).unwrap();
+    assert!(
+        whole.len() > 1_100_000,
+        "the passive plugin is {} bytes",
+        whole.len()
+    );
+    for (name, keep) in [
+        ("first-20000", 20_000),
+        ("minus-1mb", whole.len() - 1_000_000),
+        ("minus-1", whole.len() - 1),
+    ] {
+        let file = dir.join(&format!("libskyloop_law_{}.so", name.replace('-', "_")));
+        std::fs::write(&file, &whole[..keep]).unwrap();
+        set_mode(&file, 0o644);
+        match refusal(file.to_str().unwrap(), &dir.policy()) {
+            PluginError::NotLoadable { reason, .. } => {
+                assert!(reason.contains("truncated"), "{name}: {reason}");
+                assert!(
+                    reason.contains(&format!("file has {keep} bytes")),
+                    "{name}: {reason}"
+                );
+            }
+            other => panic!("{name}: {other:?}"),
+        }
+    }
+}
+
+/// Found by a user: truncating the running law's file on disk killed the controller
+/// within seconds (its pages were the file's). The loaded law is a sealed private copy:
+/// cutting and rewriting the file changes nothing in the running instance.
+#[test]
+fn a_loaded_plugin_does_not_see_its_file_change() {
+    let dir = TempDir::with_plugins(&["libskyloop_law_passive.so"]);
+    let file = dir.join("libskyloop_law_passive.so");
+    let library = PluginLibrary::open("passive", &dir.policy()).unwrap();
+    let mut law = library
+        .instantiate(&common::vehicle_ron(), "(current_a: 0.25)", "p")
+        .unwrap();
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(&file)
+        .unwrap()
+        .set_len(4096)
+        .unwrap();
+    std::fs::write(&file, b"overwritten").unwrap();
+    for tick in 0..1000 {
+        assert_eq!(law.step(&common::input(tick)), Ok([0.25; 4]));
+    }
+    // A new instance of the loaded library still works; the file itself is refused now.
+    let mut second = library
+        .instantiate(&common::vehicle_ron(), "", "p")
+        .unwrap();
+    assert!(second.step(&common::input(0)).is_ok());
+    assert!(matches!(
+        refusal("passive", &dir.policy()),
+        PluginError::NotLoadable { .. }
+    ));
 }
 
 #[test]

@@ -105,6 +105,31 @@ pub enum PluginError {
         /// The OS error.
         source: std::io::Error,
     },
+    /// The plugin is larger than a law library may be.
+    #[error("plugin `{}` is larger than {} MiB", path.display(), max_bytes / (1024 * 1024))]
+    TooLarge {
+        /// The resolved path.
+        path: PathBuf,
+        /// The limit, bytes.
+        max_bytes: u64,
+    },
+    /// The private copy could not be made or sealed.
+    #[error("plugin `{}`: cannot make its private copy: {source}", path.display())]
+    Copy {
+        /// The resolved path.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The file is not a whole x86-64 ELF shared object (checked before loading, so a
+    /// truncated file cannot crash the loader's process).
+    #[error("plugin `{}` cannot be loaded: {reason}", path.display())]
+    NotLoadable {
+        /// The resolved path.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// The plugin's SHA-256 differs from its pin.
     #[error(
         "plugin `{}`: SHA-256 does not match the pin of `{pinned_file}`: expected {expected}, actual {actual}",

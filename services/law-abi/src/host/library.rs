@@ -1,13 +1,16 @@
 //! A loaded plugin ([`PluginLibrary`]) and an instance of its law ([`PluginLaw`]): the
-//! `dlopen` of a verified file, the resolution of the ABI's symbols, and the calls through
-//! them. This is the host's whole unsafe surface.
+//! load of a verified file's private copy ([`super::private_copy`]), the resolution of the
+//! ABI's symbols, and the calls through them. With `private_copy`, this is the host's
+//! whole unsafe surface.
 // Loading a shared library runs its code, and calling through resolved symbols trusts
 // their declared types; both are inherently unsafe. Each block says what makes it sound.
 #![allow(unsafe_code)]
 
 use super::activity::Activity;
+use super::private_copy::{LoadedObject, PrivateCopy};
 use super::probe::{StepProbe, StepUsage};
-use super::security::{resolve_spec, verify};
+use super::security::{check_pins, open_verified};
+use super::thread_allocations;
 use super::{FaultMessage, PluginError, PluginPolicy, StepFault};
 use crate::abi::{
     AbiStr, AbiVersionFn, AllocationsFn, CreateFn, DestroyFn, LawInput, LawOutput, MessageBuffer,
@@ -15,16 +18,11 @@ use crate::abi::{
     SYMBOL_ABI_VERSION, SYMBOL_ALLOCATIONS, SYMBOL_CREATE, SYMBOL_DESTROY, SYMBOL_NAME,
     SYMBOL_STEP, SYMBOL_VERSION,
 };
-use libloading::os::unix::{Library, RTLD_LOCAL, RTLD_NOW};
+use libloading::os::unix::Library;
 use std::ffi::c_void;
 use std::fmt::{self, Write};
-use std::os::fd::AsRawFd;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
-
-/// Loads so far in this process; makes every loader path unique (see [`loader_path`]).
-static LOADS: AtomicU64 = AtomicU64::new(0);
 
 /// One loaded plugin library, shared by its instances.
 pub struct PluginLibrary {
@@ -39,8 +37,8 @@ pub struct PluginLibrary {
     /// Announced calls into this library, shared by every handle of the same loaded file.
     activity: Arc<Activity>,
     // Declared last: the function pointers above point into it, and every `PluginLaw`
-    // holds an `Arc<PluginLibrary>`, so it is closed only after the last instance.
-    _library: Library,
+    // holds an `Arc<PluginLibrary>`, so it is unloaded only after the last instance.
+    _object: Arc<LoadedObject>,
 }
 
 impl PluginLibrary {
@@ -56,33 +54,25 @@ impl PluginLibrary {
     /// inside an allowed directory once resolved; when it or a directory up to the allowed
     /// one is owned by someone else than root or this process's effective uid, or is
     /// writable by group or others; when it is not a regular file; when the open file is
-    /// not the file checked; when its SHA-256 differs from a pin; when the loader refuses
-    /// it; when its ABI version is not [`ABI_VERSION`]; when a symbol is missing; when its
-    /// name or version is unusable.
+    /// not the file checked; when it is larger than 256 MiB, not an x86-64 ELF shared
+    /// object, or truncated (a table or segment past its end); when its SHA-256 differs
+    /// from a pin; when the loader refuses it; when its ABI version is not
+    /// [`ABI_VERSION`]; when a symbol is missing; when its name or version is unusable.
+    ///
+    /// What is loaded is a sealed private copy of the file's bytes, made from the checked
+    /// descriptor: truncating or rewriting the file afterwards changes nothing in this
+    /// process.
     pub fn open(spec: &str, policy: &PluginPolicy) -> Result<Arc<PluginLibrary>, PluginError> {
-        let requested = resolve_spec(spec, &Self::file_for_name(spec), policy)?;
-        let verified = verify(&requested, policy)?;
+        let verified = open_verified(spec, &Self::file_for_name(spec), policy)?;
+        let copy = PrivateCopy::of_file(&verified.file, &verified.canonical)?;
+        check_pins(&verified, copy.sha256_hex(), policy)?;
         let path = verified.canonical;
-        let loader_path = loader_path(
-            verified.file.as_raw_fd(),
-            LOADS.fetch_add(1, Ordering::Relaxed),
-        );
-        // SAFETY: loading runs the library's initialisers. That is the trust decision this
-        // loader exists to make, and it is made here: the file is inside the allowlist,
-        // owned by root or us, not writable by anyone else, and (when pinned) has the
-        // pinned digest. Going through the checked descriptor loads what was checked.
-        let library =
-            unsafe { Library::open(Some(&loader_path), RTLD_NOW | RTLD_LOCAL) }.map_err(|e| {
-                PluginError::Load {
-                    path: path.clone(),
-                    message: e.to_string(),
-                }
-            })?;
-        // The loader has mapped the file; the descriptor is no longer needed.
-        drop(verified.file);
+        let sha256_hex = copy.sha256_hex().to_string();
+        let object = copy.load()?;
+        let library = object.library();
 
         // SAFETY: `AbiVersionFn` is the type every ABI version declares for this symbol.
-        let abi_version: AbiVersionFn = unsafe { symbol(&library, SYMBOL_ABI_VERSION, &path) }?;
+        let abi_version: AbiVersionFn = unsafe { symbol(library, SYMBOL_ABI_VERSION, &path) }?;
         // SAFETY: a plain `extern "C" fn() -> u32` with no arguments and no preconditions.
         let found = unsafe { abi_version() };
         if found != ABI_VERSION {
@@ -94,26 +84,26 @@ impl PluginLibrary {
         }
         // SAFETY (all six): the plugin speaks ABI version 1, which declares these symbols
         // with exactly these types (crate::abi).
-        let name_fn: NameFn = unsafe { symbol(&library, SYMBOL_NAME, &path) }?;
-        let version_fn: NameFn = unsafe { symbol(&library, SYMBOL_VERSION, &path) }?;
-        let create: CreateFn = unsafe { symbol(&library, SYMBOL_CREATE, &path) }?;
-        let step: StepFn = unsafe { symbol(&library, SYMBOL_STEP, &path) }?;
-        let destroy: DestroyFn = unsafe { symbol(&library, SYMBOL_DESTROY, &path) }?;
-        let allocations: AllocationsFn = unsafe { symbol(&library, SYMBOL_ALLOCATIONS, &path) }?;
+        let name_fn: NameFn = unsafe { symbol(library, SYMBOL_NAME, &path) }?;
+        let version_fn: NameFn = unsafe { symbol(library, SYMBOL_VERSION, &path) }?;
+        let create: CreateFn = unsafe { symbol(library, SYMBOL_CREATE, &path) }?;
+        let step: StepFn = unsafe { symbol(library, SYMBOL_STEP, &path) }?;
+        let destroy: DestroyFn = unsafe { symbol(library, SYMBOL_DESTROY, &path) }?;
+        let allocations: AllocationsFn = unsafe { symbol(library, SYMBOL_ALLOCATIONS, &path) }?;
         let name = metadata(name_fn, "name", &path)?;
         let version = metadata(version_fn, "version", &path)?;
         Ok(Arc::new(PluginLibrary {
             name,
             version,
             path,
-            sha256_hex: verified.sha256_hex,
+            sha256_hex,
             create,
             step,
             destroy,
             allocations,
             // The address of a symbol identifies the loaded file in this process.
             activity: Activity::of_library(allocations as usize),
-            _library: library,
+            _object: Arc::clone(&object),
         }))
     }
 
@@ -265,30 +255,45 @@ impl PluginLaw {
     }
 
     /// One tick of the law, observed: [`PluginLaw::step`] between the two ends of a
-    /// [`StepProbe`], with the plugin's allocation counter read around it as `side`
-    /// requires. Allocates nothing, takes no lock, and makes no system call but the
+    /// [`StepProbe`], with the calling thread's allocations read around it (when the
+    /// process counts them, [`thread_allocations`]) or else the plugin's own counter, as
+    /// `side` requires. Allocates nothing, takes no lock, and makes no system call but the
     /// probe's.
     #[allow(clippy::result_large_err)] // The fault inline: see `step`.
     pub fn step_observed(&mut self, input: &LawInput, side: StepSide) -> ObservedStep {
         let probe = StepProbe::start();
         let (result, allocations) = match side {
-            StepSide::Loop => {
-                let quiet = self.library.activity.quiet_since();
-                let before = self.library.allocations();
-                let result = self.step(input);
-                let after = self.library.allocations();
-                let counted = quiet
-                    .filter(|&since| self.library.activity.still_quiet(since))
-                    .map(|_| after.saturating_sub(before));
-                (result, counted)
-            }
+            StepSide::Loop => match thread_allocations::count() {
+                // Every allocation of this thread, whoever made it.
+                Some(before) => {
+                    let result = self.step(input);
+                    let after = thread_allocations::count().unwrap_or(before);
+                    (result, Some(after.saturating_sub(before)))
+                }
+                None => {
+                    let quiet = self.library.activity.quiet_since();
+                    let before = self.library.allocations();
+                    let result = self.step(input);
+                    let after = self.library.allocations();
+                    let counted = quiet
+                        .filter(|&since| self.library.activity.still_quiet(since))
+                        .map(|_| after.saturating_sub(before));
+                    (result, counted)
+                }
+            },
             StepSide::Announced => {
                 self.library.activity.enter();
+                let thread_before = thread_allocations::count();
                 let before = self.library.allocations();
                 let result = self.step(input);
                 let after = self.library.allocations();
+                let thread_after = thread_allocations::count();
                 self.library.activity.leave();
-                (result, Some(after.saturating_sub(before)))
+                let counted = match (thread_before, thread_after) {
+                    (Some(b), Some(a)) => a.saturating_sub(b),
+                    _ => after.saturating_sub(before),
+                };
+                (result, Some(counted))
             }
         };
         ObservedStep {
@@ -327,29 +332,6 @@ impl fmt::Debug for PluginLaw {
             .field("path", &self.library.path)
             .finish_non_exhaustive()
     }
-}
-
-/// The path the loader opens: the checked descriptor `fd` under `/proc/self/fd`, spelled
-/// uniquely for the `load`-th load of this process.
-///
-/// glibc's `dlopen` first compares the requested name with the names of every object
-/// already loaded and returns a match without opening anything. `/proc/self/fd/N` is
-/// reused as soon as descriptor `N` is (the next plugin opened gets it), so a plain
-/// `/proc/self/fd/N` would hand back the previously loaded plugin instead of the one just
-/// checked and hashed. Path components that the kernel ignores (`./`, and `.//`, whose
-/// empty component is also ignored) spell the bits of `load` (least significant first,
-/// `./` for 0 and `.//` for 1), which keeps every name distinct and still resolves to
-/// descriptor `N`. Loading the same file twice still yields one object: glibc then matches
-/// the device and inode, which is the same content.
-fn loader_path(fd: i32, load: u64) -> String {
-    let mut path = String::from("/proc/self/fd/");
-    let mut bits = load;
-    while bits != 0 {
-        path.push_str(if bits & 1 == 1 { ".//" } else { "./" });
-        bits >>= 1;
-    }
-    path.push_str(&fd.to_string());
-    path
 }
 
 /// The symbol's name without its terminating NUL.
@@ -409,26 +391,6 @@ fn metadata(read: NameFn, what: &'static str, path: &Path) -> Result<String, Plu
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn loader_paths_are_unique_and_resolve_to_the_descriptor() {
-        let paths: Vec<String> = (0..64).map(|load| loader_path(7, load)).collect();
-        let mut unique = paths.clone();
-        unique.sort();
-        unique.dedup();
-        assert_eq!(unique.len(), paths.len());
-        assert_eq!(paths[0], "/proc/self/fd/7");
-        assert_eq!(paths[1], "/proc/self/fd/.//7");
-        assert_eq!(paths[2], "/proc/self/fd/././/7");
-        // Every spelling names the same open file.
-        let file = std::fs::File::open("/proc/self/exe").unwrap();
-        let fd = file.as_raw_fd();
-        let expected = std::fs::read_link(format!("/proc/self/fd/{fd}")).unwrap();
-        for load in [0, 1, 2, 5, u64::MAX] {
-            let p = loader_path(fd, load);
-            assert_eq!(std::fs::read_link(&p).unwrap(), expected, "{p}");
-        }
-    }
 
     #[test]
     fn file_names_map_dashes_to_underscores() {

@@ -6,16 +6,21 @@
 //! calls into the same library (the `activity` module).
 
 mod activity;
+mod elf;
 mod error;
 mod fault;
 mod library;
+pub mod private_copy;
 mod probe;
 mod security;
+pub mod thread_allocations;
 
 pub use error::PluginError;
 pub use fault::{FaultMessage, StepFault};
 pub use library::{ObservedStep, PluginLaw, PluginLibrary, StepSide};
+pub use private_copy::{LoadedObject, PrivateCopy, MAX_LIBRARY_BYTES};
 pub use probe::{clock_ns, voluntary_switches, StepProbe, StepUsage};
+pub use security::{check_pins, open_verified, VerifiedFile};
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;

@@ -2,26 +2,39 @@
 //! allowed directory once symlinks and `..` are resolved), who may have changed it
 //! (owner and mode of the file and of every directory up to the allowed one), that the
 //! file opened is the file checked (the same checks on the open descriptor), and what it
-//! is (SHA-256 of the bytes read from that descriptor, against an optional pin).
+//! is (the SHA-256 of the private copy made from that descriptor, against an optional
+//! pin: [`check_pins`]).
 
 use super::{PluginError, PluginPolicy};
-use sha2::{Digest, Sha256};
 use std::fs::{File, Metadata, OpenOptions};
-use std::io::Read;
 use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
 use std::path::{Path, PathBuf};
 
 /// Mode bits that let group or others write.
 const GROUP_OTHER_WRITE: u32 = 0o022;
 
-/// A plugin file that passed every check, open for loading.
-pub(crate) struct VerifiedFile {
+/// A law file (a plugin or an FMU) that passed the checks of where it is and who may
+/// have changed it, open for copying.
+#[derive(Debug)]
+pub struct VerifiedFile {
+    /// The path asked for (made absolute).
+    pub requested: PathBuf,
     /// The resolved path (no symlinks, no `..`).
     pub canonical: PathBuf,
-    /// The open descriptor the checks and the digest were made on.
+    /// The open descriptor the checks were made on.
     pub file: File,
-    /// SHA-256 of the content, lowercase hex.
-    pub sha256_hex: String,
+}
+
+/// Resolves `spec` (a name looked up as `file_for_name` in the policy's directories, or a
+/// path) and runs the checks of where the file is and who may have changed it, for any
+/// kind of law file.
+pub fn open_verified(
+    spec: &str,
+    file_for_name: &str,
+    policy: &PluginPolicy,
+) -> Result<VerifiedFile, PluginError> {
+    let requested = resolve_spec(spec, file_for_name, policy)?;
+    verify(&requested, policy)
 }
 
 /// The file a spec names: a plugin name looked up in the policy's directories, or a path
@@ -117,12 +130,22 @@ pub(crate) fn verify(requested: &Path, policy: &PluginPolicy) -> Result<Verified
     if (fd_meta.dev(), fd_meta.ino()) != (meta.dev(), meta.ino()) {
         return Err(PluginError::Replaced { path: canonical });
     }
-    let sha256_hex = sha256_hex_of(&file).map_err(|source| PluginError::Read {
-        path: canonical.clone(),
-        source,
-    })?;
-    // A pin may be keyed by the name asked for or by the name of the file it resolved to;
-    // every pin that applies must match.
+    Ok(VerifiedFile {
+        requested: requested.to_path_buf(),
+        canonical,
+        file,
+    })
+}
+
+/// Every pin of `policy` that applies to `verified` — keyed by the name asked for or by
+/// the name of the file it resolved to — matches `sha256_hex`, the digest of the bytes
+/// that will be loaded.
+pub fn check_pins(
+    verified: &VerifiedFile,
+    sha256_hex: &str,
+    policy: &PluginPolicy,
+) -> Result<(), PluginError> {
+    let (requested, canonical) = (&verified.requested, &verified.canonical);
     let mut names: Vec<&str> = Vec::with_capacity(2);
     for name in [requested.file_name(), canonical.file_name()]
         .into_iter()
@@ -135,21 +158,17 @@ pub(crate) fn verify(requested: &Path, policy: &PluginPolicy) -> Result<Verified
     }
     for name in names {
         if let Some(expected) = policy.pins.get(name) {
-            if !expected.trim().eq_ignore_ascii_case(&sha256_hex) {
+            if !expected.trim().eq_ignore_ascii_case(sha256_hex) {
                 return Err(PluginError::PinMismatch {
                     path: canonical.clone(),
                     pinned_file: name.to_string(),
                     expected: expected.clone(),
-                    actual: sha256_hex.clone(),
+                    actual: sha256_hex.to_string(),
                 });
             }
         }
     }
-    Ok(VerifiedFile {
-        canonical,
-        file,
-        sha256_hex,
-    })
+    Ok(())
 }
 
 /// A regular file with a trusted owner and no group/other write.
@@ -189,22 +208,6 @@ fn check_owner_and_mode(
     Ok(())
 }
 
-/// SHA-256 of everything readable from `file`, lowercase hex.
-fn sha256_hex_of(mut file: &File) -> std::io::Result<String> {
-    let mut hasher = Sha256::new();
-    let mut chunk = vec![0u8; 64 * 1024];
-    loop {
-        let n = match file.read(&mut chunk) {
-            Ok(0) => break,
-            Ok(n) => n,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-            Err(e) => return Err(e),
-        };
-        hasher.update(&chunk[..n]);
-    }
-    Ok(hex(&hasher.finalize()))
-}
-
 /// Lowercase hex of `bytes`.
 pub(crate) fn hex(bytes: &[u8]) -> String {
     const DIGITS: &[u8; 16] = b"0123456789abcdef";
@@ -234,20 +237,6 @@ mod tests {
     #[test]
     fn hex_is_lowercase_and_padded() {
         assert_eq!(hex(&[0x00, 0x0f, 0xa0, 0xff]), "000fa0ff");
-    }
-
-    #[test]
-    fn sha256_of_a_known_text() {
-        let dir = std::env::temp_dir().join(format!("skyloop-law-abi-sha-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("abc");
-        std::fs::write(&path, b"abc").unwrap();
-        let digest = sha256_hex_of(&File::open(&path).unwrap()).unwrap();
-        std::fs::remove_dir_all(&dir).unwrap();
-        assert_eq!(
-            digest,
-            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
-        );
     }
 
     #[test]

@@ -140,6 +140,11 @@ pub fn assert_faulty_panic_message(message: &str) {
     );
 }
 
+/// The law input of `tick` at rest.
+pub fn input(tick: u64) -> skyloop_law_abi::LawInput {
+    skyloop_law_abi::LawInput::new(tick, tick as f64 * 1e-3, &VehicleState::AT_REST)
+}
+
 /// The embedded vehicle configuration as the controller passes it: `ron::to_string`.
 pub fn vehicle_ron() -> String {
     ron::to_string(&embedded::vehicle()).unwrap()
