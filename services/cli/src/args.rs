@@ -10,6 +10,7 @@ use crate::ranges::{
     RELEASE_SPIN_US, SPEED_M_S, STALL_TRIGGER_US, SWAP_EVERY_MS, SWEEP_COUNT,
 };
 use clap::{Args, Parser, Subcommand};
+use skyloop_controller::law_spec::LawSpec;
 use skyloop_model::LawKind;
 use skyloop_shared_types::config::ObserverKind;
 use std::path::PathBuf;
@@ -114,11 +115,16 @@ pub struct ScenarioArgs {
     /// iso8608) or a path to a scenario RON file.
     #[arg(long, default_value = "bump")]
     pub scenario: String,
-    /// Control law: passive, skyhook-linear, skyhook-nonlinear or hybrid. Default for
-    /// `sim` and `estimate`: skyhook-nonlinear. In the loop (`run`) the controller loads
-    /// the plugin of that name; default: the controller configuration's `law`.
-    #[arg(long)]
-    pub law: Option<LawKind>,
+    /// Control law: passive, skyhook-linear, skyhook-nonlinear or hybrid, or a file: a
+    /// law library (`.so`, Rust or C) or a co-simulation FMU (`.fmu`). Default for `sim`
+    /// and `estimate`: skyhook-nonlinear. In the loop (`run`) the controller loads the
+    /// plugin of that name, or the file; default: the controller configuration's `law`.
+    #[arg(long, value_name = "NAME|FILE")]
+    pub law: Option<LawSpec>,
+    /// Parameter file (RON) of a law file (`--law FILE`): a plugin's parameters, or an
+    /// FMU's renames and parameter values.
+    #[arg(long, value_name = "FILE")]
+    pub law_params: Option<PathBuf>,
     /// Vehicle speed, m/s, in (0, 50] (bump and iso8608 scenarios only).
     #[arg(long, value_name = "M_PER_S", allow_negative_numbers = true,
           value_parser = SPEED_M_S.parser())]
@@ -137,8 +143,8 @@ pub const DEFAULT_LAW: LawKind = LawKind::SkyhookNonlinear;
 
 impl ScenarioArgs {
     /// `--law`, else [`DEFAULT_LAW`] (the default of `sim` and `estimate`).
-    pub fn law_or_default(&self) -> LawKind {
-        self.law.unwrap_or(DEFAULT_LAW)
+    pub fn law_or_default(&self) -> LawSpec {
+        self.law.clone().unwrap_or(LawSpec::Builtin(DEFAULT_LAW))
     }
 }
 
@@ -230,6 +236,10 @@ pub struct RunArgs {
     /// embedded configs/controller.ron (plugins beside the binaries). `--law` picks the law.
     #[arg(long, value_name = "FILE")]
     pub controller_config: Option<PathBuf>,
+    /// Also admit laws from this directory in the controller, for later `skyloop law
+    /// swap --law FILE` (repeatable; `--law FILE`'s own directory is admitted anyway).
+    #[arg(long = "plugin-dir", value_name = "DIR")]
+    pub plugin_dirs: Vec<PathBuf>,
     /// Test hook passed to the controller: delay every `--inject-every`-th command, µs.
     #[arg(long, value_name = "MICROSECONDS", hide = true,
           value_parser = INJECT_DELAY_US.parser::<u64>())]

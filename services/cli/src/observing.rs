@@ -5,12 +5,14 @@
 //! [`ObserverSetup::simulate`], which shows its progress on a terminal
 //! ([`crate::progress`]).
 
-use crate::args::ObserverArgs;
+use crate::args::{ObserverArgs, ScenarioArgs};
 use crate::progress::RunProgress;
 use anyhow::{Context, Result};
+use skyloop_controller::in_process::{InProcessFault, InProcessLaw};
+use skyloop_model::laws::ControlLaw;
 use skyloop_model::sensors::Sensors;
-use skyloop_model::sim::{simulate_observed, Misses};
-use skyloop_model::{LawKind, RunOutput, TickSample, VehicleModel};
+use skyloop_model::sim::{simulate_with_law, Misses};
+use skyloop_model::{RunOutput, TickSample, VehicleModel};
 use skyloop_observer::Estimator;
 use skyloop_shared_types::config::{embedded, ObserverConfig, ScenarioConfig, SensorConfig};
 use skyloop_shared_types::messages::Estimate;
@@ -35,12 +37,13 @@ impl ObserverSetup {
         Ok(Self { sensors, observer })
     }
 
-    /// Simulates `scenario` under `law` with these sensors and this observer.
+    /// Simulates `scenario` under `law` (as created: it is stepped from tick 0) with these
+    /// sensors and this observer.
     pub fn simulate(
         &self,
         model: &VehicleModel,
         scenario: &ScenarioConfig,
-        law: LawKind,
+        law: &mut dyn ControlLaw,
         misses: Option<Misses<'_>>,
         mut on_tick: impl FnMut(&TickSample, &Estimate),
     ) -> Result<RunOutput> {
@@ -49,7 +52,7 @@ impl ObserverSetup {
         let mut sensors = Sensors::new(&self.sensors, model).map_err(anyhow::Error::msg)?;
         let mut estimator = Estimator::new(model, &self.sensors, &self.observer)
             .context("cannot set up the observer")?;
-        Ok(simulate_observed(
+        Ok(simulate_with_law(
             model,
             scenario,
             law,
@@ -61,5 +64,36 @@ impl ObserverSetup {
                 on_tick(s, e);
             },
         ))
+    }
+}
+
+/// The law of an in-process run: `--law` (default skyhook-nonlinear) with `--law-params`;
+/// after a fault of a file law the run goes on at loop.ron's safe current.
+pub fn law_of(args: &ScenarioArgs, model: &VehicleModel) -> Result<InProcessLaw> {
+    let spec = args.law_or_default();
+    let (params, origin) = match &args.law_params {
+        None => (String::new(), String::new()),
+        Some(path) => (
+            std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read the law's parameter file {}", path.display()))?,
+            path.display().to_string(),
+        ),
+    };
+    let safe_current_a = embedded::loop_or_file(None)?.safe_current_a;
+    InProcessLaw::open(&spec, &model.config, model, &params, &origin, safe_current_a)
+        .with_context(|| format!("control law `{spec}` refused"))
+}
+
+/// A run whose file law faulted is not that law's run: the error says when and why (the
+/// outputs are written before it).
+pub fn fail_on_fault(law: &InProcessLaw) -> Result<()> {
+    match law.fault() {
+        None => Ok(()),
+        Some(InProcessFault { tick, fault }) => anyhow::bail!(
+            "the law `{}` faulted at tick {tick} ({}: {fault}); from that tick on the run \
+             went on at the safe current, so it is not the law's run",
+            law.name(),
+            fault.kind()
+        ),
     }
 }

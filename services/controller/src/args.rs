@@ -24,6 +24,11 @@ pub struct ControllerArgs {
     /// Parameter file (RON) of that law; overrides the configuration's `params`.
     #[arg(long, value_name = "FILE")]
     pub law_params: Option<PathBuf>,
+    /// Also admit laws (plugins, FMUs) from this absolute directory, after the
+    /// configuration's `plugin_dirs` (repeatable). `skyloop run --law PATH` passes the
+    /// law's own directory here.
+    #[arg(long = "plugin-dir", value_name = "DIR")]
+    pub plugin_dirs: Vec<PathBuf>,
     /// Test hook (off by default): delay every `--inject-every`-th command by this many
     /// µs, to prove that late commands are detected and counted.
     #[arg(long, value_name = "MICROSECONDS", hide = true)]

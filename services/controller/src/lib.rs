@@ -14,10 +14,12 @@
 pub mod active_law;
 pub mod args;
 pub mod atomic_slot;
+pub mod in_process;
 pub mod law_events;
 pub mod law_history;
 pub mod law_loader;
 pub mod law_runner;
+pub mod law_spec;
 pub mod manager;
 pub mod service;
 pub mod swap_channels;

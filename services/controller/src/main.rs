@@ -55,7 +55,16 @@ fn run(args: &ControllerArgs) -> Result<()> {
         real_time: false,
     })?;
     let vehicle = vehicle.into_inner();
-    let config = embedded::controller_or_file(args.controller_config.as_deref())?;
+    let mut config = embedded::controller_or_file(args.controller_config.as_deref())?;
+    for dir in &args.plugin_dirs {
+        if !dir.is_absolute() {
+            return Err(anyhow!(
+                "--plugin-dir {}: the directory must be an absolute path",
+                dir.display()
+            ));
+        }
+        config.plugin_dirs.push(dir.display().to_string());
+    }
     let mut ctx = ServiceContext::start(Role::Controller, &args.service)?;
     let exe = std::env::current_exe().context("cannot find the controller's executable")?;
     let exe_dir = exe

@@ -124,7 +124,9 @@ pub fn run_loop(
         // Sensors and observer at t_k, then the controller: u_k from x̂_k.
         let m = measurement_at(plant, sensors.as_deref_mut(), &previous_applied, &mut eval);
         let estimate = observer.observe(&m);
-        let command = law.step(&estimate.state);
+        // The law's clock is the controller's: the estimate's stamp (ns) in seconds.
+        let law_time_s = estimate.header.sim_time_ns as f64 * 1e-9;
+        let command = law.step_at(estimate.header.tick, law_time_s, &estimate.state);
         // Plant: integrate [t_k, t_{k+1}) with u_{k−1}, then take u_k for the next tick.
         let integrator_steps = plant.advance(&mut eval);
         let commanded = match misses.as_mut() {
@@ -184,12 +186,34 @@ pub fn simulate_observed(
     sensors: Option<&mut Sensors>,
     observer: &mut dyn Observe,
     misses: Option<Misses<'_>>,
+    on_tick: impl FnMut(&TickSample, &Estimate),
+) -> RunOutput {
+    let mut law = law.instantiate(&LawParams::from_model(model));
+    simulate_with_law(
+        model,
+        scenario,
+        law.as_mut(),
+        sensors,
+        observer,
+        misses,
+        on_tick,
+    )
+}
+
+/// [`simulate_observed`] with any law instance (a plugin's or an FMU's, behind
+/// [`ControlLaw`]), stepped from tick 0 as created.
+pub fn simulate_with_law(
+    model: &VehicleModel,
+    scenario: &ScenarioConfig,
+    law: &mut dyn ControlLaw,
+    sensors: Option<&mut Sensors>,
+    observer: &mut dyn Observe,
+    misses: Option<Misses<'_>>,
     mut on_tick: impl FnMut(&TickSample, &Estimate),
 ) -> RunOutput {
     let tick_s = model.config.tick_period_s;
     let ticks = tick_count(scenario.duration_s, tick_s);
     let mut plant = Plant::new(model.clone(), Road::new(scenario, model));
-    let mut law = law.instantiate(&LawParams::from_model(model));
     let mut samples = Vec::with_capacity(ticks as usize);
     let mut metrics = MetricsAccumulator::new(model, tick_s);
     let mut digest = TrajectoryDigest::new();
@@ -197,7 +221,7 @@ pub fn simulate_observed(
         &mut plant,
         sensors,
         observer,
-        law.as_mut(),
+        law,
         ticks,
         misses,
         |s, e| {

@@ -15,13 +15,17 @@ use iceoryx2::port::client::Client;
 use iceoryx2::port::server::Server;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::request_response::RequestResponseOpenError;
+use iceoryx2::service::port_factory::client::ClientCreateError;
 use iceoryx2::service::port_factory::request_response::PortFactory as ReqResFactory;
 use skyloop_shared_types::messages::{FixedText, LawOutcome, LawReply, LawRequest, LawRequestKind};
 use std::fmt::Debug;
 use std::time::{Duration, Instant};
 
-/// Clients the service admits at once (a few `skyloop law` invocations in parallel).
-const MAX_CLIENTS: usize = 4;
+/// Clients the service admits at once (`skyloop law` invocations, the zenoh bridge, the
+/// harness's swapper). More callers than that wait for a free slot ([`LawControlClient::connect`]).
+pub const MAX_CLIENTS: usize = 8;
+/// How often a caller waiting for a free client slot looks again.
+const SLOT_POLL_PERIOD: Duration = Duration::from_millis(5);
 /// Servers the service admits: one, the controller's law manager (one writer per topic,
 /// as for the loop's topics). A restarted controller gets its dead predecessor's slot,
 /// which iceoryx2 reclaims when the new node opens the service.
@@ -46,6 +50,19 @@ pub enum ControlError {
     NoController {
         /// The instance asked.
         instance: String,
+    },
+    /// Every client slot stayed taken by other callers until the deadline.
+    #[error(
+        "the controller of instance `{instance}` is busy: its {slots} law-request slots were \
+         taken by other `skyloop law` commands for {waited_ms} ms; try again"
+    )]
+    Busy {
+        /// The instance asked.
+        instance: String,
+        /// The client slots of the service.
+        slots: usize,
+        /// How long the caller waited for one, ms.
+        waited_ms: u64,
     },
     /// The controller did not answer in time.
     #[error("the controller of instance `{instance}` did not answer within {waited_ms} ms")]
@@ -176,8 +193,16 @@ pub struct LawControlClient {
 
 impl LawControlClient {
     /// Opens (never creates) the law-control service of `ipc`'s instance and a client
-    /// port on it. No such service, or one without a server: [`ControlError::NoController`].
+    /// port on it. No such service, or one without a server: [`ControlError::NoController`];
+    /// every client slot taken: [`ControlError::Busy`] at once (see [`Self::connect`]).
     pub fn new(ipc: &Ipc) -> Result<Self, ControlError> {
+        Self::connect(ipc, Instant::now())
+    }
+
+    /// [`Self::new`], waiting until `deadline` for a client slot while all
+    /// [`MAX_CLIENTS`] are taken (callers queue instead of failing), then
+    /// [`ControlError::Busy`].
+    pub fn connect(ipc: &Ipc, deadline: Instant) -> Result<Self, ControlError> {
         let instance = ipc.names().instance().to_string();
         let (service_name, name) = service_name(ipc)?;
         let factory: LawFactory = ipc
@@ -204,10 +229,25 @@ impl LawControlClient {
         if factory.dynamic_config().number_of_servers() == 0 {
             return Err(ControlError::NoController { instance });
         }
-        let client = factory
-            .client_builder()
-            .create()
-            .map_err(|e| port_error(&name, e))?;
+        let start = Instant::now();
+        let client = loop {
+            match factory.client_builder().create() {
+                Ok(client) => break client,
+                Err(ClientCreateError::ExceedsMaxSupportedClients) => {
+                    let now = Instant::now();
+                    if now >= deadline {
+                        return Err(ControlError::Busy {
+                            instance,
+                            slots: factory.static_config().max_clients(),
+                            waited_ms: u64::try_from(start.elapsed().as_millis())
+                                .unwrap_or(u64::MAX),
+                        });
+                    }
+                    std::thread::sleep(SLOT_POLL_PERIOD.min(deadline - now));
+                }
+                Err(e) => return Err(port_error(&name, e).into()),
+            }
+        };
         Ok(Self {
             client,
             factory,

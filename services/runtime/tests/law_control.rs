@@ -203,3 +203,68 @@ fn a_controller_dying_mid_request_is_disconnected() {
     );
     remove_instance_leftovers(&instance).unwrap();
 }
+
+/// Found by a user: twelve `skyloop law swap` at once, and seven failed with a raw
+/// iceoryx2 `ExceedsMaxSupportedClients`. Callers beyond the client slots now wait for
+/// one and are served in turn; one that cannot get a slot before its deadline is told
+/// the controller is busy, in one line.
+#[test]
+fn more_callers_than_client_slots_are_queued_and_a_hopeless_one_is_told_busy() {
+    use skyloop_runtime::law_control::MAX_CLIENTS;
+    use std::time::Instant;
+    let instance = instance("queue");
+    let stop = Arc::new(AtomicBool::new(false));
+    let (server, ready) = spawn_server(instance.clone(), stop.clone());
+    ready.recv().unwrap();
+    let callers = 12;
+    assert!(callers > MAX_CLIENTS);
+    let threads: Vec<_> = (0..callers)
+        .map(|i| {
+            let instance = instance.clone();
+            std::thread::spawn(move || {
+                let ipc = Ipc::new(&instance, &format!("law-cli-{i}")).unwrap();
+                let deadline = Instant::now() + Duration::from_secs(30);
+                let client = LawControlClient::connect(&ipc, deadline).unwrap();
+                let law = format!("law-{i}");
+                let reply = client
+                    .request(
+                        &request(LawRequestKind::Swap, &law, "", "p.ron"),
+                        Duration::from_secs(30),
+                    )
+                    .unwrap();
+                // Hold the slot a while, so that the others must wait for it.
+                std::thread::sleep(Duration::from_millis(50));
+                (law, reply)
+            })
+        })
+        .collect();
+    for t in threads {
+        let (law, reply) = t.join().unwrap();
+        assert_eq!(reply.outcome, LawOutcome::Accepted);
+        assert!(reply.text.as_str().unwrap().starts_with(&format!("{law} with")));
+    }
+    {
+        // Every slot held: a caller with a short deadline is told so, naming the slots.
+        let holders: Vec<_> = (0..MAX_CLIENTS)
+            .map(|i| Ipc::new(&instance, &format!("holder-{i}")).unwrap())
+            .collect();
+        let _clients: Vec<_> = holders
+            .iter()
+            .map(|ipc| LawControlClient::new(ipc).unwrap())
+            .collect();
+        let ipc = Ipc::new(&instance, "law-cli-late").unwrap();
+        let deadline = Instant::now() + Duration::from_millis(100);
+        match LawControlClient::connect(&ipc, deadline) {
+            Err(e @ ControlError::Busy { .. }) => {
+                let text = e.to_string();
+                assert!(text.contains(&instance), "{text}");
+                assert!(text.contains(&format!("{MAX_CLIENTS} law-request slots")), "{text}");
+            }
+            Err(e) => panic!("expected Busy, got {e}"),
+            Ok(_) => panic!("expected Busy, got a client"),
+        }
+    }
+    stop.store(true, Ordering::Relaxed);
+    assert_eq!(server.join().unwrap(), callers);
+    remove_instance_leftovers(&instance).unwrap();
+}

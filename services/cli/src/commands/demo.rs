@@ -12,9 +12,10 @@ use crate::observing::ObserverSetup;
 use crate::output::{ensure_dir, say, say_raw, write_atomically};
 use anyhow::{bail, Result};
 use serde_json::Value;
+use skyloop_controller::law_spec::LawSpec;
 use skyloop_model::command_policy::CommandPolicy;
 use skyloop_model::sim::Misses;
-use skyloop_model::{LawKind, RunOutput, VehicleModel};
+use skyloop_model::{LawKind, LawParams, RunOutput, VehicleModel};
 use skyloop_shared_types::config::embedded;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -42,7 +43,8 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
             &RunArgs {
                 run: ScenarioArgs {
                     scenario: "bump".into(),
-                    law: Some(law),
+                    law: Some(LawSpec::Builtin(law)),
+                    law_params: None,
                     speed: Some(args.speed),
                     duration: None,
                     observer: Default::default(),
@@ -53,6 +55,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
                 out: out_dir.clone(),
                 timing: false,
                 controller_config: None,
+                plugin_dirs: Vec::new(),
                 inject_delay_us: None,
                 inject_every: 1,
                 max_miss_ratio: args.max_miss_ratio,
@@ -65,10 +68,11 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
         }
         let run = run.json;
         let (ticks, limit, safe) = misses_of(&run, &out_dir.join("run.json"))?;
+        let mut replayed_law = law.instantiate(&LawParams::from_model(&model));
         let replay = ObserverSetup::from_args(&Default::default())?.simulate(
             &model,
             &scenario,
-            law,
+            replayed_law.as_mut(),
             Some(Misses {
                 ticks: &ticks,
                 policy: CommandPolicy::new(limit, safe),

@@ -5,7 +5,8 @@
 //! other.
 
 use crate::args::EstimateArgs;
-use crate::observing::ObserverSetup;
+use crate::observing::{fail_on_fault, law_of, ObserverSetup};
+use skyloop_model::laws::ControlLaw;
 use crate::output::{ensure_dir, print_document, say, write_atomically, write_figure, write_json};
 use crate::plot::{Panel, Scale, Series};
 use anyhow::Result;
@@ -24,7 +25,7 @@ pub fn run(model: &VehicleModel, args: &EstimateArgs) -> Result<serde_json::Valu
     scenario
         .apply_overrides(args.run.speed, args.run.duration)
         .map_err(anyhow::Error::msg)?;
-    let law = args.run.law_or_default();
+    let mut law = law_of(&args.run, model)?;
     let sensors = embedded::sensors_loaded(args.run.observer.sensors.as_deref())?;
     check_simulation(model, &scenario, Some(&sensors))?;
     let mut setup = ObserverSetup::from_args(&args.run.observer)?;
@@ -46,7 +47,7 @@ pub fn run(model: &VehicleModel, args: &EstimateArgs) -> Result<serde_json::Valu
         "time_s,heave_rate_m_s,est_heave_rate_m_s,pitch_rate_rad_s,est_pitch_rate_rad_s,\
          roll_rate_rad_s,est_roll_rate_rad_s,damper_left1_m_s,est_damper_left1_m_s,nis,nis_dof,flags\n",
     );
-    let out = setup.simulate(model, &scenario, law, None, |s, e| {
+    let out = setup.simulate(model, &scenario, &mut law, None, |s, e| {
         accuracy.push(&s.state, e);
         if args.out.is_some() {
             let (t, x) = (plotted(&s.state), plotted(&e.state));
@@ -130,6 +131,7 @@ pub fn run(model: &VehicleModel, args: &EstimateArgs) -> Result<serde_json::Valu
             dir.display()
         )?;
     }
+    fail_on_fault(&law)?;
     Ok(value)
 }
 

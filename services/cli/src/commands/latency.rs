@@ -24,6 +24,7 @@ use skyloop_latency::histograms::{percentile_distribution, StageHistograms, Stag
 use skyloop_latency::ipc_floor::{self, FloorConfig};
 use skyloop_latency::stages::{parse_timing_csv, record_steps};
 use skyloop_shared_types::config::{embedded, LatencyStage, LoopConfig};
+use skyloop_controller::law_spec::LawSpec;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
@@ -265,7 +266,8 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
         &RunArgs {
             run: ScenarioArgs {
                 scenario: args.scenario.clone(),
-                law: Some(skyloop_model::LawKind::SkyhookNonlinear),
+                law: Some(LawSpec::Builtin(skyloop_model::LawKind::SkyhookNonlinear)),
+                law_params: None,
                 speed: None,
                 duration: Some(args.duration),
                 observer: Default::default(),
@@ -276,6 +278,13 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
             out: run_dir.clone(),
             timing: true,
             controller_config: None,
+            // The directories of the law files `--swap-laws` names join the allowlist.
+            plugin_dirs: args
+                .swap_laws
+                .iter()
+                .filter(|law| law.contains('/'))
+                .filter_map(|law| Path::new(law).parent().map(Path::to_path_buf))
+                .collect(),
             inject_delay_us: args.inject_delay_us,
             inject_every: args.inject_every,
             // The harness judges the loop's timing by its budgets (misses included).

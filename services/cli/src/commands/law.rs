@@ -132,7 +132,13 @@ fn ask(instance: &str, request: &LawRequest, target: &LawTargetArgs) -> Result<L
     let reached = crate::reach::reach(Some(instance))?;
     let answer = {
         let ipc = Ipc::new(instance, NODE_NAME)?;
-        LawControlClient::new(&ipc).and_then(|client| client.request(request, timeout))
+        // A caller beyond the service's client slots waits for one (within the same
+        // timeout) instead of failing: concurrent `law` commands are served in turn.
+        let deadline = std::time::Instant::now() + timeout;
+        LawControlClient::connect(&ipc, deadline).and_then(|client| {
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            client.request(request, left.max(Duration::from_millis(1)))
+        })
     };
     if let Err(ControlError::NoController { .. }) = &answer {
         // Our node is gone; if no process of the instance is alive either (a mistyped or
@@ -145,8 +151,8 @@ fn ask(instance: &str, request: &LawRequest, target: &LawTargetArgs) -> Result<L
             Some(hint) => anyhow::anyhow!("{e}; {hint}"),
             None => e.into(),
         },
-        // It names the instance already.
-        ControlError::Timeout { .. } => e.into(),
+        // They name the instance already.
+        ControlError::Timeout { .. } | ControlError::Busy { .. } => e.into(),
         e => {
             anyhow::Error::new(e).context(format!("asking the controller of instance `{instance}`"))
         }

@@ -26,6 +26,7 @@ use anyhow::{bail, Context, Result};
 use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
 use serde_json::Value;
+use skyloop_controller::law_spec::LawSpec;
 use skyloop_model::checks::{check_loop_setup, LoopSetup};
 use skyloop_model::sim::tick_count;
 use skyloop_runtime::guard::ipc_root::IpcRoot;
@@ -297,7 +298,31 @@ fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
         .unwrap_or(loop_config.instance.clone());
     ServiceNames::new(&instance).map_err(anyhow::Error::msg)?;
     let max_miss_ratio = args.max_miss_ratio.unwrap_or(loop_config.max_miss_ratio);
-    let law = requested_law(args).unwrap_or(controller.law.clone());
+    let cwd = std::env::current_dir().context("cannot read the current directory")?;
+    let requested = args.run.law.as_ref().map(|spec| spec.absolute(&cwd));
+    let law = requested
+        .as_ref()
+        .map_or(controller.law.clone(), LawSpec::label);
+    // A law file's directory, and every `--plugin-dir`, join the controller's allowlist.
+    let mut plugin_dirs: Vec<PathBuf> = Vec::new();
+    if let Some(LawSpec::File(path)) = &requested {
+        if !path.is_file() {
+            bail!("--law {}: no such file", path.display());
+        }
+        plugin_dirs.extend(path.parent().map(Path::to_path_buf));
+    }
+    for dir in &args.plugin_dirs {
+        let absolute = cwd.join(dir);
+        if !absolute.is_dir() {
+            bail!("--plugin-dir {}: no such directory", dir.display());
+        }
+        plugin_dirs.push(absolute);
+    }
+    if let Some(p) = &args.run.law_params {
+        if !p.is_file() {
+            bail!("--law-params {}: no such file", p.display());
+        }
+    }
     probe_writable(&args.out).with_context(|| {
         format!(
             "the output directory {} cannot take the run's results",
@@ -334,6 +359,12 @@ fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
     let observer_args = with_summary(0);
     let mut controller_args = with_summary(1);
     controller_args.push(flag("law", &law));
+    for dir in &plugin_dirs {
+        controller_args.push(path_flag("plugin-dir", dir));
+    }
+    if let Some(p) = &args.run.law_params {
+        controller_args.push(path_flag("law-params", &cwd.join(p)));
+    }
     if let Some(c) = &args.controller_config {
         controller_args.push(path_flag("controller-config", c));
     }
@@ -386,11 +417,6 @@ fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
         summaries,
         recorder,
     })
-}
-
-/// The law `--law` asks for, if it was given.
-fn requested_law(args: &RunArgs) -> Option<String> {
-    args.run.law.map(|l| l.name().to_string())
 }
 
 /// Takes the instance for this run: the root and the instance's files are checked, the

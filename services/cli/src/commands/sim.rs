@@ -5,7 +5,7 @@
 
 use super::figures;
 use crate::args::SimArgs;
-use crate::observing::ObserverSetup;
+use crate::observing::{fail_on_fault, law_of, ObserverSetup};
 use crate::output::{ensure_dir, print_document, say, write_atomically, write_json};
 use anyhow::{bail, Context, Result};
 use serde_json::json;
@@ -13,7 +13,8 @@ use skyloop_model::checks::check_simulation;
 use skyloop_model::command_policy::CommandPolicy;
 use skyloop_model::metrics::{exposure_times_s, Axis};
 use skyloop_model::sim::Misses;
-use skyloop_model::{LawKind, RunOutput, VehicleModel};
+use skyloop_model::laws::ControlLaw;
+use skyloop_model::{RunOutput, VehicleModel};
 use skyloop_shared_types::config::{embedded, Loaded, RoadConfig, ScenarioConfig};
 use skyloop_shared_types::signal_names as names;
 use skyloop_shared_types::stations::NUM_STATIONS;
@@ -22,7 +23,7 @@ use std::fmt::Write as _;
 /// Runs `skyloop sim`.
 pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
     let scenario = scenario_from_args(args)?;
-    let law = args.run.law_or_default();
+    let mut law = law_of(&args.run, model)?;
     let sensors = embedded::sensors_loaded(args.run.observer.sensors.as_deref())?;
     check_simulation(model, &scenario, Some(&sensors))?;
     let mut observer_args = args.run.observer.clone();
@@ -32,7 +33,7 @@ pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
     }
     let setup = ObserverSetup::from_args(&observer_args)?;
     let out = match &args.misses_from {
-        None => setup.simulate(model, &scenario, law, None, |_, _| {})?,
+        None => setup.simulate(model, &scenario, &mut law, None, |_, _| {})?,
         Some(path) => {
             let (ticks, limit, safe) = read_misses(path)?;
             let misses = Misses {
@@ -44,11 +45,12 @@ pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
                 ticks.len(),
                 path.display()
             )?;
-            setup.simulate(model, &scenario, law, Some(misses), |_, _| {})?
+            setup.simulate(model, &scenario, &mut law, Some(misses), |_, _| {})?
         }
     };
-    let summary = summary_json(model, &scenario, law, &out);
-    say!("{}", summary_text(&scenario, law, &out))?;
+    let law_name = law.name().to_string();
+    let summary = summary_json(model, &scenario, &law_name, &out);
+    say!("{}", summary_text(&scenario, &law_name, &out))?;
     if args.digest {
         say!("digest {}", out.digest_hex)?;
     }
@@ -56,7 +58,7 @@ pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
         ensure_dir(dir)?;
         write_atomically(&dir.join("timeseries.csv"), timeseries_csv(&out).as_bytes())?;
         write_json(&dir.join("summary.json"), &summary)?;
-        figures::time_response(&dir.join("plot.svg"), &scenario, &[(law.name(), &out)])?;
+        figures::time_response(&dir.join("plot.svg"), &scenario, &[(&law_name, &out)])?;
         say!(
             "wrote {}/timeseries.csv, summary.json, plot.svg",
             dir.display()
@@ -65,7 +67,7 @@ pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
     if args.json {
         print_document(&summary)?;
     }
-    Ok(())
+    fail_on_fault(&law)
 }
 
 /// A loop run's run.json.
@@ -100,13 +102,13 @@ fn scenario_from_args(args: &SimArgs) -> Result<Loaded<ScenarioConfig>> {
 fn summary_json(
     model: &VehicleModel,
     scenario: &ScenarioConfig,
-    law: LawKind,
+    law: &str,
     out: &RunOutput,
 ) -> serde_json::Value {
     let mut summary = json!({
         "scenario": scenario.name,
         "description": scenario.description,
-        "law": law.name(),
+        "law": law,
         "duration_s": scenario.duration_s,
         "tick_s": model.config.tick_period_s,
         "ticks": out.samples.len(),
@@ -124,7 +126,7 @@ fn summary_json(
     summary
 }
 
-fn summary_text(scenario: &ScenarioConfig, law: LawKind, out: &RunOutput) -> String {
+fn summary_text(scenario: &ScenarioConfig, law: &str, out: &RunOutput) -> String {
     let m = &out.metrics;
     let mut s = String::new();
     let speed = scenario

@@ -133,7 +133,7 @@ impl HybridSkyhookGroundhook {
 }
 
 impl ControlLaw for HybridSkyhookGroundhook {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         "hybrid"
     }
 

@@ -35,9 +35,16 @@ use skyloop_shared_types::state::{DamperCurrents, VehicleState};
 /// A semi-active control law.
 pub trait ControlLaw: Send {
     /// Stable name, e.g. `skyhook-nonlinear`.
-    fn name(&self) -> &'static str;
+    fn name(&self) -> &str;
     /// Currents for the next control period from the state (estimate) at this tick.
     fn step(&mut self, state: &VehicleState) -> DamperCurrents;
+    /// [`ControlLaw::step`] for the estimate of tick `tick` at `time_s` (the time the
+    /// controller gives a law: the estimate's stamp, ns, × 1e-9). The simulator calls
+    /// this; laws that do not read the clock keep the default.
+    fn step_at(&mut self, tick: u64, time_s: f64, state: &VehicleState) -> DamperCurrents {
+        let _ = (tick, time_s);
+        self.step(state)
+    }
 }
 
 /// The laws this crate provides.

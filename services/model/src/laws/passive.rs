@@ -19,7 +19,7 @@ impl Passive {
 }
 
 impl ControlLaw for Passive {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         "passive"
     }
 

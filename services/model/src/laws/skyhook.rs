@@ -209,7 +209,7 @@ impl Skyhook {
 }
 
 impl ControlLaw for Skyhook {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         match self.model {
             StiffnessModel::ConstantAtStatic => "skyhook-linear",
             StiffnessModel::Tangent => "skyhook-nonlinear",
