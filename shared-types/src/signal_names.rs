@@ -16,6 +16,18 @@ use crate::stations::{
 /// The law's time input and the time column, s.
 pub const TIME: &str = "time_s";
 
+/// The exported 2S1 FMU's parameter naming its built-in road scenario (`skyloop sim
+/// --scenario`).
+pub const SCENARIO_PARAMETER: &str = "scenario";
+
+/// The exported 2S1 FMU's parameter for the speed of the bump and iso8608 roads, m/s
+/// (`skyloop sim --speed`).
+pub const SPEED_PARAMETER: &str = "speed_m_s";
+
+/// The exported 2S1 FMU's parameter for the seed of the iso8608 road (`skyloop sim
+/// --seed`).
+pub const SEED_PARAMETER: &str = "seed";
+
 /// The station names in station-index order: right 1–7, then left 1–7.
 pub const STATION_NAMES: [&str; NUM_STATIONS] = [
     "right-1", "right-2", "right-3", "right-4", "right-5", "right-6", "right-7", "left-1",
@@ -179,7 +191,9 @@ mod tests {
         assert_eq!(unit_of("commanded_current_right-1_a"), Some("A"));
         assert_eq!(unit_of("ground_force_left-2_n"), Some("N"));
         assert_eq!(unit_of(TIME), Some("s"));
-        assert_eq!(unit_of("scenario"), None);
+        assert_eq!(unit_of(SCENARIO_PARAMETER), None);
+        assert_eq!(unit_of(SPEED_PARAMETER), Some("m/s"));
+        assert_eq!(unit_of(SEED_PARAMETER), None);
         assert_eq!(station_description(9), "left track, axle 3");
     }
 
@@ -201,6 +215,7 @@ mod tests {
         all.extend((0..3 + NUM_STATIONS).map(sensor));
         all.extend(BODY_ACCELERATION.iter().map(|s| s.to_string()));
         all.push(TIME.to_string());
+        all.extend([SCENARIO_PARAMETER, SPEED_PARAMETER, SEED_PARAMETER].map(String::from));
         let n = all.len();
         all.sort();
         all.dedup();
