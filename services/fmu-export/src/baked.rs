@@ -178,12 +178,13 @@ impl BakedConfig {
 
     /// The file's text.
     pub fn to_ron(&self) -> Result<String, ExportError> {
-        let body = ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default()).map_err(
-            |e| ExportError::Serialize {
-                what: "FMU configuration",
-                reason: e.to_string(),
-            },
-        )?;
+        let body =
+            ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default()).map_err(|e| {
+                ExportError::Serialize {
+                    what: "FMU configuration",
+                    reason: e.to_string(),
+                }
+            })?;
         Ok(format!(
             "// The configuration baked into this skyloop FMU (read by its binary at \
              instantiation).\n// Do not edit: the token is a digest of this content and \
@@ -267,13 +268,15 @@ fn check_by_file_rules<T>(value: &T, origin: &str) -> Result<(), ConfigError>
 where
     T: skyloop_shared_types::config::LoadableConfig + Serialize,
 {
-    let text = ron::ser::to_string_pretty(value, ron::ser::PrettyConfig::default())
-        .map_err(|e| ConfigError::Parse {
-            file: origin.to_string(),
-            line: 1,
-            column: 1,
-            field: None,
-            message: e.to_string(),
+    let text =
+        ron::ser::to_string_pretty(value, ron::ser::PrettyConfig::default()).map_err(|e| {
+            ConfigError::Parse {
+                file: origin.to_string(),
+                line: 1,
+                column: 1,
+                field: None,
+                message: e.to_string(),
+            }
         })?;
     from_ron_str::<T>(&text, origin).map(|_| ())
 }
@@ -299,16 +302,19 @@ mod tests {
         let text = baked.to_ron().unwrap();
         let back = BakedConfig::from_ron(&text, "skyloop-fmu.ron").unwrap();
         assert_eq!(back, baked);
-        assert!(baked.token.starts_with('{') && baked.token.len() == 38, "{}", baked.token);
+        assert!(
+            baked.token.starts_with('{') && baked.token.len() == 38,
+            "{}",
+            baked.token
+        );
     }
 
     #[test]
     fn the_token_depends_on_kind_version_and_configuration() {
         let sensors = embedded::sensors_or_file(None).unwrap();
         let vehicle = embedded::vehicle();
-        let token = |kind, fmi, v: &VehicleConfig| {
-            BakedConfig::new(kind, fmi, v, &sensors).unwrap().token
-        };
+        let token =
+            |kind, fmi, v: &VehicleConfig| BakedConfig::new(kind, fmi, v, &sensors).unwrap().token;
         let base = token(ExportKind::Plant, FmiVersion::V2, &vehicle);
         assert_eq!(base, token(ExportKind::Plant, FmiVersion::V2, &vehicle));
         assert_ne!(base, token(ExportKind::Plant, FmiVersion::V3, &vehicle));
@@ -340,7 +346,10 @@ mod tests {
         )
         .unwrap_err()
         .to_string();
-        assert!(e.contains("vehicle configuration") && e.contains("body.sprung_mass_kg"), "{e}");
+        assert!(
+            e.contains("vehicle configuration") && e.contains("body.sprung_mass_kg"),
+            "{e}"
+        );
     }
 
     #[test]

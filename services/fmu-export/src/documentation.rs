@@ -89,7 +89,11 @@ mod tests {
         let t = VariableTable::plant(&embedded::vehicle());
         let page = index_html(ExportKind::Plant, FmiVersion::V2, "skyloop_2s1", 1e-3, &t);
         for v in t.for_version(FmiVersion::V2) {
-            assert!(page.contains(&format!("<code>{}</code>", v.name)), "{}", v.name);
+            assert!(
+                page.contains(&format!("<code>{}</code>", v.name)),
+                "{}",
+                v.name
+            );
         }
         assert!(!page.contains("<code>time</code>"));
         assert!(summary(ExportKind::Plant, 1e-3).contains("n x 1 ms"));

@@ -62,11 +62,13 @@ pub enum SlaveError {
         /// The FMU's time, s.
         present_s: f64,
     },
-    /// A start time the FMU cannot start at.
-    #[error("startTime {start_s} s refused: {why}")]
-    StartTime {
-        /// The start time given, s.
-        start_s: f64,
+    /// A start or stop time the FMU cannot run with.
+    #[error("{what} {time_s} s refused: {why}")]
+    Experiment {
+        /// `startTime` or `stopTime`.
+        what: &'static str,
+        /// The time given, s.
+        time_s: f64,
         /// Why.
         why: &'static str,
     },

@@ -52,7 +52,10 @@ mod tests {
         );
         for k in LawKind::ALL {
             let id = ExportKind::Law(k).model_identifier();
-            assert!(id.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'), "{id}");
+            assert!(
+                id.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'),
+                "{id}"
+            );
         }
     }
 }

@@ -180,11 +180,16 @@ impl CoSimulationSlave for LawSlave {
         self.state.start_time_s + self.state.tick as f64 * self.tick_s
     }
 
-    fn setup_experiment(&mut self, start_time_s: f64) -> Result<(), SlaveError> {
+    fn setup_experiment(
+        &mut self,
+        start_time_s: f64,
+        _stop_time_s: Option<f64>,
+    ) -> Result<(), SlaveError> {
         check(Call::SetupExperiment, self.state.fmi_state)?;
         if !start_time_s.is_finite() {
-            return Err(SlaveError::StartTime {
-                start_s: start_time_s,
+            return Err(SlaveError::Experiment {
+                what: "startTime",
+                time_s: start_time_s,
                 why: "it is not finite",
             });
         }
@@ -329,7 +334,7 @@ mod tests {
 
     fn slave(kind: LawKind) -> LawSlave {
         let mut s = LawSlave::new(FmiVersion::V2, kind, &embedded::vehicle()).unwrap();
-        s.setup_experiment(0.0).unwrap();
+        s.setup_experiment(0.0, None).unwrap();
         s.enter_initialization_mode().unwrap();
         s.exit_initialization_mode().unwrap();
         s
@@ -374,7 +379,11 @@ mod tests {
                 s.set_real(&vrs, &values).unwrap();
                 s.do_step(k as f64 * 1e-3, 1e-3).unwrap();
                 let state = s.vehicle_state();
-                assert_eq!(currents(&mut s), reference.step(&state).current_a, "{kind} at {k}");
+                assert_eq!(
+                    currents(&mut s),
+                    reference.step(&state).current_a,
+                    "{kind} at {k}"
+                );
             }
         }
     }
@@ -398,8 +407,9 @@ mod tests {
         assert!(s.do_step(0.001, 1e-3).is_err());
         s.do_step(0.0, 4e-3).unwrap();
         assert_eq!(s.time_s(), 4.0 * 1e-3);
-        let mut late = LawSlave::new(FmiVersion::V3, LawKind::Passive, &embedded::vehicle()).unwrap();
-        late.setup_experiment(2.5).unwrap();
+        let mut late =
+            LawSlave::new(FmiVersion::V3, LawKind::Passive, &embedded::vehicle()).unwrap();
+        late.setup_experiment(2.5, Some(3.0)).unwrap();
         late.enter_initialization_mode().unwrap();
         late.exit_initialization_mode().unwrap();
         late.do_step(2.5, 1e-3).unwrap();

@@ -301,7 +301,11 @@ mod tests {
         let mut rest = body;
         let mut roots = 0;
         while let Some(open) = rest.find('<') {
-            assert!(rest[..open].trim().is_empty(), "text outside tags: {}", &rest[..open]);
+            assert!(
+                rest[..open].trim().is_empty(),
+                "text outside tags: {}",
+                &rest[..open]
+            );
             let close = rest[open..].find('>').expect("tag ends") + open;
             let tag = &rest[open + 1..close];
             if let Some(name) = tag.strip_prefix('/') {
@@ -358,7 +362,9 @@ mod tests {
         assert!(two.contains("guid=\"{0000}\""));
         assert!(!two.contains("name=\"time\""));
         assert!(two.contains("canGetAndSetFMUstate=\"true\""));
-        assert!(two.contains("<DefaultExperiment startTime=\"0\" stopTime=\"5\" stepSize=\"0.001\"/>"));
+        assert!(
+            two.contains("<DefaultExperiment startTime=\"0\" stopTime=\"5\" stepSize=\"0.001\"/>")
+        );
         let three = xml(FmiVersion::V3, &t);
         assert!(three.contains("instantiationToken=\"{0000}\""));
         assert!(three.contains("<Float64 name=\"time\" valueReference=\"0\""));
@@ -389,7 +395,11 @@ mod tests {
         let t = VariableTable::plant(&embedded::vehicle());
         let doc = xml(FmiVersion::V3, &t);
         for u in t.units() {
-            assert_eq!(doc.matches(&format!("<Unit name=\"{u}\">")).count(), 1, "{u}");
+            assert_eq!(
+                doc.matches(&format!("<Unit name=\"{u}\">")).count(),
+                1,
+                "{u}"
+            );
         }
         assert!(doc.contains("<Unit name=\"N\">\n      <BaseUnit kg=\"1\" m=\"1\" s=\"-2\"/>"));
     }

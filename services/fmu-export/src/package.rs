@@ -63,7 +63,12 @@ pub struct ExportReport {
 
 /// Writes the FMU of `request` (see the module documentation).
 pub fn export(request: &ExportRequest) -> Result<ExportReport, ExportError> {
-    let baked = BakedConfig::new(request.kind, request.fmi, &request.vehicle, &request.sensors)?;
+    let baked = BakedConfig::new(
+        request.kind,
+        request.fmi,
+        &request.vehicle,
+        &request.sensors,
+    )?;
     check_together(&request.vehicle, &request.sensors)?;
     let variables = baked.variables();
     let tick_s = request.vehicle.tick_period_s;
@@ -135,12 +140,13 @@ pub fn export(request: &ExportRequest) -> Result<ExportReport, ExportError> {
 fn check_together(vehicle: &VehicleConfig, sensors: &SensorConfig) -> Result<(), ExportError> {
     let model = VehicleModel::new(vehicle)?;
     Sensors::new(sensors, &model).map_err(ExportError::Sensors)?;
-    let text = ron::ser::to_string_pretty(sensors, ron::ser::PrettyConfig::default()).map_err(
-        |e| ExportError::Serialize {
-            what: "sensor configuration",
-            reason: e.to_string(),
-        },
-    )?;
+    let text =
+        ron::ser::to_string_pretty(sensors, ron::ser::PrettyConfig::default()).map_err(|e| {
+            ExportError::Serialize {
+                what: "sensor configuration",
+                reason: e.to_string(),
+            }
+        })?;
     let loaded = Loaded::new(sensors.clone(), "sensor configuration", text);
     check_sensor_noise(&loaded, vehicle.tick_period_s).map_err(|source| ExportError::Config {
         what: "sensor configuration",
@@ -249,10 +255,8 @@ mod tests {
     struct Scratch(PathBuf);
     impl Scratch {
         fn new(tag: &str) -> Self {
-            let p = std::env::temp_dir().join(format!(
-                "skyloop-fmu-package-{tag}-{}",
-                std::process::id()
-            ));
+            let p = std::env::temp_dir()
+                .join(format!("skyloop-fmu-package-{tag}-{}", std::process::id()));
             let _ = std::fs::remove_dir_all(&p);
             std::fs::create_dir_all(&p).unwrap();
             Self(p)

@@ -46,6 +46,9 @@ use skyloop_shared_types::signal_names as names;
 use skyloop_shared_types::state::DamperCurrents;
 use skyloop_shared_types::stations::NUM_DAMPERS;
 
+/// The longest run a scenario allows, s (`ScenarioConfig::duration_s`).
+const MAX_DURATION_S: f64 = 3600.0;
+
 /// The plant FMU.
 pub struct PlantSlave {
     fmi: FmiVersion,
@@ -61,6 +64,9 @@ pub struct PlantSlave {
 pub struct PlantState {
     fmi_state: FmiState,
     params: Params,
+    /// The run's duration when the importer gave a stop time (`skyloop sim --duration`):
+    /// the iso8608 road is laid out over it; the scenario's own otherwise.
+    duration_s: Option<f64>,
     inputs: [f64; NUM_DAMPERS],
     run: Option<Run>,
 }
@@ -77,6 +83,7 @@ struct Params {
 #[derive(Debug, Clone)]
 struct Run {
     params: Params,
+    duration_s: Option<f64>,
     plant: Plant,
     sensors: Sensors,
     /// The currents applied over the last tick, which non-finite inputs keep.
@@ -95,7 +102,8 @@ impl Run {
     /// sim` takes a command ([`Plant::set_next_currents`]).
     fn apply(&mut self, inputs: &[f64; NUM_DAMPERS]) {
         self.plant.set_next_currents(&self.carried);
-        self.plant.set_next_currents(&DamperCurrents { current_a: *inputs });
+        self.plant
+            .set_next_currents(&DamperCurrents { current_a: *inputs });
         self.evaluated = false;
     }
 
@@ -164,6 +172,7 @@ impl PlantState {
                 speed_m_s: DEFAULT_SPEED_M_S,
                 seed: DEFAULT_SEED,
             },
+            duration_s: None,
             inputs: [initial_current_a; NUM_DAMPERS],
             run: None,
         }
@@ -211,7 +220,7 @@ impl PlantSlave {
     /// changed since (initialization mode only).
     fn run(&mut self) -> Result<&mut Run, SlaveError> {
         let stale = match &self.state.run {
-            Some(run) => run.params != self.state.params,
+            Some(run) => run.params != self.state.params || run.duration_s != self.state.duration_s,
             None => true,
         };
         if stale {
@@ -258,12 +267,16 @@ impl PlantSlave {
         if let RoadConfig::Iso8608(r) = &mut scenario.road {
             r.seed = p.seed as u64;
         }
+        if let Some(d) = self.state.duration_s {
+            scenario.duration_s = d;
+        }
         check_scenario(&self.model, &scenario, None)
             .map_err(|e| bad(names::SCENARIO_PARAMETER, e.to_string()))?;
         let plant = Plant::new(self.model.clone(), Road::new(&scenario, &self.model));
         let carried = *plant.applied();
         let mut run = Run {
             params: p.clone(),
+            duration_s: self.state.duration_s,
             plant,
             sensors: self.sensors.clone(),
             carried,
@@ -329,16 +342,30 @@ impl CoSimulationSlave for PlantSlave {
         self.state.run.as_ref().map_or(0.0, |r| r.plant.time_s())
     }
 
-    fn setup_experiment(&mut self, start_time_s: f64) -> Result<(), SlaveError> {
+    fn setup_experiment(
+        &mut self,
+        start_time_s: f64,
+        stop_time_s: Option<f64>,
+    ) -> Result<(), SlaveError> {
         check(Call::SetupExperiment, self.state.fmi_state)?;
-        if start_time_s.is_finite() && start_time_s.abs() <= 1e-9 {
-            Ok(())
-        } else {
-            Err(SlaveError::StartTime {
-                start_s: start_time_s,
+        if !(start_time_s.is_finite() && start_time_s.abs() <= 1e-9) {
+            return Err(SlaveError::Experiment {
+                what: "startTime",
+                time_s: start_time_s,
                 why: "the plant starts at rest at t = 0, where its scenario starts",
-            })
+            });
         }
+        if let Some(stop) = stop_time_s {
+            if !(stop.is_finite() && stop > 0.0 && stop <= MAX_DURATION_S) {
+                return Err(SlaveError::Experiment {
+                    what: "stopTime",
+                    time_s: stop,
+                    why: "the run's duration (skyloop sim --duration) must be within (0, 3600] s",
+                });
+            }
+        }
+        self.state.duration_s = stop_time_s;
+        Ok(())
     }
 
     fn enter_initialization_mode(&mut self) -> Result<(), SlaveError> {
@@ -520,7 +547,7 @@ mod tests {
 
     fn initialized() -> PlantSlave {
         let mut s = slave();
-        s.setup_experiment(0.0).unwrap();
+        s.setup_experiment(0.0, None).unwrap();
         s.enter_initialization_mode().unwrap();
         s.exit_initialization_mode().unwrap();
         s
@@ -559,12 +586,23 @@ mod tests {
     }
 
     #[test]
-    fn a_start_time_other_than_zero_is_refused() {
+    fn a_start_time_other_than_zero_and_a_stop_time_beyond_an_hour_are_refused() {
         let mut s = slave();
         assert!(matches!(
-            s.setup_experiment(1.0),
-            Err(SlaveError::StartTime { .. })
+            s.setup_experiment(1.0, None),
+            Err(SlaveError::Experiment {
+                what: "startTime",
+                ..
+            })
         ));
+        assert!(matches!(
+            s.setup_experiment(0.0, Some(7200.0)),
+            Err(SlaveError::Experiment {
+                what: "stopTime",
+                ..
+            })
+        ));
+        s.setup_experiment(0.0, Some(3.0)).unwrap();
     }
 
     #[test]
@@ -581,9 +619,7 @@ mod tests {
                 "speed_m_s",
             ),
             (
-                Box::new(|s: &mut PlantSlave| {
-                    s.set_real(&[vr(PlantVar::Speed, 0)], &[f64::NAN])
-                }),
+                Box::new(|s: &mut PlantSlave| s.set_real(&[vr(PlantVar::Speed, 0)], &[f64::NAN])),
                 "speed_m_s",
             ),
             (

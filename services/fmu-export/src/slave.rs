@@ -32,9 +32,13 @@ pub trait CoSimulationSlave: Send {
     fn fmi_state(&self) -> FmiState;
     /// Its present time, s.
     fn time_s(&self) -> f64;
-    /// Sets the start time (FMI 2.0 `fmi2SetupExperiment`, FMI 3.0's
-    /// `fmi3EnterInitializationMode` arguments). The stop time and tolerance are not used.
-    fn setup_experiment(&mut self, start_time_s: f64) -> Result<(), SlaveError>;
+    /// Sets the start and (if defined) stop time (FMI 2.0 `fmi2SetupExperiment`, FMI 3.0's
+    /// `fmi3EnterInitializationMode` arguments); the tolerance is not used.
+    fn setup_experiment(
+        &mut self,
+        start_time_s: f64,
+        stop_time_s: Option<f64>,
+    ) -> Result<(), SlaveError>;
     /// Enters initialization mode.
     fn enter_initialization_mode(&mut self) -> Result<(), SlaveError>;
     /// Checks the parameters and enters step mode.

@@ -130,7 +130,9 @@ mod tests {
         assert!(check(Call::SetInput, StepMode).is_ok());
         assert!(check(Call::Get, Instantiated).is_err());
         assert!(check(Call::Get, Terminated).is_ok());
-        let e = check(Call::Terminate, Instantiated).unwrap_err().to_string();
+        let e = check(Call::Terminate, Instantiated)
+            .unwrap_err()
+            .to_string();
         assert_eq!(e, "terminate is not allowed in the instantiated state");
     }
 

@@ -27,7 +27,12 @@ pub fn step_ticks(step_s: f64, tick_s: f64) -> Result<u64, SlaveError> {
 
 /// Checks that a step starting at `given_s` starts at `present_s`, the time of tick
 /// `tick`.
-pub fn check_communication_point(given_s: f64, present_s: f64, tick: u64, tick_s: f64) -> Result<(), SlaveError> {
+pub fn check_communication_point(
+    given_s: f64,
+    present_s: f64,
+    tick: u64,
+    tick_s: f64,
+) -> Result<(), SlaveError> {
     if given_s.is_finite() && (given_s - present_s).abs() <= tolerance_s(tick as f64, tick_s) {
         Ok(())
     } else {
@@ -53,11 +58,23 @@ mod tests {
 
     #[test]
     fn fractions_of_a_tick_zero_and_nonsense_are_refused() {
-        for h in [0.5e-3, 1.5e-3, 1e-3 + 2e-9, 0.0, -1e-3, f64::NAN, f64::INFINITY, 1e-7] {
+        for h in [
+            0.5e-3,
+            1.5e-3,
+            1e-3 + 2e-9,
+            0.0,
+            -1e-3,
+            f64::NAN,
+            f64::INFINITY,
+            1e-7,
+        ] {
             assert!(step_ticks(h, T).is_err(), "{h}");
         }
         let e = step_ticks(1.5e-3, T).unwrap_err().to_string();
-        assert!(e.contains("0.0015 s is not a positive whole number of ticks of 0.001 s"), "{e}");
+        assert!(
+            e.contains("0.0015 s is not a positive whole number of ticks of 0.001 s"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -75,7 +92,14 @@ mod tests {
         assert!(check_communication_point(0.005, 5.0 * T, 5, T).is_ok());
         assert!(check_communication_point(0.004, 5.0 * T, 5, T).is_err());
         assert!(check_communication_point(f64::NAN, 0.0, 0, T).is_err());
-        let e = check_communication_point(0.004, 0.005, 5, T).unwrap_err().to_string();
-        assert!(e.starts_with("currentCommunicationPoint 0.004 s is not the FMU's present time 0.005 s"), "{e}");
+        let e = check_communication_point(0.004, 0.005, 5, T)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with(
+                "currentCommunicationPoint 0.004 s is not the FMU's present time 0.005 s"
+            ),
+            "{e}"
+        );
     }
 }

@@ -426,13 +426,7 @@ impl Variable {
         }
     }
 
-    fn parameter(
-        self,
-        name: &str,
-        var_type: VarType,
-        start: Start,
-        description: String,
-    ) -> Self {
+    fn parameter(self, name: &str, var_type: VarType, start: Start, description: String) -> Self {
         Self {
             name: name.to_string(),
             causality: Causality::Parameter,
@@ -528,7 +522,11 @@ mod tests {
             let names: HashSet<&str> = table.variables.iter().map(|v| v.name.as_str()).collect();
             let vrs: HashSet<u32> = table.variables.iter().map(|v| v.value_reference).collect();
             assert_eq!(names.len(), table.variables.len(), "{what}: a name twice");
-            assert_eq!(vrs.len(), table.variables.len(), "{what}: a value reference twice");
+            assert_eq!(
+                vrs.len(),
+                table.variables.len(),
+                "{what}: a value reference twice"
+            );
             assert!(names.iter().all(|n| !n.is_empty()), "{what}: an empty name");
         }
     }
@@ -552,7 +550,10 @@ mod tests {
         }
         assert_eq!(t.variables.len(), expected.len());
         let c = t.counts(FmiVersion::V2);
-        assert_eq!((c.inputs, c.parameters, c.outputs), (4, 3, 3 + 17 * 3 + 8 + 14 * 3));
+        assert_eq!(
+            (c.inputs, c.parameters, c.outputs),
+            (4, 3, 3 + 17 * 3 + 8 + 14 * 3)
+        );
         assert_eq!(t.counts(FmiVersion::V3).total, c.total + 1);
     }
 
@@ -575,7 +576,11 @@ mod tests {
         for (what, table) in tables() {
             for v in &table.variables {
                 if let Some(u) = v.unit {
-                    assert!(base_unit(u).is_some(), "{what}: {} has undefined unit {u}", v.name);
+                    assert!(
+                        base_unit(u).is_some(),
+                        "{what}: {} has undefined unit {u}",
+                        v.name
+                    );
                 }
                 if v.var_type == VarType::Real {
                     assert!(v.unit.is_some(), "{what}: {} has no unit", v.name);
