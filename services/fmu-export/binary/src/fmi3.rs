@@ -1,0 +1,1001 @@
+//! The whole FMI 3.0 API of fmi3Functions.h (as FMPy ships it), with the signatures of
+//! fmi3FunctionTypes.h and fmi3PlatformTypes.h (`fmi3Boolean` = C `bool`,
+//! `fmi3ValueReference` = `uint32_t`). Importers resolve every function by name, so all
+//! are here. The variables are Float64, Int32 and String scalars: a getter or setter of
+//! another type refuses any value reference (naming it) and accepts an empty list. What
+//! this co-simulation FMU does not provide — model exchange, scheduled execution, event
+//! mode, configuration mode, clocks, derivatives, per-element dependencies — returns
+//! `fmi3Error` and logs "not supported by this FMU: …".
+// The functions are the C ABI: they dereference the importer's pointers. Every unsafe
+// block says which part of the FMI 3.0 contract makes it sound.
+#![allow(unsafe_code)]
+
+use crate::callbacks::{Fmi3LogMessage, Logger};
+use crate::ffi::{catching, guarded, slice, slice_mut, string, string_or_empty, write_out, ERROR};
+use crate::instance::{create, CallError, Instance, Instantiation};
+use crate::resources::ResourceError;
+use crate::states;
+use skyloop_fmu_export::{FmiVersion, SlaveError};
+use std::ffi::{c_char, c_int, c_void};
+use std::path::PathBuf;
+
+/// `fmi3Status`.
+pub type Fmi3Status = c_int;
+/// `fmi3Instance`.
+pub type Fmi3Instance = *mut c_void;
+/// `fmi3InstanceEnvironment`.
+pub type Fmi3InstanceEnvironment = *mut c_void;
+/// `fmi3FMUState`.
+pub type Fmi3FmuState = *mut c_void;
+/// `fmi3ValueReference`.
+pub type Fmi3ValueReference = u32;
+/// `fmi3IntermediateUpdateCallback`.
+pub type Fmi3IntermediateUpdateCallback = Option<
+    unsafe extern "C" fn(Fmi3InstanceEnvironment, f64, bool, bool, bool, bool, *mut bool, *mut f64),
+>;
+/// `fmi3ClockUpdateCallback`.
+pub type Fmi3ClockUpdateCallback = Option<unsafe extern "C" fn(Fmi3InstanceEnvironment)>;
+/// `fmi3LockPreemptionCallback` / `fmi3UnlockPreemptionCallback`.
+pub type Fmi3PreemptionCallback = Option<unsafe extern "C" fn()>;
+
+const MODEL_EXCHANGE: &str = "model exchange (this is a co-simulation FMU)";
+const NO_EVENT_MODE: &str = "event mode (hasEventMode is false; after \
+    fmi3ExitInitializationMode the FMU is in step mode)";
+const NO_CLOCKS: &str = "clocks (this FMU has no clocked variables)";
+const NO_CONFIGURATION: &str = "configuration mode (this FMU has no structural parameters)";
+
+fn unsupported(instance: Fmi3Instance, call: &'static str, what: &'static str) -> Fmi3Status {
+    guarded(instance, call, |_| {
+        Err(SlaveError::NotSupported(what).into())
+    })
+}
+
+/// Checks that `nValues` equals `nValueReferences` (every variable is a scalar).
+fn scalars(vrs: usize, values: usize) -> Result<(), CallError> {
+    if vrs == values {
+        Ok(())
+    } else {
+        Err(CallError::ValueCount { vrs, values })
+    }
+}
+
+// ---------------------------------------------------------------- common functions
+
+/// `fmi3GetVersion`.
+#[no_mangle]
+pub extern "C" fn fmi3GetVersion() -> *const c_char {
+    c"3.0".as_ptr()
+}
+
+/// `fmi3SetDebugLogging`.
+#[no_mangle]
+pub extern "C" fn fmi3SetDebugLogging(
+    instance: Fmi3Instance,
+    logging_on: bool,
+    n_categories: usize,
+    categories: *const *const c_char,
+) -> Fmi3Status {
+    guarded(instance, "fmi3SetDebugLogging", |inst| {
+        // SAFETY: FMI: `categories` holds `nCategories` strings.
+        let names = unsafe { slice(categories, n_categories, "categories") }?;
+        let names = names
+            .iter()
+            // SAFETY: each is a NUL-terminated string (FMI).
+            .map(|&p| unsafe { string(p, "categories") })
+            .collect::<Result<Vec<_>, _>>()?;
+        inst.set_debug_logging(logging_on, &names)
+    })
+}
+
+/// Logs through `log_message` that `name` cannot be instantiated as `what`.
+fn refuse_instantiation(
+    log_message: Option<Fmi3LogMessage>,
+    environment: Fmi3InstanceEnvironment,
+    name: &str,
+    what: &str,
+) -> Fmi3Instance {
+    let logger = Logger::Fmi3 {
+        callback: log_message,
+        environment,
+    };
+    logger.log(
+        ERROR,
+        "logStatusError",
+        &format!("{name}: cannot instantiate: not supported by this FMU: {what}"),
+    );
+    std::ptr::null_mut()
+}
+
+/// `fmi3InstantiateModelExchange`: NULL (this is a co-simulation FMU).
+#[no_mangle]
+pub extern "C" fn fmi3InstantiateModelExchange(
+    instance_name: *const c_char,
+    _instantiation_token: *const c_char,
+    _resource_path: *const c_char,
+    _visible: bool,
+    _logging_on: bool,
+    instance_environment: Fmi3InstanceEnvironment,
+    log_message: Option<Fmi3LogMessage>,
+) -> Fmi3Instance {
+    catching(std::ptr::null_mut(), || {
+        // SAFETY: FMI: the name is a NUL-terminated string or null.
+        let name = unsafe { string_or_empty(instance_name) };
+        refuse_instantiation(log_message, instance_environment, name, MODEL_EXCHANGE)
+    })
+}
+
+/// `fmi3InstantiateCoSimulation`: an instance of this FMU, or NULL (with the reason
+/// logged) for event mode, intermediate variables, a missing or foreign resources
+/// directory, or an instantiation token that is not this FMU's.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub extern "C" fn fmi3InstantiateCoSimulation(
+    instance_name: *const c_char,
+    instantiation_token: *const c_char,
+    resource_path: *const c_char,
+    _visible: bool,
+    logging_on: bool,
+    event_mode_used: bool,
+    _early_return_allowed: bool,
+    _required_intermediate_variables: *const Fmi3ValueReference,
+    n_required_intermediate_variables: usize,
+    instance_environment: Fmi3InstanceEnvironment,
+    log_message: Option<Fmi3LogMessage>,
+    _intermediate_update: Fmi3IntermediateUpdateCallback,
+) -> Fmi3Instance {
+    catching(std::ptr::null_mut(), || {
+        // SAFETY: FMI: the strings are NUL-terminated or null, valid during this call.
+        let (name, token) = unsafe {
+            (
+                string_or_empty(instance_name),
+                string_or_empty(instantiation_token),
+            )
+        };
+        if event_mode_used {
+            return refuse_instantiation(log_message, instance_environment, name, NO_EVENT_MODE);
+        }
+        if n_required_intermediate_variables > 0 {
+            return refuse_instantiation(
+                log_message,
+                instance_environment,
+                name,
+                "intermediate variable access (providesIntermediateUpdate is false)",
+            );
+        }
+        let resources = if resource_path.is_null() {
+            Err(ResourceError::Missing)
+        } else {
+            // SAFETY: as above.
+            Ok(PathBuf::from(unsafe { string_or_empty(resource_path) }))
+        };
+        let logger = Logger::Fmi3 {
+            callback: log_message,
+            environment: instance_environment,
+        };
+        let request = Instantiation {
+            fmi: FmiVersion::V3,
+            name,
+            token,
+            resources,
+            logging_on,
+        };
+        create(request, logger).map_or(std::ptr::null_mut(), |b| Box::into_raw(b).cast())
+    })
+}
+
+/// `fmi3InstantiateScheduledExecution`: NULL (this is a co-simulation FMU).
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub extern "C" fn fmi3InstantiateScheduledExecution(
+    instance_name: *const c_char,
+    _instantiation_token: *const c_char,
+    _resource_path: *const c_char,
+    _visible: bool,
+    _logging_on: bool,
+    instance_environment: Fmi3InstanceEnvironment,
+    log_message: Option<Fmi3LogMessage>,
+    _clock_update: Fmi3ClockUpdateCallback,
+    _lock_preemption: Fmi3PreemptionCallback,
+    _unlock_preemption: Fmi3PreemptionCallback,
+) -> Fmi3Instance {
+    catching(std::ptr::null_mut(), || {
+        // SAFETY: FMI: the name is a NUL-terminated string or null.
+        let name = unsafe { string_or_empty(instance_name) };
+        refuse_instantiation(
+            log_message,
+            instance_environment,
+            name,
+            "scheduled execution (this is a co-simulation FMU)",
+        )
+    })
+}
+
+/// `fmi3FreeInstance`.
+#[no_mangle]
+pub extern "C" fn fmi3FreeInstance(instance: Fmi3Instance) {
+    if instance.is_null() {
+        return;
+    }
+    catching((), || {
+        // SAFETY: FMI: `instance` came from fmi3InstantiateCoSimulation and is freed once,
+        // after which the importer does not use it.
+        drop(unsafe { Box::from_raw(instance.cast::<Instance>()) });
+    })
+}
+
+/// `fmi3EnterInitializationMode`: the start time (0 for the plant) and, if defined, the
+/// stop time, which the plant takes as its run's duration. The tolerance is not used.
+#[no_mangle]
+pub extern "C" fn fmi3EnterInitializationMode(
+    instance: Fmi3Instance,
+    _tolerance_defined: bool,
+    _tolerance: f64,
+    start_time: f64,
+    stop_time_defined: bool,
+    stop_time: f64,
+) -> Fmi3Status {
+    guarded(instance, "fmi3EnterInitializationMode", |inst| {
+        inst.slave
+            .setup_experiment(start_time, stop_time_defined.then_some(stop_time))?;
+        Ok(inst.slave.enter_initialization_mode()?)
+    })
+}
+
+/// `fmi3ExitInitializationMode`: checks the parameters (a refused one is named) and
+/// enters step mode.
+#[no_mangle]
+pub extern "C" fn fmi3ExitInitializationMode(instance: Fmi3Instance) -> Fmi3Status {
+    guarded(instance, "fmi3ExitInitializationMode", |inst| {
+        inst.slave.exit_initialization_mode()?;
+        inst.event("initialized");
+        Ok(())
+    })
+}
+
+/// `fmi3EnterEventMode`: no event mode.
+#[no_mangle]
+pub extern "C" fn fmi3EnterEventMode(instance: Fmi3Instance) -> Fmi3Status {
+    unsupported(instance, "fmi3EnterEventMode", NO_EVENT_MODE)
+}
+
+/// `fmi3Terminate`.
+#[no_mangle]
+pub extern "C" fn fmi3Terminate(instance: Fmi3Instance) -> Fmi3Status {
+    guarded(instance, "fmi3Terminate", |inst| {
+        inst.slave.terminate()?;
+        inst.event("terminated");
+        Ok(())
+    })
+}
+
+/// `fmi3Reset`.
+#[no_mangle]
+pub extern "C" fn fmi3Reset(instance: Fmi3Instance) -> Fmi3Status {
+    guarded(instance, "fmi3Reset", |inst| {
+        inst.reset();
+        Ok(())
+    })
+}
+
+// ---------------------------------------------------------------- getters and setters
+
+/// `fmi3GetFloat64`.
+#[no_mangle]
+pub extern "C" fn fmi3GetFloat64(
+    instance: Fmi3Instance,
+    value_references: *const Fmi3ValueReference,
+    n_value_references: usize,
+    values: *mut f64,
+    n_values: usize,
+) -> Fmi3Status {
+    guarded(instance, "fmi3GetFloat64", |inst| {
+        scalars(n_value_references, n_values)?;
+        // SAFETY: FMI: `valueReferences` holds nValueReferences, `values` nValues.
+        let (vrs, out) = unsafe {
+            (
+                slice(value_references, n_value_references, "valueReferences")?,
+                slice_mut(values, n_values, "values")?,
+            )
+        };
+        Ok(inst.slave.get_real(vrs, out)?)
+    })
+}
+
+/// `fmi3SetFloat64`.
+#[no_mangle]
+pub extern "C" fn fmi3SetFloat64(
+    instance: Fmi3Instance,
+    value_references: *const Fmi3ValueReference,
+    n_value_references: usize,
+    values: *const f64,
+    n_values: usize,
+) -> Fmi3Status {
+    guarded(instance, "fmi3SetFloat64", |inst| {
+        scalars(n_value_references, n_values)?;
+        // SAFETY: FMI: `valueReferences` holds nValueReferences, `values` nValues.
+        let (vrs, vals) = unsafe {
+            (
+                slice(value_references, n_value_references, "valueReferences")?,
+                slice(values, n_values, "values")?,
+            )
+        };
+        Ok(inst.slave.set_real(vrs, vals)?)
+    })
+}
+
+/// `fmi3GetInt32`.
+#[no_mangle]
+pub extern "C" fn fmi3GetInt32(
+    instance: Fmi3Instance,
+    value_references: *const Fmi3ValueReference,
+    n_value_references: usize,
+    values: *mut i32,
+    n_values: usize,
+) -> Fmi3Status {
+    guarded(instance, "fmi3GetInt32", |inst| {
+        scalars(n_value_references, n_values)?;
+        // SAFETY: FMI: `valueReferences` holds nValueReferences, `values` nValues.
+        let (vrs, out) = unsafe {
+            (
+                slice(value_references, n_value_references, "valueReferences")?,
+                slice_mut(values, n_values, "values")?,
+            )
+        };
+        Ok(inst.slave.get_integer(vrs, out)?)
+    })
+}
+
+/// `fmi3SetInt32`.
+#[no_mangle]
+pub extern "C" fn fmi3SetInt32(
+    instance: Fmi3Instance,
+    value_references: *const Fmi3ValueReference,
+    n_value_references: usize,
+    values: *const i32,
+    n_values: usize,
+) -> Fmi3Status {
+    guarded(instance, "fmi3SetInt32", |inst| {
+        scalars(n_value_references, n_values)?;
+        // SAFETY: FMI: `valueReferences` holds nValueReferences, `values` nValues.
+        let (vrs, vals) = unsafe {
+            (
+                slice(value_references, n_value_references, "valueReferences")?,
+                slice(values, n_values, "values")?,
+            )
+        };
+        Ok(inst.slave.set_integer(vrs, vals)?)
+    })
+}
+
+/// `fmi3GetString`: the pointers stay valid until the next `fmi3GetString`.
+#[no_mangle]
+pub extern "C" fn fmi3GetString(
+    instance: Fmi3Instance,
+    value_references: *const Fmi3ValueReference,
+    n_value_references: usize,
+    values: *mut *const c_char,
+    n_values: usize,
+) -> Fmi3Status {
+    guarded(instance, "fmi3GetString", |inst| {
+        scalars(n_value_references, n_values)?;
+        // SAFETY: FMI: `valueReferences` holds nValueReferences, `values` nValues.
+        let (vrs, out) = unsafe {
+            (
+                slice(value_references, n_value_references, "valueReferences")?,
+                slice_mut(values, n_values, "values")?,
+            )
+        };
+        for (o, s) in out.iter_mut().zip(inst.get_strings(vrs)?) {
+            *o = s.as_ptr();
+        }
+        Ok(())
+    })
+}
+
+/// `fmi3SetString`.
+#[no_mangle]
+pub extern "C" fn fmi3SetString(
+    instance: Fmi3Instance,
+    value_references: *const Fmi3ValueReference,
+    n_value_references: usize,
+    values: *const *const c_char,
+    n_values: usize,
+) -> Fmi3Status {
+    guarded(instance, "fmi3SetString", |inst| {
+        scalars(n_value_references, n_values)?;
+        // SAFETY: FMI: `valueReferences` holds nValueReferences, `values` nValues
+        // NUL-terminated strings.
+        let (vrs, ptrs) = unsafe {
+            (
+                slice(value_references, n_value_references, "valueReferences")?,
+                slice(values, n_values, "values")?,
+            )
+        };
+        let vals = ptrs
+            .iter()
+            // SAFETY: as above.
+            .map(|&p| unsafe { string(p, "values") })
+            .collect::<Result<Vec<_>, CallError>>()?;
+        Ok(inst.slave.set_string(vrs, &vals)?)
+    })
+}
+
+/// The getter and setter of a type this FMU has no variable of: any value reference is
+/// refused (unknown, or of another type), an empty list is fine.
+macro_rules! absent_type {
+    ($get:ident, $set:ident, $t:ty, $name:literal) => {
+        #[doc = concat!("`", stringify!($get), "`: this FMU has no ", $name, " variables.")]
+        #[no_mangle]
+        pub extern "C" fn $get(
+            instance: Fmi3Instance,
+            value_references: *const Fmi3ValueReference,
+            n_value_references: usize,
+            _values: *mut $t,
+            _n_values: usize,
+        ) -> Fmi3Status {
+            guarded(instance, stringify!($get), |inst| {
+                // SAFETY: FMI: `valueReferences` holds nValueReferences elements.
+                let vrs =
+                    unsafe { slice(value_references, n_value_references, "valueReferences") }?;
+                Ok(inst.slave.refuse_type(vrs, $name)?)
+            })
+        }
+
+        #[doc = concat!("`", stringify!($set), "`: this FMU has no ", $name, " variables.")]
+        #[no_mangle]
+        pub extern "C" fn $set(
+            instance: Fmi3Instance,
+            value_references: *const Fmi3ValueReference,
+            n_value_references: usize,
+            _values: *const $t,
+            _n_values: usize,
+        ) -> Fmi3Status {
+            guarded(instance, stringify!($set), |inst| {
+                // SAFETY: FMI: `valueReferences` holds nValueReferences elements.
+                let vrs =
+                    unsafe { slice(value_references, n_value_references, "valueReferences") }?;
+                Ok(inst.slave.refuse_type(vrs, $name)?)
+            })
+        }
+    };
+}
+
+absent_type!(fmi3GetFloat32, fmi3SetFloat32, f32, "Float32");
+absent_type!(fmi3GetInt8, fmi3SetInt8, i8, "Int8");
+absent_type!(fmi3GetUInt8, fmi3SetUInt8, u8, "UInt8");
+absent_type!(fmi3GetInt16, fmi3SetInt16, i16, "Int16");
+absent_type!(fmi3GetUInt16, fmi3SetUInt16, u16, "UInt16");
+absent_type!(fmi3GetUInt32, fmi3SetUInt32, u32, "UInt32");
+absent_type!(fmi3GetInt64, fmi3SetInt64, i64, "Int64");
+absent_type!(fmi3GetUInt64, fmi3SetUInt64, u64, "UInt64");
+absent_type!(fmi3GetBoolean, fmi3SetBoolean, bool, "Boolean");
+
+/// `fmi3GetBinary`: this FMU has no Binary variables.
+#[no_mangle]
+pub extern "C" fn fmi3GetBinary(
+    instance: Fmi3Instance,
+    value_references: *const Fmi3ValueReference,
+    n_value_references: usize,
+    _value_sizes: *mut usize,
+    _values: *mut *const u8,
+    _n_values: usize,
+) -> Fmi3Status {
+    guarded(instance, "fmi3GetBinary", |inst| {
+        // SAFETY: FMI: `valueReferences` holds nValueReferences elements.
+        let vrs = unsafe { slice(value_references, n_value_references, "valueReferences") }?;
+        Ok(inst.slave.refuse_type(vrs, "Binary")?)
+    })
+}
+
+/// `fmi3SetBinary`: this FMU has no Binary variables.
+#[no_mangle]
+pub extern "C" fn fmi3SetBinary(
+    instance: Fmi3Instance,
+    value_references: *const Fmi3ValueReference,
+    n_value_references: usize,
+    _value_sizes: *const usize,
+    _values: *const *const u8,
+    _n_values: usize,
+) -> Fmi3Status {
+    guarded(instance, "fmi3SetBinary", |inst| {
+        // SAFETY: FMI: `valueReferences` holds nValueReferences elements.
+        let vrs = unsafe { slice(value_references, n_value_references, "valueReferences") }?;
+        Ok(inst.slave.refuse_type(vrs, "Binary")?)
+    })
+}
+
+/// `fmi3GetClock`: this FMU has no clocks.
+#[no_mangle]
+pub extern "C" fn fmi3GetClock(
+    instance: Fmi3Instance,
+    value_references: *const Fmi3ValueReference,
+    n_value_references: usize,
+    _values: *mut bool,
+) -> Fmi3Status {
+    guarded(instance, "fmi3GetClock", |inst| {
+        // SAFETY: FMI: `valueReferences` holds nValueReferences elements.
+        let vrs = unsafe { slice(value_references, n_value_references, "valueReferences") }?;
+        Ok(inst.slave.refuse_type(vrs, "Clock")?)
+    })
+}
+
+/// `fmi3SetClock`: this FMU has no clocks.
+#[no_mangle]
+pub extern "C" fn fmi3SetClock(
+    instance: Fmi3Instance,
+    value_references: *const Fmi3ValueReference,
+    n_value_references: usize,
+    _values: *const bool,
+) -> Fmi3Status {
+    guarded(instance, "fmi3SetClock", |inst| {
+        // SAFETY: FMI: `valueReferences` holds nValueReferences elements.
+        let vrs = unsafe { slice(value_references, n_value_references, "valueReferences") }?;
+        Ok(inst.slave.refuse_type(vrs, "Clock")?)
+    })
+}
+
+// ---------------------------------------------------------------- dependencies
+
+/// `fmi3GetNumberOfVariableDependencies`: not provided
+/// (`providesPerElementDependencies="false"`; the modelDescription lists them).
+#[no_mangle]
+pub extern "C" fn fmi3GetNumberOfVariableDependencies(
+    instance: Fmi3Instance,
+    _value_reference: Fmi3ValueReference,
+    _n_dependencies: *mut usize,
+) -> Fmi3Status {
+    unsupported(
+        instance,
+        "fmi3GetNumberOfVariableDependencies",
+        "per-element dependencies (providesPerElementDependencies is false; see ModelStructure)",
+    )
+}
+
+/// `fmi3GetVariableDependencies`: not provided.
+#[no_mangle]
+pub extern "C" fn fmi3GetVariableDependencies(
+    instance: Fmi3Instance,
+    _dependent: Fmi3ValueReference,
+    _element_indices_of_dependent: *mut usize,
+    _independents: *mut Fmi3ValueReference,
+    _element_indices_of_independents: *mut usize,
+    _dependency_kinds: *mut c_int,
+    _n_dependencies: usize,
+) -> Fmi3Status {
+    unsupported(
+        instance,
+        "fmi3GetVariableDependencies",
+        "per-element dependencies (providesPerElementDependencies is false; see ModelStructure)",
+    )
+}
+
+// ---------------------------------------------------------------- FMU states
+
+/// `fmi3GetFMUState`.
+#[no_mangle]
+pub extern "C" fn fmi3GetFMUState(instance: Fmi3Instance, state: *mut Fmi3FmuState) -> Fmi3Status {
+    // SAFETY: FMI: `state` is valid and `*state` null or a state of this FMU.
+    guarded(instance, "fmi3GetFMUState", |inst| unsafe {
+        states::get(inst, state)
+    })
+}
+
+/// `fmi3SetFMUState`.
+#[no_mangle]
+pub extern "C" fn fmi3SetFMUState(instance: Fmi3Instance, state: Fmi3FmuState) -> Fmi3Status {
+    // SAFETY: FMI: `state` is a state of this FMU, not yet freed.
+    guarded(instance, "fmi3SetFMUState", |inst| unsafe {
+        states::set(inst, state)
+    })
+}
+
+/// `fmi3FreeFMUState`.
+#[no_mangle]
+pub extern "C" fn fmi3FreeFMUState(instance: Fmi3Instance, state: *mut Fmi3FmuState) -> Fmi3Status {
+    // SAFETY: FMI: `state` is valid and `*state` null or a state of this FMU.
+    guarded(instance, "fmi3FreeFMUState", |_| unsafe {
+        states::free(state)
+    })
+}
+
+/// `fmi3SerializedFMUStateSize` (the law FMUs; the plant's state is not serialisable).
+#[no_mangle]
+pub extern "C" fn fmi3SerializedFMUStateSize(
+    instance: Fmi3Instance,
+    state: Fmi3FmuState,
+    size: *mut usize,
+) -> Fmi3Status {
+    // SAFETY: FMI: `state` is a state of this FMU, `size` writable.
+    guarded(instance, "fmi3SerializedFMUStateSize", |inst| unsafe {
+        states::size(inst, state, size)
+    })
+}
+
+/// `fmi3SerializeFMUState`.
+#[no_mangle]
+pub extern "C" fn fmi3SerializeFMUState(
+    instance: Fmi3Instance,
+    state: Fmi3FmuState,
+    serialized_state: *mut u8,
+    size: usize,
+) -> Fmi3Status {
+    // SAFETY: FMI: `state` is a state of this FMU, the buffer holds `size` bytes.
+    guarded(instance, "fmi3SerializeFMUState", |inst| unsafe {
+        states::serialize(inst, state, serialized_state, size)
+    })
+}
+
+/// `fmi3DeserializeFMUState`.
+#[no_mangle]
+pub extern "C" fn fmi3DeserializeFMUState(
+    instance: Fmi3Instance,
+    serialized_state: *const u8,
+    size: usize,
+    state: *mut Fmi3FmuState,
+) -> Fmi3Status {
+    // SAFETY: FMI: the buffer holds `size` bytes, `state` is writable.
+    guarded(instance, "fmi3DeserializeFMUState", |inst| unsafe {
+        states::deserialize(inst, serialized_state, size, state)
+    })
+}
+
+// ---------------------------------------------------------------- derivatives
+
+/// `fmi3GetDirectionalDerivative`: not provided.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub extern "C" fn fmi3GetDirectionalDerivative(
+    instance: Fmi3Instance,
+    _unknowns: *const Fmi3ValueReference,
+    _n_unknowns: usize,
+    _knowns: *const Fmi3ValueReference,
+    _n_knowns: usize,
+    _seed: *const f64,
+    _n_seed: usize,
+    _sensitivity: *mut f64,
+    _n_sensitivity: usize,
+) -> Fmi3Status {
+    unsupported(
+        instance,
+        "fmi3GetDirectionalDerivative",
+        "directional derivatives (providesDirectionalDerivatives is false)",
+    )
+}
+
+/// `fmi3GetAdjointDerivative`: not provided.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub extern "C" fn fmi3GetAdjointDerivative(
+    instance: Fmi3Instance,
+    _unknowns: *const Fmi3ValueReference,
+    _n_unknowns: usize,
+    _knowns: *const Fmi3ValueReference,
+    _n_knowns: usize,
+    _seed: *const f64,
+    _n_seed: usize,
+    _sensitivity: *mut f64,
+    _n_sensitivity: usize,
+) -> Fmi3Status {
+    unsupported(
+        instance,
+        "fmi3GetAdjointDerivative",
+        "adjoint derivatives (providesAdjointDerivatives is false)",
+    )
+}
+
+// ---------------------------------------------------------------- configuration, clocks
+
+/// `fmi3EnterConfigurationMode`: no structural parameters.
+#[no_mangle]
+pub extern "C" fn fmi3EnterConfigurationMode(instance: Fmi3Instance) -> Fmi3Status {
+    unsupported(instance, "fmi3EnterConfigurationMode", NO_CONFIGURATION)
+}
+
+/// `fmi3ExitConfigurationMode`: no structural parameters.
+#[no_mangle]
+pub extern "C" fn fmi3ExitConfigurationMode(instance: Fmi3Instance) -> Fmi3Status {
+    unsupported(instance, "fmi3ExitConfigurationMode", NO_CONFIGURATION)
+}
+
+/// `fmi3GetIntervalDecimal`: no clocks.
+#[no_mangle]
+pub extern "C" fn fmi3GetIntervalDecimal(
+    instance: Fmi3Instance,
+    _value_references: *const Fmi3ValueReference,
+    _n_value_references: usize,
+    _intervals: *mut f64,
+    _qualifiers: *mut c_int,
+) -> Fmi3Status {
+    unsupported(instance, "fmi3GetIntervalDecimal", NO_CLOCKS)
+}
+
+/// `fmi3GetIntervalFraction`: no clocks.
+#[no_mangle]
+pub extern "C" fn fmi3GetIntervalFraction(
+    instance: Fmi3Instance,
+    _value_references: *const Fmi3ValueReference,
+    _n_value_references: usize,
+    _counters: *mut u64,
+    _resolutions: *mut u64,
+    _qualifiers: *mut c_int,
+) -> Fmi3Status {
+    unsupported(instance, "fmi3GetIntervalFraction", NO_CLOCKS)
+}
+
+/// `fmi3GetShiftDecimal`: no clocks.
+#[no_mangle]
+pub extern "C" fn fmi3GetShiftDecimal(
+    instance: Fmi3Instance,
+    _value_references: *const Fmi3ValueReference,
+    _n_value_references: usize,
+    _shifts: *mut f64,
+) -> Fmi3Status {
+    unsupported(instance, "fmi3GetShiftDecimal", NO_CLOCKS)
+}
+
+/// `fmi3GetShiftFraction`: no clocks.
+#[no_mangle]
+pub extern "C" fn fmi3GetShiftFraction(
+    instance: Fmi3Instance,
+    _value_references: *const Fmi3ValueReference,
+    _n_value_references: usize,
+    _counters: *mut u64,
+    _resolutions: *mut u64,
+) -> Fmi3Status {
+    unsupported(instance, "fmi3GetShiftFraction", NO_CLOCKS)
+}
+
+/// `fmi3SetIntervalDecimal`: no clocks.
+#[no_mangle]
+pub extern "C" fn fmi3SetIntervalDecimal(
+    instance: Fmi3Instance,
+    _value_references: *const Fmi3ValueReference,
+    _n_value_references: usize,
+    _intervals: *const f64,
+) -> Fmi3Status {
+    unsupported(instance, "fmi3SetIntervalDecimal", NO_CLOCKS)
+}
+
+/// `fmi3SetIntervalFraction`: no clocks.
+#[no_mangle]
+pub extern "C" fn fmi3SetIntervalFraction(
+    instance: Fmi3Instance,
+    _value_references: *const Fmi3ValueReference,
+    _n_value_references: usize,
+    _counters: *const u64,
+    _resolutions: *const u64,
+) -> Fmi3Status {
+    unsupported(instance, "fmi3SetIntervalFraction", NO_CLOCKS)
+}
+
+/// `fmi3SetShiftDecimal`: no clocks.
+#[no_mangle]
+pub extern "C" fn fmi3SetShiftDecimal(
+    instance: Fmi3Instance,
+    _value_references: *const Fmi3ValueReference,
+    _n_value_references: usize,
+    _shifts: *const f64,
+) -> Fmi3Status {
+    unsupported(instance, "fmi3SetShiftDecimal", NO_CLOCKS)
+}
+
+/// `fmi3SetShiftFraction`: no clocks.
+#[no_mangle]
+pub extern "C" fn fmi3SetShiftFraction(
+    instance: Fmi3Instance,
+    _value_references: *const Fmi3ValueReference,
+    _n_value_references: usize,
+    _counters: *const u64,
+    _resolutions: *const u64,
+) -> Fmi3Status {
+    unsupported(instance, "fmi3SetShiftFraction", NO_CLOCKS)
+}
+
+/// `fmi3EvaluateDiscreteStates`: not provided (`providesEvaluateDiscreteStates="false"`).
+#[no_mangle]
+pub extern "C" fn fmi3EvaluateDiscreteStates(instance: Fmi3Instance) -> Fmi3Status {
+    unsupported(
+        instance,
+        "fmi3EvaluateDiscreteStates",
+        "fmi3EvaluateDiscreteStates (providesEvaluateDiscreteStates is false)",
+    )
+}
+
+/// `fmi3UpdateDiscreteStates`: event mode only.
+#[no_mangle]
+pub extern "C" fn fmi3UpdateDiscreteStates(
+    instance: Fmi3Instance,
+    _discrete_states_need_update: *mut bool,
+    _terminate_simulation: *mut bool,
+    _nominals_of_continuous_states_changed: *mut bool,
+    _values_of_continuous_states_changed: *mut bool,
+    _next_event_time_defined: *mut bool,
+    _next_event_time: *mut f64,
+) -> Fmi3Status {
+    unsupported(instance, "fmi3UpdateDiscreteStates", NO_EVENT_MODE)
+}
+
+// ---------------------------------------------------------------- model exchange
+
+/// `fmi3EnterContinuousTimeMode`: model exchange only.
+#[no_mangle]
+pub extern "C" fn fmi3EnterContinuousTimeMode(instance: Fmi3Instance) -> Fmi3Status {
+    unsupported(instance, "fmi3EnterContinuousTimeMode", MODEL_EXCHANGE)
+}
+
+/// `fmi3CompletedIntegratorStep`: model exchange only.
+#[no_mangle]
+pub extern "C" fn fmi3CompletedIntegratorStep(
+    instance: Fmi3Instance,
+    _no_set_fmu_state_prior_to_current_point: bool,
+    _enter_event_mode: *mut bool,
+    _terminate_simulation: *mut bool,
+) -> Fmi3Status {
+    unsupported(instance, "fmi3CompletedIntegratorStep", MODEL_EXCHANGE)
+}
+
+/// `fmi3SetTime`: model exchange only.
+#[no_mangle]
+pub extern "C" fn fmi3SetTime(instance: Fmi3Instance, _time: f64) -> Fmi3Status {
+    unsupported(instance, "fmi3SetTime", MODEL_EXCHANGE)
+}
+
+/// `fmi3SetContinuousStates`: model exchange only.
+#[no_mangle]
+pub extern "C" fn fmi3SetContinuousStates(
+    instance: Fmi3Instance,
+    _continuous_states: *const f64,
+    _n_continuous_states: usize,
+) -> Fmi3Status {
+    unsupported(instance, "fmi3SetContinuousStates", MODEL_EXCHANGE)
+}
+
+/// `fmi3GetContinuousStateDerivatives`: model exchange only.
+#[no_mangle]
+pub extern "C" fn fmi3GetContinuousStateDerivatives(
+    instance: Fmi3Instance,
+    _derivatives: *mut f64,
+    _n_continuous_states: usize,
+) -> Fmi3Status {
+    unsupported(
+        instance,
+        "fmi3GetContinuousStateDerivatives",
+        MODEL_EXCHANGE,
+    )
+}
+
+/// `fmi3GetEventIndicators`: model exchange only.
+#[no_mangle]
+pub extern "C" fn fmi3GetEventIndicators(
+    instance: Fmi3Instance,
+    _event_indicators: *mut f64,
+    _n_event_indicators: usize,
+) -> Fmi3Status {
+    unsupported(instance, "fmi3GetEventIndicators", MODEL_EXCHANGE)
+}
+
+/// `fmi3GetContinuousStates`: model exchange only.
+#[no_mangle]
+pub extern "C" fn fmi3GetContinuousStates(
+    instance: Fmi3Instance,
+    _continuous_states: *mut f64,
+    _n_continuous_states: usize,
+) -> Fmi3Status {
+    unsupported(instance, "fmi3GetContinuousStates", MODEL_EXCHANGE)
+}
+
+/// `fmi3GetNominalsOfContinuousStates`: model exchange only.
+#[no_mangle]
+pub extern "C" fn fmi3GetNominalsOfContinuousStates(
+    instance: Fmi3Instance,
+    _nominals: *mut f64,
+    _n_continuous_states: usize,
+) -> Fmi3Status {
+    unsupported(
+        instance,
+        "fmi3GetNominalsOfContinuousStates",
+        MODEL_EXCHANGE,
+    )
+}
+
+/// `fmi3GetNumberOfEventIndicators`: model exchange only.
+#[no_mangle]
+pub extern "C" fn fmi3GetNumberOfEventIndicators(
+    instance: Fmi3Instance,
+    _n_event_indicators: *mut usize,
+) -> Fmi3Status {
+    unsupported(instance, "fmi3GetNumberOfEventIndicators", MODEL_EXCHANGE)
+}
+
+/// `fmi3GetNumberOfContinuousStates`: model exchange only.
+#[no_mangle]
+pub extern "C" fn fmi3GetNumberOfContinuousStates(
+    instance: Fmi3Instance,
+    _n_continuous_states: *mut usize,
+) -> Fmi3Status {
+    unsupported(instance, "fmi3GetNumberOfContinuousStates", MODEL_EXCHANGE)
+}
+
+// ---------------------------------------------------------------- co-simulation
+
+/// `fmi3EnterStepMode`: event mode only (without it the FMU is in step mode after
+/// initialization).
+#[no_mangle]
+pub extern "C" fn fmi3EnterStepMode(instance: Fmi3Instance) -> Fmi3Status {
+    unsupported(instance, "fmi3EnterStepMode", NO_EVENT_MODE)
+}
+
+/// `fmi3GetOutputDerivatives`: not provided (`maxOutputDerivativeOrder="0"`).
+#[no_mangle]
+pub extern "C" fn fmi3GetOutputDerivatives(
+    instance: Fmi3Instance,
+    _value_references: *const Fmi3ValueReference,
+    _n_value_references: usize,
+    _orders: *const i32,
+    _values: *mut f64,
+    _n_values: usize,
+) -> Fmi3Status {
+    unsupported(
+        instance,
+        "fmi3GetOutputDerivatives",
+        "output derivatives (maxOutputDerivativeOrder is 0)",
+    )
+}
+
+/// `fmi3DoStep`: n ticks for a step of n ticks from the present time; any other step is
+/// refused with the reason logged. Never returns early, asks for no event handling and
+/// never terminates the simulation.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub extern "C" fn fmi3DoStep(
+    instance: Fmi3Instance,
+    current_communication_point: f64,
+    communication_step_size: f64,
+    _no_set_fmu_state_prior_to_current_point: bool,
+    event_handling_needed: *mut bool,
+    terminate_simulation: *mut bool,
+    early_return: *mut bool,
+    last_successful_time: *mut f64,
+) -> Fmi3Status {
+    guarded(instance, "fmi3DoStep", |inst| {
+        let result = inst
+            .slave
+            .do_step(current_communication_point, communication_step_size);
+        // SAFETY: FMI: the four out-arguments are writable (a null one is skipped).
+        unsafe {
+            write_out(event_handling_needed, false);
+            write_out(terminate_simulation, false);
+            write_out(early_return, false);
+            write_out(last_successful_time, inst.slave.time_s());
+        }
+        Ok(result?)
+    })
+}
+
+/// `fmi3ActivateModelPartition`: scheduled execution only.
+#[no_mangle]
+pub extern "C" fn fmi3ActivateModelPartition(
+    instance: Fmi3Instance,
+    _clock_reference: Fmi3ValueReference,
+    _activation_time: f64,
+) -> Fmi3Status {
+    unsupported(
+        instance,
+        "fmi3ActivateModelPartition",
+        "scheduled execution (this is a co-simulation FMU)",
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_version_is_fmi3s_and_a_null_instance_is_an_error() {
+        // SAFETY: a static NUL-terminated string.
+        let v = unsafe { std::ffi::CStr::from_ptr(fmi3GetVersion()) };
+        assert_eq!(v.to_str().unwrap(), "3.0");
+        assert_eq!(fmi3EnterStepMode(std::ptr::null_mut()), ERROR);
+        fmi3FreeInstance(std::ptr::null_mut());
+    }
+}
