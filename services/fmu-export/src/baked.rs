@@ -82,8 +82,8 @@ pub enum BakedError {
         file: String,
         /// Which configuration.
         what: &'static str,
-        /// The rule broken.
-        source: ConfigError,
+        /// The rule broken (boxed: it is large and errors are rare).
+        source: Box<ConfigError>,
     },
     /// A law this binary does not have.
     #[error("{file}: unknown law `{name}`")]
@@ -118,7 +118,12 @@ impl BakedConfig {
         vehicle: &VehicleConfig,
         sensors: &SensorConfig,
     ) -> Result<Self, ExportError> {
-        let config = |what: &'static str| move |source| ExportError::Config { what, source };
+        let config = |what: &'static str| {
+            move |source| ExportError::Config {
+                what,
+                source: Box::new(source),
+            }
+        };
         validated_vehicle_ron(vehicle, "vehicle configuration")
             .map_err(config("vehicle configuration"))?;
         validated_sensors_ron(sensors, "sensor configuration")
@@ -156,7 +161,7 @@ impl BakedConfig {
             move |source| BakedError::Config {
                 file: file.to_string(),
                 what,
-                source,
+                source: Box::new(source),
             }
         };
         validated_vehicle_ron(&baked.vehicle, file).map_err(config("vehicle configuration"))?;

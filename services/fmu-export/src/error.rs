@@ -108,8 +108,8 @@ pub enum ExportError {
     Config {
         /// `vehicle configuration` or `sensor configuration`.
         what: &'static str,
-        /// The rule broken.
-        source: skyloop_shared_types::ConfigError,
+        /// The rule broken (boxed: it is large and errors are rare).
+        source: Box<skyloop_shared_types::ConfigError>,
     },
     /// The vehicle model cannot be built from the configuration.
     #[error("the vehicle model cannot be built: {0}")]

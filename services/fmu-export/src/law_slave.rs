@@ -302,13 +302,13 @@ impl CoSimulationSlave for LawSlave {
     }
 
     fn get_state(&self) -> FmuState {
-        FmuState::Law(self.state)
+        FmuState::Law(Box::new(self.state))
     }
 
     fn set_state(&mut self, state: &FmuState) -> Result<(), SlaveError> {
         match state {
             FmuState::Law(s) => {
-                self.state = *s;
+                self.state = **s;
                 Ok(())
             }
             FmuState::Plant(_) => Err(SlaveError::State("it is the plant FMU's state")),
@@ -323,7 +323,7 @@ impl CoSimulationSlave for LawSlave {
     }
 
     fn deserialize_state(&self, bytes: &[u8]) -> Result<FmuState, SlaveError> {
-        LawState::from_bytes(bytes, self.kind).map(FmuState::Law)
+        LawState::from_bytes(bytes, self.kind).map(|s| FmuState::Law(Box::new(s)))
     }
 }
 

@@ -150,13 +150,13 @@ fn check_together(vehicle: &VehicleConfig, sensors: &SensorConfig) -> Result<(),
     let loaded = Loaded::new(sensors.clone(), "sensor configuration", text);
     check_sensor_noise(&loaded, vehicle.tick_period_s).map_err(|source| ExportError::Config {
         what: "sensor configuration",
-        source,
+        source: Box::new(source),
     })?;
     let scenario = embedded::scenario_loaded(DEFAULT_SCENARIO)
         .expect("the embedded scenarios are valid (tested)");
     check_scenario(&model, &scenario, None).map_err(|source| ExportError::Config {
         what: "vehicle configuration (with the default scenario `bump`)",
-        source,
+        source: Box::new(source),
     })
 }
 

@@ -691,7 +691,7 @@ mod tests {
             s.do_step(k as f64 * 1e-3, 1e-3).unwrap();
         }
         let saved = s.get_state();
-        let mut run = |s: &mut PlantSlave| {
+        let run = |s: &mut PlantSlave| {
             let mut trace = Vec::new();
             for k in 600..700 {
                 s.set_real(&c, &[(k % 7) as f64 * 0.25; 4]).unwrap();
@@ -743,13 +743,13 @@ mod tests {
             s.get_real(&vrs, &mut values).unwrap();
             values
         };
-        for d in 0..4 {
+        for (d, &current) in c.iter().enumerate() {
             let before_state = s.get_state();
             let before = read(&mut s);
-            s.set_real(&[c[d]], &[1.7]).unwrap();
+            s.set_real(&[current], &[1.7]).unwrap();
             let after = read(&mut s);
             for (v, (b, a)) in outputs.iter().zip(before.iter().zip(&after)) {
-                let declared = v.direct_inputs.contains(&c[d]);
+                let declared = v.direct_inputs.contains(&current);
                 // Sensors were sampled by the first read: they keep their values.
                 let sampled = v.name.starts_with("imu_") || v.name.starts_with("deflection_sensor");
                 if declared && !sampled {

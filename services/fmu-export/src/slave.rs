@@ -21,7 +21,7 @@ pub enum FmuState {
     /// The plant's: a copy of the whole plant, sensors and inputs.
     Plant(Box<PlantState>),
     /// The law's: time, tick, inputs, last outputs.
-    Law(LawState),
+    Law(Box<LawState>),
 }
 
 /// A co-simulation slave.

@@ -61,19 +61,19 @@ const MODEL_EXCHANGE: &str = "model exchange (this is a co-simulation FMU)";
 
 /// `fmi2GetTypesPlatform`.
 #[no_mangle]
-pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
+extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
     c"default".as_ptr()
 }
 
 /// `fmi2GetVersion`.
 #[no_mangle]
-pub extern "C" fn fmi2GetVersion() -> *const c_char {
+extern "C" fn fmi2GetVersion() -> *const c_char {
     c"2.0".as_ptr()
 }
 
 /// `fmi2SetDebugLogging`.
 #[no_mangle]
-pub extern "C" fn fmi2SetDebugLogging(
+extern "C" fn fmi2SetDebugLogging(
     c: Fmi2Component,
     logging_on: Fmi2Boolean,
     n_categories: usize,
@@ -95,7 +95,7 @@ pub extern "C" fn fmi2SetDebugLogging(
 /// logged) for model exchange, a missing or foreign resources directory, or a GUID that
 /// is not this FMU's.
 #[no_mangle]
-pub extern "C" fn fmi2Instantiate(
+extern "C" fn fmi2Instantiate(
     instance_name: *const c_char,
     fmu_type: c_int,
     fmu_guid: *const c_char,
@@ -144,7 +144,7 @@ pub extern "C" fn fmi2Instantiate(
 
 /// `fmi2FreeInstance`.
 #[no_mangle]
-pub extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
+extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
     if c.is_null() {
         return;
     }
@@ -158,7 +158,7 @@ pub extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
 /// `fmi2SetupExperiment`: the start time (0 for the plant) and, if defined, the stop
 /// time, which the plant takes as its run's duration. The tolerance is not used.
 #[no_mangle]
-pub extern "C" fn fmi2SetupExperiment(
+extern "C" fn fmi2SetupExperiment(
     c: Fmi2Component,
     _tolerance_defined: Fmi2Boolean,
     _tolerance: c_double,
@@ -174,7 +174,7 @@ pub extern "C" fn fmi2SetupExperiment(
 
 /// `fmi2EnterInitializationMode`.
 #[no_mangle]
-pub extern "C" fn fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status {
+extern "C" fn fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status {
     guarded(c, "fmi2EnterInitializationMode", |inst| {
         Ok(inst.slave.enter_initialization_mode()?)
     })
@@ -182,7 +182,7 @@ pub extern "C" fn fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status {
 
 /// `fmi2ExitInitializationMode`: checks the parameters (a refused one is named).
 #[no_mangle]
-pub extern "C" fn fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status {
+extern "C" fn fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status {
     guarded(c, "fmi2ExitInitializationMode", |inst| {
         inst.slave.exit_initialization_mode()?;
         inst.event("initialized");
@@ -192,7 +192,7 @@ pub extern "C" fn fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status {
 
 /// `fmi2Terminate`.
 #[no_mangle]
-pub extern "C" fn fmi2Terminate(c: Fmi2Component) -> Fmi2Status {
+extern "C" fn fmi2Terminate(c: Fmi2Component) -> Fmi2Status {
     guarded(c, "fmi2Terminate", |inst| {
         inst.slave.terminate()?;
         inst.event("terminated");
@@ -202,7 +202,7 @@ pub extern "C" fn fmi2Terminate(c: Fmi2Component) -> Fmi2Status {
 
 /// `fmi2Reset`.
 #[no_mangle]
-pub extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status {
+extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status {
     guarded(c, "fmi2Reset", |inst| {
         inst.reset();
         Ok(())
@@ -211,7 +211,7 @@ pub extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status {
 
 /// `fmi2GetReal`.
 #[no_mangle]
-pub extern "C" fn fmi2GetReal(
+extern "C" fn fmi2GetReal(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
     nvr: usize,
@@ -226,7 +226,7 @@ pub extern "C" fn fmi2GetReal(
 
 /// `fmi2GetInteger`.
 #[no_mangle]
-pub extern "C" fn fmi2GetInteger(
+extern "C" fn fmi2GetInteger(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
     nvr: usize,
@@ -241,7 +241,7 @@ pub extern "C" fn fmi2GetInteger(
 
 /// `fmi2GetBoolean`: this FMU has no Boolean variables.
 #[no_mangle]
-pub extern "C" fn fmi2GetBoolean(
+extern "C" fn fmi2GetBoolean(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
     nvr: usize,
@@ -256,7 +256,7 @@ pub extern "C" fn fmi2GetBoolean(
 
 /// `fmi2GetString`: the pointers stay valid until the next `fmi2GetString`.
 #[no_mangle]
-pub extern "C" fn fmi2GetString(
+extern "C" fn fmi2GetString(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
     nvr: usize,
@@ -274,7 +274,7 @@ pub extern "C" fn fmi2GetString(
 
 /// `fmi2SetReal`.
 #[no_mangle]
-pub extern "C" fn fmi2SetReal(
+extern "C" fn fmi2SetReal(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
     nvr: usize,
@@ -289,7 +289,7 @@ pub extern "C" fn fmi2SetReal(
 
 /// `fmi2SetInteger`.
 #[no_mangle]
-pub extern "C" fn fmi2SetInteger(
+extern "C" fn fmi2SetInteger(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
     nvr: usize,
@@ -304,7 +304,7 @@ pub extern "C" fn fmi2SetInteger(
 
 /// `fmi2SetBoolean`: this FMU has no Boolean variables.
 #[no_mangle]
-pub extern "C" fn fmi2SetBoolean(
+extern "C" fn fmi2SetBoolean(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
     nvr: usize,
@@ -319,7 +319,7 @@ pub extern "C" fn fmi2SetBoolean(
 
 /// `fmi2SetString`.
 #[no_mangle]
-pub extern "C" fn fmi2SetString(
+extern "C" fn fmi2SetString(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
     nvr: usize,
@@ -340,7 +340,7 @@ pub extern "C" fn fmi2SetString(
 
 /// `fmi2GetFMUstate`.
 #[no_mangle]
-pub extern "C" fn fmi2GetFMUstate(c: Fmi2Component, state: *mut Fmi2FmuState) -> Fmi2Status {
+extern "C" fn fmi2GetFMUstate(c: Fmi2Component, state: *mut Fmi2FmuState) -> Fmi2Status {
     // SAFETY: FMI: `state` is valid and `*state` null or a state of this FMU.
     guarded(c, "fmi2GetFMUstate", |inst| unsafe {
         states::get(inst, state)
@@ -349,7 +349,7 @@ pub extern "C" fn fmi2GetFMUstate(c: Fmi2Component, state: *mut Fmi2FmuState) ->
 
 /// `fmi2SetFMUstate`.
 #[no_mangle]
-pub extern "C" fn fmi2SetFMUstate(c: Fmi2Component, state: Fmi2FmuState) -> Fmi2Status {
+extern "C" fn fmi2SetFMUstate(c: Fmi2Component, state: Fmi2FmuState) -> Fmi2Status {
     // SAFETY: FMI: `state` is a state of this FMU, not yet freed.
     guarded(c, "fmi2SetFMUstate", |inst| unsafe {
         states::set(inst, state)
@@ -358,14 +358,14 @@ pub extern "C" fn fmi2SetFMUstate(c: Fmi2Component, state: Fmi2FmuState) -> Fmi2
 
 /// `fmi2FreeFMUstate`.
 #[no_mangle]
-pub extern "C" fn fmi2FreeFMUstate(c: Fmi2Component, state: *mut Fmi2FmuState) -> Fmi2Status {
+extern "C" fn fmi2FreeFMUstate(c: Fmi2Component, state: *mut Fmi2FmuState) -> Fmi2Status {
     // SAFETY: FMI: `state` is valid and `*state` null or a state of this FMU.
     guarded(c, "fmi2FreeFMUstate", |_| unsafe { states::free(state) })
 }
 
 /// `fmi2SerializedFMUstateSize` (the law FMUs; the plant's state is not serialisable).
 #[no_mangle]
-pub extern "C" fn fmi2SerializedFMUstateSize(
+extern "C" fn fmi2SerializedFMUstateSize(
     c: Fmi2Component,
     state: Fmi2FmuState,
     size: *mut usize,
@@ -378,7 +378,7 @@ pub extern "C" fn fmi2SerializedFMUstateSize(
 
 /// `fmi2SerializeFMUstate`.
 #[no_mangle]
-pub extern "C" fn fmi2SerializeFMUstate(
+extern "C" fn fmi2SerializeFMUstate(
     c: Fmi2Component,
     state: Fmi2FmuState,
     serialized_state: *mut c_char,
@@ -392,7 +392,7 @@ pub extern "C" fn fmi2SerializeFMUstate(
 
 /// `fmi2DeSerializeFMUstate`.
 #[no_mangle]
-pub extern "C" fn fmi2DeSerializeFMUstate(
+extern "C" fn fmi2DeSerializeFMUstate(
     c: Fmi2Component,
     serialized_state: *const c_char,
     size: usize,
@@ -406,7 +406,7 @@ pub extern "C" fn fmi2DeSerializeFMUstate(
 
 /// `fmi2GetDirectionalDerivative`: not provided (`providesDirectionalDerivative="false"`).
 #[no_mangle]
-pub extern "C" fn fmi2GetDirectionalDerivative(
+extern "C" fn fmi2GetDirectionalDerivative(
     c: Fmi2Component,
     _v_unknown_ref: *const Fmi2ValueReference,
     _n_unknown: usize,
@@ -426,13 +426,13 @@ pub extern "C" fn fmi2GetDirectionalDerivative(
 
 /// `fmi2EnterEventMode`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi2EnterEventMode(c: Fmi2Component) -> Fmi2Status {
+extern "C" fn fmi2EnterEventMode(c: Fmi2Component) -> Fmi2Status {
     unsupported(c, "fmi2EnterEventMode", MODEL_EXCHANGE)
 }
 
 /// `fmi2NewDiscreteStates`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi2NewDiscreteStates(
+extern "C" fn fmi2NewDiscreteStates(
     c: Fmi2Component,
     _event_info: *mut Fmi2EventInfo,
 ) -> Fmi2Status {
@@ -441,13 +441,13 @@ pub extern "C" fn fmi2NewDiscreteStates(
 
 /// `fmi2EnterContinuousTimeMode`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi2EnterContinuousTimeMode(c: Fmi2Component) -> Fmi2Status {
+extern "C" fn fmi2EnterContinuousTimeMode(c: Fmi2Component) -> Fmi2Status {
     unsupported(c, "fmi2EnterContinuousTimeMode", MODEL_EXCHANGE)
 }
 
 /// `fmi2CompletedIntegratorStep`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi2CompletedIntegratorStep(
+extern "C" fn fmi2CompletedIntegratorStep(
     c: Fmi2Component,
     _no_set_fmu_state_prior_to_current_point: Fmi2Boolean,
     _enter_event_mode: *mut Fmi2Boolean,
@@ -458,13 +458,13 @@ pub extern "C" fn fmi2CompletedIntegratorStep(
 
 /// `fmi2SetTime`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi2SetTime(c: Fmi2Component, _time: c_double) -> Fmi2Status {
+extern "C" fn fmi2SetTime(c: Fmi2Component, _time: c_double) -> Fmi2Status {
     unsupported(c, "fmi2SetTime", MODEL_EXCHANGE)
 }
 
 /// `fmi2SetContinuousStates`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi2SetContinuousStates(
+extern "C" fn fmi2SetContinuousStates(
     c: Fmi2Component,
     _x: *const c_double,
     _nx: usize,
@@ -474,7 +474,7 @@ pub extern "C" fn fmi2SetContinuousStates(
 
 /// `fmi2GetDerivatives`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi2GetDerivatives(
+extern "C" fn fmi2GetDerivatives(
     c: Fmi2Component,
     _derivatives: *mut c_double,
     _nx: usize,
@@ -484,7 +484,7 @@ pub extern "C" fn fmi2GetDerivatives(
 
 /// `fmi2GetEventIndicators`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi2GetEventIndicators(
+extern "C" fn fmi2GetEventIndicators(
     c: Fmi2Component,
     _event_indicators: *mut c_double,
     _ni: usize,
@@ -494,7 +494,7 @@ pub extern "C" fn fmi2GetEventIndicators(
 
 /// `fmi2GetContinuousStates`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi2GetContinuousStates(
+extern "C" fn fmi2GetContinuousStates(
     c: Fmi2Component,
     _x: *mut c_double,
     _nx: usize,
@@ -504,7 +504,7 @@ pub extern "C" fn fmi2GetContinuousStates(
 
 /// `fmi2GetNominalsOfContinuousStates`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi2GetNominalsOfContinuousStates(
+extern "C" fn fmi2GetNominalsOfContinuousStates(
     c: Fmi2Component,
     _x_nominal: *mut c_double,
     _nx: usize,
@@ -516,7 +516,7 @@ pub extern "C" fn fmi2GetNominalsOfContinuousStates(
 
 /// `fmi2SetRealInputDerivatives`: not provided (`canInterpolateInputs="false"`).
 #[no_mangle]
-pub extern "C" fn fmi2SetRealInputDerivatives(
+extern "C" fn fmi2SetRealInputDerivatives(
     c: Fmi2Component,
     _vr: *const Fmi2ValueReference,
     _nvr: usize,
@@ -532,7 +532,7 @@ pub extern "C" fn fmi2SetRealInputDerivatives(
 
 /// `fmi2GetRealOutputDerivatives`: not provided (`maxOutputDerivativeOrder="0"`).
 #[no_mangle]
-pub extern "C" fn fmi2GetRealOutputDerivatives(
+extern "C" fn fmi2GetRealOutputDerivatives(
     c: Fmi2Component,
     _vr: *const Fmi2ValueReference,
     _nvr: usize,
@@ -549,7 +549,7 @@ pub extern "C" fn fmi2GetRealOutputDerivatives(
 /// `fmi2DoStep`: n ticks for a step of n ticks from the present time; any other step
 /// is refused with the reason logged.
 #[no_mangle]
-pub extern "C" fn fmi2DoStep(
+extern "C" fn fmi2DoStep(
     c: Fmi2Component,
     current_communication_point: c_double,
     communication_step_size: c_double,
@@ -564,7 +564,7 @@ pub extern "C" fn fmi2DoStep(
 
 /// `fmi2CancelStep`: steps are synchronous, there is nothing to cancel.
 #[no_mangle]
-pub extern "C" fn fmi2CancelStep(c: Fmi2Component) -> Fmi2Status {
+extern "C" fn fmi2CancelStep(c: Fmi2Component) -> Fmi2Status {
     unsupported(
         c,
         "fmi2CancelStep",
@@ -574,11 +574,7 @@ pub extern "C" fn fmi2CancelStep(c: Fmi2Component) -> Fmi2Status {
 
 /// `fmi2GetStatus`: only meaningful after `fmi2Pending`, which this FMU never returns.
 #[no_mangle]
-pub extern "C" fn fmi2GetStatus(
-    c: Fmi2Component,
-    _s: c_int,
-    _value: *mut Fmi2Status,
-) -> Fmi2Status {
+extern "C" fn fmi2GetStatus(c: Fmi2Component, _s: c_int, _value: *mut Fmi2Status) -> Fmi2Status {
     unsupported(
         c,
         "fmi2GetStatus",
@@ -588,11 +584,7 @@ pub extern "C" fn fmi2GetStatus(
 
 /// `fmi2GetRealStatus`: `fmi2LastSuccessfulTime` is the FMU's present time.
 #[no_mangle]
-pub extern "C" fn fmi2GetRealStatus(
-    c: Fmi2Component,
-    s: c_int,
-    value: *mut c_double,
-) -> Fmi2Status {
+extern "C" fn fmi2GetRealStatus(c: Fmi2Component, s: c_int, value: *mut c_double) -> Fmi2Status {
     guarded(c, "fmi2GetRealStatus", |inst| {
         if s != FMI2_LAST_SUCCESSFUL_TIME {
             return Err(SlaveError::NotSupported(
@@ -611,11 +603,7 @@ pub extern "C" fn fmi2GetRealStatus(
 
 /// `fmi2GetIntegerStatus`: FMI 2.0 defines no Integer status.
 #[no_mangle]
-pub extern "C" fn fmi2GetIntegerStatus(
-    c: Fmi2Component,
-    _s: c_int,
-    _value: *mut c_int,
-) -> Fmi2Status {
+extern "C" fn fmi2GetIntegerStatus(c: Fmi2Component, _s: c_int, _value: *mut c_int) -> Fmi2Status {
     unsupported(
         c,
         "fmi2GetIntegerStatus",
@@ -626,7 +614,7 @@ pub extern "C" fn fmi2GetIntegerStatus(
 /// `fmi2GetBooleanStatus`: `fmi2Terminated` is false (this FMU never asks to end the
 /// simulation).
 #[no_mangle]
-pub extern "C" fn fmi2GetBooleanStatus(
+extern "C" fn fmi2GetBooleanStatus(
     c: Fmi2Component,
     s: c_int,
     value: *mut Fmi2Boolean,
@@ -649,7 +637,7 @@ pub extern "C" fn fmi2GetBooleanStatus(
 /// `fmi2GetStringStatus`: only `fmi2PendingStatus` is defined, and nothing is ever
 /// pending.
 #[no_mangle]
-pub extern "C" fn fmi2GetStringStatus(
+extern "C" fn fmi2GetStringStatus(
     c: Fmi2Component,
     _s: c_int,
     _value: *mut *const c_char,

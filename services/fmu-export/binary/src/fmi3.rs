@@ -63,13 +63,13 @@ fn scalars(vrs: usize, values: usize) -> Result<(), CallError> {
 
 /// `fmi3GetVersion`.
 #[no_mangle]
-pub extern "C" fn fmi3GetVersion() -> *const c_char {
+extern "C" fn fmi3GetVersion() -> *const c_char {
     c"3.0".as_ptr()
 }
 
 /// `fmi3SetDebugLogging`.
 #[no_mangle]
-pub extern "C" fn fmi3SetDebugLogging(
+extern "C" fn fmi3SetDebugLogging(
     instance: Fmi3Instance,
     logging_on: bool,
     n_categories: usize,
@@ -108,7 +108,7 @@ fn refuse_instantiation(
 
 /// `fmi3InstantiateModelExchange`: NULL (this is a co-simulation FMU).
 #[no_mangle]
-pub extern "C" fn fmi3InstantiateModelExchange(
+extern "C" fn fmi3InstantiateModelExchange(
     instance_name: *const c_char,
     _instantiation_token: *const c_char,
     _resource_path: *const c_char,
@@ -129,7 +129,7 @@ pub extern "C" fn fmi3InstantiateModelExchange(
 /// directory, or an instantiation token that is not this FMU's.
 #[no_mangle]
 #[allow(clippy::too_many_arguments)]
-pub extern "C" fn fmi3InstantiateCoSimulation(
+extern "C" fn fmi3InstantiateCoSimulation(
     instance_name: *const c_char,
     instantiation_token: *const c_char,
     resource_path: *const c_char,
@@ -186,7 +186,7 @@ pub extern "C" fn fmi3InstantiateCoSimulation(
 /// `fmi3InstantiateScheduledExecution`: NULL (this is a co-simulation FMU).
 #[no_mangle]
 #[allow(clippy::too_many_arguments)]
-pub extern "C" fn fmi3InstantiateScheduledExecution(
+extern "C" fn fmi3InstantiateScheduledExecution(
     instance_name: *const c_char,
     _instantiation_token: *const c_char,
     _resource_path: *const c_char,
@@ -212,7 +212,7 @@ pub extern "C" fn fmi3InstantiateScheduledExecution(
 
 /// `fmi3FreeInstance`.
 #[no_mangle]
-pub extern "C" fn fmi3FreeInstance(instance: Fmi3Instance) {
+extern "C" fn fmi3FreeInstance(instance: Fmi3Instance) {
     if instance.is_null() {
         return;
     }
@@ -226,7 +226,7 @@ pub extern "C" fn fmi3FreeInstance(instance: Fmi3Instance) {
 /// `fmi3EnterInitializationMode`: the start time (0 for the plant) and, if defined, the
 /// stop time, which the plant takes as its run's duration. The tolerance is not used.
 #[no_mangle]
-pub extern "C" fn fmi3EnterInitializationMode(
+extern "C" fn fmi3EnterInitializationMode(
     instance: Fmi3Instance,
     _tolerance_defined: bool,
     _tolerance: f64,
@@ -244,7 +244,7 @@ pub extern "C" fn fmi3EnterInitializationMode(
 /// `fmi3ExitInitializationMode`: checks the parameters (a refused one is named) and
 /// enters step mode.
 #[no_mangle]
-pub extern "C" fn fmi3ExitInitializationMode(instance: Fmi3Instance) -> Fmi3Status {
+extern "C" fn fmi3ExitInitializationMode(instance: Fmi3Instance) -> Fmi3Status {
     guarded(instance, "fmi3ExitInitializationMode", |inst| {
         inst.slave.exit_initialization_mode()?;
         inst.event("initialized");
@@ -254,13 +254,13 @@ pub extern "C" fn fmi3ExitInitializationMode(instance: Fmi3Instance) -> Fmi3Stat
 
 /// `fmi3EnterEventMode`: no event mode.
 #[no_mangle]
-pub extern "C" fn fmi3EnterEventMode(instance: Fmi3Instance) -> Fmi3Status {
+extern "C" fn fmi3EnterEventMode(instance: Fmi3Instance) -> Fmi3Status {
     unsupported(instance, "fmi3EnterEventMode", NO_EVENT_MODE)
 }
 
 /// `fmi3Terminate`.
 #[no_mangle]
-pub extern "C" fn fmi3Terminate(instance: Fmi3Instance) -> Fmi3Status {
+extern "C" fn fmi3Terminate(instance: Fmi3Instance) -> Fmi3Status {
     guarded(instance, "fmi3Terminate", |inst| {
         inst.slave.terminate()?;
         inst.event("terminated");
@@ -270,7 +270,7 @@ pub extern "C" fn fmi3Terminate(instance: Fmi3Instance) -> Fmi3Status {
 
 /// `fmi3Reset`.
 #[no_mangle]
-pub extern "C" fn fmi3Reset(instance: Fmi3Instance) -> Fmi3Status {
+extern "C" fn fmi3Reset(instance: Fmi3Instance) -> Fmi3Status {
     guarded(instance, "fmi3Reset", |inst| {
         inst.reset();
         Ok(())
@@ -281,7 +281,7 @@ pub extern "C" fn fmi3Reset(instance: Fmi3Instance) -> Fmi3Status {
 
 /// `fmi3GetFloat64`.
 #[no_mangle]
-pub extern "C" fn fmi3GetFloat64(
+extern "C" fn fmi3GetFloat64(
     instance: Fmi3Instance,
     value_references: *const Fmi3ValueReference,
     n_value_references: usize,
@@ -303,7 +303,7 @@ pub extern "C" fn fmi3GetFloat64(
 
 /// `fmi3SetFloat64`.
 #[no_mangle]
-pub extern "C" fn fmi3SetFloat64(
+extern "C" fn fmi3SetFloat64(
     instance: Fmi3Instance,
     value_references: *const Fmi3ValueReference,
     n_value_references: usize,
@@ -325,7 +325,7 @@ pub extern "C" fn fmi3SetFloat64(
 
 /// `fmi3GetInt32`.
 #[no_mangle]
-pub extern "C" fn fmi3GetInt32(
+extern "C" fn fmi3GetInt32(
     instance: Fmi3Instance,
     value_references: *const Fmi3ValueReference,
     n_value_references: usize,
@@ -347,7 +347,7 @@ pub extern "C" fn fmi3GetInt32(
 
 /// `fmi3SetInt32`.
 #[no_mangle]
-pub extern "C" fn fmi3SetInt32(
+extern "C" fn fmi3SetInt32(
     instance: Fmi3Instance,
     value_references: *const Fmi3ValueReference,
     n_value_references: usize,
@@ -369,7 +369,7 @@ pub extern "C" fn fmi3SetInt32(
 
 /// `fmi3GetString`: the pointers stay valid until the next `fmi3GetString`.
 #[no_mangle]
-pub extern "C" fn fmi3GetString(
+extern "C" fn fmi3GetString(
     instance: Fmi3Instance,
     value_references: *const Fmi3ValueReference,
     n_value_references: usize,
@@ -394,7 +394,7 @@ pub extern "C" fn fmi3GetString(
 
 /// `fmi3SetString`.
 #[no_mangle]
-pub extern "C" fn fmi3SetString(
+extern "C" fn fmi3SetString(
     instance: Fmi3Instance,
     value_references: *const Fmi3ValueReference,
     n_value_references: usize,
@@ -426,7 +426,7 @@ macro_rules! absent_type {
     ($get:ident, $set:ident, $t:ty, $name:literal) => {
         #[doc = concat!("`", stringify!($get), "`: this FMU has no ", $name, " variables.")]
         #[no_mangle]
-        pub extern "C" fn $get(
+        extern "C" fn $get(
             instance: Fmi3Instance,
             value_references: *const Fmi3ValueReference,
             n_value_references: usize,
@@ -443,7 +443,7 @@ macro_rules! absent_type {
 
         #[doc = concat!("`", stringify!($set), "`: this FMU has no ", $name, " variables.")]
         #[no_mangle]
-        pub extern "C" fn $set(
+        extern "C" fn $set(
             instance: Fmi3Instance,
             value_references: *const Fmi3ValueReference,
             n_value_references: usize,
@@ -472,7 +472,7 @@ absent_type!(fmi3GetBoolean, fmi3SetBoolean, bool, "Boolean");
 
 /// `fmi3GetBinary`: this FMU has no Binary variables.
 #[no_mangle]
-pub extern "C" fn fmi3GetBinary(
+extern "C" fn fmi3GetBinary(
     instance: Fmi3Instance,
     value_references: *const Fmi3ValueReference,
     n_value_references: usize,
@@ -489,7 +489,7 @@ pub extern "C" fn fmi3GetBinary(
 
 /// `fmi3SetBinary`: this FMU has no Binary variables.
 #[no_mangle]
-pub extern "C" fn fmi3SetBinary(
+extern "C" fn fmi3SetBinary(
     instance: Fmi3Instance,
     value_references: *const Fmi3ValueReference,
     n_value_references: usize,
@@ -506,7 +506,7 @@ pub extern "C" fn fmi3SetBinary(
 
 /// `fmi3GetClock`: this FMU has no clocks.
 #[no_mangle]
-pub extern "C" fn fmi3GetClock(
+extern "C" fn fmi3GetClock(
     instance: Fmi3Instance,
     value_references: *const Fmi3ValueReference,
     n_value_references: usize,
@@ -521,7 +521,7 @@ pub extern "C" fn fmi3GetClock(
 
 /// `fmi3SetClock`: this FMU has no clocks.
 #[no_mangle]
-pub extern "C" fn fmi3SetClock(
+extern "C" fn fmi3SetClock(
     instance: Fmi3Instance,
     value_references: *const Fmi3ValueReference,
     n_value_references: usize,
@@ -539,7 +539,7 @@ pub extern "C" fn fmi3SetClock(
 /// `fmi3GetNumberOfVariableDependencies`: not provided
 /// (`providesPerElementDependencies="false"`; the modelDescription lists them).
 #[no_mangle]
-pub extern "C" fn fmi3GetNumberOfVariableDependencies(
+extern "C" fn fmi3GetNumberOfVariableDependencies(
     instance: Fmi3Instance,
     _value_reference: Fmi3ValueReference,
     _n_dependencies: *mut usize,
@@ -553,7 +553,7 @@ pub extern "C" fn fmi3GetNumberOfVariableDependencies(
 
 /// `fmi3GetVariableDependencies`: not provided.
 #[no_mangle]
-pub extern "C" fn fmi3GetVariableDependencies(
+extern "C" fn fmi3GetVariableDependencies(
     instance: Fmi3Instance,
     _dependent: Fmi3ValueReference,
     _element_indices_of_dependent: *mut usize,
@@ -573,7 +573,7 @@ pub extern "C" fn fmi3GetVariableDependencies(
 
 /// `fmi3GetFMUState`.
 #[no_mangle]
-pub extern "C" fn fmi3GetFMUState(instance: Fmi3Instance, state: *mut Fmi3FmuState) -> Fmi3Status {
+extern "C" fn fmi3GetFMUState(instance: Fmi3Instance, state: *mut Fmi3FmuState) -> Fmi3Status {
     // SAFETY: FMI: `state` is valid and `*state` null or a state of this FMU.
     guarded(instance, "fmi3GetFMUState", |inst| unsafe {
         states::get(inst, state)
@@ -582,7 +582,7 @@ pub extern "C" fn fmi3GetFMUState(instance: Fmi3Instance, state: *mut Fmi3FmuSta
 
 /// `fmi3SetFMUState`.
 #[no_mangle]
-pub extern "C" fn fmi3SetFMUState(instance: Fmi3Instance, state: Fmi3FmuState) -> Fmi3Status {
+extern "C" fn fmi3SetFMUState(instance: Fmi3Instance, state: Fmi3FmuState) -> Fmi3Status {
     // SAFETY: FMI: `state` is a state of this FMU, not yet freed.
     guarded(instance, "fmi3SetFMUState", |inst| unsafe {
         states::set(inst, state)
@@ -591,7 +591,7 @@ pub extern "C" fn fmi3SetFMUState(instance: Fmi3Instance, state: Fmi3FmuState) -
 
 /// `fmi3FreeFMUState`.
 #[no_mangle]
-pub extern "C" fn fmi3FreeFMUState(instance: Fmi3Instance, state: *mut Fmi3FmuState) -> Fmi3Status {
+extern "C" fn fmi3FreeFMUState(instance: Fmi3Instance, state: *mut Fmi3FmuState) -> Fmi3Status {
     // SAFETY: FMI: `state` is valid and `*state` null or a state of this FMU.
     guarded(instance, "fmi3FreeFMUState", |_| unsafe {
         states::free(state)
@@ -600,7 +600,7 @@ pub extern "C" fn fmi3FreeFMUState(instance: Fmi3Instance, state: *mut Fmi3FmuSt
 
 /// `fmi3SerializedFMUStateSize` (the law FMUs; the plant's state is not serialisable).
 #[no_mangle]
-pub extern "C" fn fmi3SerializedFMUStateSize(
+extern "C" fn fmi3SerializedFMUStateSize(
     instance: Fmi3Instance,
     state: Fmi3FmuState,
     size: *mut usize,
@@ -613,7 +613,7 @@ pub extern "C" fn fmi3SerializedFMUStateSize(
 
 /// `fmi3SerializeFMUState`.
 #[no_mangle]
-pub extern "C" fn fmi3SerializeFMUState(
+extern "C" fn fmi3SerializeFMUState(
     instance: Fmi3Instance,
     state: Fmi3FmuState,
     serialized_state: *mut u8,
@@ -627,7 +627,7 @@ pub extern "C" fn fmi3SerializeFMUState(
 
 /// `fmi3DeserializeFMUState`.
 #[no_mangle]
-pub extern "C" fn fmi3DeserializeFMUState(
+extern "C" fn fmi3DeserializeFMUState(
     instance: Fmi3Instance,
     serialized_state: *const u8,
     size: usize,
@@ -644,7 +644,7 @@ pub extern "C" fn fmi3DeserializeFMUState(
 /// `fmi3GetDirectionalDerivative`: not provided.
 #[no_mangle]
 #[allow(clippy::too_many_arguments)]
-pub extern "C" fn fmi3GetDirectionalDerivative(
+extern "C" fn fmi3GetDirectionalDerivative(
     instance: Fmi3Instance,
     _unknowns: *const Fmi3ValueReference,
     _n_unknowns: usize,
@@ -665,7 +665,7 @@ pub extern "C" fn fmi3GetDirectionalDerivative(
 /// `fmi3GetAdjointDerivative`: not provided.
 #[no_mangle]
 #[allow(clippy::too_many_arguments)]
-pub extern "C" fn fmi3GetAdjointDerivative(
+extern "C" fn fmi3GetAdjointDerivative(
     instance: Fmi3Instance,
     _unknowns: *const Fmi3ValueReference,
     _n_unknowns: usize,
@@ -687,19 +687,19 @@ pub extern "C" fn fmi3GetAdjointDerivative(
 
 /// `fmi3EnterConfigurationMode`: no structural parameters.
 #[no_mangle]
-pub extern "C" fn fmi3EnterConfigurationMode(instance: Fmi3Instance) -> Fmi3Status {
+extern "C" fn fmi3EnterConfigurationMode(instance: Fmi3Instance) -> Fmi3Status {
     unsupported(instance, "fmi3EnterConfigurationMode", NO_CONFIGURATION)
 }
 
 /// `fmi3ExitConfigurationMode`: no structural parameters.
 #[no_mangle]
-pub extern "C" fn fmi3ExitConfigurationMode(instance: Fmi3Instance) -> Fmi3Status {
+extern "C" fn fmi3ExitConfigurationMode(instance: Fmi3Instance) -> Fmi3Status {
     unsupported(instance, "fmi3ExitConfigurationMode", NO_CONFIGURATION)
 }
 
 /// `fmi3GetIntervalDecimal`: no clocks.
 #[no_mangle]
-pub extern "C" fn fmi3GetIntervalDecimal(
+extern "C" fn fmi3GetIntervalDecimal(
     instance: Fmi3Instance,
     _value_references: *const Fmi3ValueReference,
     _n_value_references: usize,
@@ -711,7 +711,7 @@ pub extern "C" fn fmi3GetIntervalDecimal(
 
 /// `fmi3GetIntervalFraction`: no clocks.
 #[no_mangle]
-pub extern "C" fn fmi3GetIntervalFraction(
+extern "C" fn fmi3GetIntervalFraction(
     instance: Fmi3Instance,
     _value_references: *const Fmi3ValueReference,
     _n_value_references: usize,
@@ -724,7 +724,7 @@ pub extern "C" fn fmi3GetIntervalFraction(
 
 /// `fmi3GetShiftDecimal`: no clocks.
 #[no_mangle]
-pub extern "C" fn fmi3GetShiftDecimal(
+extern "C" fn fmi3GetShiftDecimal(
     instance: Fmi3Instance,
     _value_references: *const Fmi3ValueReference,
     _n_value_references: usize,
@@ -735,7 +735,7 @@ pub extern "C" fn fmi3GetShiftDecimal(
 
 /// `fmi3GetShiftFraction`: no clocks.
 #[no_mangle]
-pub extern "C" fn fmi3GetShiftFraction(
+extern "C" fn fmi3GetShiftFraction(
     instance: Fmi3Instance,
     _value_references: *const Fmi3ValueReference,
     _n_value_references: usize,
@@ -747,7 +747,7 @@ pub extern "C" fn fmi3GetShiftFraction(
 
 /// `fmi3SetIntervalDecimal`: no clocks.
 #[no_mangle]
-pub extern "C" fn fmi3SetIntervalDecimal(
+extern "C" fn fmi3SetIntervalDecimal(
     instance: Fmi3Instance,
     _value_references: *const Fmi3ValueReference,
     _n_value_references: usize,
@@ -758,7 +758,7 @@ pub extern "C" fn fmi3SetIntervalDecimal(
 
 /// `fmi3SetIntervalFraction`: no clocks.
 #[no_mangle]
-pub extern "C" fn fmi3SetIntervalFraction(
+extern "C" fn fmi3SetIntervalFraction(
     instance: Fmi3Instance,
     _value_references: *const Fmi3ValueReference,
     _n_value_references: usize,
@@ -770,7 +770,7 @@ pub extern "C" fn fmi3SetIntervalFraction(
 
 /// `fmi3SetShiftDecimal`: no clocks.
 #[no_mangle]
-pub extern "C" fn fmi3SetShiftDecimal(
+extern "C" fn fmi3SetShiftDecimal(
     instance: Fmi3Instance,
     _value_references: *const Fmi3ValueReference,
     _n_value_references: usize,
@@ -781,7 +781,7 @@ pub extern "C" fn fmi3SetShiftDecimal(
 
 /// `fmi3SetShiftFraction`: no clocks.
 #[no_mangle]
-pub extern "C" fn fmi3SetShiftFraction(
+extern "C" fn fmi3SetShiftFraction(
     instance: Fmi3Instance,
     _value_references: *const Fmi3ValueReference,
     _n_value_references: usize,
@@ -793,7 +793,7 @@ pub extern "C" fn fmi3SetShiftFraction(
 
 /// `fmi3EvaluateDiscreteStates`: not provided (`providesEvaluateDiscreteStates="false"`).
 #[no_mangle]
-pub extern "C" fn fmi3EvaluateDiscreteStates(instance: Fmi3Instance) -> Fmi3Status {
+extern "C" fn fmi3EvaluateDiscreteStates(instance: Fmi3Instance) -> Fmi3Status {
     unsupported(
         instance,
         "fmi3EvaluateDiscreteStates",
@@ -803,7 +803,7 @@ pub extern "C" fn fmi3EvaluateDiscreteStates(instance: Fmi3Instance) -> Fmi3Stat
 
 /// `fmi3UpdateDiscreteStates`: event mode only.
 #[no_mangle]
-pub extern "C" fn fmi3UpdateDiscreteStates(
+extern "C" fn fmi3UpdateDiscreteStates(
     instance: Fmi3Instance,
     _discrete_states_need_update: *mut bool,
     _terminate_simulation: *mut bool,
@@ -819,13 +819,13 @@ pub extern "C" fn fmi3UpdateDiscreteStates(
 
 /// `fmi3EnterContinuousTimeMode`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi3EnterContinuousTimeMode(instance: Fmi3Instance) -> Fmi3Status {
+extern "C" fn fmi3EnterContinuousTimeMode(instance: Fmi3Instance) -> Fmi3Status {
     unsupported(instance, "fmi3EnterContinuousTimeMode", MODEL_EXCHANGE)
 }
 
 /// `fmi3CompletedIntegratorStep`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi3CompletedIntegratorStep(
+extern "C" fn fmi3CompletedIntegratorStep(
     instance: Fmi3Instance,
     _no_set_fmu_state_prior_to_current_point: bool,
     _enter_event_mode: *mut bool,
@@ -836,13 +836,13 @@ pub extern "C" fn fmi3CompletedIntegratorStep(
 
 /// `fmi3SetTime`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi3SetTime(instance: Fmi3Instance, _time: f64) -> Fmi3Status {
+extern "C" fn fmi3SetTime(instance: Fmi3Instance, _time: f64) -> Fmi3Status {
     unsupported(instance, "fmi3SetTime", MODEL_EXCHANGE)
 }
 
 /// `fmi3SetContinuousStates`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi3SetContinuousStates(
+extern "C" fn fmi3SetContinuousStates(
     instance: Fmi3Instance,
     _continuous_states: *const f64,
     _n_continuous_states: usize,
@@ -852,7 +852,7 @@ pub extern "C" fn fmi3SetContinuousStates(
 
 /// `fmi3GetContinuousStateDerivatives`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi3GetContinuousStateDerivatives(
+extern "C" fn fmi3GetContinuousStateDerivatives(
     instance: Fmi3Instance,
     _derivatives: *mut f64,
     _n_continuous_states: usize,
@@ -866,7 +866,7 @@ pub extern "C" fn fmi3GetContinuousStateDerivatives(
 
 /// `fmi3GetEventIndicators`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi3GetEventIndicators(
+extern "C" fn fmi3GetEventIndicators(
     instance: Fmi3Instance,
     _event_indicators: *mut f64,
     _n_event_indicators: usize,
@@ -876,7 +876,7 @@ pub extern "C" fn fmi3GetEventIndicators(
 
 /// `fmi3GetContinuousStates`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi3GetContinuousStates(
+extern "C" fn fmi3GetContinuousStates(
     instance: Fmi3Instance,
     _continuous_states: *mut f64,
     _n_continuous_states: usize,
@@ -886,7 +886,7 @@ pub extern "C" fn fmi3GetContinuousStates(
 
 /// `fmi3GetNominalsOfContinuousStates`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi3GetNominalsOfContinuousStates(
+extern "C" fn fmi3GetNominalsOfContinuousStates(
     instance: Fmi3Instance,
     _nominals: *mut f64,
     _n_continuous_states: usize,
@@ -900,7 +900,7 @@ pub extern "C" fn fmi3GetNominalsOfContinuousStates(
 
 /// `fmi3GetNumberOfEventIndicators`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi3GetNumberOfEventIndicators(
+extern "C" fn fmi3GetNumberOfEventIndicators(
     instance: Fmi3Instance,
     _n_event_indicators: *mut usize,
 ) -> Fmi3Status {
@@ -909,7 +909,7 @@ pub extern "C" fn fmi3GetNumberOfEventIndicators(
 
 /// `fmi3GetNumberOfContinuousStates`: model exchange only.
 #[no_mangle]
-pub extern "C" fn fmi3GetNumberOfContinuousStates(
+extern "C" fn fmi3GetNumberOfContinuousStates(
     instance: Fmi3Instance,
     _n_continuous_states: *mut usize,
 ) -> Fmi3Status {
@@ -921,13 +921,13 @@ pub extern "C" fn fmi3GetNumberOfContinuousStates(
 /// `fmi3EnterStepMode`: event mode only (without it the FMU is in step mode after
 /// initialization).
 #[no_mangle]
-pub extern "C" fn fmi3EnterStepMode(instance: Fmi3Instance) -> Fmi3Status {
+extern "C" fn fmi3EnterStepMode(instance: Fmi3Instance) -> Fmi3Status {
     unsupported(instance, "fmi3EnterStepMode", NO_EVENT_MODE)
 }
 
 /// `fmi3GetOutputDerivatives`: not provided (`maxOutputDerivativeOrder="0"`).
 #[no_mangle]
-pub extern "C" fn fmi3GetOutputDerivatives(
+extern "C" fn fmi3GetOutputDerivatives(
     instance: Fmi3Instance,
     _value_references: *const Fmi3ValueReference,
     _n_value_references: usize,
@@ -947,7 +947,7 @@ pub extern "C" fn fmi3GetOutputDerivatives(
 /// never terminates the simulation.
 #[no_mangle]
 #[allow(clippy::too_many_arguments)]
-pub extern "C" fn fmi3DoStep(
+extern "C" fn fmi3DoStep(
     instance: Fmi3Instance,
     current_communication_point: f64,
     communication_step_size: f64,
@@ -974,7 +974,7 @@ pub extern "C" fn fmi3DoStep(
 
 /// `fmi3ActivateModelPartition`: scheduled execution only.
 #[no_mangle]
-pub extern "C" fn fmi3ActivateModelPartition(
+extern "C" fn fmi3ActivateModelPartition(
     instance: Fmi3Instance,
     _clock_reference: Fmi3ValueReference,
     _activation_time: f64,
