@@ -25,7 +25,10 @@ pub enum SlaveError {
         vr: u32,
     },
     /// The variable exists but has another type.
-    #[error("value reference {vr} is not a{} {wanted} variable", if starts_with_vowel(.wanted) { "n" } else { "" })]
+    #[error(
+        "value reference {vr} is not a{} {wanted} variable",
+        if starts_with_vowel(.wanted) { "n" } else { "" }
+    )]
     WrongType {
         /// The value reference.
         vr: u32,
@@ -134,7 +137,11 @@ pub enum ExportError {
         source: std::io::Error,
     },
     /// The FMU binary is not a Linux shared library.
-    #[error("{} is not an ELF shared library (build skyloop-fmu-binary: it is target/<profile>/libskyloop_fmu.so)", path.display())]
+    #[error(
+        "{} is not an ELF shared library (build skyloop-fmu-binary: it is \
+         target/<profile>/libskyloop_fmu.so)",
+        path.display()
+    )]
     NotSharedLibrary {
         /// The binary's path.
         path: PathBuf,

@@ -284,7 +284,8 @@ fn fmpy_simulates_the_bump_with_skyloop_sims_bits() {
         );
         let (n, max) = compare(&format!("bump {fmi}"), &rec, &OUTPUTS, &reference.samples);
         println!(
-            "FMPy simulate_fmu, bump at 12 m/s, {fmi}: {n} samples x {} outputs, max |difference| {max:e}",
+            "FMPy simulate_fmu, bump at 12 m/s, {fmi}: {n} samples x {} outputs, \
+             max |difference| {max:e}",
             OUTPUTS.len()
         );
     }
@@ -313,7 +314,8 @@ fn fmpy_simulates_the_iso8608_road_with_its_seed_and_speed() {
             &reference.samples,
         );
         println!(
-            "FMPy simulate_fmu, iso8608 seed 7 at 8 m/s, {fmi}: {n} samples x {} outputs, max |difference| {max:e}",
+            "FMPy simulate_fmu, iso8608 seed 7 at 8 m/s, {fmi}: {n} samples x {} outputs, \
+             max |difference| {max:e}",
             OUTPUTS.len()
         );
     }

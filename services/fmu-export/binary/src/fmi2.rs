@@ -62,13 +62,13 @@ const MODEL_EXCHANGE: &str = "model exchange (this is a co-simulation FMU)";
 /// `fmi2GetTypesPlatform`.
 #[no_mangle]
 extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
-    c"default".as_ptr()
+    catching(std::ptr::null(), || c"default".as_ptr())
 }
 
 /// `fmi2GetVersion`.
 #[no_mangle]
 extern "C" fn fmi2GetVersion() -> *const c_char {
-    c"2.0".as_ptr()
+    catching(std::ptr::null(), || c"2.0".as_ptr())
 }
 
 /// `fmi2SetDebugLogging`.

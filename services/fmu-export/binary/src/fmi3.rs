@@ -64,7 +64,7 @@ fn scalars(vrs: usize, values: usize) -> Result<(), CallError> {
 /// `fmi3GetVersion`.
 #[no_mangle]
 extern "C" fn fmi3GetVersion() -> *const c_char {
-    c"3.0".as_ptr()
+    catching(std::ptr::null(), || c"3.0".as_ptr())
 }
 
 /// `fmi3SetDebugLogging`.

@@ -50,7 +50,7 @@ unsafe fn state<'a>(handle: *mut c_void) -> Result<&'a FmuState, CallError> {
 /// `SetFMUstate`.
 ///
 /// # Safety
-/// As [`state`].
+/// `handle` must be null or a live handle this library returned.
 pub unsafe fn set(instance: &mut Instance, handle: *mut c_void) -> Result<(), CallError> {
     // SAFETY: the caller's contract.
     let s = unsafe { state(handle) }?;
@@ -82,7 +82,8 @@ pub unsafe fn free(handle: *mut *mut c_void) -> Result<(), CallError> {
 /// `SerializedFMUstateSize`.
 ///
 /// # Safety
-/// As [`state`]; `size` must be null or writable.
+/// `handle` must be null or a live handle this library returned; `size` must be null or
+/// writable.
 pub unsafe fn size(
     instance: &mut Instance,
     handle: *mut c_void,
@@ -101,7 +102,8 @@ pub unsafe fn size(
 /// `SerializeFMUstate`: the state's bytes into the importer's buffer of `len` bytes.
 ///
 /// # Safety
-/// As [`state`]; `buffer` must be valid for `len` byte writes.
+/// `handle` must be null or a live handle this library returned; `buffer` must be valid
+/// for `len` byte writes.
 pub unsafe fn serialize(
     instance: &mut Instance,
     handle: *mut c_void,
