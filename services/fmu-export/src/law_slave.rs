@@ -281,8 +281,15 @@ impl CoSimulationSlave for LawSlave {
     }
 
     fn get_string(&mut self, vr: u32) -> Result<&str, SlaveError> {
-        self.refuse_type(&[vr], "String")?;
-        unreachable!("refuse_type refuses every value reference")
+        // A law FMU has no String variable: every value reference is unknown or another
+        // type's.
+        Err(match self.decode(vr) {
+            Ok(_) => SlaveError::WrongType {
+                vr,
+                wanted: "String",
+            },
+            Err(e) => e,
+        })
     }
 
     fn has_variable(&self, vr: u32) -> bool {

@@ -489,7 +489,14 @@ impl CoSimulationSlave for PlantSlave {
     fn do_step(&mut self, current_s: f64, step_s: f64) -> Result<(), SlaveError> {
         check(Call::DoStep, self.state.fmi_state)?;
         let inputs = self.state.inputs;
-        let run = self.state.run.as_mut().expect("step mode has a plant");
+        // Step mode always has a plant (exit from initialization builds it); a state
+        // without one cannot get here, but is refused rather than trusted.
+        let Some(run) = self.state.run.as_mut() else {
+            return Err(SlaveError::NotAllowed {
+                call: Call::DoStep.name(),
+                state: self.state.fmi_state,
+            });
+        };
         let tick_s = run.plant.tick_s();
         let n = step_ticks(step_s, tick_s)?;
         check_communication_point(current_s, run.plant.time_s(), run.plant.tick(), tick_s)?;
