@@ -52,6 +52,10 @@ pub enum Command {
     /// or replace the law while the loop runs (`law swap`, `law status`).
     #[command(subcommand)]
     Law(LawCommand),
+    /// FMUs for other tools: `fmu export` writes the 2S1 model, or a built-in law, as a
+    /// co-simulation FMU (FMI 2.0 or 3.0) for Simulink, Dymola, OpenModelica or FMPy.
+    #[command(subcommand)]
+    Fmu(FmuCommand),
     /// Remove what a stopped loop left in /dev/shm and in iceoryx2's root directory (the
     /// resources of dead processes, the instance's management file); nothing while a
     /// process of the instance is alive. Run by the systemd units' `ExecStopPost=`.
@@ -310,6 +314,37 @@ pub struct CleanupArgs {
     /// Instance name (service namespace) of the stopped loop.
     #[arg(long)]
     pub instance: String,
+}
+
+/// `skyloop fmu …`.
+#[derive(Debug, Subcommand)]
+pub enum FmuCommand {
+    /// Write the vehicle model (road, spring packages, MR dampers, sensors) as a
+    /// co-simulation FMU: inputs the four damper currents, parameters `scenario`,
+    /// `speed_m_s` and `seed`, outputs the accelerations, state, sensor readings, damper
+    /// and ground forces (docs/fmu-export.md). With `--law NAME`, a built-in law instead.
+    Export(FmuExportArgs),
+}
+
+/// `skyloop fmu export`.
+#[derive(Debug, Args)]
+pub struct FmuExportArgs {
+    /// The FMU to write (replaced whole if it exists).
+    #[arg(long, value_name = "FILE.fmu")]
+    pub out: PathBuf,
+    /// FMI version: 2 (FMI 2.0, the most widely imported) or 3 (FMI 3.0).
+    #[arg(long, default_value_t = 2, value_name = "2|3",
+          value_parser = clap::value_parser!(u8).range(2..=3))]
+    pub fmi: u8,
+    /// Export this built-in law (passive, skyhook-linear, skyhook-nonlinear, hybrid)
+    /// instead of the vehicle: inputs the 17 positions, 17 rates and `time_s`, outputs
+    /// the four commanded currents.
+    #[arg(long, value_name = "NAME")]
+    pub law: Option<LawKind>,
+    /// Sensor configuration (RON) baked into the vehicle FMU. Default: the embedded
+    /// configs/sensors.ron.
+    #[arg(long, value_name = "FILE")]
+    pub sensors: Option<PathBuf>,
 }
 
 /// `skyloop law …`: talks to the law manager of a running controller over iceoryx2

@@ -74,14 +74,22 @@ pub fn law_of(args: &ScenarioArgs, model: &VehicleModel) -> Result<InProcessLaw>
     let (params, origin) = match &args.law_params {
         None => (String::new(), String::new()),
         Some(path) => (
-            std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read the law's parameter file {}", path.display()))?,
+            std::fs::read_to_string(path).with_context(|| {
+                format!("cannot read the law's parameter file {}", path.display())
+            })?,
             path.display().to_string(),
         ),
     };
     let safe_current_a = embedded::loop_or_file(None)?.safe_current_a;
-    InProcessLaw::open(&spec, &model.config, model, &params, &origin, safe_current_a)
-        .with_context(|| format!("control law `{spec}` refused"))
+    InProcessLaw::open(
+        &spec,
+        &model.config,
+        model,
+        &params,
+        &origin,
+        safe_current_a,
+    )
+    .with_context(|| format!("control law `{spec}` refused"))
 }
 
 /// A run whose file law faulted is not that law's run: the error says when and why (the

@@ -390,3 +390,155 @@ fn laws_swap_at_tick_boundaries_refusals_keep_the_loop_and_faults_fall_back_with
         run["misses"]
     );
 }
+
+/// The system C compiler, or `None` (saying so) when there is none.
+fn c_compiler() -> Option<String> {
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".to_string());
+    match std::process::Command::new(&cc).arg("--version").output() {
+        Ok(o) if o.status.success() => Some(cc),
+        _ => {
+            eprintln!("SKIPPED: no C compiler (`{cc}`) on this machine");
+            None
+        }
+    }
+}
+
+/// Issue 22, in the running loop: the documented C example law is compiled with the
+/// system compiler and hot-swapped in; a plugin truncated to 20,000 bytes is refused (it
+/// used to kill the controller with SIGBUS); truncating and overwriting the running law's
+/// file on disk changes nothing (the law runs from a sealed private copy); twelve swaps
+/// at once are served in turn instead of failing with a raw iceoryx2 error.
+#[test]
+fn a_c_law_swaps_in_and_damaged_files_and_a_crowd_of_swaps_leave_the_loop_running() {
+    let Some(cc) = c_compiler() else { return };
+    let inst = Instance::new("cswap");
+    let plugins = inst.dir.join("plugins");
+    std::fs::create_dir(&plugins).unwrap();
+    std::fs::set_permissions(&plugins, std::fs::Permissions::from_mode(0o755)).unwrap();
+    for law in ["passive", "skyhook-nonlinear"] {
+        install_plugin(law, &plugins, &plugin_file(law), 0o644);
+    }
+    let c_law = plugins.join("libskyloop_law_skyhook_onoff.so");
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let o = std::process::Command::new(&cc)
+        .args(["-std=c11", "-O2", "-fPIC", "-shared", "-I"])
+        .arg(repo.join("services/law-abi/include"))
+        .arg("-o")
+        .arg(&c_law)
+        .arg(repo.join("services/laws/c/skyhook_onoff.c"))
+        .arg("-lm")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    std::fs::set_permissions(&c_law, std::fs::Permissions::from_mode(0o644)).unwrap();
+    let whole = std::fs::read(bin_dir().join(plugin_file("passive"))).unwrap();
+    let cut = plugins.join("libskyloop_law_cut.so");
+    std::fs::write(&cut, &whole[..20_000]).unwrap();
+    std::fs::set_permissions(&cut, std::fs::Permissions::from_mode(0o644)).unwrap();
+    let config = embedded::CONTROLLER.replace(
+        "plugin_dirs: [\"@exe\"]",
+        &format!("plugin_dirs: [\"{}\"]", plugins.display()),
+    );
+    let config_file = inst.dir.join("controller.ron");
+    std::fs::write(&config_file, config).unwrap();
+
+    let _observer = Running::spawn(
+        "skyloop-observer",
+        &["--instance", &inst.name, "--observer", "truth"],
+    );
+    let _controller = Running::spawn(
+        "skyloop-controller",
+        &[
+            "--instance",
+            &inst.name,
+            "--controller-config",
+            &config_file.display().to_string(),
+            "--law",
+            "skyhook-nonlinear",
+        ],
+    );
+    let recorder = Recorder::start(&inst.name);
+    let summary = inst.dir.join("plant.json");
+    let summary_arg = summary.display().to_string();
+    let mut plant = Running::spawn(
+        "skyloop-plant",
+        &[
+            "--instance",
+            &inst.name,
+            "--max-miss-ratio",
+            "1",
+            "--scenario",
+            "iso8608",
+            "--duration",
+            "20",
+            "--summary",
+            &summary_arg,
+        ],
+    );
+    wait_status(&inst.name, "the loop to run", |s| last_tick(s) >= 600);
+
+    let c_tick = swap(&inst.name, &c_law.display().to_string(), None)
+        .unwrap_or_else(|e| panic!("the C law: {e}"));
+    wait_status(&inst.name, "the C law to run", |s| {
+        s["law"]["name"] == "skyhook-onoff" && last_tick(s) >= c_tick + 200
+    });
+    let e = swap(&inst.name, &cut.display().to_string(), None).expect_err("the cut plugin");
+    assert!(e.contains("truncated") && e.contains("20000 bytes"), "{e}");
+
+    // The running law's file is cut and overwritten on disk: the loop does not notice.
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(&c_law)
+        .unwrap()
+        .set_len(4096)
+        .unwrap();
+    std::fs::write(&c_law, b"not a law any more").unwrap();
+    let before = last_tick(&status(&inst.name));
+    let s = wait_status(&inst.name, "the loop to run on", |s| {
+        last_tick(s) >= before + 1500
+    });
+    assert_eq!(s["law"]["name"], "skyhook-onoff", "{s}");
+    assert_eq!(s["faults"], 0, "{s}");
+
+    // Twelve swaps at once: each is served in turn (or refused with a reason).
+    let crowd: Vec<_> = (0..12)
+        .map(|i| {
+            let instance = inst.name.clone();
+            std::thread::spawn(move || {
+                let law = if i % 2 == 0 {
+                    "passive"
+                } else {
+                    "skyhook-nonlinear"
+                };
+                (law, swap(&instance, law, None))
+            })
+        })
+        .collect();
+    let mut accepted = 0;
+    for t in crowd {
+        let (law, result) = t.join().unwrap();
+        match result {
+            Ok(_) => accepted += 1,
+            Err(e) => {
+                assert!(
+                    !e.contains("Exceeds") && e.lines().count() == 1,
+                    "{law}: a raw or multi-line refusal: {e}"
+                );
+            }
+        }
+    }
+    assert_eq!(accepted, 12, "every queued swap was served");
+
+    let plant_status = plant.wait();
+    let commands = recorder.finish();
+    assert!(plant_status.success());
+    let run: Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    assert_eq!(run["ticks"], 20_000, "the plant kept ticking");
+    let at = &commands[&c_tick];
+    assert_eq!(at.law, "skyhook-onoff");
+    assert!(at.flags & CommandStatus::LAW_SWAPPED != 0);
+    assert!(commands.values().all(|c| c
+        .current_a
+        .iter()
+        .all(|a| a.is_finite() && (0.0..=2.0).contains(a))));
+}

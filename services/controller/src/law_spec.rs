@@ -100,7 +100,10 @@ mod tests {
             Ok(LawSpec::File(PathBuf::from("./libmine.so")))
         );
         let e = "skyhok".parse::<LawSpec>().unwrap_err();
-        assert!(e.contains("skyhok") && e.contains("passive") && e.contains(".fmu"), "{e}");
+        assert!(
+            e.contains("skyhok") && e.contains("passive") && e.contains(".fmu"),
+            "{e}"
+        );
         assert_eq!(LawFileKind::of(Path::new("/a/B.FMU")), LawFileKind::Fmu);
         assert_eq!(LawFileKind::of(Path::new("/a/lib.so")), LawFileKind::Plugin);
         let cwd = Path::new("/work");

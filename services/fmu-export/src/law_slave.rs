@@ -302,7 +302,8 @@ impl CoSimulationSlave for LawSlave {
         check_communication_point(current_s, self.time_s(), self.state.tick, self.tick_s)?;
         let state = self.vehicle_state();
         for _ in 0..n {
-            self.state.outputs = self.law.step(&state).current_a;
+            let time_s = self.state.inputs[TIME_INPUT];
+            self.state.outputs = self.law.step_at(self.state.tick, time_s, &state).current_a;
             self.state.tick += 1;
         }
         Ok(())

@@ -217,26 +217,18 @@ pub fn simulate_with_law(
     let mut samples = Vec::with_capacity(ticks as usize);
     let mut metrics = MetricsAccumulator::new(model, tick_s);
     let mut digest = TrajectoryDigest::new();
-    run_loop(
-        &mut plant,
-        sensors,
-        observer,
-        law,
-        ticks,
-        misses,
-        |s, e| {
-            metrics.push(s);
-            digest.push(
-                s.tick,
-                &s.state,
-                &DamperCurrents {
-                    current_a: s.applied_current_a,
-                },
-            );
-            samples.push(*s);
-            on_tick(s, e);
-        },
-    );
+    run_loop(&mut plant, sensors, observer, law, ticks, misses, |s, e| {
+        metrics.push(s);
+        digest.push(
+            s.tick,
+            &s.state,
+            &DamperCurrents {
+                current_a: s.applied_current_a,
+            },
+        );
+        samples.push(*s);
+        on_tick(s, e);
+    });
     RunOutput {
         samples,
         metrics: metrics.finish(),

@@ -241,7 +241,11 @@ fn more_callers_than_client_slots_are_queued_and_a_hopeless_one_is_told_busy() {
     for t in threads {
         let (law, reply) = t.join().unwrap();
         assert_eq!(reply.outcome, LawOutcome::Accepted);
-        assert!(reply.text.as_str().unwrap().starts_with(&format!("{law} with")));
+        assert!(reply
+            .text
+            .as_str()
+            .unwrap()
+            .starts_with(&format!("{law} with")));
     }
     {
         // Every slot held: a caller with a short deadline is told so, naming the slots.
@@ -258,7 +262,10 @@ fn more_callers_than_client_slots_are_queued_and_a_hopeless_one_is_told_busy() {
             Err(e @ ControlError::Busy { .. }) => {
                 let text = e.to_string();
                 assert!(text.contains(&instance), "{text}");
-                assert!(text.contains(&format!("{MAX_CLIENTS} law-request slots")), "{text}");
+                assert!(
+                    text.contains(&format!("{MAX_CLIENTS} law-request slots")),
+                    "{text}"
+                );
             }
             Err(e) => panic!("expected Busy, got {e}"),
             Ok(_) => panic!("expected Busy, got a client"),

@@ -6,12 +6,12 @@
 
 use crate::args::EstimateArgs;
 use crate::observing::{fail_on_fault, law_of, ObserverSetup};
-use skyloop_model::laws::ControlLaw;
 use crate::output::{ensure_dir, print_document, say, write_atomically, write_figure, write_json};
 use crate::plot::{Panel, Scale, Series};
 use anyhow::Result;
 use serde_json::json;
 use skyloop_model::checks::check_simulation;
+use skyloop_model::laws::ControlLaw;
 use skyloop_model::VehicleModel;
 use skyloop_observer::accuracy::{AccuracyAccumulator, AccuracyReport};
 use skyloop_shared_types::config::embedded;

@@ -18,13 +18,13 @@ use crate::output::{ensure_dir, say, write_atomically, write_figure, write_json}
 use crate::plot::{Panel, Scale, Series};
 use anyhow::{bail, Context, Result};
 use serde_json::{json, Value};
+use skyloop_controller::law_spec::LawSpec;
 use skyloop_latency::budgets::{all_pass, evaluate, BudgetResult};
 use skyloop_latency::cyclictest::{self, CyclictestRun};
 use skyloop_latency::histograms::{percentile_distribution, StageHistograms, StageSummary};
 use skyloop_latency::ipc_floor::{self, FloorConfig};
 use skyloop_latency::stages::{parse_timing_csv, record_steps};
 use skyloop_shared_types::config::{embedded, LatencyStage, LoopConfig};
-use skyloop_controller::law_spec::LawSpec;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;

@@ -11,6 +11,7 @@ mod demo;
 mod estimate;
 mod export;
 mod figures;
+mod fmu;
 pub mod latency;
 pub mod latency_witness;
 pub mod law;
@@ -25,7 +26,7 @@ mod sim;
 mod swapper;
 mod top;
 
-use crate::args::{BenchCommand, Cli, Command, LawCommand};
+use crate::args::{BenchCommand, Cli, Command, FmuCommand, LawCommand};
 use anyhow::Result;
 use skyloop_model::VehicleModel;
 use skyloop_shared_types::config::embedded;
@@ -68,6 +69,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Bench(BenchCommand::Accuracy(args)) => {
             bench::run_accuracy(&embedded::vehicle_or_file(cli.config.as_deref())?, args)
         }
+        Command::Fmu(FmuCommand::Export(args)) => fmu::run_export(cli.config.as_deref(), args),
         Command::Law(LawCommand::Swap(args)) => law::swap(args),
         Command::Law(LawCommand::Status(args)) => law::status(args),
         Command::Cleanup(args) => cleanup::run(args),
