@@ -40,7 +40,7 @@ pub struct InProcessFault {
 
 enum Body {
     Builtin(Box<dyn ControlLaw>),
-    Plugin(PluginLaw),
+    Plugin(Box<PluginLaw>),
 }
 
 /// A law of any kind, for the simulator.
@@ -80,7 +80,7 @@ impl InProcessLaw {
                     let vehicle_ron = ron::to_string(vehicle)
                         .map_err(|e| InProcessLawError::Vehicle(e.to_string()))?;
                     let law = open_plugin(path, &vehicle_ron, params_ron, params_origin)?;
-                    (law.name().to_string(), Body::Plugin(law))
+                    (law.name().to_string(), Body::Plugin(Box::new(law)))
                 }
                 LawFileKind::Fmu => {
                     return Err(InProcessLawError::Refused(format!(
