@@ -20,7 +20,7 @@
 //! overrun. And one slow step is not yet a fault (a law that really overruns does so on
 //! every step; a single interrupted step on a shared machine must not swap the law).
 
-use skyloop_law_abi::{FaultMessage, LawInput, PluginLaw, StepFault, StepSide};
+use skyloop_law_abi::{FaultMessage, LawInput, ObservedStep, PluginLaw, StepFault, StepSide};
 use skyloop_shared_types::messages::{Command, LAW_NAME_BYTES};
 
 /// Generation of the safe law (laws installed from plugins count from 1).
@@ -150,6 +150,19 @@ impl std::fmt::Display for LawFault {
     }
 }
 
+/// A law instance the guard steps: it reports what each step cost (CPU, voluntary
+/// switches, allocations) beside its currents. A plugin's instance, an FMU's.
+pub trait ObservedLaw {
+    /// One step, observed, made from `side` (the loop or an announced caller).
+    fn step_observed(&mut self, input: &LawInput, side: StepSide) -> ObservedStep;
+}
+
+impl ObservedLaw for PluginLaw {
+    fn step_observed(&mut self, input: &LawInput, side: StepSide) -> ObservedStep {
+        PluginLaw::step_observed(self, input, side)
+    }
+}
+
 /// What computes the currents. (The plugin variant is the large one; an `ActiveLaw` is
 /// boxed as a whole, so boxing the variant would only add an indirection.)
 #[allow(clippy::large_enum_variant)]
@@ -187,7 +200,7 @@ impl StepGuard {
     #[allow(clippy::result_large_err)]
     pub fn step(
         &mut self,
-        law: &mut PluginLaw,
+        law: &mut dyn ObservedLaw,
         input: &LawInput,
         limits: &StepLimits,
     ) -> Result<[f64; 4], LawFault> {

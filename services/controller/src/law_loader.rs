@@ -11,12 +11,13 @@
 //! that a loop step of another instance of the same file meanwhile is not charged their
 //! allocations. Only a law that passes all of it reaches the install slot.
 
-use crate::active_law::{ActiveLaw, StepGuard, StepLimits};
+use crate::active_law::{ActiveLaw, ObservedLaw, StepGuard, StepLimits};
 use serde::Serialize;
-use skyloop_law_abi::{LawInput, PluginLibrary, PluginPolicy, StepSide};
+use skyloop_law_abi::{LawInput, PluginLaw, PluginLibrary, PluginPolicy, StepSide};
 use skyloop_shared_types::config::{ControllerConfig, EXE_DIR_PLACEHOLDER};
 use skyloop_shared_types::VehicleState;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// What the controller knows about an installed law (status, logs, replies).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -113,7 +114,9 @@ impl LawLoader {
 
     /// Loads `spec` (a plugin name or path), creates it with `params_ron` (from
     /// `params_origin`; empty text: the law's defaults) and shadow-runs it on `recent`
-    /// (at rest if empty). The error is the reason for the refusal.
+    /// (at rest if empty): the instance that passed goes to the loop with the state the
+    /// shadow run left it in (a swap: it takes over warm). The error is the reason for the
+    /// refusal.
     pub fn prepare(
         &self,
         spec: &str,
@@ -122,10 +125,50 @@ impl LawLoader {
         generation: u64,
         recent: &[LawInput],
     ) -> Result<PreparedLaw, String> {
+        let loaded = self.load(spec, params_ron, params_origin)?;
+        let mut instance = loaded.instantiate(&self.vehicle_ron, params_ron, params_origin)?;
+        let shadow_estimates = self.shadow_run(&mut instance, recent)?;
+        Ok(PreparedLaw {
+            description: loaded.describe(generation, params_ron, params_origin, shadow_estimates),
+            law: Box::new(instance.into_active(generation)),
+        })
+    }
+
+    /// [`Self::prepare`] for the law a controller starts with: the shadow run (at rest)
+    /// steps a probe instance, and a fresh instance, which has stepped nothing, takes the
+    /// loop at its first tick — so that a law with state gives, in the loop, the bits it
+    /// gives in `skyloop sim`, where it is stepped from tick 0 as created.
+    pub fn prepare_initial(
+        &self,
+        spec: &str,
+        params_ron: &str,
+        params_origin: &str,
+    ) -> Result<PreparedLaw, String> {
+        let loaded = self.load(spec, params_ron, params_origin)?;
+        let mut probe = loaded.instantiate(&self.vehicle_ron, params_ron, params_origin)?;
+        let shadow_estimates = self.shadow_run(&mut probe, &[])?;
+        drop(probe);
+        let fresh = loaded.instantiate(&self.vehicle_ron, params_ron, params_origin)?;
+        Ok(PreparedLaw {
+            description: loaded.describe(1, params_ron, params_origin, shadow_estimates),
+            law: Box::new(fresh.into_active(1)),
+        })
+    }
+
+    /// The law file `spec` names, loaded and checked (not yet instantiated).
+    fn load(
+        &self,
+        spec: &str,
+        _params_ron: &str,
+        _params_origin: &str,
+    ) -> Result<LoadedLaw, String> {
         let library = PluginLibrary::open(spec, &self.policy).map_err(|e| e.to_string())?;
-        let mut instance = library
-            .instantiate(&self.vehicle_ron, params_ron, params_origin)
-            .map_err(|e| e.to_string())?;
+        Ok(LoadedLaw::Plugin(library))
+    }
+
+    /// Steps `instance` on `recent` (at rest if empty), each step judged by the loop's
+    /// checks; the number of estimates it passed, or why it was refused.
+    fn shadow_run(&self, instance: &mut LawInstance, recent: &[LawInput]) -> Result<usize, String> {
         let at_rest = [LawInput::new(0, 0.0, &VehicleState::AT_REST)];
         let inputs = if recent.is_empty() {
             &at_rest[..]
@@ -135,7 +178,7 @@ impl LawLoader {
         let mut guard = StepGuard::new(StepSide::Announced);
         for (i, input) in inputs.iter().enumerate() {
             guard
-                .step(&mut instance, input, &self.limits)
+                .step(instance.observed(), input, &self.limits)
                 .map_err(|fault| {
                     format!(
                         "shadow run, estimate {} of {} (tick {}): {fault}",
@@ -145,23 +188,83 @@ impl LawLoader {
                     )
                 })?;
         }
-        let description = LawDescription {
+        Ok(inputs.len())
+    }
+}
+
+/// A law file, loaded and checked: what makes instances.
+enum LoadedLaw {
+    /// A plugin library (Rust or C).
+    Plugin(Arc<PluginLibrary>),
+}
+
+/// One instance of a loaded law.
+enum LawInstance {
+    /// A plugin's.
+    Plugin(PluginLaw),
+}
+
+impl LoadedLaw {
+    /// A new instance, created with the parameters (a plugin reads them here).
+    fn instantiate(
+        &self,
+        vehicle_ron: &str,
+        params_ron: &str,
+        params_origin: &str,
+    ) -> Result<LawInstance, String> {
+        match self {
+            LoadedLaw::Plugin(library) => library
+                .instantiate(vehicle_ron, params_ron, params_origin)
+                .map(LawInstance::Plugin)
+                .map_err(|e| e.to_string()),
+        }
+    }
+
+    /// What the controller tells of the law installed as `generation`.
+    fn describe(
+        &self,
+        generation: u64,
+        params_ron: &str,
+        params_origin: &str,
+        shadow_estimates: usize,
+    ) -> LawDescription {
+        let (name, version, path, sha256) = match self {
+            LoadedLaw::Plugin(library) => (
+                library.name().to_string(),
+                library.version().to_string(),
+                library.path().to_path_buf(),
+                library.sha256_hex().to_string(),
+            ),
+        };
+        LawDescription {
             generation,
-            name: library.name().to_string(),
-            version: library.version().to_string(),
-            path: library.path().to_path_buf(),
-            sha256: library.sha256_hex().to_string(),
+            name,
+            version,
+            path,
+            sha256,
             params: if params_origin.is_empty() {
                 "defaults".to_string()
             } else {
                 params_origin.to_string()
             },
-            shadow_estimates: inputs.len(),
+            shadow_estimates,
             params_ron: params_ron.to_string(),
-        };
-        Ok(PreparedLaw {
-            law: Box::new(ActiveLaw::plugin(instance, generation)),
-            description,
-        })
+        }
+    }
+}
+
+impl LawInstance {
+    /// The instance as the guard steps it.
+    fn observed(&mut self) -> &mut dyn ObservedLaw {
+        match self {
+            LawInstance::Plugin(law) => law,
+        }
+    }
+
+    /// The instance as the loop runs it, installed as `generation`.
+    fn into_active(self, generation: u64) -> ActiveLaw {
+        match self {
+            LawInstance::Plugin(law) => ActiveLaw::plugin(law, generation),
+        }
     }
 }

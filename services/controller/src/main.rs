@@ -81,7 +81,7 @@ fn run(args: &ControllerArgs) -> Result<()> {
     let (params, origin) = args.initial_params(&config)?;
     let started = started_info(args, &vehicle, &ctx.loop_config, &config, &spec)?;
     let initial = loader
-        .prepare(&spec, &params, &origin, 1, &[])
+        .prepare_initial(&spec, &params, &origin)
         .map_err(|reason| anyhow!("control law `{spec}` refused: {reason}"))?;
     tracing::info!(law = %initial.description, "law loaded");
 

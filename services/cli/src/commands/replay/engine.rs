@@ -102,7 +102,7 @@ impl Replayer {
         let (manager, realtime) = swap_channels::open(recent_capacity);
         let mut other_builds = Vec::new();
         let initial = law.unwrap_or(&setup.initial_law);
-        let prepared = prepare(&loader, initial, 1, &[], &mut other_builds)?;
+        let prepared = prepare_initial(&loader, initial, &mut other_builds)?;
         let runner = LawRunner::new(
             realtime,
             prepared,
@@ -182,6 +182,20 @@ pub fn timing_fault(kind: &str, generation: u64) -> Option<ForcedFault> {
     Some(ForcedFault { generation, fault })
 }
 
+/// The law the controller started with, made as the controller made it
+/// (`LawLoader::prepare_initial`: a fresh instance takes tick 0).
+fn prepare_initial(
+    loader: &LawLoader,
+    law: &LawSpec,
+    other_builds: &mut Vec<(String, String, String)>,
+) -> Result<Box<skyloop_controller::active_law::ActiveLaw>> {
+    let prepared = loader
+        .prepare_initial(&law.name, &law.params_ron, &law.params_origin)
+        .map_err(|reason| anyhow!("cannot create law `{}` again: {reason}", law.name))?;
+    check_build(law, &prepared, other_builds);
+    Ok(prepared.law)
+}
+
 fn prepare(
     loader: &LawLoader,
     law: &LawSpec,
@@ -198,6 +212,16 @@ fn prepare(
             recent,
         )
         .map_err(|reason| anyhow!("cannot create law `{}` again: {reason}", law.name))?;
+    check_build(law, &prepared, other_builds);
+    Ok(prepared.law)
+}
+
+/// Notes a law whose file differs from the one recorded (another build).
+fn check_build(
+    law: &LawSpec,
+    prepared: &skyloop_controller::law_loader::PreparedLaw,
+    other_builds: &mut Vec<(String, String, String)>,
+) {
     if let Some(recorded) = &law.sha256 {
         if *recorded != prepared.description.sha256 {
             other_builds.push((
@@ -207,5 +231,4 @@ fn prepare(
             ));
         }
     }
-    Ok(prepared.law)
 }
