@@ -4,3 +4,4 @@
 
 pub mod alloc_count;
 pub mod fmpy;
+pub mod fmu_fixture;
