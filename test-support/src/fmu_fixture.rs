@@ -25,6 +25,7 @@ use crate::fmpy;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::OnceLock;
 
 /// The fixture's `modelIdentifier` (and so its binary's file name, `c_law.so`).
 pub const MODEL_IDENTIFIER: &str = "c_law";
@@ -157,6 +158,8 @@ pub struct Variant {
     /// Content of `resources/c_law/ramp_s.txt`, s (default [`DEFAULT_RAMP_S`]); `None`: no
     /// resource file (the binary then refuses to instantiate).
     pub ramp_s: Option<f64>,
+    /// Leaves modelDescription.xml out of the archive.
+    pub without_model_description: bool,
 }
 
 impl Default for Variant {
@@ -182,6 +185,7 @@ impl Default for Variant {
             can_get_and_set_state: true,
             can_serialize_state: true,
             ramp_s: Some(DEFAULT_RAMP_S),
+            without_model_description: false,
         }
     }
 }
@@ -249,9 +253,17 @@ fn variables(outputs: Outputs) -> Vec<Var> {
         }
     }
     if matches!(outputs, Outputs::Forces | Outputs::Both) {
-        let vr0 = if outputs == Outputs::Both { 14 } else { OUTPUT_VR0 };
+        let vr0 = if outputs == Outputs::Both {
+            14
+        } else {
+            OUTPUT_VR0
+        };
         for (k, d) in DAMPERS.iter().enumerate() {
-            vars.push(output(format!("desired_force_{d}_n"), vr0 + k as u32, "Force"));
+            vars.push(output(
+                format!("desired_force_{d}_n"),
+                vr0 + k as u32,
+                "Force",
+            ));
         }
     }
     let param = |name: &str,
@@ -613,9 +625,23 @@ fn c_compiler() -> Result<String, String> {
     }
 }
 
-/// The FMPy environment's python, or why there is none (as a skip).
+/// The FMPy environment's python, or why there is none (as a skip); asked once per
+/// process (each ask runs the install script and imports FMPy: about a second).
 fn python() -> Result<PathBuf, String> {
-    fmpy::python().map_err(|e| format!("SKIPPED: FMPy is not available: {e}"))
+    static PYTHON: OnceLock<Result<PathBuf, String>> = OnceLock::new();
+    PYTHON
+        .get_or_init(|| fmpy::python().map_err(|e| format!("SKIPPED: FMPy is not available: {e}")))
+        .clone()
+}
+
+/// FMPy's FMI headers, or why there are none (as a skip); asked once per process.
+fn headers() -> Result<PathBuf, String> {
+    static HEADERS: OnceLock<Result<PathBuf, String>> = OnceLock::new();
+    HEADERS
+        .get_or_init(|| {
+            fmpy::fmi_headers().map_err(|e| format!("SKIPPED: FMPy's FMI headers: {e}"))
+        })
+        .clone()
 }
 
 /// The source of the fixture law.
@@ -626,9 +652,13 @@ pub fn c_law_source() -> PathBuf {
 /// Builds the fixture law FMU for `version` as `variant` says into `dir` (which must
 /// exist) and returns the path of the `.fmu`. `Err` starting with `SKIPPED:` when the C
 /// compiler or FMPy is absent; any other `Err` is a failure of the build.
-pub fn build_c_law_fmu(dir: &Path, version: FmiVersion, variant: &Variant) -> Result<PathBuf, String> {
+pub fn build_c_law_fmu(
+    dir: &Path,
+    version: FmiVersion,
+    variant: &Variant,
+) -> Result<PathBuf, String> {
     let cc = c_compiler()?;
-    let headers = fmpy::fmi_headers().map_err(|e| format!("SKIPPED: FMPy's FMI headers: {e}"))?;
+    let headers = headers()?;
     let python = python()?;
     let file_name = variant
         .file_name
@@ -650,15 +680,30 @@ pub fn build_c_law_fmu(dir: &Path, version: FmiVersion, variant: &Variant) -> Re
     if let Some(ramp_s) = variant.ramp_s {
         let resources = tree.join("resources/c_law");
         std::fs::create_dir_all(&resources).map_err(|e| format!("{}: {e}", resources.display()))?;
-        write(&resources.join("ramp_s.txt"), format!("{ramp_s}\n").as_bytes())?;
+        write(
+            &resources.join("ramp_s.txt"),
+            format!("{ramp_s}\n").as_bytes(),
+        )?;
     }
-    write(
-        &tree.join("modelDescription.xml"),
-        model_description(version, variant).as_bytes(),
-    )?;
+    if !variant.without_model_description {
+        write(
+            &tree.join("modelDescription.xml"),
+            model_description(version, variant).as_bytes(),
+        )?;
+    }
     let fmu = dir.join(&file_name);
     run_python(&python, ZIP_TREE_PY, &[tree.as_os_str(), fmu.as_os_str()])?;
     Ok(fmu)
+}
+
+/// The directory the archive `fmu` was zipped from, left in place by
+/// [`build_c_law_fmu`] (its compiled binary is `binaries/<platform>/c_law.so`).
+pub fn tree_of(fmu: &Path) -> PathBuf {
+    let name = fmu
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    fmu.with_file_name(format!("{name}.tree"))
 }
 
 fn compile(
@@ -692,7 +737,10 @@ fn compile(
     }
     if let Some(hidden) = &variant.hidden_function {
         let script = tree.join("exports.map");
-        write(&script, format!("{{ global: *; local: {hidden}; }};\n").as_bytes())?;
+        write(
+            &script,
+            format!("{{ global: *; local: {hidden}; }};\n").as_bytes(),
+        )?;
         cmd.arg(format!("-Wl,--version-script={}", script.display()));
     }
     cmd.arg("-o").arg(out).arg(c_law_source()).arg("-lm");
@@ -826,7 +874,8 @@ pub enum HostileEntry {
 
 fn hostile(command: &str, source: &Path, out: &Path, args: &[&str]) -> Result<(), String> {
     let python = python()?;
-    let mut all: Vec<&std::ffi::OsStr> = vec![command.as_ref(), source.as_os_str(), out.as_os_str()];
+    let mut all: Vec<&std::ffi::OsStr> =
+        vec![command.as_ref(), source.as_os_str(), out.as_os_str()];
     all.extend(args.iter().map(|a| std::ffi::OsStr::new(*a)));
     run_python(&python, HOSTILE_PY, &all)
 }
@@ -850,13 +899,22 @@ pub fn hostile_zip_bomb(source: &Path, out: &Path, bytes: u64) -> Result<(), Str
 
 /// Copies `source` to `out` with the declared uncompressed size of `entry` (in its local
 /// header and in the central directory) replaced by `declared_bytes`: a header that lies.
-pub fn hostile_lying_size(source: &Path, out: &Path, entry: &str, declared_bytes: u32) -> Result<(), String> {
+pub fn hostile_lying_size(
+    source: &Path,
+    out: &Path,
+    entry: &str,
+    declared_bytes: u32,
+) -> Result<(), String> {
     hostile("lie", source, out, &[entry, &declared_bytes.to_string()])
 }
 
 /// Copies `source` to `out` with its modelDescription.xml padded by a comment to about
 /// `bytes` bytes, stored uncompressed (so that no compression ratio limit is what trips).
-pub fn hostile_large_model_description(source: &Path, out: &Path, bytes: u64) -> Result<(), String> {
+pub fn hostile_large_model_description(
+    source: &Path,
+    out: &Path,
+    bytes: u64,
+) -> Result<(), String> {
     hostile("pad", source, out, &[&bytes.to_string()])
 }
 
