@@ -100,6 +100,8 @@ pub enum VarType {
     Boolean,
     /// `String`.
     String,
+    /// `Enumeration` (without a type definition: only its element matters here).
+    Enumeration,
 }
 
 /// What goes into `binaries/<platform>/c_law.so`.
@@ -559,6 +561,7 @@ fn write_fmi2_variables(x: &mut String, vars: &[Var]) {
             VarType::Integer => "Integer",
             VarType::Boolean => "Boolean",
             VarType::String => "String",
+            VarType::Enumeration => "Enumeration",
         };
         let _ = write!(x, "<{element}");
         if let Some(t) = v.declared_type {
@@ -585,6 +588,7 @@ fn write_fmi3_variables(x: &mut String, vars: &[Var]) {
             VarType::Integer => "Int32",
             VarType::Boolean => "Boolean",
             VarType::String => "String",
+            VarType::Enumeration => "Enumeration",
         };
         let _ = write!(
             x,
@@ -810,6 +814,9 @@ if cmd == 'entry':
             info.create_system = 3
             info.external_attr = 0o120777 << 16
             z.writestr(info, args[2].encode())
+        elif kind == 'bzip2':
+            info.compress_type = zipfile.ZIP_BZIP2
+            z.writestr(info, b'compressed with bzip2\n')
         else:
             z.writestr(info, b'hostile entry\n')
 elif cmd == 'bomb':
@@ -863,6 +870,8 @@ pub enum HostileEntry {
     /// A regular file entry under this exact name: `../escape`, `/tmp/absolute`,
     /// `resources\evil`, or a name the archive already has (a duplicate).
     Named(String),
+    /// A regular file entry under this name, compressed with bzip2 (zip method 12).
+    Bzip2(String),
     /// A symbolic link entry (unix mode `0o120777`) named `name`, pointing at `target`.
     Symlink {
         /// The entry's name.
@@ -885,6 +894,7 @@ fn hostile(command: &str, source: &Path, out: &Path, args: &[&str]) -> Result<()
 pub fn hostile_entry(source: &Path, out: &Path, entry: &HostileEntry) -> Result<(), String> {
     match entry {
         HostileEntry::Named(name) => hostile("entry", source, out, &[name, "file"]),
+        HostileEntry::Bzip2(name) => hostile("entry", source, out, &[name, "bzip2"]),
         HostileEntry::Symlink { name, target } => {
             hostile("entry", source, out, &[name, "symlink", target])
         }

@@ -18,7 +18,18 @@ use std::io::{Cursor, Read, Write};
 use std::os::unix::fs::FileExt;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use zip::ZipArchive;
+use zip::{CompressionMethod, ZipArchive};
+
+/// The archive's bytes, shared by the zip reader and the central-directory walk without
+/// a copy.
+#[derive(Clone)]
+struct Bytes(Arc<Vec<u8>>);
+
+impl AsRef<[u8]> for Bytes {
+    fn as_ref(&self) -> &[u8] {
+        &self.0
+    }
+}
 
 /// The archive's modelDescription entry.
 pub const MODEL_DESCRIPTION: &str = "modelDescription.xml";
@@ -33,7 +44,7 @@ const CHUNK_BYTES: usize = 64 * 1024;
 /// An FMU archive in memory whose entries passed the checks of the module doc.
 pub(crate) struct Archive {
     fmu: PathBuf,
-    zip: ZipArchive<Cursor<Arc<[u8]>>>,
+    zip: ZipArchive<Cursor<Bytes>>,
     sha256_hex: String,
     limits: FmuLimits,
     /// Bytes decompressed so far (against [`FmuLimits::max_total_bytes`]).
@@ -69,8 +80,8 @@ impl Archive {
                 });
             }
         }
-        let bytes: Arc<[u8]> = bytes.into();
-        let zip = ZipArchive::new(Cursor::new(Arc::clone(&bytes))).map_err(|e| {
+        let bytes = Bytes(Arc::new(bytes));
+        let zip = ZipArchive::new(Cursor::new(bytes.clone())).map_err(|e| {
             damaged(format!(
                 "{e} (not a zip archive, truncated, or its central directory is corrupt)"
             ))
@@ -82,7 +93,7 @@ impl Archive {
             limits: *limits,
             decompressed: 0,
         };
-        archive.check_duplicates(&bytes)?;
+        archive.check_duplicates(bytes.as_ref())?;
         archive.check_entries()?;
         Ok(archive)
     }
@@ -260,6 +271,17 @@ impl Archive {
             }
             if entry.encrypted() {
                 return Err(FmuError::EncryptedEntry { fmu, entry: name });
+            }
+            let method = entry.compression();
+            if !matches!(
+                method,
+                CompressionMethod::Stored | CompressionMethod::Deflated
+            ) {
+                return Err(FmuError::UnsupportedCompression {
+                    fmu,
+                    entry: name,
+                    method: method.to_string(),
+                });
             }
             let size = entry.size();
             if size > limits.max_entry_bytes {

@@ -486,7 +486,7 @@ fn from_fmi3(md: fmi_schema::fmi3::Fmi3ModelDescription, pre: &Prepassed) -> Fmu
                 _ => None,
             })
     };
-    let variables = md
+    let mut variables: Vec<FmuVariable> = md
         .model_variables
         .variables
         .iter()
@@ -526,6 +526,31 @@ fn from_fmi3(md: fmi_schema::fmi3::Fmi3ModelDescription, pre: &Prepassed) -> Fmu
             }
         })
         .collect();
+    variables.extend(pre.unread_variables.iter().map(|u| FmuVariable {
+        name: u.name.clone(),
+        value_reference: u.value_reference,
+        var_type: VariableType::Other(u.element.clone()),
+        causality: match u.causality.as_str() {
+            "parameter" => Causality::Parameter,
+            "calculatedParameter" => Causality::CalculatedParameter,
+            "input" => Causality::Input,
+            "output" => Causality::Output,
+            "independent" => Causality::Independent,
+            "dependent" => Causality::Dependent,
+            "structuralParameter" => Causality::StructuralParameter,
+            _ => Causality::Local,
+        },
+        variability: match u.variability.as_str() {
+            "constant" => Variability::Constant,
+            "fixed" => Variability::Fixed,
+            "tunable" => Variability::Tunable,
+            "continuous" => Variability::Continuous,
+            _ => Variability::Discrete,
+        },
+        start: None,
+        unit: None,
+        description: u.description.clone(),
+    }));
     FmuDescription {
         fmi_version: FmiVersion::Fmi3,
         fmi_version_text: md.fmi_version.clone(),
@@ -604,6 +629,7 @@ mod tests {
 <Float64 name="a" valueReference="1" causality="input" start="1 2"><Dimension start="2"/></Float64>
 <UInt16 name="u" valueReference="2" causality="parameter" variability="tunable" start="7"/>
 <String name="s" valueReference="3" causality="parameter" variability="fixed"><Start value="hi"/></String>
+<Enumeration name="heave_rate_m_s" valueReference="4" causality="input" declaredType="E"/>
 </ModelVariables></fmiModelDescription>"#,
         )
         .unwrap();

@@ -75,6 +75,16 @@ pub enum FmuError {
         /// The name.
         entry: String,
     },
+    /// An entry compressed with a method other than stored or deflate.
+    #[error("FMU `{}`: entry `{entry}` is compressed with {method}; skyloop reads stored and deflated entries only", fmu.display())]
+    UnsupportedCompression {
+        /// The FMU file.
+        fmu: PathBuf,
+        /// The entry's name.
+        entry: String,
+        /// The method's name.
+        method: String,
+    },
     /// An encrypted entry.
     #[error("FMU `{}`: entry `{entry}` is encrypted", fmu.display())]
     EncryptedEntry {

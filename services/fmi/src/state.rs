@@ -10,7 +10,7 @@
 //! FMU are refused before the FMU sees them.
 
 use crate::law::{FmuLaw, Health};
-use crate::{FmiStatus, FmuError};
+use crate::{FmiStatus, FmiVersion, FmuError};
 
 /// A state saved by [`FmuLaw::save_state`], valid for that instance until freed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -46,19 +46,21 @@ impl FmuLaw {
 
     fn can_get_and_set(&self) -> Result<(), FmuError> {
         let caps = self.library.capabilities();
-        self.require(
-            caps.can_get_and_set_fmu_state,
-            "canGetAndSetFMUstate=\"true\"",
-        )
+        let name = match self.library.fmi_version() {
+            FmiVersion::Fmi2 => "canGetAndSetFMUstate=\"true\"",
+            FmiVersion::Fmi3 => "canGetAndSetFMUState=\"true\"",
+        };
+        self.require(caps.can_get_and_set_fmu_state, name)
     }
 
     fn can_serialize(&self) -> Result<(), FmuError> {
         let caps = self.library.capabilities();
         self.can_get_and_set()?;
-        self.require(
-            caps.can_serialize_fmu_state,
-            "canSerializeFMUstate=\"true\"",
-        )
+        let name = match self.library.fmi_version() {
+            FmiVersion::Fmi2 => "canSerializeFMUstate=\"true\"",
+            FmiVersion::Fmi3 => "canSerializeFMUState=\"true\"",
+        };
+        self.require(caps.can_serialize_fmu_state, name)
     }
 
     /// The error of a failed state call; an Error or Fatal status takes the instance out

@@ -13,6 +13,10 @@
 //! - FMI 3.0 `UnitDefinitions` (fmi-schema 0.8 spells `BaseUnit`'s `A` and `K` as `a`
 //!   and `k`, so a unit defined in amperes would be refused).
 //!
+//! It also lists the FMI 3.0 variables fmi-schema 0.8 skips without a word (it has no
+//! `Enumeration` variable): an FMU input skyloop could not see would silently keep its
+//! start value, so such variables are reported and the binding judges them.
+//!
 //! Measured against fmi-schema 0.8.0: each of these, left in, makes it refuse a valid
 //! modelDescription (`UnknownField`); FMI 2.0 `Real unit` it ignores silently, so the
 //! unit is read here for both versions. Nothing else is changed.
@@ -30,7 +34,32 @@ pub(crate) struct Prepassed {
     pub fmi_version: String,
     /// A variable's own `unit` attribute, by variable name.
     pub units: HashMap<String, String>,
+    /// FMI 3.0 variables of element types fmi-schema does not read.
+    pub unread_variables: Vec<UnreadVariable>,
 }
+
+/// An FMI 3.0 variable fmi-schema 0.8 skips (an `Enumeration`), as its attributes say.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub(crate) struct UnreadVariable {
+    /// The element, e.g. `Enumeration`.
+    pub element: String,
+    /// `name`.
+    pub name: String,
+    /// `valueReference` (0 if absent or not a number).
+    pub value_reference: u32,
+    /// `causality` as written (empty: the default, local).
+    pub causality: String,
+    /// `variability` as written.
+    pub variability: String,
+    /// `description`.
+    pub description: Option<String>,
+}
+
+/// The FMI 3.0 variable elements fmi-schema 0.8 reads.
+const FMI3_READ_VARIABLES: [&str; 14] = [
+    "Float32", "Float64", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64",
+    "Boolean", "String", "Binary", "Clock",
+];
 
 /// FMI 3.0 float attributes fmi-schema 0.8 does not declare on variables.
 const FMI3_FLOAT_EXTRAS: [&str; 6] = [
@@ -48,6 +77,8 @@ pub(crate) fn prepass(xml: &str) -> Result<Prepassed, String> {
     let mut stack: Vec<&str> = Vec::new();
     let mut fmi_version: Option<String> = None;
     let mut units = HashMap::new();
+    let mut unread_variables = Vec::new();
+    let mut unread: Option<UnreadVariable> = None;
     // The element whose attributes are being read, and what they said.
     let mut current: &str = "";
     let mut var_name: Option<String> = None;
@@ -76,6 +107,13 @@ pub(crate) fn prepass(xml: &str) -> Result<Prepassed, String> {
                     ));
                 }
                 current = local.as_str();
+                unread = (fmi3(&fmi_version)
+                    && stack.last() == Some(&"ModelVariables")
+                    && !FMI3_READ_VARIABLES.contains(&current))
+                .then(|| UnreadVariable {
+                    element: current.to_string(),
+                    ..UnreadVariable::default()
+                });
                 var_name = None;
                 var_unit = None;
                 if current == "ScalarVariable" {
@@ -111,6 +149,17 @@ pub(crate) fn prepass(xml: &str) -> Result<Prepassed, String> {
                 if !prefix.is_empty() {
                     continue;
                 }
+                if let Some(u) = unread.as_mut() {
+                    let v = unescape(value_text);
+                    match name {
+                        "name" => u.name = v,
+                        "valueReference" => u.value_reference = v.trim().parse().unwrap_or(0),
+                        "causality" => u.causality = v,
+                        "variability" => u.variability = v,
+                        "description" => u.description = Some(v),
+                        _ => {}
+                    }
+                }
                 match (current, name) {
                     ("ScalarVariable", "name") => scalar_variable = Some(unescape(value_text)),
                     ("ScalarVariable", "canHandleMultipleSetPerTimeInstant") => {
@@ -135,6 +184,9 @@ pub(crate) fn prepass(xml: &str) -> Result<Prepassed, String> {
             Token::ElementEnd { end, span } => {
                 // The end of a start tag: record what its attributes said.
                 if matches!(end, ElementEnd::Open | ElementEnd::Empty) {
+                    if let Some(u) = unread.take() {
+                        unread_variables.push(u);
+                    }
                     if let Some(unit) = var_unit.take() {
                         let owner = match current {
                             "Real" if stack.last() == Some(&"ScalarVariable") => {
@@ -199,6 +251,7 @@ pub(crate) fn prepass(xml: &str) -> Result<Prepassed, String> {
         text: without(xml, remove),
         fmi_version,
         units,
+        unread_variables,
     })
 }
 
@@ -296,6 +349,27 @@ mod tests {
         assert!(p.text.contains("<Alias name=\"j\"/>"));
         let md: fmi_schema::fmi3::Fmi3ModelDescription = fmi_schema::deserialize(&p.text).unwrap();
         assert_eq!(md.model_variables.len(), 2);
+    }
+
+    #[test]
+    fn fmi3_enumerations_are_reported() {
+        let xml = r#"<fmiModelDescription fmiVersion="3.0" modelName="m" instantiationToken="t">
+<ModelVariables>
+<Enumeration name="gear" valueReference="9" causality="input" variability="discrete" declaredType="G" start="1"/>
+<Float64 name="x" valueReference="1"/>
+</ModelVariables></fmiModelDescription>"#;
+        let p = prepass(xml).unwrap();
+        assert_eq!(
+            p.unread_variables,
+            vec![UnreadVariable {
+                element: "Enumeration".into(),
+                name: "gear".into(),
+                value_reference: 9,
+                causality: "input".into(),
+                variability: "discrete".into(),
+                description: None,
+            }]
+        );
     }
 
     #[test]

@@ -769,6 +769,27 @@ fn an_input_of_another_type_is_refused() {
 }
 
 #[test]
+fn an_enumeration_input_is_seen_and_refused() {
+    // fmi-schema 0.8 skips FMI 3.0 Enumeration variables; the pre-pass reports them.
+    for (version, expected) in [
+        (
+            FmiVersion::Fmi2,
+            "input `roll_rate_rad_s` is Enumeration; skyloop provides Real",
+        ),
+        (
+            FmiVersion::Fmi3,
+            "input `roll_rate_rad_s` is Enumeration; skyloop provides Float64",
+        ),
+    ] {
+        let variant = Variant {
+            retype: vec![("roll_rate_rad_s".to_string(), VarType::Enumeration)],
+            ..Variant::default()
+        };
+        assert_refused(version, variant, "", &[expected]);
+    }
+}
+
+#[test]
 fn an_fmu_may_leave_inputs_out() {
     let variant = Variant {
         omit: vec!["roll_rate_rad_s".to_string(), "time_s".to_string()],
@@ -1142,7 +1163,7 @@ fn state_calls_need_the_capability_and_the_same_fmu() {
     law.save_state().unwrap();
     let e = law.serialize_state().unwrap_err().to_string();
     assert!(
-        e.contains("does not declare canSerializeFMUstate=\"true\""),
+        e.contains("does not declare canSerializeFMUState=\"true\""),
         "{e}"
     );
 
@@ -1308,6 +1329,10 @@ fn hostile_entries_refuse_the_whole_fmu() {
         (
             HostileEntry::Named("modelDescription.xml".into()),
             "the archive holds two entries named `modelDescription.xml`",
+        ),
+        (
+            HostileEntry::Bzip2("resources/packed.txt".into()),
+            "entry `resources/packed.txt` is compressed with Bzip2; skyloop reads stored and deflated entries only",
         ),
     ];
     for (i, (entry, expected)) in cases.into_iter().enumerate() {
