@@ -319,11 +319,12 @@ impl FmuLawLibrary {
         self.binding.outputs
     }
 
-    /// The parameters the params file sets, `(name, value as text)`.
+    /// The parameters the params file sets, `(name, value as text)`: `("gain", "1.5")`,
+    /// `("label", "\"front\"")`.
     pub fn parameters(&self) -> Vec<(String, String)> {
         self.assignments
             .iter()
-            .map(|a| (a.name.clone(), format!("{:?}", a.value)))
+            .map(|a| (a.name.clone(), a.value.to_string()))
             .collect()
     }
 

@@ -74,6 +74,25 @@ pub(crate) enum SetValue {
     Text(CString),
 }
 
+impl std::fmt::Display for SetValue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SetValue::F64(x) => write!(f, "{x}"),
+            SetValue::F32(x) => write!(f, "{x}"),
+            SetValue::I8(x) => write!(f, "{x}"),
+            SetValue::U8(x) => write!(f, "{x}"),
+            SetValue::I16(x) => write!(f, "{x}"),
+            SetValue::U16(x) => write!(f, "{x}"),
+            SetValue::I32(x) => write!(f, "{x}"),
+            SetValue::U32(x) => write!(f, "{x}"),
+            SetValue::I64(x) => write!(f, "{x}"),
+            SetValue::U64(x) => write!(f, "{x}"),
+            SetValue::Bool(x) => write!(f, "{x}"),
+            SetValue::Text(x) => write!(f, "{:?}", x.to_string_lossy()),
+        }
+    }
+}
+
 /// One parameter to set before initialisation.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Assignment {

@@ -822,7 +822,17 @@ fn parameters_set_the_fmu_before_initialisation() {
         let f = fixture!(version, Variant::default());
         let params = "(\n  parameters: {\n    \"gain_a_per_m_s\": 2.5,\n    \"time_constant_s\": 0.01,\n    \"fault_mode\": 0,\n    \"enabled\": true,\n    \"label\": \"front axle\",\n  },\n)";
         let library = open(&f.path, params).unwrap();
-        assert_eq!(library.parameters().len(), 5);
+        let set = library.parameters();
+        assert_eq!(set.len(), 5);
+        assert!(
+            set.contains(&("gain_a_per_m_s".to_string(), "2.5".to_string())),
+            "{set:?}"
+        );
+        assert!(
+            set.contains(&("label".to_string(), "\"front axle\"".to_string())),
+            "{set:?}"
+        );
+        assert_eq!(library.params_origin(), "law.ron");
         let mut law = library.instantiate().unwrap();
         let mut model = CLaw {
             gain_a_per_m_s: 2.5,
@@ -1448,4 +1458,68 @@ fn archive_limits_on_size_and_entries_hold() {
     };
     let e = open_with(&f.path, "", &limits).unwrap_err().to_string();
     assert!(e.contains("entries, more than the 2 allowed"), "{e}");
+}
+
+// ------------------------------------------- threads, blocking and native crashes
+
+#[test]
+fn an_instance_is_made_stepped_and_dropped_on_different_threads() {
+    let f = fixture!(FmiVersion::Fmi3, Variant::default());
+    let library = open(&f.path, "").unwrap();
+    let law = std::thread::spawn(move || library.instantiate().unwrap())
+        .join()
+        .unwrap();
+    let law = std::thread::spawn(move || {
+        let mut law = law;
+        assert_follows(&mut law, &mut CLaw::new(false), 0..100);
+        law
+    })
+    .join()
+    .unwrap();
+    std::thread::spawn(move || drop(law)).join().unwrap();
+}
+
+#[test]
+fn a_busy_step_takes_its_time_and_still_returns() {
+    let f = fixture!(FmiVersion::Fmi2, Variant::default());
+    let mut law = open(&f.path, "(parameters: {\"fault_mode\": 4})")
+        .unwrap()
+        .instantiate()
+        .unwrap();
+    let start = std::time::Instant::now();
+    let out = law.step(&input_at(0)).unwrap();
+    assert!(start.elapsed() >= std::time::Duration::from_millis(2));
+    assert_eq!(out, CLaw::new(false).step(&input_at(0), STEP_S));
+}
+
+/// Run by `a_segmentation_fault_in_the_fmu_kills_the_process` in a child process: steps
+/// the FMU of `SKYLOOP_FMI_SEGV_CHILD` once (in the parent, it does nothing).
+#[test]
+fn segv_child() {
+    let Some(path) = std::env::var_os("SKYLOOP_FMI_SEGV_CHILD") else {
+        return;
+    };
+    let mut law = open(Path::new(&path), "(parameters: {\"fault_mode\": 5})")
+        .unwrap()
+        .instantiate()
+        .unwrap();
+    let _ = law.step(&input_at(0));
+    unreachable!("the FMU's null-pointer write returned");
+}
+
+#[test]
+fn a_segmentation_fault_in_the_fmu_kills_the_process() {
+    use std::os::unix::process::ExitStatusExt;
+    let f = fixture!(FmiVersion::Fmi2, Variant::default());
+    // Through `sh` to switch core dumps off for the child (no `core` file left behind).
+    let status = std::process::Command::new("sh")
+        .args(["-c", "ulimit -c 0; exec \"$0\" \"$@\""])
+        .arg(std::env::current_exe().unwrap())
+        .args(["--exact", "segv_child", "--test-threads", "1"])
+        .env("SKYLOOP_FMI_SEGV_CHILD", &f.path)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert_eq!(status.signal(), Some(11), "{status:?}");
 }
