@@ -268,37 +268,37 @@ impl Instance {
 
     pub(crate) fn set_value(&mut self, vr: u32, value: &SetValue) -> (&'static str, FmiStatus) {
         let vr = [vr];
-        // SAFETY (each arm): a live component, one value reference and one value that
-        // live across the call; the setters were resolved for exactly these kinds.
         match value {
-            SetValue::F64(x) => (
-                "fmi2SetReal",
-                status(unsafe { (self.api.set_real)(self.c, vr.as_ptr(), 1, x) }),
-            ),
+            SetValue::F64(x) => {
+                // SAFETY: a live component, one value reference and one value valid for
+                // the call; SetReal has exactly this type.
+                let s = unsafe { (self.api.set_real)(self.c, vr.as_ptr(), 1, x) };
+                ("fmi2SetReal", status(s))
+            }
             SetValue::I32(i) => match self.api.set_integer {
-                Some(f) => (
-                    "fmi2SetInteger",
-                    status(unsafe { f(self.c, vr.as_ptr(), 1, i) }),
-                ),
+                Some(f) => {
+                    // SAFETY: as SetReal; SetInteger was resolved for Integer parameters.
+                    let s = unsafe { f(self.c, vr.as_ptr(), 1, i) };
+                    ("fmi2SetInteger", status(s))
+                }
                 None => ("fmi2SetInteger", FmiStatus::Error),
             },
             SetValue::Bool(b) => match self.api.set_boolean {
                 Some(f) => {
                     let v: Boolean = if *b { FMI2_TRUE } else { FMI2_FALSE };
-                    (
-                        "fmi2SetBoolean",
-                        status(unsafe { f(self.c, vr.as_ptr(), 1, &v) }),
-                    )
+                    // SAFETY: as SetReal; SetBoolean was resolved for Boolean parameters.
+                    let s = unsafe { f(self.c, vr.as_ptr(), 1, &v) };
+                    ("fmi2SetBoolean", status(s))
                 }
                 None => ("fmi2SetBoolean", FmiStatus::Error),
             },
-            SetValue::Text(s) => match self.api.set_string {
+            SetValue::Text(text) => match self.api.set_string {
                 Some(f) => {
-                    let p = [s.as_ptr()];
-                    (
-                        "fmi2SetString",
-                        status(unsafe { f(self.c, vr.as_ptr(), 1, p.as_ptr()) }),
-                    )
+                    let p = [text.as_ptr()];
+                    // SAFETY: as SetReal, with one pointer to a NUL-terminated string that
+                    // outlives the call (the FMU copies it); SetString was resolved.
+                    let s = unsafe { f(self.c, vr.as_ptr(), 1, p.as_ptr()) };
+                    ("fmi2SetString", status(s))
                 }
                 None => ("fmi2SetString", FmiStatus::Error),
             },
