@@ -20,6 +20,8 @@
 //! overrun. And one slow step is not yet a fault (a law that really overruns does so on
 //! every step; a single interrupted step on a shared machine must not swap the law).
 
+use skyloop_fmi::FmuLaw;
+use skyloop_law_abi::host::{thread_allocations, StepProbe};
 use skyloop_law_abi::{FaultMessage, LawInput, ObservedStep, PluginLaw, StepFault, StepSide};
 use skyloop_shared_types::messages::{Command, LAW_NAME_BYTES};
 
@@ -163,12 +165,31 @@ impl ObservedLaw for PluginLaw {
     }
 }
 
+/// An FMU's step has no allocation counter of its own: its allocations are the stepping
+/// thread's, seen where the process counts them (the controller binary does), unknown
+/// elsewhere. The side does not matter: the count is the thread's own.
+impl ObservedLaw for FmuLaw {
+    fn step_observed(&mut self, input: &LawInput, _side: StepSide) -> ObservedStep {
+        let probe = StepProbe::start();
+        let before = thread_allocations::count();
+        let result = self.step(input);
+        let after = thread_allocations::count();
+        ObservedStep {
+            result,
+            usage: probe.finish(),
+            allocations: before.zip(after).map(|(b, a)| a.saturating_sub(b)),
+        }
+    }
+}
+
 /// What computes the currents. (The plugin variant is the large one; an `ActiveLaw` is
 /// boxed as a whole, so boxing the variant would only add an indirection.)
 #[allow(clippy::large_enum_variant)]
 enum LawBody {
     /// A plugin instance.
     Plugin(PluginLaw),
+    /// An FMU instance.
+    Fmu(FmuLaw),
     /// Every damper at one current; cannot fail.
     Safe { current_a: [f64; 4] },
 }
@@ -252,6 +273,16 @@ impl ActiveLaw {
         }
     }
 
+    /// An FMU instance installed as `generation` (≥ 1).
+    pub fn fmu(law: FmuLaw, generation: u64) -> Self {
+        Self {
+            generation,
+            name: Command::encode_law_name(law.name()),
+            body: LawBody::Fmu(law),
+            guard: StepGuard::new(StepSide::Loop),
+        }
+    }
+
     /// The safe law at `current_a` on every damper.
     pub fn safe(current_a: f64) -> Self {
         Self {
@@ -283,7 +314,16 @@ impl ActiveLaw {
     pub fn as_plugin(&self) -> Option<&PluginLaw> {
         match &self.body {
             LawBody::Plugin(p) => Some(p),
-            LawBody::Safe { .. } => None,
+            LawBody::Fmu(_) | LawBody::Safe { .. } => None,
+        }
+    }
+
+    /// Hands what an FMU law logged to `f` and empties its log (off the loop: the manager
+    /// calls it when the instance retires); how many messages, and how many were lost.
+    pub fn drain_log(&self, mut f: impl FnMut(&skyloop_fmi::FmuMessage)) -> (usize, u64) {
+        match &self.body {
+            LawBody::Fmu(law) => (law.drain_messages(&mut f), law.lost_messages()),
+            LawBody::Plugin(_) | LawBody::Safe { .. } => (0, 0),
         }
     }
 
@@ -294,6 +334,7 @@ impl ActiveLaw {
         match &mut self.body {
             LawBody::Safe { current_a } => Ok(*current_a),
             LawBody::Plugin(law) => self.guard.step(law, input, limits),
+            LawBody::Fmu(law) => self.guard.step(law, input, limits),
         }
     }
 }

@@ -11,6 +11,8 @@
 
 use crate::active_law::{check_currents, LawFault};
 use crate::law_spec::{LawFileKind, LawSpec};
+use skyloop_fmi::{FmuLaw, FmuLawLibrary, FmuLimits};
+use skyloop_law_abi::host::open_verified;
 use skyloop_law_abi::{LawInput, PluginLaw, PluginLibrary, PluginPolicy, StepFault};
 use skyloop_model::laws::ControlLaw;
 use skyloop_model::{LawParams, VehicleModel};
@@ -41,6 +43,7 @@ pub struct InProcessFault {
 enum Body {
     Builtin(Box<dyn ControlLaw>),
     Plugin(Box<PluginLaw>),
+    Fmu(Box<FmuLaw>),
 }
 
 /// A law of any kind, for the simulator.
@@ -83,10 +86,8 @@ impl InProcessLaw {
                     (law.name().to_string(), Body::Plugin(Box::new(law)))
                 }
                 LawFileKind::Fmu => {
-                    return Err(InProcessLawError::Refused(format!(
-                        "{}: FMU laws are not supported in process yet",
-                        path.display()
-                    )))
+                    let law = open_fmu(path, model, params_ron, params_origin)?;
+                    (law.name().to_string(), Body::Fmu(Box::new(law)))
                 }
             },
         };
@@ -109,6 +110,7 @@ impl InProcessLaw {
     fn step_file(&mut self, input: &LawInput) -> Result<[f64; 4], LawFault> {
         let result = match &mut self.body {
             Body::Plugin(law) => law.step(input),
+            Body::Fmu(law) => law.step(input),
             Body::Builtin(_) => unreachable!("built-in laws are stepped directly"),
         };
         let currents = result.map_err(|fault| match fault {
@@ -120,16 +122,10 @@ impl InProcessLaw {
     }
 }
 
-/// A plugin from a file the user names for their own in-process run: the checks of the
-/// controller's loader (owner, mode, a whole shared object, the ABI), with the file's own
-/// directory as the allowlist.
-fn open_plugin(
-    path: &Path,
-    vehicle_ron: &str,
-    params_ron: &str,
-    params_origin: &str,
-) -> Result<PluginLaw, InProcessLawError> {
-    let refused = |e: skyloop_law_abi::PluginError| InProcessLawError::Refused(e.to_string());
+/// The policy for a file the user names for their own in-process run: the checks of the
+/// controller's loader (owner, mode, a whole shared object …), with the file's own
+/// directory as the allowlist; and the file's absolute path as a spec.
+fn own_file_policy(path: &Path) -> Result<(PluginPolicy, String), InProcessLawError> {
     let absolute = std::path::absolute(path).map_err(|e| {
         InProcessLawError::Refused(format!("{}: cannot resolve the path: {e}", path.display()))
     })?;
@@ -146,11 +142,46 @@ fn open_plugin(
         dirs: vec![dir],
         pins: Default::default(),
     };
-    let spec = absolute.display().to_string();
+    Ok((policy, absolute.display().to_string()))
+}
+
+/// A plugin's instance, from a file under [`own_file_policy`].
+fn open_plugin(
+    path: &Path,
+    vehicle_ron: &str,
+    params_ron: &str,
+    params_origin: &str,
+) -> Result<PluginLaw, InProcessLawError> {
+    let refused = |e: skyloop_law_abi::PluginError| InProcessLawError::Refused(e.to_string());
+    let (policy, spec) = own_file_policy(path)?;
     let library = PluginLibrary::open(&spec, &policy).map_err(refused)?;
     library
         .instantiate(vehicle_ron, params_ron, params_origin)
         .map_err(refused)
+}
+
+/// An FMU's instance, from a file under [`own_file_policy`], with the FMU checks of the
+/// controller (`skyloop_fmi`).
+fn open_fmu(
+    path: &Path,
+    model: &VehicleModel,
+    params_ron: &str,
+    params_origin: &str,
+) -> Result<FmuLaw, InProcessLawError> {
+    let (policy, spec) = own_file_policy(path)?;
+    let verified = open_verified(&spec, &spec, &policy)
+        .map_err(|e| InProcessLawError::Refused(e.to_string()))?;
+    let refused = |e: skyloop_fmi::FmuError| InProcessLawError::Refused(e.to_string());
+    let library = FmuLawLibrary::open(
+        &verified.file,
+        &verified.canonical,
+        params_ron,
+        params_origin,
+        &LawParams::from_model(model),
+        &FmuLimits::default(),
+    )
+    .map_err(refused)?;
+    library.instantiate().map_err(refused)
 }
 
 impl ControlLaw for InProcessLaw {

@@ -165,6 +165,7 @@ mod tests {
             params: "p.ron".into(),
             shadow_estimates: 7,
             params_ron: params_ron.into(),
+            fmu: None,
         }
     }
 

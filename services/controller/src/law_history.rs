@@ -146,6 +146,7 @@ mod tests {
             params: "defaults".into(),
             shadow_estimates: 0,
             params_ron: String::new(),
+            fmu: None,
         }
     }
 

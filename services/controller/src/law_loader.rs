@@ -12,9 +12,14 @@
 //! allocations. Only a law that passes all of it reaches the install slot.
 
 use crate::active_law::{ActiveLaw, ObservedLaw, StepGuard, StepLimits};
+use crate::law_spec::LawFileKind;
 use serde::Serialize;
+use skyloop_fmi::{Direction, FmuLaw, FmuLawLibrary, FmuLimits, OutputKind};
+use skyloop_law_abi::host::{check_pins, open_verified};
 use skyloop_law_abi::{LawInput, PluginLaw, PluginLibrary, PluginPolicy, StepSide};
+use skyloop_model::LawParams;
 use skyloop_shared_types::config::{ControllerConfig, EXE_DIR_PLACEHOLDER};
+use skyloop_shared_types::signal_names;
 use skyloop_shared_types::VehicleState;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -41,6 +46,43 @@ pub struct LawDescription {
     /// JSON.
     #[serde(skip)]
     pub params_ron: String,
+    /// What an FMU law is bound to (absent for a plugin).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fmu: Option<FmuBinding>,
+}
+
+/// An FMU law's binding, as status shows it: which skyloop signals, with their units,
+/// reach which FMU variables.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FmuBinding {
+    /// `2.0` or `3.0`.
+    pub fmi_version: String,
+    /// The CoSimulation element's modelIdentifier.
+    pub model_identifier: String,
+    /// The tool that exported it, as its modelDescription says.
+    pub generation_tool: Option<String>,
+    /// `currents` (used as they are) or `desired forces` (through the inverse Bingham
+    /// model).
+    pub outputs: &'static str,
+    /// Every bound signal.
+    pub signals: Vec<FmuSignal>,
+    /// The FMU parameters the params file set, `(name, value)`.
+    pub parameters: Vec<(String, String)>,
+}
+
+/// One bound signal of an FMU law.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FmuSignal {
+    /// The skyloop signal, e.g. `heave_rate_m_s`.
+    pub signal: String,
+    /// Its unit.
+    pub unit: Option<&'static str>,
+    /// `input` (skyloop → FMU) or `output` (FMU → skyloop).
+    pub direction: &'static str,
+    /// The FMU variable it is bound to.
+    pub variable: String,
+    /// The unit the FMU declares for it.
+    pub variable_unit: Option<String>,
 }
 
 impl std::fmt::Display for LawDescription {
@@ -69,16 +111,21 @@ pub struct PreparedLaw {
 pub struct LawLoader {
     policy: PluginPolicy,
     vehicle_ron: String,
+    /// The vehicle as a law sees it (an FMU law's desired forces become currents with it).
+    law_params: LawParams,
     limits: StepLimits,
+    fmu_limits: FmuLimits,
 }
 
 impl LawLoader {
-    /// With the plugin policy of `config` (`@exe` resolved to `exe_dir`), the vehicle as
-    /// RON text (what plugins are created from) and the step limits.
+    /// With the plugin policy of `config` (`@exe` resolved to `exe_dir`; it applies to
+    /// FMUs too), the vehicle as RON text (what plugins are created from) and as the laws'
+    /// parameters, and the step limits.
     pub fn new(
         config: &ControllerConfig,
         exe_dir: &Path,
         vehicle_ron: String,
+        law_params: LawParams,
         limits: StepLimits,
     ) -> Self {
         let dirs = config
@@ -98,7 +145,9 @@ impl LawLoader {
                 pins: config.pins.clone(),
             },
             vehicle_ron,
+            law_params,
             limits,
+            fmu_limits: FmuLimits::default(),
         }
     }
 
@@ -155,15 +204,27 @@ impl LawLoader {
         })
     }
 
-    /// The law file `spec` names, loaded and checked (not yet instantiated).
-    fn load(
-        &self,
-        spec: &str,
-        _params_ron: &str,
-        _params_origin: &str,
-    ) -> Result<LoadedLaw, String> {
-        let library = PluginLibrary::open(spec, &self.policy).map_err(|e| e.to_string())?;
-        Ok(LoadedLaw::Plugin(library))
+    /// The law file `spec` names, loaded and checked (not yet instantiated): a plugin
+    /// name or path, or an FMU (a path, or a file name looked up in the plugin
+    /// directories). Both pass the same policy (location, owner, mode, pins); an FMU's
+    /// parameter file is read here, a plugin's when an instance is created.
+    fn load(&self, spec: &str, params_ron: &str, params_origin: &str) -> Result<LoadedLaw, String> {
+        if LawFileKind::of(Path::new(spec)) != LawFileKind::Fmu {
+            let library = PluginLibrary::open(spec, &self.policy).map_err(|e| e.to_string())?;
+            return Ok(LoadedLaw::Plugin(library));
+        }
+        let verified = open_verified(spec, spec, &self.policy).map_err(|e| e.to_string())?;
+        let library = FmuLawLibrary::open(
+            &verified.file,
+            &verified.canonical,
+            params_ron,
+            params_origin,
+            &self.law_params,
+            &self.fmu_limits,
+        )
+        .map_err(|e| e.to_string())?;
+        check_pins(&verified, library.sha256_hex(), &self.policy).map_err(|e| e.to_string())?;
+        Ok(LoadedLaw::Fmu(library))
     }
 
     /// Steps `instance` on `recent` (at rest if empty), each step judged by the loop's
@@ -196,12 +257,16 @@ impl LawLoader {
 enum LoadedLaw {
     /// A plugin library (Rust or C).
     Plugin(Arc<PluginLibrary>),
+    /// A co-simulation FMU.
+    Fmu(Arc<FmuLawLibrary>),
 }
 
 /// One instance of a loaded law.
 enum LawInstance {
     /// A plugin's.
     Plugin(PluginLaw),
+    /// An FMU's.
+    Fmu(FmuLaw),
 }
 
 impl LoadedLaw {
@@ -217,6 +282,10 @@ impl LoadedLaw {
                 .instantiate(vehicle_ron, params_ron, params_origin)
                 .map(LawInstance::Plugin)
                 .map_err(|e| e.to_string()),
+            LoadedLaw::Fmu(library) => library
+                .instantiate()
+                .map(LawInstance::Fmu)
+                .map_err(|e| e.to_string()),
         }
     }
 
@@ -228,12 +297,27 @@ impl LoadedLaw {
         params_origin: &str,
         shadow_estimates: usize,
     ) -> LawDescription {
-        let (name, version, path, sha256) = match self {
+        let (name, version, path, sha256, fmu) = match self {
             LoadedLaw::Plugin(library) => (
                 library.name().to_string(),
                 library.version().to_string(),
                 library.path().to_path_buf(),
                 library.sha256_hex().to_string(),
+                None,
+            ),
+            LoadedLaw::Fmu(library) => (
+                library.model_name().to_string(),
+                format!(
+                    "FMI {}{}",
+                    library.fmi_version(),
+                    library
+                        .generation_tool()
+                        .map(|t| format!(", {t}"))
+                        .unwrap_or_default()
+                ),
+                library.path().to_path_buf(),
+                library.sha256_hex().to_string(),
+                Some(fmu_binding(library)),
             ),
         };
         LawDescription {
@@ -249,7 +333,36 @@ impl LoadedLaw {
             },
             shadow_estimates,
             params_ron: params_ron.to_string(),
+            fmu,
         }
+    }
+}
+
+/// The binding of an FMU law as status shows it.
+fn fmu_binding(library: &FmuLawLibrary) -> FmuBinding {
+    FmuBinding {
+        fmi_version: library.fmi_version().to_string(),
+        model_identifier: library.model_identifier().to_string(),
+        generation_tool: library.generation_tool().map(str::to_string),
+        outputs: match library.output_kind() {
+            OutputKind::Currents => "currents",
+            OutputKind::Forces => "desired forces",
+        },
+        signals: library
+            .bound_signals()
+            .iter()
+            .map(|s| FmuSignal {
+                signal: s.skyloop_name.clone(),
+                unit: signal_names::unit_of(&s.skyloop_name),
+                direction: match s.direction {
+                    Direction::Input => "input",
+                    Direction::Output => "output",
+                },
+                variable: s.fmu_name.clone(),
+                variable_unit: s.unit.clone(),
+            })
+            .collect(),
+        parameters: library.parameters(),
     }
 }
 
@@ -258,6 +371,7 @@ impl LawInstance {
     fn observed(&mut self) -> &mut dyn ObservedLaw {
         match self {
             LawInstance::Plugin(law) => law,
+            LawInstance::Fmu(law) => law,
         }
     }
 
@@ -265,6 +379,7 @@ impl LawInstance {
     fn into_active(self, generation: u64) -> ActiveLaw {
         match self {
             LawInstance::Plugin(law) => ActiveLaw::plugin(law, generation),
+            LawInstance::Fmu(law) => ActiveLaw::fmu(law, generation),
         }
     }
 }

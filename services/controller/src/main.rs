@@ -22,6 +22,7 @@ use skyloop_controller::service::{fill_stats, ControllerSummary, COUNTERS, WATCH
 use skyloop_controller::swap_channels;
 use skyloop_controller::{ControllerLoop, LawRunner};
 use skyloop_model::checks::{check_loop_setup, LoopSetup};
+use skyloop_model::{LawParams, VehicleModel};
 use skyloop_runtime::events::StartedBuilder;
 use skyloop_runtime::pacing::pacer_for;
 use skyloop_runtime::service::{Role, ServiceContext};
@@ -76,7 +77,8 @@ fn run(args: &ControllerArgs) -> Result<()> {
         overruns: config.step_budget_overruns,
     };
     let vehicle_ron = ron::to_string(&vehicle).context("cannot encode the vehicle for the law")?;
-    let loader = LawLoader::new(&config, exe_dir, vehicle_ron, limits);
+    let law_params = LawParams::from_model(&VehicleModel::new(&vehicle)?);
+    let loader = LawLoader::new(&config, exe_dir, vehicle_ron, law_params, limits);
     let spec = args.law.clone().unwrap_or_else(|| config.law.clone());
     let (params, origin) = args.initial_params(&config)?;
     let started = started_info(args, &vehicle, &ctx.loop_config, &config, &spec)?;

@@ -278,7 +278,18 @@ impl LawManager {
             self.on_event(event);
         }
         while let Some(retired) = self.end.next_retired() {
-            tracing::debug!(generation = retired.generation(), "law instance destroyed");
+            let generation = retired.generation();
+            let (_, lost) = retired.drain_log(|m| {
+                tracing::info!(generation, status = %m.status, category = %m.category, "FMU: {}", m.text)
+            });
+            if lost > 0 {
+                tracing::warn!(
+                    generation,
+                    lost,
+                    "FMU log messages lost (its ring was full)"
+                );
+            }
+            tracing::debug!(generation, "law instance destroyed");
             drop(retired);
         }
         let keep = self.swap.shadow_estimates as usize;

@@ -97,7 +97,8 @@ impl Replayer {
         };
         let vehicle_ron = ron::to_string(&setup.controller_vehicle)
             .context("cannot encode the vehicle for the law")?;
-        let loader = LawLoader::new(&setup.controller, exe_dir, vehicle_ron, limits);
+        let law_params = skyloop_model::LawParams::from_model(&model);
+        let loader = LawLoader::new(&setup.controller, exe_dir, vehicle_ron, law_params, limits);
         let recent_capacity = setup.controller.swap.shadow_estimates as usize;
         let (manager, realtime) = swap_channels::open(recent_capacity);
         let mut other_builds = Vec::new();
