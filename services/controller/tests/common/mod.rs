@@ -91,10 +91,14 @@ pub fn limits(config: &ControllerConfig) -> StepLimits {
 /// A loader over `config`'s plugin directories with the embedded vehicle.
 pub fn loader(config: &ControllerConfig) -> LawLoader {
     let vehicle_ron = ron::to_string(&embedded::vehicle()).unwrap();
+    let law_params = skyloop_model::LawParams::from_model(
+        &skyloop_model::VehicleModel::new(&embedded::vehicle()).unwrap(),
+    );
     LawLoader::new(
         config,
         Path::new("/nonexistent"),
         vehicle_ron,
+        law_params,
         limits(config),
     )
 }
