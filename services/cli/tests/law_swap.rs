@@ -7,19 +7,15 @@
 
 mod common;
 
-use common::{bin_dir, skyloop, text, Instance, Running};
+use common::laws::{c_compiler, last_tick, status, swap, wait_status, Recorder};
+use common::{bin_dir, text, Instance, Running};
 
 use serde_json::Value;
 use skyloop_law_abi::PluginLibrary;
-use skyloop_runtime::ports::Ipc;
 use skyloop_shared_types::config::embedded;
-use skyloop_shared_types::messages::{Command, CommandStatus, Topic};
-use std::collections::BTreeMap;
+use skyloop_shared_types::messages::CommandStatus;
 use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{mpsc, Arc, Mutex};
-use std::time::{Duration, Instant};
 
 fn plugin_file(law: &str) -> String {
     PluginLibrary::file_for_name(law)
@@ -37,125 +33,6 @@ fn install_plugin(law: &str, dir: &Path, file: &str, mode: u32) -> PathBuf {
     std::fs::copy(&from, &to).unwrap();
     std::fs::set_permissions(&to, std::fs::Permissions::from_mode(mode)).unwrap();
     to
-}
-
-/// What the recorder keeps of a command.
-#[derive(Debug, Clone)]
-struct Seen {
-    current_a: [f64; 4],
-    law: String,
-    flags: u32,
-}
-
-/// Subscribes to the instance's commands and keeps every one, by tick.
-struct Recorder {
-    commands: Arc<Mutex<BTreeMap<u64, Seen>>>,
-    stop: Arc<AtomicBool>,
-    thread: Option<std::thread::JoinHandle<()>>,
-}
-
-impl Recorder {
-    fn start(instance: &str) -> Self {
-        let commands = Arc::new(Mutex::new(BTreeMap::new()));
-        let stop = Arc::new(AtomicBool::new(false));
-        let (ready_tx, ready_rx) = mpsc::channel();
-        let thread = {
-            let (commands, stop, instance) = (
-                Arc::clone(&commands),
-                Arc::clone(&stop),
-                instance.to_string(),
-            );
-            std::thread::spawn(move || {
-                let ipc = Ipc::new(&instance, "test-recorder").unwrap();
-                let rx = ipc.receiver::<Command>(Topic::Command).unwrap();
-                ready_tx.send(()).unwrap();
-                while !stop.load(Ordering::Relaxed) {
-                    let _ = rx.wait(Duration::from_millis(5));
-                    while let Some(c) = rx.try_receive().unwrap() {
-                        commands.lock().unwrap().insert(
-                            c.header.tick,
-                            Seen {
-                                current_a: c.current_a,
-                                law: c.law_name_str().to_string(),
-                                flags: c.status.flags,
-                            },
-                        );
-                    }
-                }
-            })
-        };
-        ready_rx.recv().unwrap();
-        Self {
-            commands,
-            stop,
-            thread: Some(thread),
-        }
-    }
-
-    fn finish(mut self) -> BTreeMap<u64, Seen> {
-        self.stop.store(true, Ordering::Relaxed);
-        self.thread.take().unwrap().join().unwrap();
-        std::mem::take(&mut *self.commands.lock().unwrap())
-    }
-}
-
-fn try_status(instance: &str) -> Result<Value, String> {
-    let o = skyloop(&["law", "status", "--instance", instance, "--json"]);
-    if !o.status.success() {
-        return Err(text(&o.stderr));
-    }
-    Ok(serde_json::from_str(&text(&o.stdout)).unwrap())
-}
-
-fn status(instance: &str) -> Value {
-    try_status(instance).unwrap_or_else(|e| panic!("status: {e}"))
-}
-
-/// Polls the status until `ready` holds (or fails after 20 s); a controller that is not
-/// up yet counts as not ready.
-fn wait_status(instance: &str, what: &str, ready: impl Fn(&Value) -> bool) -> Value {
-    let start = Instant::now();
-    loop {
-        let s = try_status(instance);
-        if let Ok(s) = &s {
-            if ready(s) {
-                return s.clone();
-            }
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(20),
-            "waiting for {what}: {s:?}"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
-
-fn last_tick(s: &Value) -> u64 {
-    s["last_tick"].as_u64().unwrap_or(0)
-}
-
-/// `skyloop law swap`; Ok(tick) if accepted, Err(stderr) if refused.
-fn swap(instance: &str, law: &str, params: Option<&Path>) -> Result<u64, String> {
-    let mut args = vec!["law", "swap", "--instance", instance, "--law", law];
-    let params_arg;
-    if let Some(p) = params {
-        params_arg = p.display().to_string();
-        args.extend(["--params", params_arg.as_str()]);
-    }
-    let o = skyloop(&args);
-    let out = text(&o.stdout);
-    match o.status.code() {
-        Some(0) => {
-            let tick = out
-                .rsplit("tick ")
-                .next()
-                .and_then(|t| t.trim().parse().ok())
-                .unwrap_or_else(|| panic!("no tick in `{out}`"));
-            Ok(tick)
-        }
-        Some(1) => Err(text(&o.stderr)),
-        other => panic!("swap {law}: exit {other:?}: {out} {}", text(&o.stderr)),
-    }
 }
 
 const SLEW_A_PER_TICK: f64 = 0.02;
@@ -389,18 +266,6 @@ fn laws_swap_at_tick_boundaries_refusals_keep_the_loop_and_faults_fall_back_with
         faults.len(),
         run["misses"]
     );
-}
-
-/// The system C compiler, or `None` (saying so) when there is none.
-fn c_compiler() -> Option<String> {
-    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".to_string());
-    match std::process::Command::new(&cc).arg("--version").output() {
-        Ok(o) if o.status.success() => Some(cc),
-        _ => {
-            eprintln!("SKIPPED: no C compiler (`{cc}`) on this machine");
-            None
-        }
-    }
 }
 
 /// Issue 22, in the running loop: the documented C example law is compiled with the
