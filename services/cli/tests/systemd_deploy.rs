@@ -667,6 +667,8 @@ fn units_start_restart_on_kill_and_watchdog_and_stop_without_leftovers() {
         || ns.property(&unit("plant"), "StatusText"),
     );
 
+    native_crash_in_an_fmu_law(&ns);
+
     // SIGSTOP the plant: no more WATCHDOG=1; systemd kills and restarts it.
     let plant = unit("plant");
     let (old_pid, restarts) = (ns.main_pid(&plant), ns.restarts(&plant));
@@ -715,6 +717,102 @@ fn units_start_restart_on_kill_and_watchdog_and_stop_without_leftovers() {
     report(&format!(
         "the deployment test took {:.1} s",
         started.elapsed().as_secs_f64()
+    ));
+}
+
+/// A native crash inside third-party code (issue 22): an FMU law whose DoStep writes
+/// through a null pointer from its 1500th step on is swapped in (its 500-step shadow run
+/// passes). The segmentation fault kills the controller's process — nothing in a process
+/// survives that —, the plant's miss counter drives the dampers to the safe current, and
+/// systemd restarts the controller, which starts again with its configured law.
+fn native_crash_in_an_fmu_law(ns: &Namespace) {
+    use skyloop_test_support::fmu_fixture::{build_c_law_fmu, FmiVersion, Variant};
+    let dir = ns.state.join("fmu-crash");
+    std::fs::create_dir_all(&dir).unwrap();
+    let fmu = match build_c_law_fmu(&dir, FmiVersion::Fmi2, &Variant::default()) {
+        Ok(fmu) => fmu,
+        Err(skip) => {
+            report(&format!("the native-crash case is skipped: {skip}"));
+            return;
+        }
+    };
+    let params = dir.join("crash.ron");
+    std::fs::write(
+        &params,
+        "(parameters: {\"fault_mode\": 5, \"fault_after_steps\": 1500})\n",
+    )
+    .unwrap();
+    let laws = "/usr/local/lib/skyloop/laws";
+    let (installed_fmu, installed_params) = (
+        format!("{laws}/c_law_crash.fmu"),
+        format!("{laws}/c_law_crash.ron"),
+    );
+    for (from, to) in [(&fmu, &installed_fmu), (&params, &installed_params)] {
+        ns.ok(&["install", "-m", "0644", from.to_str().unwrap(), to]);
+    }
+    let controller = unit("controller");
+    let (old_pid, restarts) = (ns.main_pid(&controller), ns.restarts(&controller));
+    let before = ns.plant_status().unwrap();
+    let o = ns.as_skyloop(&[
+        "law",
+        "swap",
+        "--instance",
+        INSTANCE,
+        "--law",
+        &installed_fmu,
+        "--params",
+        &installed_params,
+    ]);
+    let swap = text(&o.stdout);
+    assert!(
+        o.status.success() && swap.starts_with("accepted: c_law"),
+        "{}",
+        describe("law swap of the crashing FMU", &o)
+    );
+    wait_for(
+        "systemd to restart the controller the FMU crashed",
+        || {
+            (ns.restarts(&controller) == restarts + 1
+                && ![0, old_pid].contains(&ns.main_pid(&controller))
+                && ns.running(&controller))
+            .then_some(())
+        },
+        || ns.ok(&["systemctl", "status", "--no-pager", &controller]),
+    );
+    let journal = ns.journal(&controller);
+    assert!(
+        journal.contains("SEGV"),
+        "the controller's journal does not name the segmentation fault: {journal}"
+    );
+    wait_for(
+        "the plant to report safe-state ticks after the crash",
+        || {
+            ns.plant_status()
+                .filter(|s| s.safe_state_ticks > before.safe_state_ticks)
+        },
+        || ns.property(&unit("plant"), "StatusText"),
+    );
+    let mut last = ns.plant_status().unwrap();
+    wait_for(
+        "the plant to leave the safe state under the restarted controller",
+        || {
+            let now = ns.plant_status()?;
+            let left = now.ticks > last.ticks && now.safe_state_ticks == last.safe_state_ticks;
+            last = now;
+            left.then_some(())
+        },
+        || ns.property(&unit("plant"), "StatusText"),
+    );
+    let o = ns.as_skyloop(&["law", "status", "--instance", INSTANCE]);
+    let status = text(&o.stdout);
+    assert!(
+        status.contains("libskyloop_law_skyhook_nonlinear.so"),
+        "the restarted controller runs its configured law: {status}"
+    );
+    report(&format!(
+        "native crash in an FMU law: controller restarted (NRestarts {}), the plant held \
+         the safe current meanwhile",
+        ns.restarts(&controller)
     ));
 }
 
