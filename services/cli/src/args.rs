@@ -414,6 +414,9 @@ pub enum BenchCommand {
     Accuracy(BenchAccuracyArgs),
     /// Observer step cost (p50, p99, max) for the EKF, the fixed gain and the truth.
     Observer(BenchObserverArgs),
+    /// Law step cost as the controller pays it (p50, p99, max): native plugins, C laws
+    /// and FMUs side by side, in turns, on a closed-loop run's estimates.
+    Law(BenchLawArgs),
     /// The latency harness: the real loop pinned, with cyclictest and IPC-floor baselines
     /// and the budgets of configs/budgets.ron (exit 0 pass, 1 a budget failed, 2 the run
     /// failed).
@@ -559,6 +562,27 @@ pub struct BenchObserverArgs {
     /// Sensors and observer tuning (every observer kind is measured: not `--observer`).
     #[command(flatten)]
     pub observer: ObserverArgs,
+}
+
+/// `skyloop bench law`.
+#[derive(Debug, Args)]
+pub struct BenchLawArgs {
+    /// A law to measure: a plugin name, a law library (.so) or an FMU (.fmu); repeat to
+    /// compare (the first is the reference of the ratios). Default: skyhook-nonlinear as
+    /// its plugin and exported as FMI 2.0 and FMI 3.0 FMUs, and the passive law as an
+    /// FMI 2.0 FMU (what the FMI calls alone cost).
+    #[arg(long = "law", value_name = "NAME|FILE")]
+    pub laws: Vec<String>,
+    /// Simulated seconds of closed-loop estimates (iso8608), in [1, 600].
+    #[arg(long, default_value_t = 20.0, value_name = "SECONDS", allow_negative_numbers = true,
+          value_parser = BENCH_OBSERVER_S.parser())]
+    pub seconds: f64,
+    /// Rounds: every law steps over every estimate once per round, in turn.
+    #[arg(long, default_value_t = 5, value_parser = COUNT.parser::<u32>())]
+    pub rounds: u32,
+    /// Pin the benchmark thread to this CPU.
+    #[arg(long)]
+    pub cpu: Option<usize>,
 }
 
 /// `skyloop bench accuracy`.

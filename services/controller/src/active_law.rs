@@ -339,6 +339,19 @@ impl ActiveLaw {
     }
 }
 
+impl ActiveLaw {
+    /// The law's own step, without the guard's probes or checks: what a benchmark
+    /// compares to [`ActiveLaw::step`] (never the loop's path).
+    #[allow(clippy::result_large_err)] // As `ActiveLaw::step`: no allocation for a fault.
+    pub fn step_unguarded(&mut self, input: &LawInput) -> Result<[f64; 4], StepFault> {
+        match &mut self.body {
+            LawBody::Safe { current_a } => Ok(*current_a),
+            LawBody::Plugin(law) => law.step(input),
+            LawBody::Fmu(law) => law.step(input),
+        }
+    }
+}
+
 /// Every current finite and within `[0, max_a]`.
 #[allow(clippy::result_large_err)] // As `ActiveLaw::step`: no allocation for a fault.
 pub fn check_currents(currents: &[f64; 4], max_a: f64) -> Result<(), LawFault> {

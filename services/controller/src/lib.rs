@@ -15,6 +15,7 @@ pub mod active_law;
 pub mod args;
 pub mod atomic_slot;
 pub mod in_process;
+pub mod law_bench;
 pub mod law_events;
 pub mod law_history;
 pub mod law_loader;

@@ -12,15 +12,21 @@ use skyloop_model::{simulate, LawKind, LawParams, Plant, Road, VehicleModel};
 use skyloop_shared_types::config::{embedded, IntegratorConfig, VehicleConfig};
 use std::time::Instant;
 
-/// Runs `skyloop bench sim`.
-pub fn run_sim(model: &VehicleModel, args: &BenchSimArgs) -> Result<()> {
-    if let Some(cpu) = args.cpu {
+/// Pins the benchmark's thread to `cpu`, if given, saying so (or that it could not).
+pub fn pin_benchmark(cpu: Option<usize>) -> Result<()> {
+    if let Some(cpu) = cpu {
         let ids = core_affinity::get_core_ids().unwrap_or_default();
         match ids.into_iter().find(|c| c.id == cpu) {
             Some(id) if core_affinity::set_for_current(id) => say!("pinned to CPU {cpu}")?,
             _ => say!("warning: could not pin to CPU {cpu}; running unpinned")?,
         }
     }
+    Ok(())
+}
+
+/// Runs `skyloop bench sim`.
+pub fn run_sim(model: &VehicleModel, args: &BenchSimArgs) -> Result<()> {
+    pin_benchmark(args.cpu)?;
     let tick_s = model.config.tick_period_s;
     say!(
         "simulation speed, law {}, {} s simulated per run, median of {} runs, integrator steps {}–{} per tick",

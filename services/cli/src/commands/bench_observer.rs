@@ -33,13 +33,7 @@ fn record(
 
 /// Runs `skyloop bench observer`.
 pub fn run(model: &VehicleModel, args: &BenchObserverArgs) -> Result<()> {
-    if let Some(cpu) = args.cpu {
-        let ids = core_affinity::get_core_ids().unwrap_or_default();
-        match ids.into_iter().find(|c| c.id == cpu) {
-            Some(id) if core_affinity::set_for_current(id) => say!("pinned to CPU {cpu}")?,
-            _ => say!("warning: could not pin to CPU {cpu}; running unpinned")?,
-        }
-    }
+    super::bench::pin_benchmark(args.cpu)?;
     let mut setup = ObserverSetup::from_args(&args.observer)?;
     setup.observer.kind = ObserverKind::Ekf;
     say!(

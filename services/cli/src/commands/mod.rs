@@ -2,6 +2,7 @@
 //! validates the command line against it, runs the model library and writes results.
 
 mod bench;
+mod bench_law;
 mod bench_observer;
 mod bridge;
 mod bridge_listen;
@@ -63,6 +64,9 @@ pub fn run(cli: Cli) -> Result<()> {
             samples,
             period_us,
         }) => latency::ipc_pong(instance, *cpu, *samples, *period_us),
+        Command::Bench(BenchCommand::Law(args)) => {
+            bench_law::run(&load_model(cli.config.as_deref())?, args)
+        }
         Command::Bench(BenchCommand::Observer(args)) => {
             bench_observer::run(&load_model(cli.config.as_deref())?, args)
         }
