@@ -15,6 +15,7 @@ use skyloop_shared_types::messages::{
     StartedInfo, TakeOverCause, TickStatus, Truth,
 };
 use std::collections::BTreeMap;
+use std::path::Path;
 
 /// A swap the controller installed at `tick`.
 #[derive(Debug, Clone)]
@@ -183,8 +184,16 @@ impl Recorded {
                         let info: LawTookOverInfo =
                             serde_json::from_str(e.text.as_str().unwrap_or(""))
                                 .map_err(|err| anyhow!("{topic}: unreadable take-over: {err}"))?;
+                        // An FMU law is known by its model name, which no directory
+                        // lookup finds: it is made again from its file, when that exists.
+                        let fmu_file = info
+                            .plugin
+                            .as_deref()
+                            .filter(|p| p.ends_with(".fmu") && Path::new(p).is_file())
+                            .map(str::to_string);
                         let law = LawSpec {
-                            name: e.law.as_str().unwrap_or("").to_string(),
+                            name: fmu_file
+                                .unwrap_or_else(|| e.law.as_str().unwrap_or("").to_string()),
                             sha256: info.sha256,
                             params_ron: info.params_ron,
                             params_origin: info.params_origin,
