@@ -257,6 +257,85 @@ fn unknown_law_is_a_usage_error_listing_the_laws() {
     );
 }
 
+/// `skyloop fmu export`: an FMU of the vehicle that is given (`--config` is baked into
+/// its resources), a law FMU, and the refusals: a version that does not exist and an
+/// unknown law are usage errors (2), a directory that does not exist a failure naming the
+/// file (1). A law file that is not a law (the plant FMU as a law) is refused in `sim`
+/// with the variable that does not fit.
+#[test]
+fn fmu_export_writes_the_vehicle_given_and_refuses_bad_arguments() {
+    let dir = TempDir::new("fmu-export");
+    std::fs::set_permissions(
+        dir.path(),
+        std::os::unix::fs::PermissionsExt::from_mode(0o755),
+    )
+    .unwrap();
+    let vehicle = dir.path().join("heavy.ron");
+    let heavier = skyloop_shared_types::config::embedded::VEHICLE_2S1
+        .replace("sprung_mass_kg: 13600.0", "sprung_mass_kg: 14600.0");
+    assert_ne!(heavier, skyloop_shared_types::config::embedded::VEHICLE_2S1);
+    std::fs::write(&vehicle, heavier).unwrap();
+    let plant = dir.path().join("2S1.fmu");
+    let plant_arg = plant.display().to_string();
+    let o = skyloop(&[
+        "fmu",
+        "export",
+        "--config",
+        &vehicle.display().to_string(),
+        "--out",
+        &plant_arg,
+        "--fmi",
+        "3",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("FMI 3.0 co-simulation"),
+        "{}",
+        stdout(&o)
+    );
+    let listing = std::process::Command::new("unzip")
+        .args(["-p", &plant_arg, "resources/skyloop-fmu.ron"])
+        .output();
+    match listing.ok().filter(|l| l.status.success()) {
+        Some(l) => assert!(
+            String::from_utf8_lossy(&l.stdout).contains("14600"),
+            "the vehicle is baked in"
+        ),
+        None => eprintln!("SKIPPED: no `unzip` to read the FMU's resources"),
+    }
+    let law = dir.path().join("law.fmu");
+    let o = skyloop(&[
+        "fmu",
+        "export",
+        "--law",
+        "passive",
+        "--out",
+        &law.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("35 inputs, 0 parameters, 4 outputs"),
+        "{}",
+        stdout(&o)
+    );
+
+    let o = skyloop(&["fmu", "export", "--fmi", "4", "--out", &plant_arg]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let o = skyloop(&["fmu", "export", "--law", "groundhook", "--out", &plant_arg]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let nowhere = dir.path().join("no/such/dir/x.fmu");
+    let o = skyloop(&["fmu", "export", "--out", &nowhere.display().to_string()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains(&nowhere.display().to_string()) && stderr(&o).lines().count() == 1,
+        "{}",
+        stderr(&o)
+    );
+    let o = skyloop(&["sim", "--duration", "0.1", "--law", &plant_arg]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("causality"), "{}", stderr(&o));
+}
+
 #[test]
 fn options_that_do_not_fit_the_scenario_are_refused() {
     // Usage errors (exit 2), as clap's own; a missing scenario file is a failed run (1).
