@@ -9,7 +9,7 @@
 
 mod common;
 
-use common::laws::{last_tick, status, swap, wait_status, Recorder};
+use common::laws::{last_tick, status, swap, wait_status, LawLoop};
 use common::{skyloop, stderr, stdout, Instance, Running};
 use serde_json::Value;
 use skyloop_shared_types::config::embedded;
@@ -257,34 +257,12 @@ fn a_third_party_fmu_law_runs_is_refused_when_it_misbehaves_and_is_taken_out_wit
     );
     let config_file = inst.dir.join("controller.ron");
     std::fs::write(&config_file, config).unwrap();
-    let _observer = Running::spawn(
-        "skyloop-observer",
-        &["--instance", &inst.name, "--observer", "truth"],
-    );
-    let _controller = Running::spawn(
-        "skyloop-controller",
-        &[
-            "--instance",
-            &inst.name,
-            "--controller-config",
-            &config_file.display().to_string(),
-            "--law",
-            "skyhook-nonlinear",
-        ],
-    );
-    let recorder = Recorder::start(&inst.name);
-    let mut plant = Running::spawn(
-        "skyloop-plant",
-        &[
-            "--instance",
-            &inst.name,
-            "--max-miss-ratio",
-            "1",
-            "--scenario",
-            "iso8608",
-            "--duration",
-            "16",
-        ],
+    let lp = LawLoop::start(
+        &inst.name,
+        &config_file,
+        "skyhook-nonlinear",
+        16,
+        &inst.dir.join("plant.json"),
     );
     wait_status(&inst.name, "the loop to run", |s| last_tick(s) >= 600);
 
@@ -351,8 +329,7 @@ fn a_third_party_fmu_law_runs_is_refused_when_it_misbehaves_and_is_taken_out_wit
         "the FMI 3.0 one: {s}"
     );
 
-    assert!(plant.wait().success());
-    let commands = recorder.finish();
+    let commands = lp.finish();
     let at = &commands[&fault_tick];
     assert!(
         at.flags & CommandStatus::LAW_FAULT != 0,

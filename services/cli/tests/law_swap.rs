@@ -7,8 +7,8 @@
 
 mod common;
 
-use common::laws::{c_compiler, last_tick, status, swap, wait_status, Recorder};
-use common::{bin_dir, text, Instance, Running};
+use common::laws::{c_compiler, last_tick, status, swap, wait_status, LawLoop};
+use common::{bin_dir, text, Instance};
 
 use serde_json::Value;
 use skyloop_law_abi::PluginLibrary;
@@ -98,38 +98,8 @@ fn laws_swap_at_tick_boundaries_refusals_keep_the_loop_and_faults_fall_back_with
         p
     };
 
-    let common = ["--instance", inst.name.as_str()];
-    let observer = Running::spawn(
-        "skyloop-observer",
-        &["--instance", &inst.name, "--observer", "truth"],
-    );
-    let controller = Running::spawn(
-        "skyloop-controller",
-        &[
-            "--instance",
-            &inst.name,
-            "--controller-config",
-            &config_file.display().to_string(),
-            "--law",
-            "skyhook-nonlinear",
-        ],
-    );
-    let recorder = Recorder::start(&inst.name);
     let summary = inst.dir.join("plant.json");
-    let mut plant_args = common.to_vec();
-    let summary_arg = summary.display().to_string();
-    plant_args.extend([
-        // Faulty laws and a loaded VM may cost ticks; this test is about the swaps.
-        "--max-miss-ratio",
-        "1",
-        "--scenario",
-        "iso8608",
-        "--duration",
-        "25",
-        "--summary",
-        &summary_arg,
-    ]);
-    let mut plant = Running::spawn("skyloop-plant", &plant_args);
+    let lp = LawLoop::start(&inst.name, &config_file, "skyhook-nonlinear", 25, &summary);
     wait_status(&inst.name, "the loop to run", |s| last_tick(s) >= 600);
 
     // Accepted swaps: (law, tick it took over, the law before it).
@@ -216,10 +186,7 @@ fn laws_swap_at_tick_boundaries_refusals_keep_the_loop_and_faults_fall_back_with
         });
     }
 
-    let plant_status = plant.wait();
-    let commands = recorder.finish();
-    drop((observer, controller));
-    assert!(plant_status.success());
+    let commands = lp.finish();
     let run: Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
     assert_eq!(run["ticks"], 25_000, "the plant kept ticking");
 
@@ -307,39 +274,8 @@ fn a_c_law_swaps_in_and_damaged_files_and_a_crowd_of_swaps_leave_the_loop_runnin
     let config_file = inst.dir.join("controller.ron");
     std::fs::write(&config_file, config).unwrap();
 
-    let _observer = Running::spawn(
-        "skyloop-observer",
-        &["--instance", &inst.name, "--observer", "truth"],
-    );
-    let _controller = Running::spawn(
-        "skyloop-controller",
-        &[
-            "--instance",
-            &inst.name,
-            "--controller-config",
-            &config_file.display().to_string(),
-            "--law",
-            "skyhook-nonlinear",
-        ],
-    );
-    let recorder = Recorder::start(&inst.name);
     let summary = inst.dir.join("plant.json");
-    let summary_arg = summary.display().to_string();
-    let mut plant = Running::spawn(
-        "skyloop-plant",
-        &[
-            "--instance",
-            &inst.name,
-            "--max-miss-ratio",
-            "1",
-            "--scenario",
-            "iso8608",
-            "--duration",
-            "20",
-            "--summary",
-            &summary_arg,
-        ],
-    );
+    let lp = LawLoop::start(&inst.name, &config_file, "skyhook-nonlinear", 20, &summary);
     wait_status(&inst.name, "the loop to run", |s| last_tick(s) >= 600);
 
     let c_tick = swap(&inst.name, &c_law.display().to_string(), None)
@@ -394,9 +330,7 @@ fn a_c_law_swaps_in_and_damaged_files_and_a_crowd_of_swaps_leave_the_loop_runnin
     }
     assert_eq!(accepted, 12, "every queued swap was served");
 
-    let plant_status = plant.wait();
-    let commands = recorder.finish();
-    assert!(plant_status.success());
+    let commands = lp.finish();
     let run: Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
     assert_eq!(run["ticks"], 20_000, "the plant kept ticking");
     let at = &commands[&c_tick];

@@ -635,37 +635,8 @@ fn units_start_restart_on_kill_and_watchdog_and_stop_without_leftovers() {
     let (old_pid, restarts) = (ns.main_pid(&controller), ns.restarts(&controller));
     let before = ns.plant_status().unwrap();
     ns.ok(&["kill", "-KILL", &old_pid.to_string()]);
-    wait_for(
-        "systemd to restart the killed controller",
-        || {
-            (ns.restarts(&controller) == restarts + 1
-                && ![0, old_pid].contains(&ns.main_pid(&controller))
-                && ns.running(&controller))
-            .then_some(())
-        },
-        || ns.ok(&["systemctl", "status", "--no-pager", &controller]),
-    );
-    wait_for(
-        "the plant to report safe-state ticks",
-        || {
-            ns.plant_status()
-                .filter(|s| s.safe_state_ticks > before.safe_state_ticks)
-        },
-        || ns.property(&unit("plant"), "StatusText"),
-    );
-    // Out of the safe state: the ticks advance between two STATUS= lines, the
-    // safe-state ticks do not.
-    let mut last = ns.plant_status().unwrap();
-    wait_for(
-        "the plant to leave the safe state",
-        || {
-            let now = ns.plant_status()?;
-            let left = now.ticks > last.ticks && now.safe_state_ticks == last.safe_state_ticks;
-            last = now;
-            left.then_some(())
-        },
-        || ns.property(&unit("plant"), "StatusText"),
-    );
+    wait_for_restart(&ns, &controller, old_pid, restarts, "the killed controller");
+    safe_state_and_back(&ns, &before, "the controller's restart");
 
     native_crash_in_an_fmu_law(&ns);
 
@@ -673,16 +644,7 @@ fn units_start_restart_on_kill_and_watchdog_and_stop_without_leftovers() {
     let plant = unit("plant");
     let (old_pid, restarts) = (ns.main_pid(&plant), ns.restarts(&plant));
     ns.ok(&["kill", "-STOP", &old_pid.to_string()]);
-    wait_for(
-        "systemd to restart the stopped plant",
-        || {
-            (ns.restarts(&plant) == restarts + 1
-                && ![0, old_pid].contains(&ns.main_pid(&plant))
-                && ns.running(&plant))
-            .then_some(())
-        },
-        || ns.ok(&["systemctl", "status", "--no-pager", &plant]),
-    );
+    wait_for_restart(&ns, &plant, old_pid, restarts, "the stopped plant");
     let journal = ns.journal(&plant);
     assert!(
         journal.contains("Failed with result 'watchdog'"),
@@ -718,6 +680,46 @@ fn units_start_restart_on_kill_and_watchdog_and_stop_without_leftovers() {
         "the deployment test took {:.1} s",
         started.elapsed().as_secs_f64()
     ));
+}
+
+/// Waits until systemd has restarted `unit` once (NRestarts + 1, a new running MainPID
+/// other than `old_pid`).
+fn wait_for_restart(ns: &Namespace, unit: &str, old_pid: u32, restarts: u32, what: &str) {
+    wait_for(
+        &format!("systemd to restart {what}"),
+        || {
+            (ns.restarts(unit) == restarts + 1
+                && ![0, old_pid].contains(&ns.main_pid(unit))
+                && ns.running(unit))
+            .then_some(())
+        },
+        || ns.ok(&["systemctl", "status", "--no-pager", unit]),
+    );
+}
+
+/// Waits until the plant has counted safe-state ticks since `before` (after `why`), then
+/// until it has left the safe state: its ticks advance between two STATUS= lines, its
+/// safe-state ticks do not.
+fn safe_state_and_back(ns: &Namespace, before: &PlantStatus, why: &str) {
+    wait_for(
+        &format!("the plant to report safe-state ticks after {why}"),
+        || {
+            ns.plant_status()
+                .filter(|s| s.safe_state_ticks > before.safe_state_ticks)
+        },
+        || ns.property(&unit("plant"), "StatusText"),
+    );
+    let mut last = ns.plant_status().unwrap();
+    wait_for(
+        &format!("the plant to leave the safe state after {why}"),
+        || {
+            let now = ns.plant_status()?;
+            let left = now.ticks > last.ticks && now.safe_state_ticks == last.safe_state_ticks;
+            last = now;
+            left.then_some(())
+        },
+        || ns.property(&unit("plant"), "StatusText"),
+    );
 }
 
 /// A native crash inside third-party code (issue 22): an FMU law whose DoStep writes
@@ -769,40 +771,19 @@ fn native_crash_in_an_fmu_law(ns: &Namespace) {
         "{}",
         describe("law swap of the crashing FMU", &o)
     );
-    wait_for(
-        "systemd to restart the controller the FMU crashed",
-        || {
-            (ns.restarts(&controller) == restarts + 1
-                && ![0, old_pid].contains(&ns.main_pid(&controller))
-                && ns.running(&controller))
-            .then_some(())
-        },
-        || ns.ok(&["systemctl", "status", "--no-pager", &controller]),
+    wait_for_restart(
+        ns,
+        &controller,
+        old_pid,
+        restarts,
+        "the controller the FMU crashed",
     );
     let journal = ns.journal(&controller);
     assert!(
         journal.contains("SEGV"),
         "the controller's journal does not name the segmentation fault: {journal}"
     );
-    wait_for(
-        "the plant to report safe-state ticks after the crash",
-        || {
-            ns.plant_status()
-                .filter(|s| s.safe_state_ticks > before.safe_state_ticks)
-        },
-        || ns.property(&unit("plant"), "StatusText"),
-    );
-    let mut last = ns.plant_status().unwrap();
-    wait_for(
-        "the plant to leave the safe state under the restarted controller",
-        || {
-            let now = ns.plant_status()?;
-            let left = now.ticks > last.ticks && now.safe_state_ticks == last.safe_state_ticks;
-            last = now;
-            left.then_some(())
-        },
-        || ns.property(&unit("plant"), "StatusText"),
-    );
+    safe_state_and_back(ns, &before, "the FMU's crash");
     let o = ns.as_skyloop(&["law", "status", "--instance", INSTANCE]);
     let status = text(&o.stdout);
     assert!(

@@ -149,3 +149,78 @@ pub fn c_compiler() -> Option<String> {
         }
     }
 }
+
+/// The loop of a law test: the observer on the true state, the controller with
+/// `config_file` starting with `law`, a [`Recorder`] of every command, then the plant on
+/// the iso8608 road for `duration_s` with no miss limit (the tests are about laws; a
+/// loaded machine may miss ticks), its summary at `summary`. Every process is stopped
+/// when dropped.
+pub struct LawLoop {
+    /// The observer.
+    pub observer: super::Running,
+    /// The controller.
+    pub controller: super::Running,
+    /// The command recorder.
+    pub recorder: Recorder,
+    /// The plant.
+    pub plant: super::Running,
+}
+
+impl LawLoop {
+    /// Starts it (see the type).
+    pub fn start(
+        instance: &str,
+        config_file: &Path,
+        law: &str,
+        duration_s: u32,
+        summary: &Path,
+    ) -> Self {
+        let observer = super::Running::spawn(
+            "skyloop-observer",
+            &["--instance", instance, "--observer", "truth"],
+        );
+        let controller = super::Running::spawn(
+            "skyloop-controller",
+            &[
+                "--instance",
+                instance,
+                "--controller-config",
+                &config_file.display().to_string(),
+                "--law",
+                law,
+            ],
+        );
+        let recorder = Recorder::start(instance);
+        let plant = super::Running::spawn(
+            "skyloop-plant",
+            &[
+                "--instance",
+                instance,
+                "--max-miss-ratio",
+                "1",
+                "--scenario",
+                "iso8608",
+                "--duration",
+                &duration_s.to_string(),
+                "--summary",
+                &summary.display().to_string(),
+            ],
+        );
+        Self {
+            observer,
+            controller,
+            recorder,
+            plant,
+        }
+    }
+
+    /// Waits for the plant to finish (it must succeed), stops the others and hands over
+    /// every command seen, by tick.
+    pub fn finish(mut self) -> BTreeMap<u64, Seen> {
+        let status = self.plant.wait();
+        let commands = self.recorder.finish();
+        drop((self.observer, self.controller));
+        assert!(status.success(), "the plant failed: {status}");
+        commands
+    }
+}

@@ -279,93 +279,59 @@ extern "C" fn fmi3Reset(instance: Fmi3Instance) -> Fmi3Status {
 
 // ---------------------------------------------------------------- getters and setters
 
-/// `fmi3GetFloat64`.
-#[no_mangle]
-extern "C" fn fmi3GetFloat64(
-    instance: Fmi3Instance,
-    value_references: *const Fmi3ValueReference,
-    n_value_references: usize,
-    values: *mut f64,
-    n_values: usize,
-) -> Fmi3Status {
-    guarded(instance, "fmi3GetFloat64", |inst| {
-        scalars(n_value_references, n_values)?;
-        // SAFETY: FMI: `valueReferences` holds nValueReferences, `values` nValues.
-        let (vrs, out) = unsafe {
-            (
-                slice(value_references, n_value_references, "valueReferences")?,
-                slice_mut(values, n_values, "values")?,
-            )
-        };
-        Ok(inst.slave.get_real(vrs, out)?)
-    })
+/// `$get` and `$set` of a scalar type this FMU has variables of: the value references and
+/// values as slices (one value per reference), handed to the slave's `$slave_get` and
+/// `$slave_set`.
+macro_rules! scalar_type {
+    ($get:ident, $set:ident, $t:ty, $slave_get:ident, $slave_set:ident) => {
+        #[doc = concat!("`", stringify!($get), "`.")]
+        #[no_mangle]
+        extern "C" fn $get(
+            instance: Fmi3Instance,
+            value_references: *const Fmi3ValueReference,
+            n_value_references: usize,
+            values: *mut $t,
+            n_values: usize,
+        ) -> Fmi3Status {
+            guarded(instance, stringify!($get), |inst| {
+                scalars(n_value_references, n_values)?;
+                // SAFETY: FMI: `valueReferences` holds nValueReferences, `values` nValues.
+                let (vrs, out) = unsafe {
+                    (
+                        slice(value_references, n_value_references, "valueReferences")?,
+                        slice_mut(values, n_values, "values")?,
+                    )
+                };
+                Ok(inst.slave.$slave_get(vrs, out)?)
+            })
+        }
+
+        #[doc = concat!("`", stringify!($set), "`.")]
+        #[no_mangle]
+        extern "C" fn $set(
+            instance: Fmi3Instance,
+            value_references: *const Fmi3ValueReference,
+            n_value_references: usize,
+            values: *const $t,
+            n_values: usize,
+        ) -> Fmi3Status {
+            guarded(instance, stringify!($set), |inst| {
+                scalars(n_value_references, n_values)?;
+                // SAFETY: FMI: `valueReferences` holds nValueReferences, `values` nValues.
+                let (vrs, vals) = unsafe {
+                    (
+                        slice(value_references, n_value_references, "valueReferences")?,
+                        slice(values, n_values, "values")?,
+                    )
+                };
+                Ok(inst.slave.$slave_set(vrs, vals)?)
+            })
+        }
+    };
 }
 
-/// `fmi3SetFloat64`.
-#[no_mangle]
-extern "C" fn fmi3SetFloat64(
-    instance: Fmi3Instance,
-    value_references: *const Fmi3ValueReference,
-    n_value_references: usize,
-    values: *const f64,
-    n_values: usize,
-) -> Fmi3Status {
-    guarded(instance, "fmi3SetFloat64", |inst| {
-        scalars(n_value_references, n_values)?;
-        // SAFETY: FMI: `valueReferences` holds nValueReferences, `values` nValues.
-        let (vrs, vals) = unsafe {
-            (
-                slice(value_references, n_value_references, "valueReferences")?,
-                slice(values, n_values, "values")?,
-            )
-        };
-        Ok(inst.slave.set_real(vrs, vals)?)
-    })
-}
-
-/// `fmi3GetInt32`.
-#[no_mangle]
-extern "C" fn fmi3GetInt32(
-    instance: Fmi3Instance,
-    value_references: *const Fmi3ValueReference,
-    n_value_references: usize,
-    values: *mut i32,
-    n_values: usize,
-) -> Fmi3Status {
-    guarded(instance, "fmi3GetInt32", |inst| {
-        scalars(n_value_references, n_values)?;
-        // SAFETY: FMI: `valueReferences` holds nValueReferences, `values` nValues.
-        let (vrs, out) = unsafe {
-            (
-                slice(value_references, n_value_references, "valueReferences")?,
-                slice_mut(values, n_values, "values")?,
-            )
-        };
-        Ok(inst.slave.get_integer(vrs, out)?)
-    })
-}
-
-/// `fmi3SetInt32`.
-#[no_mangle]
-extern "C" fn fmi3SetInt32(
-    instance: Fmi3Instance,
-    value_references: *const Fmi3ValueReference,
-    n_value_references: usize,
-    values: *const i32,
-    n_values: usize,
-) -> Fmi3Status {
-    guarded(instance, "fmi3SetInt32", |inst| {
-        scalars(n_value_references, n_values)?;
-        // SAFETY: FMI: `valueReferences` holds nValueReferences, `values` nValues.
-        let (vrs, vals) = unsafe {
-            (
-                slice(value_references, n_value_references, "valueReferences")?,
-                slice(values, n_values, "values")?,
-            )
-        };
-        Ok(inst.slave.set_integer(vrs, vals)?)
-    })
-}
+scalar_type!(fmi3GetFloat64, fmi3SetFloat64, f64, get_real, set_real);
+scalar_type!(fmi3GetInt32, fmi3SetInt32, i32, get_integer, set_integer);
 
 /// `fmi3GetString`: the pointers stay valid until the next `fmi3GetString`.
 #[no_mangle]
