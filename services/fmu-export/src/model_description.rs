@@ -292,7 +292,7 @@ mod tests {
 
     /// A strict well-formedness check: the declaration, matched tags, quoted attributes
     /// without a raw `<` or `&` that is not an entity. (FMPy's schema validation is the
-    /// full check: tests/fmpy.rs.)
+    /// full check: tests/it/fmpy.rs.)
     fn assert_well_formed(doc: &str) {
         let body = doc
             .strip_prefix("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n")

@@ -5,10 +5,8 @@
 //! refusals (each with its reason, the loop running on unchanged) and the fallback within
 //! the same tick after each kind of run-time fault of the `faulty` fixture.
 
-mod common;
-
-use common::laws::{c_compiler, last_tick, status, swap, wait_status, LawLoop};
-use common::{bin_dir, text, Instance};
+use crate::common::laws::{c_compiler, last_tick, status, swap, wait_status, LawLoop};
+use crate::common::{bin_dir, text, Instance};
 
 use serde_json::Value;
 use skyloop_law_abi::PluginLibrary;

@@ -4,11 +4,10 @@
 //! communication point — sensors included — equals `skyloop sim`'s sample bit for bit,
 //! for 1 ms steps with currents that change every tick and for 5 ms steps (with a law
 //! that holds its command over 5 ticks, which is what a 5 ms step can carry). The same
-//! through the C ABI of the built binary: tests/c_abi.rs.
+//! through the C ABI of the built binary: tests/it/c_abi.rs.
 
-mod common;
 
-use common::*;
+use crate::common::*;
 use skyloop_fmu_export::layout::{PlantVar, PLANT};
 use skyloop_fmu_export::plant_slave::PlantSlave;
 use skyloop_fmu_export::{CoSimulationSlave, FmiVersion};

@@ -7,10 +7,8 @@
 //! refused with the reason when it misbehaves in its shadow run, and taken out within the
 //! tick, the warm previous law computing that very tick, when its DoStep fails.
 
-mod common;
-
-use common::laws::{last_tick, status, swap, wait_status, LawLoop};
-use common::{skyloop, stderr, stdout, Instance, Running};
+use crate::common::laws::{last_tick, status, swap, wait_status, LawLoop};
+use crate::common::{skyloop, stderr, stdout, Instance, Running};
 use serde_json::Value;
 use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::CommandStatus;

@@ -11,9 +11,8 @@
 // importer, so it needs `unsafe` (each block says why it is sound).
 #![allow(unsafe_code)]
 
-mod common;
 
-use common::*;
+use crate::common::*;
 use libloading::Library;
 use skyloop_fmu_export::layout::{LawVar, PlantVar, LAW, PLANT};
 use skyloop_fmu_export::{export, ExportKind, ExportRequest, FmiVersion};
@@ -102,7 +101,7 @@ extern "C" fn fmi3_logger(
 }
 
 /// `fmi2CallbackFunctions`, without a logger (a C-variadic logger cannot be written in
-/// stable Rust; FMI 2.0 logging is checked through FMPy's in tests/fmpy.rs).
+/// stable Rust; FMI 2.0 logging is checked through FMPy's in tests/it/fmpy.rs).
 #[repr(C)]
 struct Fmi2Callbacks {
     logger: *const c_void,
