@@ -11,7 +11,6 @@
 // importer, so it needs `unsafe` (each block says why it is sound).
 #![allow(unsafe_code)]
 
-
 use crate::common::*;
 use libloading::Library;
 use skyloop_fmu_export::layout::{LawVar, PlantVar, LAW, PLANT};

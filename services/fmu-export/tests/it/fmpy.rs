@@ -11,7 +11,6 @@
 //! Every FMU gets a fresh scratch directory (FMPy's TMPDIR too), removed afterwards. When
 //! FMPy cannot be installed (no Python, no PyPI) the tests say so and return.
 
-
 use crate::common::{built_binary, model, scenario, Scratch};
 use skyloop_fmu_export::{export, ExportKind, ExportRequest, FmiVersion};
 use skyloop_model::sim::simulate;

@@ -6,7 +6,6 @@
 //! that holds its command over 5 ticks, which is what a 5 ms step can carry). The same
 //! through the C ABI of the built binary: tests/it/c_abi.rs.
 
-
 use crate::common::*;
 use skyloop_fmu_export::layout::{PlantVar, PLANT};
 use skyloop_fmu_export::plant_slave::PlantSlave;
