@@ -125,8 +125,9 @@ pub struct ScenarioArgs {
     /// plugin of that name, or the file; default: the controller configuration's `law`.
     #[arg(long, value_name = "NAME|FILE")]
     pub law: Option<LawSpec>,
-    /// Parameter file (RON) of a law file (`--law FILE`): a plugin's parameters, or an
-    /// FMU's renames and parameter values.
+    /// Parameter file (RON) of the law: a plugin's parameters (a built-in law then runs
+    /// as its plugin, e.g. `(current_a: 0.4)` for passive), or an FMU's renames and
+    /// parameter values.
     #[arg(long, value_name = "FILE")]
     pub law_params: Option<PathBuf>,
     /// Vehicle speed, m/s, in (0, 50] (bump and iso8608 scenarios only).

@@ -1,5 +1,6 @@
-//! A law for an in-process run (`skyloop sim`, `skyloop estimate`): a built-in law, a law
-//! library (a Rust or C plugin) or a co-simulation FMU, behind the simulator's
+//! A law for an in-process run (`skyloop sim`, `skyloop estimate`): a built-in law (its
+//! plugin beside the executable when a parameter file is given), a law library (a Rust or
+//! C plugin) or a co-simulation FMU, behind the simulator's
 //! [`ControlLaw`], stepped from tick 0 with the very input the controller gives it, so an
 //! in-process run and the loop run the same law the same way.
 //!
@@ -68,13 +69,19 @@ impl InProcessLaw {
         safe_current_a: f64,
     ) -> Result<Self, InProcessLawError> {
         let (name, body) = match spec {
+            // A built-in law with parameters is its plugin (beside the executable): the
+            // plugins read the parameter file, the compiled-in laws take none.
+            LawSpec::Builtin(kind) if !params_ron.trim().is_empty() => {
+                let exe = std::env::current_exe().map_err(|e| {
+                    InProcessLawError::Refused(format!("cannot locate this executable: {e}"))
+                })?;
+                let file = exe.with_file_name(PluginLibrary::file_for_name(kind.name()));
+                let vehicle_ron = ron::to_string(vehicle)
+                    .map_err(|e| InProcessLawError::Vehicle(e.to_string()))?;
+                let law = open_plugin(&file, &vehicle_ron, params_ron, params_origin)?;
+                (law.name().to_string(), Body::Plugin(Box::new(law)))
+            }
             LawSpec::Builtin(kind) => {
-                if !params_ron.trim().is_empty() {
-                    return Err(InProcessLawError::Refused(format!(
-                        "{params_origin}: the built-in law `{kind}` takes no parameter file \
-                         in process; its plugin does (`skyloop run`, `skyloop law swap`)"
-                    )));
-                }
                 let law = kind.instantiate(&LawParams::from_model(model));
                 (kind.name().to_string(), Body::Builtin(law))
             }

@@ -1,7 +1,8 @@
 //! Loading and validating a law, off the real-time thread: the plugin policy (allowlisted
-//! directories, permissions, SHA-256 pins, ABI version and symbol set — checked by
-//! `skyloop_law_abi::PluginLibrary::open`), instantiation from the vehicle and the law's
-//! parameters, then a shadow run on the most recent estimates, each step judged by the
+//! directories, permissions, SHA-256 pins; for a plugin the ABI version and symbol set —
+//! checked by `skyloop_law_abi::PluginLibrary::open`; for an FMU (`.fmu`) the FMU's own
+//! checks and binding — `skyloop_fmi::FmuLawLibrary::open`), instantiation from the
+//! vehicle and the law's parameters, then a shadow run on the most recent estimates, each step judged by the
 //! very checks the loop applies ([`StepGuard`]: no error or panic, no allocation, no
 //! blocking, every current finite and within `[0, i_max]`, fewer than
 //! `step_budget_overruns` of the last 16 steps over the budget in the manager thread's
