@@ -336,6 +336,49 @@ fn fmu_export_writes_the_vehicle_given_and_refuses_bad_arguments() {
     assert!(stderr(&o).contains("causality"), "{}", stderr(&o));
 }
 
+/// A law file or a built-in law's plugin in process, with its parameter file: the
+/// plugin of `passive` at 0.5 A commands 0.5 A; a parameter it does not know is refused
+/// naming the file, line and field.
+#[test]
+fn sim_runs_a_law_with_its_parameter_file() {
+    let dir = TempDir::new("law-params");
+    let params = dir.path().join("half.ron");
+    std::fs::write(&params, "(current_a: 0.5)\n").unwrap();
+    let o = skyloop(&[
+        "sim",
+        "--scenario",
+        "flat",
+        "--duration",
+        "0.2",
+        "--law",
+        "passive",
+        "--law-params",
+        &params.display().to_string(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let mean = summary["metrics"]["current_mean_a"].as_f64().unwrap();
+    // Every tick but the first (the initial 0 A) at 0.5 A.
+    assert!((mean - 0.5 * 199.0 / 200.0).abs() < 1e-12, "{summary}");
+    std::fs::write(&params, "(current: 0.5)\n").unwrap();
+    let o = skyloop(&[
+        "sim",
+        "--duration",
+        "0.2",
+        "--law",
+        "passive",
+        "--law-params",
+        &params.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("half.ron:1:") && stderr(&o).contains("current_a"),
+        "{}",
+        stderr(&o)
+    );
+}
+
 #[test]
 fn options_that_do_not_fit_the_scenario_are_refused() {
     // Usage errors (exit 2), as clap's own; a missing scenario file is a failed run (1).
