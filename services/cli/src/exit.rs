@@ -8,6 +8,8 @@
 //! - 2: the command line is invalid (clap's message, printed before anything runs; or a
 //!   [`UsageError`] found once the command runs, e.g. a hostname that is no zenoh key
 //!   segment: `skyloop: error: <reason>`).
+//! - `replay`: 3 when what was replayed is identical but some recorded ticks could not
+//!   be replayed ([`crate::commands::replay::ReplayIncomplete`]); 1 a divergence.
 //! - `bench latency`: 0 every budget passed, 1 a budget failed, 2 the run itself failed
 //!   (including a failure to write standard output, a closed pipe too: it gives no
 //!   verdict).
@@ -34,6 +36,10 @@ pub fn status(outcome: anyhow::Result<()>) -> ExitCode {
             LatencyOutcome::BudgetFailed(_) => ExitCode::from(1),
             LatencyOutcome::RunFailed(_) => ExitCode::from(2),
         };
+    }
+    if e.is::<crate::commands::replay::ReplayIncomplete>() {
+        say_err!("skyloop: error: {e:#}");
+        return ExitCode::from(3);
     }
     if e.is::<UsageError>() {
         say_err!("skyloop: error: {e:#}");

@@ -51,8 +51,17 @@ pub struct RecordArgs {
 /// `skyloop replay`.
 #[derive(Debug, Args)]
 pub struct ReplayArgs {
-    /// The recording.
-    pub file: PathBuf,
+    /// The recording: a file, the segments of a rotated one (in any order), or the
+    /// directory that holds them.
+    #[arg(required = true, value_name = "FILE.mcap|DIR")]
+    pub files: Vec<PathBuf>,
+    /// Replay from this recorded time, s (from the nearest keyframe before it; a replay
+    /// that has to start later says where and why).
+    #[arg(long, value_name = "S", value_parser = non_negative_seconds)]
+    pub from: Option<f64>,
+    /// Replay up to this recorded time, s.
+    #[arg(long, value_name = "S", value_parser = non_negative_seconds)]
+    pub to: Option<f64>,
     /// What-if: run this law (plugin name) instead of the recorded ones, from tick 0,
     /// and write its commands as extra channels into a new recording (`--out`).
     #[arg(long)]
@@ -69,6 +78,20 @@ pub struct ReplayArgs {
     /// Print the replay's result as JSON on standard output.
     #[arg(long)]
     pub json: bool,
+}
+
+/// A recorded time in seconds: finite and not negative.
+fn non_negative_seconds(text: &str) -> Result<f64, String> {
+    let v: f64 = text
+        .parse()
+        .map_err(|_| format!("`{text}` is not a number of seconds"))?;
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(format!(
+            "`{text}`: a recorded time is a finite number of seconds ≥ 0"
+        ))
+    }
 }
 
 /// `skyloop export`.

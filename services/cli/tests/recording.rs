@@ -413,13 +413,20 @@ fn a_truncated_recording_is_an_error_naming_the_offset_and_what_it_holds_is_expo
     assert_eq!(whole.lines().count(), 2001, "a header and 2000 ticks");
     assert!(rows < 2001);
 
-    // The cut file replays as far as it holds, and says where it stopped.
+    // The cut file replays as far as it holds, says where it is damaged, and does not
+    // pass for a whole replay: outcome `incomplete`, exit status 3.
     let (o, doc) = replay_json(&cut);
-    assert!(o.status.success(), "{}\n{doc}", stderr(&o));
-    assert_eq!(doc["outcome"], "identical", "{doc}");
-    assert!(doc["ticks"].as_u64().unwrap() > 0);
-    let notes = doc["not_replayed"].to_string();
-    assert!(notes.contains("damaged at byte"), "{notes}");
+    assert_eq!(o.status.code(), Some(3), "{}\n{doc}", stderr(&o));
+    assert_eq!(doc["outcome"], "incomplete", "{doc}");
+    assert!(doc["covered_ticks"].as_u64().unwrap() > 0);
+    assert!(doc["covered_ticks"].as_u64() <= doc["recorded_ticks"].as_u64());
+    let damage = doc["damage"].to_string();
+    assert!(damage.contains("damaged at byte"), "{damage}");
+    assert!(
+        stderr(&o).contains("incomplete: replayed"),
+        "{}",
+        stderr(&o)
+    );
 
     let plots = inst.dir.join("plots");
     let o = skyloop(&[

@@ -7,7 +7,7 @@
 //! replay computes and cannot reproduce the machine's timing. Budgets are off in a replay
 //! for the same reason: a slower machine must not fault a law the recording did not.
 
-use anyhow::{anyhow, Context, Result};
+use crate::ReplayError;
 use skyloop_controller::active_law::{LawFault, StepLimits};
 use skyloop_controller::law_loader::LawLoader;
 use skyloop_controller::swap_channels::{self, ManagerEnd};
@@ -58,8 +58,11 @@ pub struct ReplaySetup {
 pub fn parse_config<T: skyloop_shared_types::config::LoadableConfig>(
     text: &str,
     origin: &str,
-) -> Result<Loaded<T>> {
-    load_str(text, origin).map_err(|e| anyhow!("{e}"))
+) -> Result<Loaded<T>, ReplayError> {
+    load_str(text, origin).map_err(|e| ReplayError::Config {
+        origin: origin.to_string(),
+        detail: e.to_string(),
+    })
 }
 
 /// The in-process observer and controller.
@@ -83,20 +86,23 @@ impl Replayer {
         exe_dir: &Path,
         observer: Option<ObserverKind>,
         law: Option<&LawSpec>,
-    ) -> Result<Self> {
-        let model = VehicleModel::from_loaded(&setup.vehicle)?;
+    ) -> Result<Self, ReplayError> {
+        let model = VehicleModel::from_loaded(&setup.vehicle)
+            .map_err(|e| ReplayError::Setup(format!("the recorded vehicle: {e}")))?;
         let mut observer_config = setup.observer.clone();
         if let Some(kind) = observer {
             observer_config.kind = kind;
         }
-        let estimator = Estimator::new(&model, &setup.sensors, &observer_config)?;
+        let estimator = Estimator::new(&model, &setup.sensors, &observer_config)
+            .map_err(|e| ReplayError::Setup(format!("the recorded observer: {e}")))?;
         let limits = StepLimits {
             max_current_a: setup.controller_vehicle.control.max_current_a,
             budget_ns: u64::MAX,
             overruns: setup.controller.step_budget_overruns,
         };
-        let vehicle_ron = ron::to_string(&setup.controller_vehicle)
-            .context("cannot encode the vehicle for the law")?;
+        let vehicle_ron = ron::to_string(&setup.controller_vehicle).map_err(|e| {
+            ReplayError::Setup(format!("cannot encode the vehicle for the law: {e}"))
+        })?;
         let law_params = skyloop_model::LawParams::from_model(&model);
         let loader = LawLoader::new(&setup.controller, exe_dir, vehicle_ron, law_params, limits);
         let recent_capacity = setup.controller.swap.shadow_estimates as usize;
@@ -125,7 +131,7 @@ impl Replayer {
 
     /// Offers `law` (generation `generation`) for the next step, shadow-run on the
     /// estimates the law manager would have held, as the manager does before a swap.
-    pub fn offer_swap(&mut self, law: &LawSpec, generation: u64) -> Result<()> {
+    pub fn offer_swap(&mut self, law: &LawSpec, generation: u64) -> Result<(), ReplayError> {
         self.pump();
         let recent: Vec<LawInput> = self.recent.iter().copied().collect();
         let prepared = prepare(
@@ -189,10 +195,13 @@ fn prepare_initial(
     loader: &LawLoader,
     law: &LawSpec,
     other_builds: &mut Vec<(String, String, String)>,
-) -> Result<Box<skyloop_controller::active_law::ActiveLaw>> {
+) -> Result<Box<skyloop_controller::active_law::ActiveLaw>, ReplayError> {
     let prepared = loader
         .prepare_initial(&law.name, &law.params_ron, &law.params_origin)
-        .map_err(|reason| anyhow!("cannot create law `{}` again: {reason}", law.name))?;
+        .map_err(|reason| ReplayError::Law {
+            name: law.name.clone(),
+            reason: reason.to_string(),
+        })?;
     check_build(law, &prepared, other_builds);
     Ok(prepared.law)
 }
@@ -203,7 +212,7 @@ fn prepare(
     generation: u64,
     recent: &[LawInput],
     other_builds: &mut Vec<(String, String, String)>,
-) -> Result<Box<skyloop_controller::active_law::ActiveLaw>> {
+) -> Result<Box<skyloop_controller::active_law::ActiveLaw>, ReplayError> {
     let prepared = loader
         .prepare(
             &law.name,
@@ -212,7 +221,10 @@ fn prepare(
             generation,
             recent,
         )
-        .map_err(|reason| anyhow!("cannot create law `{}` again: {reason}", law.name))?;
+        .map_err(|reason| ReplayError::Law {
+            name: law.name.clone(),
+            reason: reason.to_string(),
+        })?;
     check_build(law, &prepared, other_builds);
     Ok(prepared.law)
 }
