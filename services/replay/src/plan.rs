@@ -485,7 +485,7 @@ impl Scan {
                     d.offset,
                     d.detail
                 );
-                self.plan.notes.push(what.clone());
+                self.plan.damage.push(what.clone());
                 self.pending_damage.push(what);
             }
             Item::Message(m) => self.message(file, &m),

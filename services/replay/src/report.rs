@@ -58,11 +58,12 @@ pub struct ReplayReport {
     pub covered_ticks: u64,
     /// The same as `covered_ticks` (older name).
     pub ticks: u64,
-    /// First tick replayed.
+    /// First tick replayed of those asked for.
     pub first_tick: Option<u64>,
-    /// Last tick replayed.
+    /// Last tick replayed of those asked for.
     pub last_tick: Option<u64>,
-    /// The spans replayed.
+    /// The spans replayed (a span may begin before the ticks asked for: from the
+    /// keyframe or tick 0 that reaches them; those ticks are replayed and compared too).
     pub spans: Vec<SpanReport>,
     /// Recorded ticks not replayed, with why.
     pub uncovered: Vec<Uncovered>,
@@ -125,9 +126,9 @@ impl TickVisitor for Comparison {
         }
         if t.tick >= self.requested.0 {
             self.covered += 1;
+            self.first_tick.get_or_insert(t.tick);
+            self.last_tick = Some(t.tick);
         }
-        self.first_tick.get_or_insert(t.tick);
-        self.last_tick = Some(t.tick);
         match t.recorded_estimate {
             Some(recorded) => {
                 self.estimates_compared += 1;

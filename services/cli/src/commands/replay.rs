@@ -218,7 +218,12 @@ fn print_human(r: &ReplayReport) -> Result<()> {
         }
         _ => say!("nothing replayed")?,
     }
-    if r.spans.len() > 1 || r.spans.first().is_some_and(|s| s.start != "tick 0") {
+    let asked_from = r.requested_ticks.map(|(a, _)| a);
+    if r.spans.len() > 1
+        || r.spans
+            .first()
+            .is_some_and(|s| s.start != "tick 0" || Some(s.first_tick) != asked_from)
+    {
         for s in &r.spans {
             say!(
                 "  from {}: ticks {}..={} ({} replayed)",
