@@ -1,11 +1,23 @@
-//! [`export_csv`]: one CSV table per topic.
+//! [`export_csv`]: one CSV table per topic, from a [`RecordingStream`].
+//!
+//! One pass over the file, in bounded memory: a CSV's columns are known only once every
+//! row of its topic was seen (a field that only some records have gets its column where
+//! it first appears), so each row is spooled, with its cells keyed by column, to a
+//! hidden file beside the table (`.<table>.spool`) and the table is written from it at
+//! the end, then the spool removed. A record that does not decode (malformed JSON, a
+//! field its type does not have, a wrong type) is skipped and reported in the
+//! [`ReadReport`], with its topic, tick and chunk; a damaged part of the file is reported
+//! there too; every other record is exported.
 
-use crate::reader::Recording;
+use crate::known_records::checked_json;
+use crate::report::ReadReport;
+use crate::stream::{RecordingStream, StreamItem};
 use crate::RecordingError;
 use serde::de::{Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
 use std::collections::HashMap;
 use std::fmt;
-use std::io::Write;
+use std::fs::File;
+use std::io::{BufReader, BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 
 /// One CSV table written by [`export_csv`].
@@ -19,6 +31,15 @@ pub struct ExportedTable {
     pub rows: usize,
     /// Column names, in order.
     pub columns: Vec<String>,
+}
+
+/// What [`export_csv`] wrote, and what it could not.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CsvExport {
+    /// The tables, in the order of their channels.
+    pub tables: Vec<ExportedTable>,
+    /// The damages of the file and the records skipped.
+    pub report: ReadReport,
 }
 
 /// The columns every table starts with: the MCAP message's own fields, prefixed `mcap.` so
@@ -44,6 +65,15 @@ pub fn table_file_name(topic: &str) -> String {
     format!("{}.csv", if name.is_empty() { "root" } else { &name })
 }
 
+/// One topic's table while the stream is read.
+struct Table {
+    topic: String,
+    schema_name: String,
+    columns: Columns,
+    spool: Option<(PathBuf, BufWriter<File>)>,
+    rows: usize,
+}
+
 /// Writes one CSV file per topic that has messages into `dir` (created if missing),
 /// named by [`table_file_name`]: the columns [`LEADING_COLUMNS`], then the JSON record
 /// flattened with dotted paths in the record's field order (`state.wheel_heave_m.3`,
@@ -53,87 +83,223 @@ pub fn table_file_name(topic: &str) -> String {
 /// Cells: numbers as the JSON has them (shortest round-trip text, so they parse back to
 /// the same f64), `NaN`/`inf`/`-inf` as such, `true`/`false`, null empty, strings quoted
 /// per RFC 4180 when they hold a comma, a quote, a line break or leading or trailing
-/// space. Lines end with CRLF, as RFC 4180 says. A damaged recording exports what was
-/// read.
-pub fn export_csv(rec: &Recording, dir: &Path) -> Result<Vec<ExportedTable>, RecordingError> {
-    std::fs::create_dir_all(dir).map_err(|source| RecordingError::Io {
-        path: dir.to_path_buf(),
-        source,
-    })?;
-    // Topics in the order of their channels, then any others in order of appearance.
-    let mut topics: Vec<&str> = rec.channels.iter().map(|c| c.topic.as_str()).collect();
-    for m in &rec.messages {
-        if !topics.contains(&m.topic.as_str()) {
-            topics.push(&m.topic);
-        }
-    }
-    let mut tables = Vec::new();
-    for topic in topics {
-        let mut rows: Vec<Vec<(String, Cell)>> = Vec::new();
-        let mut columns = Columns::default();
-        let mut meta = Vec::new();
-        for m in rec.messages_on(topic) {
-            let value: Ordered =
-                serde_json::from_slice(&m.data).map_err(|e| RecordingError::json(topic, e))?;
-            let mut cells = Vec::new();
-            flatten(&value, &mut String::new(), &mut cells);
-            columns.add(cells.iter().map(|(path, _)| path.as_str()));
-            rows.push(cells);
-            meta.push((m.log_time_ns, m.publish_time_ns, m.sequence));
-        }
-        if rows.is_empty() {
-            continue;
-        }
-        let path = dir.join(table_file_name(topic));
-        let io = |source| RecordingError::Io {
+/// space. Lines end with CRLF, as RFC 4180 says.
+///
+/// A damaged recording exports everything that reads; a record of one of this crate's
+/// schemas that does not decode as its type is skipped; both are in
+/// [`CsvExport::report`]. Fails only when a file cannot be written or the recording can
+/// no longer be read.
+pub fn export_csv(stream: &mut RecordingStream, dir: &Path) -> Result<CsvExport, RecordingError> {
+    let io_at = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| RecordingError::Io {
             path: path.clone(),
             source,
-        };
-        let mut out = std::io::BufWriter::new(std::fs::File::create(&path).map_err(io)?);
-        let names: Vec<String> = LEADING_COLUMNS
-            .iter()
-            .map(|s| s.to_string())
-            .chain(columns.names.iter().cloned())
-            .collect();
-        let header: Vec<String> = names.iter().map(|n| quoted(n)).collect();
-        write!(out, "{}\r\n", header.join(",")).map_err(io)?;
-        let mut line = String::new();
-        for (cells, (log, publish, sequence)) in rows.iter().zip(&meta) {
-            let mut by_column: Vec<Option<&Cell>> = vec![None; columns.names.len()];
-            for (name, cell) in cells {
-                by_column[columns.index[name]] = Some(cell);
-            }
-            line.clear();
-            line.push_str(&format!("{log},{publish},{sequence}"));
-            for cell in by_column {
-                line.push(',');
-                if let Some(cell) = cell {
-                    cell.write(&mut line);
-                }
-            }
-            line.push_str("\r\n");
-            out.write_all(line.as_bytes()).map_err(io)?;
         }
-        out.flush().map_err(io)?;
-        tables.push(ExportedTable {
-            topic: topic.to_string(),
-            path: path.clone(),
-            rows: rows.len(),
-            columns: names,
-        });
+    };
+    std::fs::create_dir_all(dir).map_err(io_at(dir))?;
+    let mut tables: Vec<Table> = Vec::new();
+    let mut by_topic: HashMap<String, usize> = HashMap::new();
+    let mut report = ReadReport::default();
+    let mut cells = Vec::new();
+    let mut row = Vec::new();
+    let result = (|| -> Result<(), RecordingError> {
+        while let Some(item) = stream.next_item()? {
+            let m = match item {
+                StreamItem::Damage(d) => {
+                    report.damage(d);
+                    continue;
+                }
+                StreamItem::Metadata { .. } => continue,
+                StreamItem::Channel(c) => {
+                    if !by_topic.contains_key(&c.topic) {
+                        by_topic.insert(c.topic.clone(), tables.len());
+                        tables.push(Table::new(c.topic, c.schema_name));
+                    }
+                    continue;
+                }
+                StreamItem::Message(m) => m,
+            };
+            let index = *by_topic.entry(m.topic.clone()).or_insert_with(|| {
+                tables.push(Table::new(m.topic.clone(), String::new()));
+                tables.len() - 1
+            });
+            let table = &mut tables[index];
+            let value = checked_json(&table.schema_name, &m).and_then(|json| {
+                serde_json::from_slice::<Ordered>(&json).map_err(|e| e.to_string())
+            });
+            let value = match value {
+                Ok(v) => v,
+                Err(reason) => {
+                    report.skip(&m, format!("the record does not decode: {reason}"));
+                    continue;
+                }
+            };
+            cells.clear();
+            flatten(&value, &mut String::new(), &mut cells);
+            row.clear();
+            row.extend_from_slice(&m.log_time_ns.to_le_bytes());
+            row.extend_from_slice(&m.publish_time_ns.to_le_bytes());
+            row.extend_from_slice(&m.sequence.to_le_bytes());
+            row.extend_from_slice(&(cells.len() as u32).to_le_bytes());
+            let mut text = String::new();
+            for (name, cell) in &cells {
+                let id = table.columns.id(name);
+                text.clear();
+                cell.write(&mut text);
+                row.extend_from_slice(&id.to_le_bytes());
+                row.extend_from_slice(&(text.len() as u32).to_le_bytes());
+                row.extend_from_slice(text.as_bytes());
+            }
+            table
+                .columns
+                .add(cells.iter().map(|(path, _)| path.as_str()));
+            if table.spool.is_none() {
+                let path = dir.join(format!(".{}.spool", table_file_name(&table.topic)));
+                let file = File::options()
+                    .read(true)
+                    .write(true)
+                    .create(true)
+                    .truncate(true)
+                    .open(&path)
+                    .map_err(io_at(&path))?;
+                table.spool = Some((path, BufWriter::with_capacity(64 * 1024, file)));
+            }
+            let (path, spool) = table.spool.as_mut().expect("created above");
+            spool.write_all(&row).map_err(io_at(path))?;
+            table.rows += 1;
+            report.messages_used += 1;
+        }
+        Ok(())
+    })();
+    let mut exported = Vec::new();
+    let mut failure = result.err();
+    for table in tables {
+        let Some((spool_path, spool)) = table.spool else {
+            continue;
+        };
+        if failure.is_none() {
+            match write_table(dir, &table.topic, &table.columns, table.rows, spool) {
+                Ok(t) => exported.push(t),
+                Err(e) => failure = Some(e),
+            }
+        }
+        let _ = std::fs::remove_file(&spool_path);
     }
-    Ok(tables)
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(CsvExport {
+            tables: exported,
+            report,
+        }),
+    }
+}
+
+impl Table {
+    fn new(topic: String, schema_name: String) -> Self {
+        Self {
+            topic,
+            schema_name,
+            columns: Columns::default(),
+            spool: None,
+            rows: 0,
+        }
+    }
+}
+
+/// Writes `topic`'s table from its spool.
+fn write_table(
+    dir: &Path,
+    topic: &str,
+    columns: &Columns,
+    rows: usize,
+    spool: BufWriter<File>,
+) -> Result<ExportedTable, RecordingError> {
+    let path = dir.join(table_file_name(topic));
+    let io = |source| RecordingError::Io {
+        path: path.clone(),
+        source,
+    };
+    let spool = spool.into_inner().map_err(|e| io(e.into_error()))?;
+    let mut spool = BufReader::with_capacity(64 * 1024, spool);
+    std::io::Seek::rewind(&mut spool).map_err(io)?;
+    let mut out = BufWriter::new(File::create(&path).map_err(io)?);
+    let names: Vec<String> = LEADING_COLUMNS
+        .iter()
+        .map(|s| s.to_string())
+        .chain(columns.names.iter().cloned())
+        .collect();
+    let header: Vec<String> = names.iter().map(|n| quoted(n)).collect();
+    write!(out, "{}\r\n", header.join(",")).map_err(io)?;
+    // Column id → position.
+    let mut position = vec![0usize; columns.names.len()];
+    for (name, &id) in &columns.ids {
+        position[id as usize] = columns.index[name];
+    }
+    let mut line = String::new();
+    let mut by_column: Vec<Option<(usize, usize)>> = vec![None; columns.names.len()];
+    let mut texts = Vec::new();
+    for _ in 0..rows {
+        let mut fixed = [0u8; 8 + 8 + 4 + 4];
+        spool.read_exact(&mut fixed).map_err(io)?;
+        let u64_at = |i: usize| u64::from_le_bytes(fixed[i..i + 8].try_into().expect("8 bytes"));
+        let u32_at = |i: usize| u32::from_le_bytes(fixed[i..i + 4].try_into().expect("4 bytes"));
+        let (log, publish, sequence, count) = (u64_at(0), u64_at(8), u32_at(16), u32_at(20));
+        by_column.iter_mut().for_each(|c| *c = None);
+        texts.clear();
+        for _ in 0..count {
+            let mut cell = [0u8; 8];
+            spool.read_exact(&mut cell).map_err(io)?;
+            let id = u32::from_le_bytes(cell[..4].try_into().expect("4 bytes"));
+            let len = u32::from_le_bytes(cell[4..].try_into().expect("4 bytes")) as usize;
+            let start = texts.len();
+            texts.resize(start + len, 0);
+            spool.read_exact(&mut texts[start..]).map_err(io)?;
+            by_column[position[id as usize]] = Some((start, len));
+        }
+        line.clear();
+        line.push_str(&format!("{log},{publish},{sequence}"));
+        for cell in &by_column {
+            line.push(',');
+            if let Some((start, len)) = *cell {
+                line.push_str(
+                    std::str::from_utf8(&texts[start..start + len]).expect("cells are text"),
+                );
+            }
+        }
+        line.push_str("\r\n");
+        out.write_all(line.as_bytes()).map_err(io)?;
+    }
+    out.flush().map_err(io)?;
+    Ok(ExportedTable {
+        topic: topic.to_string(),
+        path: path.clone(),
+        rows,
+        columns: names,
+    })
 }
 
 /// Column names in first-seen order; a new name goes right after the name that came
-/// before it in the row that brought it.
+/// before it in the row that brought it. Each name also has an id that never changes
+/// (the order it was first seen in), for the spooled rows.
 #[derive(Default)]
 struct Columns {
     names: Vec<String>,
     index: HashMap<String, usize>,
+    ids: HashMap<String, u32>,
 }
 
 impl Columns {
+    /// The id of `name` (a new one if it is new; [`Columns::add`] then places it).
+    fn id(&mut self, name: &str) -> u32 {
+        if let Some(&id) = self.ids.get(name) {
+            return id;
+        }
+        let id = self.ids.len() as u32;
+        self.ids.insert(name.to_string(), id);
+        id
+    }
+
     fn add<'a>(&mut self, row: impl Iterator<Item = &'a str>) {
         let mut after: Option<usize> = None;
         for name in row {
@@ -296,10 +462,18 @@ mod tests {
     #[test]
     fn a_new_field_goes_after_the_one_before_it() {
         let mut c = Columns::default();
-        c.add(["a", "b", "d"].into_iter());
-        c.add(["a", "b", "c", "d"].into_iter());
-        c.add(["x", "a"].into_iter());
+        for row in [&["a", "b", "d"][..], &["a", "b", "c", "d"], &["x", "a"]] {
+            for name in row {
+                c.id(name);
+            }
+            c.add(row.iter().copied());
+        }
         assert_eq!(c.names, ["x", "a", "b", "c", "d"]);
         assert_eq!(c.index["d"], 4);
+        // Ids keep the order names were first seen in.
+        assert_eq!(
+            (c.ids["a"], c.ids["d"], c.ids["c"], c.ids["x"]),
+            (0, 2, 3, 4)
+        );
     }
 }

@@ -7,25 +7,41 @@
 //! - [`RecordingWriter`]: an MCAP file (zstd chunks, schema encoding `jsonschema`,
 //!   message encoding `json`: Foxglove opens it as is), written as `<path>.part` and
 //!   renamed when finished.
-//! - [`read_recording`]: every message of a file up to its first damage, and where that
-//!   is ([`Damage`]): a recorder killed mid-write still leaves a readable file.
+//! - [`RecordingStream`]: a file read record by record, one chunk in memory at a time;
+//!   a damage ([`Damage`]) costs the damaged record, and reading resumes at the next chunk
+//!   that passes its checks: a recorder killed mid-write still leaves a readable file.
+//! - [`read_recording`]: every message of a file up to its first damage, in memory (for
+//!   the replay).
+//! - [`ReadReport`]: what a consumer of the stream could not use (damages, messages that
+//!   do not decode, messages outside its [`TickWindow`]), so that it reports them and
+//!   goes on.
 //! - [`export_csv`]: one CSV per topic; [`tick_samples`]: Truth and Command as the
-//!   simulator's tick samples, for the plots.
+//!   simulator's tick samples, for the plots; both from a stream.
 
+mod chunk;
 pub mod export;
+mod framing;
+mod known_records;
 pub mod reader;
 pub mod real;
 pub mod records;
+pub mod report;
 pub mod samples;
+pub mod stream;
+mod summary;
+pub mod tick_window;
 pub mod writer;
 
-pub use export::{export_csv, table_file_name, ExportedTable};
+pub use export::{export_csv, table_file_name, CsvExport, ExportedTable};
 pub use reader::{read_recording, ChannelInfo, Damage, RecordedMessage, Recording};
 pub use real::Real;
 pub use records::{
     event_topic, json_schema, schema_of, Gap, RecordError, Recordable, GAP_SCHEMA, GAP_TOPIC,
 };
-pub use samples::{started_info, tick_samples};
+pub use report::{ReadReport, SkippedMessage};
+pub use samples::{started_info, tick_samples, TickSamples};
+pub use stream::{ProgressFn, RecordingStream, StreamItem};
+pub use tick_window::{TickWindow, TooLate};
 pub use writer::{part_path, RecordingWriter, MESSAGE_ENCODING, SCHEMA_ENCODING};
 
 use std::path::{Path, PathBuf};
@@ -41,6 +57,12 @@ pub enum RecordingError {
         /// Why.
         #[source]
         source: std::io::Error,
+    },
+    /// A directory was given where a recording was expected.
+    #[error("{} is a directory, not a recording", path.display())]
+    IsDirectory {
+        /// The directory.
+        path: PathBuf,
     },
     /// The file does not start with MCAP's magic.
     #[error("{} is not an MCAP file (it does not start with MCAP's magic bytes)", path.display())]

@@ -268,3 +268,76 @@ pub fn realistic_tick(k: u64) -> (Measurement, Truth, Estimate, Command) {
     };
     (measurement, truth, estimate, command)
 }
+
+/// A fresh temporary directory for test `name`.
+pub fn temp_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("skyloop-stream-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Log time of tick k in the sample recordings, ns.
+pub fn log_time(k: u64) -> u64 {
+    5_000_000_000 + k * 1_000_000
+}
+
+/// A recording of `ticks` realistic ticks written by RecordingWriter (metadata, a start
+/// event, the four loop topics per tick); its size.
+pub fn write_sample(path: &std::path::Path, ticks: u64) -> u64 {
+    use skyloop_recording::{event_topic, RecordingWriter};
+    use skyloop_shared_types::messages::EventSource;
+    let mut w = RecordingWriter::create(path, "skyloop").unwrap();
+    let mut meta = std::collections::BTreeMap::new();
+    meta.insert("instance".to_string(), "test".to_string());
+    w.write_metadata("skyloop", &meta).unwrap();
+    let mut started = ServiceEvent::new(ServiceEventKind::Started);
+    started.text = FixedText::new("{\"service\":\"plant\"}", "text").unwrap();
+    w.write_on(&event_topic(EventSource::Plant), &started, log_time(0))
+        .unwrap();
+    for k in 0..ticks {
+        let (m, t, e, c) = realistic_tick(k);
+        let at = log_time(k);
+        w.write(&m, at).unwrap();
+        w.write(&t, at).unwrap();
+        w.write(&e, at).unwrap();
+        w.write(&c, at).unwrap();
+    }
+    w.finish().unwrap()
+}
+
+/// (offset, opcode, body length) of every top-level record up to the footer.
+pub fn records_of(bytes: &[u8]) -> Vec<(usize, u8, usize)> {
+    let mut out = Vec::new();
+    let mut pos = 8;
+    while pos + 9 <= bytes.len() {
+        let opcode = bytes[pos];
+        let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().unwrap()) as usize;
+        out.push((pos, opcode, len));
+        if opcode == 0x02 {
+            break;
+        }
+        pos += 9 + len;
+    }
+    out
+}
+
+/// Everything a stream of `path` yields: its messages and its damages.
+pub fn stream_all(
+    path: &std::path::Path,
+) -> (
+    Vec<skyloop_recording::RecordedMessage>,
+    Vec<skyloop_recording::Damage>,
+) {
+    use skyloop_recording::{RecordingStream, StreamItem};
+    let mut messages = Vec::new();
+    let mut damages = Vec::new();
+    for item in RecordingStream::open(path).unwrap() {
+        match item.unwrap() {
+            StreamItem::Message(m) => messages.push(m),
+            StreamItem::Damage(d) => damages.push(d),
+            _ => {}
+        }
+    }
+    (messages, damages)
+}
