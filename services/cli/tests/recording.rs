@@ -646,3 +646,120 @@ fn a_controller_restarted_mid_recording_is_recorded_as_such_and_replay_stops_bef
         "replayed up to {replayed_to}; the controller came back at {back_at}"
     );
 }
+
+/// A recording written by RecordingWriter without a loop: Truth and Command of `ticks`
+/// ticks, a chunk closed every 500 ticks.
+fn write_chunked(file: &Path, ticks: u64) {
+    use skyloop_shared_types::messages::{
+        Command as Cmd, CommandStatus, MessageHeader, StepStamps, TickStatus, Truth,
+    };
+    use skyloop_shared_types::state::VehicleState;
+    let mut w = skyloop_recording::RecordingWriter::create(file, "skyloop").unwrap();
+    for k in 0..ticks {
+        let header = MessageHeader {
+            tick: k,
+            sim_time_ns: k * 1_000_000,
+            release_ns: k * 1_000_000,
+            input_arrival_ns: k * 1_000_000,
+            publish_ns: k * 1_000_000,
+        };
+        let truth = Truth {
+            header,
+            state: VehicleState::AT_REST,
+            applied_current_a: [0.3; 4],
+            body_acceleration: [(k as f64 * 0.01).sin(), 0.0, 0.0],
+            status: TickStatus::default(),
+        };
+        let command = Cmd {
+            header,
+            current_a: [0.3; 4],
+            law_name: Cmd::encode_law_name("skyhook"),
+            status: CommandStatus::default(),
+            stamps: StepStamps::default(),
+        };
+        w.write(&truth, k).unwrap();
+        w.write(&command, k).unwrap();
+        if k % 500 == 499 {
+            w.flush().unwrap();
+        }
+    }
+    w.finish().unwrap();
+}
+
+#[test]
+fn export_and_plot_of_a_damaged_middle_chunk_use_the_rest_name_the_damage_and_exit_1() {
+    let dir = std::env::temp_dir().join(format!("skyloop-export-damaged-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("run.mcap");
+    write_chunked(&file, 3000);
+    let mut bytes = std::fs::read(&file).unwrap();
+    // The chunks (opcode 0x06), walking the framing.
+    let mut chunks = Vec::new();
+    let mut pos = 8;
+    while bytes[pos] != 0x0f {
+        let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().unwrap()) as usize;
+        if bytes[pos] == 0x06 {
+            chunks.push((pos, pos + 9 + len));
+        }
+        pos += 9 + len;
+    }
+    assert_eq!(chunks.len(), 6, "a chunk per 500 ticks");
+    let (third, third_end) = chunks[2];
+    bytes[(third + third_end) / 2] ^= 0xff;
+    let bad = dir.join("bad.mcap");
+    std::fs::write(&bad, &bytes).unwrap();
+
+    let csv = dir.join("csv");
+    let o = skyloop(&[
+        "export",
+        &bad.display().to_string(),
+        "--csv",
+        &csv.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert_eq!(err.matches("damaged at byte offset").count(), 1, "{err}");
+    assert!(
+        err.contains(&format!("damaged at byte offset {third}: ")),
+        "{err}"
+    );
+    // Every chunk but the damaged one is exported, before and after it.
+    for table in ["truth.csv", "command.csv"] {
+        let text = std::fs::read_to_string(csv.join(table)).unwrap();
+        assert_eq!(text.lines().count(), 1 + 2500, "{table}");
+        assert!(text.lines().last().unwrap().contains(",2999,"), "{table}");
+    }
+
+    let plots = dir.join("plots");
+    let o = skyloop(&[
+        "plot",
+        &bad.display().to_string(),
+        "--out",
+        &plots.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains(&format!("damaged at byte offset {third}: ")));
+    assert!(plots.join("recording.svg").exists());
+
+    // The whole file: exit 0.
+    let o = skyloop(&[
+        "export",
+        &file.display().to_string(),
+        "--csv",
+        &dir.join("csv-whole").display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+
+    // A directory says so, once.
+    let o = skyloop(&[
+        "export",
+        &dir.display().to_string(),
+        "--csv",
+        &dir.join("csv-dir").display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o).to_lowercase();
+    assert_eq!(err.matches("is a directory").count(), 1, "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

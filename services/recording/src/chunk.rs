@@ -116,9 +116,11 @@ pub(crate) fn check_chunk(body: &[u8]) -> Result<CheckedChunk, String> {
                 data: data.into_owned(),
                 offset_in_chunk: pos as u64,
             },
-            _ => return Err(format!(
+            _ => {
+                return Err(format!(
                 "inside the chunk at {pos}: a record of opcode {opcode:#04x}, which no chunk holds"
-            )),
+            ))
+            }
         });
         pos = end;
     }
@@ -126,6 +128,23 @@ pub(crate) fn check_chunk(body: &[u8]) -> Result<CheckedChunk, String> {
         records,
         crc_checked: header.uncompressed_crc != 0,
     })
+}
+
+/// The header length and compressed size a chunk body starting with `head` (its first
+/// bytes, up to 64) claims, and its uncompressed size; `None` if `head` is too short to
+/// say. Lets the reader refuse a chunk whose length field disagrees with its header
+/// before it holds the body.
+pub(crate) fn claimed_sizes(head: &[u8]) -> Option<(u64, u64, u64)> {
+    let u64_at = |i: usize| -> Option<u64> {
+        Some(u64::from_le_bytes(head.get(i..i + 8)?.try_into().ok()?))
+    };
+    let compression_len = u32::from_le_bytes(head.get(28..32)?.try_into().ok()?) as usize;
+    let compressed = u64_at(32 + compression_len)?;
+    Some((
+        (CHUNK_HEADER_FIXED_BYTES + compression_len) as u64,
+        compressed,
+        u64_at(16)?,
+    ))
 }
 
 /// Whether `bytes` (read at some offset of the file, `room_bytes` before its end) start

@@ -43,7 +43,7 @@
 //! 64 kB scan window; the schemas and channels; a few counters. Nothing grows with the
 //! file (a test with a counting allocator holds it to that).
 
-use crate::chunk::{check_chunk, plausible_chunk_header, CheckedChunk, InnerRecord};
+use crate::chunk::{check_chunk, claimed_sizes, plausible_chunk_header, CheckedChunk, InnerRecord};
 use crate::framing::{
     exact_len, is_valid_opcode, parse_frame, FRAME_BYTES, MAGIC, MAX_CHUNK_BYTES, MAX_RECORD_BYTES,
     SKYLOOP_PROFILE,
@@ -481,7 +481,28 @@ impl RecordingStream {
                 self.fail(damage(at, format!("a chunk record of {len} bytes")), at);
                 return Ok(());
             }
-            let body = self.read_body(len)?;
+            // Its header first: a length field that disagrees with it is refused before
+            // the body is held (a corrupt length must not cost memory).
+            let mut body = self.read_body(len.min(CANDIDATE_BYTES as u64))?;
+            if let Some((header_len, compressed, uncompressed)) = claimed_sizes(&body) {
+                if header_len.saturating_add(compressed) != len || uncompressed > MAX_CHUNK_BYTES {
+                    self.fail(
+                        damage(
+                            at,
+                            format!(
+                                "chunk record of {len} bytes holds a {header_len}-byte header and \
+                                 {compressed} compressed bytes of {uncompressed} uncompressed"
+                            ),
+                        ),
+                        at,
+                    );
+                    return Ok(());
+                }
+            }
+            let head = body.len();
+            body.resize(len as usize, 0);
+            self.read_exact(&mut body[head..])?;
+            self.hash(&body[head..]);
             match check_chunk(&body) {
                 Ok(checked) => {
                     drop(body);

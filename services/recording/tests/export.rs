@@ -348,11 +348,7 @@ fn a_malformed_record_costs_that_record_and_every_table_is_written() {
     let mut rng = Rng(99);
     let mut messages: Vec<(String, &str, Vec<u8>, u64)> = Vec::new();
     for k in 0..20u64 {
-        let (mut m, mut t, mut e, mut c) = common::realistic_tick(k);
-        m.header.tick = k;
-        t.header.tick = k;
-        e.header.tick = k;
-        c.header.tick = k;
+        let (m, t, e, c) = common::realistic_tick(k);
         let mut m = json(&m);
         let mut t = json(&t);
         let mut e = json(&e);

@@ -314,6 +314,7 @@ fn nothing_after_a_damage_is_given_out_unchecked() {
     let full = read_recording(&path).unwrap();
     let bad = dir.join("bad.mcap");
     let mut positions = 0;
+    let mut flipped_metadata = 0;
     for at in (8..bytes.len()).step_by(3001) {
         for flip in [0x01u8, 0xff] {
             let mut b = bytes.clone();
@@ -341,15 +342,17 @@ fn nothing_after_a_damage_is_given_out_unchecked() {
                 }
             }
             assert!(damages >= 1, "{what}: a corrupt byte went unnoticed");
-            // Corrupt metadata may be given out (it has no check of its own), but then
-            // the data section's CRC says so.
-            if metadata != full.metadata {
-                assert!(damages >= 1, "{what}");
+            // Metadata read is the file's, or fewer of its records (corrupt metadata may
+            // be given out, having no check of its own, but then it is the data
+            // section's CRC that found the damage, and the check above holds).
+            if metadata.iter().any(|m| !full.metadata.contains(m)) {
+                flipped_metadata += 1;
             }
             positions += 1;
         }
     }
     assert!(positions > 100, "{positions}");
+    println!("{positions} flips, {flipped_metadata} gave out corrupt metadata (and a damage)");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
