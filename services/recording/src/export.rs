@@ -245,7 +245,7 @@ fn write_table(
         let u64_at = |i: usize| u64::from_le_bytes(fixed[i..i + 8].try_into().expect("8 bytes"));
         let u32_at = |i: usize| u32::from_le_bytes(fixed[i..i + 4].try_into().expect("4 bytes"));
         let (log, publish, sequence, count) = (u64_at(0), u64_at(8), u32_at(16), u32_at(20));
-        by_column.iter_mut().for_each(|c| *c = None);
+        by_column.fill(None);
         texts.clear();
         for _ in 0..count {
             let mut cell = [0u8; 8];

@@ -28,9 +28,10 @@ pub struct TickSamples {
     pub report: ReadReport,
 }
 
+/// A message held in the window: a Truth, or the currents of a Command.
 enum TickMessage {
-    Truth(Truth),
-    Command(Command),
+    Truth(Box<Truth>),
+    Command([f64; NUM_DAMPERS]),
 }
 
 /// One [`TickSample`] per Truth{k} on "/truth", in tick order (ticks held in a
@@ -71,10 +72,10 @@ pub fn tick_samples(
         let decoded = match m.topic.as_str() {
             Truth::TOPIC => m
                 .decode::<Truth>()
-                .map(|t| (t.header.tick, TickMessage::Truth(t))),
+                .map(|t| (t.header.tick, TickMessage::Truth(Box::new(t)))),
             Command::TOPIC => m
                 .decode::<Command>()
-                .map(|c| (c.header.tick, TickMessage::Command(c))),
+                .map(|c| (c.header.tick, TickMessage::Command(c.current_a))),
             _ => continue,
         };
         let (tick, message) = match decoded {
@@ -114,7 +115,7 @@ fn samples_of(messages: Vec<TickMessage>, out: &mut Vec<TickSample>) {
         .iter()
         .rev()
         .find_map(|m| match m {
-            TickMessage::Command(c) => Some(c.current_a),
+            TickMessage::Command(current_a) => Some(*current_a),
             TickMessage::Truth(_) => None,
         })
         .unwrap_or([f64::NAN; NUM_DAMPERS]);

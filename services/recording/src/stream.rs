@@ -681,7 +681,7 @@ impl RecordingStream {
                         summary.calculated_crc, summary.saved_crc
                     ),
                 );
-                return self.fail_final(d);
+                self.fail_final(d);
             }
         }
     }
@@ -1058,12 +1058,12 @@ impl RecordingStream {
                 want.saturating_sub(CANDIDATE_BYTES)
             };
             let mut hit = None;
-            for i in 0..judged {
+            for (i, &byte) in window[..judged].iter().enumerate() {
                 let offset = start + i as u64;
                 if offset >= limit {
                     break;
                 }
-                if window[i] != op::CHUNK {
+                if byte != op::CHUNK {
                     continue;
                 }
                 if let Some(len) =

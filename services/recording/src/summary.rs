@@ -28,7 +28,7 @@ pub(crate) struct Summary {
     pub start: u64,
     /// Where the footer record starts, bytes.
     pub footer_at: u64,
-    /// The footer's summary CRC, or `None` if the summary's bytes do not match it.
+    /// Whether the summary's bytes (and its framing) match the footer's CRC.
     pub verified: bool,
     /// The CRC the footer gives, and the one calculated.
     pub saved_crc: u32,
