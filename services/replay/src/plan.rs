@@ -159,6 +159,8 @@ struct Scan {
     pending_damage: Vec<String>,
     /// The plant's run ended (its ticks went back): the rest is ignored.
     run_ended: bool,
+    /// The file being read.
+    file: PathBuf,
     /// Restarts: the index of their block, of their start, and whether the observer.
     restarts: Vec<(usize, usize, bool)>,
     /// The topic names of the events.
@@ -196,6 +198,7 @@ impl ReplayPlan {
             pending_damage: Vec::new(),
             run_ended: false,
             restarts: Vec::new(),
+            file: PathBuf::new(),
             observer_events: event_topic(EventSource::Observer),
             controller_events: event_topic(EventSource::Controller),
             laws_events: event_topic(EventSource::Laws),
@@ -465,6 +468,7 @@ impl Scan {
         if self.run_ended {
             return Flow::Stop;
         }
+        self.file = file.to_path_buf();
         match item {
             Item::Metadata(name, entries) => {
                 let source = match name.as_str() {
@@ -556,8 +560,11 @@ impl Scan {
             .or_default() += 1;
         let at = tick.map_or(String::new(), |t| format!(" of tick {t}"));
         self.plan.notes.push(format!(
-            "a record on {}{at} is unreadable and was skipped: {detail}",
-            m.topic
+            "a record on {}{at} (in the chunk at byte {} of {}) is unreadable and was \
+             skipped: {detail}",
+            m.topic,
+            m.chunk_offset,
+            self.file.display()
         ));
     }
 

@@ -8,7 +8,7 @@
 //! tick order by the replay's first pass.
 
 use crate::ReplayError;
-use skyloop_recording::{read_recording, Damage, RecordedMessage};
+use skyloop_recording::{Damage, RecordedMessage, RecordingStream, StreamItem};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -93,25 +93,25 @@ impl Series {
         Ok(Self { files })
     }
 
-    /// Every item of file `index`, in file order, to `visit` until it says stop.
+    /// Every item of file `index`, in file order, to `visit` until it says stop. The
+    /// file is read as a stream (one chunk at a time); a damaged part costs what it
+    /// held, and reading goes on after it ([`Item::Damage`]).
     pub fn visit(
         &self,
         index: usize,
         visit: &mut dyn FnMut(Item) -> Flow,
     ) -> Result<(), ReplayError> {
-        let rec = read_recording(&self.files[index])?;
-        for (name, entries) in rec.metadata {
-            if visit(Item::Metadata(name, entries)) == Flow::Stop {
-                return Ok(());
+        let mut stream = RecordingStream::open(&self.files[index])?;
+        while let Some(item) = stream.next_item()? {
+            let item = match item {
+                StreamItem::Metadata { name, entries } => Item::Metadata(name, entries),
+                StreamItem::Message(m) => Item::Message(m),
+                StreamItem::Damage(d) => Item::Damage(d),
+                StreamItem::Channel(_) => continue,
+            };
+            if visit(item) == Flow::Stop {
+                break;
             }
-        }
-        for m in rec.messages {
-            if visit(Item::Message(m)) == Flow::Stop {
-                return Ok(());
-            }
-        }
-        if let Some(d) = rec.damage {
-            visit(Item::Damage(d));
         }
         Ok(())
     }
