@@ -15,8 +15,8 @@ use skyloop_shared_types::config::cross::{
     check_observer_current, check_real_time_tick, check_safe_current, check_sensor_noise,
 };
 use skyloop_shared_types::config::{
-    ConfigError, Loaded, LoopConfig, ObserverConfig, RoadConfig, ScenarioConfig, SensorConfig,
-    StepPattern, VehicleConfig,
+    check_keyframe_period, ConfigError, Loaded, LoopConfig, ObserverConfig, RoadConfig,
+    ScenarioConfig, SensorConfig, StepPattern, VehicleConfig,
 };
 use skyloop_shared_types::stations::NUM_STATIONS;
 
@@ -46,7 +46,8 @@ pub struct LoopSetup<'a> {
 /// refusal:
 ///
 /// 1. the vehicle has a plausible static equilibrium ([`VehicleModel::from_loaded`]);
-/// 2. loop vs vehicle: `safe_current_a` within [0, i_max] ([`check_safe_current`]);
+/// 2. loop vs vehicle: `safe_current_a` within [0, i_max] ([`check_safe_current`]),
+///    `keyframe_every_s` a whole number of ticks ([`check_keyframe_period`]);
 /// 3. real time only: `tick_period_s` ≥ 0.5 ms ([`check_real_time_tick`]);
 /// 4. sensors vs the tick: per-sample noise within each range ([`check_sensor_noise`]);
 /// 5. observer vs vehicle: `fixed_gain_current_a` within the damper's current range
@@ -63,6 +64,7 @@ pub fn check_loop_setup(setup: &LoopSetup<'_>) -> Result<(), ModelError> {
     let model = VehicleModel::from_loaded(vehicle)?;
     if let Some(loop_config) = setup.loop_config {
         check_safe_current(loop_config, vehicle)?;
+        check_keyframe_period(loop_config, vehicle)?;
     }
     if setup.real_time {
         check_real_time_tick(vehicle)?;

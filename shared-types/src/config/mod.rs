@@ -36,8 +36,9 @@ pub use observer::{
     ImuBiasSigma, InitialSigma, ObserverConfig, ObserverKind, RoadPrior, ISO8608_CLASS_H_M3,
 };
 pub use runtime::{
-    LoopConfig, ServiceRealtime, DEFAULT_MAX_MISS_RATIO, DEFAULT_SETUP_TIMEOUT_S,
-    MAX_MISS_LIMIT_TICKS, MAX_POLL_WINDOW_US,
+    check_keyframe_period, LoopConfig, ServiceRealtime, DEFAULT_KEYFRAME_EVERY_S,
+    DEFAULT_MAX_MISS_RATIO, DEFAULT_SETUP_TIMEOUT_S, MAX_KEYFRAME_EVERY_S, MAX_MISS_LIMIT_TICKS,
+    MAX_POLL_WINDOW_US,
 };
 pub use scenario::{
     BumpRoad, Iso8608Road, RoadClass, RoadConfig, ScenarioConfig, SineCase, SineRoad, StepPattern,
