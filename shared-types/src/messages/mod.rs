@@ -11,6 +11,7 @@ mod estimate;
 mod header;
 mod law_control;
 mod measurement;
+mod observer_keyframe;
 mod service_event;
 mod service_names;
 mod stats;
@@ -25,6 +26,11 @@ pub use law_control::{
 };
 pub use measurement::{
     Measurement, DEFLECTION0, HEAVE_ACCELERATION, PITCH_RATE, ROLL_RATE, SENSOR_CHANNELS,
+};
+pub use observer_keyframe::{
+    CovarianceCheckKeyframe, CovarianceKeyframe, KalmanKeyframe, KeyframeEstimator,
+    ObserverKeyframe, PassThroughKeyframe, OBSERVER_CHANNELS, OBSERVER_FILTER_STATES,
+    OBSERVER_KEYFRAME_FORMAT, OBSERVER_TRIANGLE_ENTRIES,
 };
 pub use service_event::{
     LawTookOverInfo, ServiceEvent, ServiceEventKind, StartedInfo, TakeOverCause, EVENT_LAW_BYTES,
