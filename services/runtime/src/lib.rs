@@ -2,9 +2,10 @@
 //! configuration ([`ports`]), the absolute-time tick on CLOCK_MONOTONIC ([`clock`]), the
 //! optional real-time settings ([`realtime`]), clean shutdown on SIGINT/SIGTERM
 //! ([`shutdown`]), logging setup ([`logging`]), the writer of a service's event topic
-//! ([`events`]), the guards that keep an instance to itself ([`guard`]: the IPC root's
-//! StrictModes check, the audit of the instance's files, one process per role, a
-//! start-up deadline) and result files written atomically ([`results`]).
+//! ([`events`]), the producers' keyframe services ([`keyframes`]), the guards that keep
+//! an instance to itself ([`guard`]: the IPC root's StrictModes check, the audit of the
+//! instance's files, one process per role, a start-up deadline) and result files written
+//! atomically ([`results`]).
 
 /// The counting allocator, now in `skyloop-test-support` (which the model and the law ABI
 /// can dev-depend on without iceoryx2); re-exported for tests written against this path.
@@ -12,6 +13,7 @@ pub use skyloop_test_support::alloc_count;
 pub mod clock;
 pub mod events;
 pub mod guard;
+pub mod keyframes;
 pub mod law_control;
 pub mod live;
 pub mod logging;
