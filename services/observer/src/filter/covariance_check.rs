@@ -11,6 +11,7 @@
 //! definite is reported on the update that finishes its factorisation.
 
 use super::layout::{Covariance, N};
+use skyloop_shared_types::messages::{CovarianceCheckKeyframe, ObserverKeyframe};
 
 /// Measurement updates between two copies of P taken for the full Cholesky check.
 /// A P that lost definiteness with its diagonal still positive goes on for at most
@@ -106,6 +107,50 @@ pub fn cholesky_in_place(p: &mut Covariance) -> bool {
 }
 
 impl CovarianceCheck {
+    /// Its state, for a keyframe: the cadence's count, the columns factored and, while a
+    /// factorisation is in progress, the lower triangle of the copy (zeros otherwise).
+    pub(crate) fn save(&self, out: &mut CovarianceCheckKeyframe) {
+        out.updates_since_copy = self.updates_since_copy;
+        out.factored_columns = self.factored_columns as u32;
+        let in_progress = self.factored_columns < N;
+        for c in 0..N {
+            for r in c..N {
+                out.factor_lower[ObserverKeyframe::lower_index(r, c)] = if in_progress {
+                    self.factor[(r, c)]
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
+
+    /// Back to the state [`CovarianceCheck::save`] gave, which must be one a check can
+    /// be in (`updates_since_copy` below [`CHOLESKY_EVERY_UPDATES`], `factored_columns`
+    /// at most `N`: see [`CovarianceCheck::is_possible`]). The upper triangle of the copy
+    /// is never read; it is zeroed.
+    pub(crate) fn restore(&mut self, saved: &CovarianceCheckKeyframe) {
+        self.updates_since_copy = saved.updates_since_copy;
+        self.factored_columns = saved.factored_columns as usize;
+        self.factor = Covariance::zeros();
+        for c in 0..N {
+            for r in c..N {
+                self.factor[(r, c)] = saved.factor_lower[ObserverKeyframe::lower_index(r, c)];
+            }
+        }
+    }
+
+    /// Whether a check can be in `saved`'s state after an update; the rule it breaks if
+    /// not.
+    pub(crate) fn is_possible(saved: &CovarianceCheckKeyframe) -> Result<(), &'static str> {
+        if saved.updates_since_copy >= CHOLESKY_EVERY_UPDATES {
+            return Err("updates_since_copy must be below CHOLESKY_EVERY_UPDATES (64)");
+        }
+        if saved.factored_columns as usize > N {
+            return Err("factored_columns must be at most the 68 filter states");
+        }
+        Ok(())
+    }
+
     /// Whether `p`, just updated, must be reset: its diagonal fails
     /// [`diagonal_positive`], or this update finishes the factorisation of a copy of
     /// P and the copy is not positive definite. On every

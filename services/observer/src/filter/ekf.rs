@@ -11,13 +11,15 @@
 use super::covariance_check::CovarianceCheck;
 use super::health::Verdict;
 use super::kalman::KalmanCore;
-use super::layout::{vehicle_variance, wheel_block, Covariance, StateVector, M};
+use super::layout::{vehicle_variance, wheel_block, Covariance, StateVector, M, N};
 use super::linearisation::{Discretisation, SparseRow, Tangents};
 use super::update::{mirror_upper, ChannelUpdates, Stored};
 use super::{catch_up, FilterOutput, ObserverError, Predicting};
 use skyloop_model::VehicleModel;
 use skyloop_shared_types::config::{ObserverConfig, SensorConfig};
-use skyloop_shared_types::messages::{EstimateStatus, Measurement, DEFLECTION0};
+use skyloop_shared_types::messages::{
+    CovarianceKeyframe, EstimateStatus, KalmanKeyframe, Measurement, ObserverKeyframe, DEFLECTION0,
+};
 use skyloop_shared_types::state::DamperCurrents;
 
 /// The EKF's working set (boxed: the covariance alone is 37 KiB).
@@ -184,6 +186,41 @@ impl Ekf {
             update.nis,
             update.dof,
         )
+    }
+}
+
+impl Ekf {
+    /// Everything it remembers, for a keyframe: x̂, the last tick and the channel health
+    /// into `kalman`; P's upper triangle (P is symmetric after every step: the update
+    /// mirrors it, a reset makes it diagonal) and the covariance check into `covariance`.
+    pub(crate) fn save(&self, kalman: &mut KalmanKeyframe, covariance: &mut CovarianceKeyframe) {
+        self.core.save(kalman);
+        for r in 0..N {
+            for c in r..N {
+                covariance.upper[ObserverKeyframe::upper_index(r, c)] = self.p[(r, c)];
+            }
+        }
+        self.check.save(&mut covariance.check);
+    }
+
+    /// Back to what [`Ekf::save`] gave (validated by the caller): P mirrored from its
+    /// upper triangle.
+    pub(crate) fn restore(&mut self, kalman: &KalmanKeyframe, covariance: &CovarianceKeyframe) {
+        self.core.restore(kalman);
+        for r in 0..N {
+            for c in r..N {
+                let v = covariance.upper[ObserverKeyframe::upper_index(r, c)];
+                self.p[(r, c)] = v;
+                self.p[(c, r)] = v;
+            }
+        }
+        self.check.restore(&covariance.check);
+    }
+
+    /// P (for the tests of the keyframes).
+    #[cfg(test)]
+    pub(crate) fn covariance(&self) -> &Covariance {
+        &self.p
     }
 }
 

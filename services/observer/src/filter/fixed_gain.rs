@@ -13,7 +13,7 @@ use super::{catch_up, FilterOutput, ObserverError, Predicting};
 use nalgebra::{SMatrix, SVector};
 use skyloop_model::{Evaluation, VehicleModel};
 use skyloop_shared_types::config::{ObserverConfig, SensorConfig};
-use skyloop_shared_types::messages::{EstimateStatus, Measurement};
+use skyloop_shared_types::messages::{EstimateStatus, KalmanKeyframe, Measurement};
 use skyloop_shared_types::state::DamperCurrents;
 use skyloop_shared_types::stations::NUM_STATIONS;
 use skyloop_shared_types::VehicleState;
@@ -172,6 +172,19 @@ impl FixedGain {
         }
         let nis = nu.dot(&(self.innovation_information * nu));
         core.output(flags, &verdict, self.variance, nis, dof)
+    }
+}
+
+impl FixedGain {
+    /// Everything it remembers, for a keyframe: x̂, the last tick and the channel health
+    /// (the gain is the configuration's).
+    pub(crate) fn save(&self, kalman: &mut KalmanKeyframe) {
+        self.core.save(kalman);
+    }
+
+    /// Back to what [`FixedGain::save`] gave (validated by the caller).
+    pub(crate) fn restore(&mut self, kalman: &KalmanKeyframe) {
+        self.core.restore(kalman);
     }
 }
 

@@ -47,6 +47,20 @@ impl ChannelHealth {
         }
     }
 
+    /// Its memory, for a keyframe: each channel's last finite reading (NaN: none) and
+    /// how many times in a row it repeated.
+    pub(crate) fn save(&self, last: &mut [f64; M], repeats: &mut [u32; M]) {
+        *last = self.last;
+        *repeats = self.repeats;
+    }
+
+    /// Back to the memory [`ChannelHealth::save`] gave (the ranges and the frozen limit
+    /// are the configuration's).
+    pub(crate) fn restore(&mut self, last: &[f64; M], repeats: &[u32; M]) {
+        self.last = *last;
+        self.repeats = *repeats;
+    }
+
     /// Checks one tick's readings.
     pub fn check(&mut self, y: &[f64; M]) -> Verdict {
         let mut v = Verdict::default();

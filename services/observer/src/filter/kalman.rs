@@ -10,7 +10,7 @@ use super::process::ProcessModel;
 use super::{output_status, FilterOutput, ObserverError};
 use skyloop_model::{Evaluation, VehicleModel};
 use skyloop_shared_types::config::{ObserverConfig, SensorConfig};
-use skyloop_shared_types::messages::Measurement;
+use skyloop_shared_types::messages::{KalmanKeyframe, Measurement};
 use skyloop_shared_types::state::DamperCurrents;
 use skyloop_shared_types::VehicleState;
 
@@ -51,6 +51,24 @@ impl KalmanCore {
             eval: Evaluation::default(),
             predicted: [0.0; M],
         })
+    }
+
+    /// What it remembers from one measurement to the next, for a keyframe: x̂, the last
+    /// tick, the channel health (the evaluation and predicted readings are scratch).
+    pub fn save(&self, out: &mut KalmanKeyframe) {
+        out.has_last_tick = u32::from(self.last_tick.is_some());
+        out.last_tick = self.last_tick.unwrap_or(0);
+        out.state.copy_from_slice(self.x.as_slice());
+        self.health
+            .save(&mut out.health_last, &mut out.health_repeats);
+    }
+
+    /// Back to what [`KalmanCore::save`] gave.
+    pub fn restore(&mut self, saved: &KalmanKeyframe) {
+        self.last_tick = (saved.has_last_tick != 0).then_some(saved.last_tick);
+        self.x.as_mut_slice().copy_from_slice(&saved.state);
+        self.health
+            .restore(&saved.health_last, &saved.health_repeats);
     }
 
     /// The model at x̂ with the currents Measurement{k} says are applied from t_k (what the

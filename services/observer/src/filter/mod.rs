@@ -10,13 +10,16 @@
 //! disturbances and 3 biases, 68 states. Each filter predicts over the elapsed ticks
 //! (`catch_up`) and then updates with the healthy channels: the EKF in
 //! [`Ekf::predict`] and [`Ekf::update`], the fixed gain in [`FixedGain::step`]; what
-//! the two share is in `kalman.rs`, the scalar update in [`update`].
+//! the two share is in `kalman.rs`, the scalar update in [`update`]. Every estimator's
+//! memory goes into a keyframe and comes back from one bit for bit (`keyframe.rs`:
+//! [`Estimator::keyframe`], [`Estimator::restore`]).
 
 mod covariance_check;
 mod ekf;
 mod fixed_gain;
 mod health;
 mod kalman;
+mod keyframe;
 pub mod layout;
 pub mod linearisation;
 mod measurement;
@@ -26,6 +29,7 @@ pub mod update;
 pub use ekf::{Ekf, MeasurementUpdate};
 pub use fixed_gain::{FixedGain, GainNotConverged};
 pub use health::{ChannelHealth, Verdict};
+pub use keyframe::KeyframeError;
 pub use measurement::SensorModel;
 
 use kalman::KalmanCore;
