@@ -4,15 +4,19 @@
 //! disturbances, three IMU biases), the estimate's accuracy against the truth
 //! ([`accuracy`]) and the loop body, so that tests and the in-process simulator drive the
 //! same code as the service. Every pending Measurement{k} becomes an Estimate{k} with the
-//! tick and stamps carried forward. [`ObserverLoop::serve_pending`] does not allocate.
+//! tick and stamps carried forward. At every keyframe tick the estimator's memory follows
+//! the estimate on the keyframe service ([`keyframes`]). [`ObserverLoop::serve_pending`]
+//! does not allocate.
 
 pub mod accuracy;
 pub mod filter;
+pub mod keyframes;
 pub mod recorded;
 pub mod service;
 
-pub use filter::{Estimator, FilterOutput};
+pub use filter::{Estimator, FilterOutput, KeyframeError};
 
+use keyframes::KeyframeOutput;
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{Receiver, Sender, TransferError};
 use skyloop_runtime::skeleton::InputStamps;
@@ -38,6 +42,8 @@ pub struct ObserverLoop {
     /// Where each estimate's stamps and health go for the stats thread (none in tests and
     /// the simulator).
     stats: Option<StatsFeed>,
+    /// Where the keyframes go (none: no keyframes).
+    keyframes: Option<KeyframeOutput>,
 }
 
 impl ObserverLoop {
@@ -57,7 +63,20 @@ impl ObserverLoop {
             last_tick: None,
             last_input: None,
             stats: None,
+            keyframes: None,
         }
+    }
+
+    /// Publishes the estimator's keyframe after the estimate of every keyframe tick, on
+    /// `output`.
+    pub fn with_keyframes(mut self, output: KeyframeOutput) -> Self {
+        self.keyframes = Some(output);
+        self
+    }
+
+    /// The keyframe output, if any (its counters).
+    pub fn keyframes(&self) -> Option<&KeyframeOutput> {
+        self.keyframes.as_ref()
     }
 
     /// Hands every published estimate's stamps, NIS and rejected channels to `feed`
@@ -104,6 +123,10 @@ impl ObserverLoop {
                 release_ns: m.header.release_ns,
                 publish_ns: m.header.publish_ns,
             });
+            // After the estimate went: the keyframe does not delay the loop's hop.
+            if let Some(keyframes) = &mut self.keyframes {
+                keyframes.after_estimate(estimate.header.tick, &self.estimator);
+            }
             n += 1;
         }
         Ok(n)

@@ -5,21 +5,25 @@
 //! its loop turns ([`skyloop_runtime::skeleton`]); that thread also publishes its start
 //! event (the effective configurations) on `events/observer`. A measurement from a
 //! publisher other than the plant is dropped, counted and logged once; `--summary FILE`
-//! keeps the counters ([`skyloop_observer::service::ObserverSummary`]).
+//! keeps the counters ([`skyloop_observer::service::ObserverSummary`]). At every keyframe
+//! tick (loop.ron's `keyframe_every_s`) it publishes the estimator's keyframe on
+//! `keyframe/observer` after the estimate ([`skyloop_observer::keyframes`]).
 //!
 //! Exit status: 0 on SIGINT/SIGTERM; 1 a start-up or transfer error.
 
 use anyhow::Result;
 use skyloop_model::checks::{check_loop_setup, LoopSetup};
 use skyloop_model::VehicleModel;
+use skyloop_observer::keyframes::{KeyframeOutput, OBSERVER_KEYFRAMES};
 use skyloop_observer::service::{fill_stats, ObserverSummary, COUNTERS, WATCHED};
 use skyloop_observer::{Estimator, ObserverLoop};
 use skyloop_runtime::events::StartedBuilder;
+use skyloop_runtime::keyframes::open_keyframe_publisher;
 use skyloop_runtime::pacing::pacer_for;
 use skyloop_runtime::service::{Role, ServiceArgs, ServiceContext};
 use skyloop_runtime::skeleton::{self, serve_until_shutdown, write_summary};
 use skyloop_runtime::skeleton::{SummaryHeader, Supervised};
-use skyloop_shared_types::config::embedded;
+use skyloop_shared_types::config::{check_keyframe_period, embedded};
 use skyloop_shared_types::messages::Topic;
 use std::process::ExitCode;
 
@@ -42,9 +46,10 @@ fn run(args: &ServiceArgs) -> Result<()> {
     if let Some(kind) = args.observer {
         config.kind = kind;
     }
+    let loop_config = embedded::loop_loaded(args.loop_config.as_deref())?;
     check_loop_setup(&LoopSetup {
         vehicle: &vehicle,
-        loop_config: Some(&embedded::loop_loaded(args.loop_config.as_deref())?),
+        loop_config: Some(&loop_config),
         scenario: None,
         sensors: Some(&sensors),
         observer: Some(&config),
@@ -61,11 +66,17 @@ fn run(args: &ServiceArgs) -> Result<()> {
         ?riccati_iterations,
         "estimator ready"
     );
+    let keyframe_every_ticks = check_keyframe_period(&loop_config, &vehicle)?;
+    let keyframes = KeyframeOutput::new(
+        open_keyframe_publisher(&ctx.ipc, OBSERVER_KEYFRAMES)?,
+        keyframe_every_ticks,
+    );
     let lp = ObserverLoop::new(
         ctx.ipc.receiver(Topic::Measurement)?,
         ctx.ipc.sender(Topic::Estimate)?,
         estimator,
-    );
+    )
+    .with_keyframes(keyframes);
     ctx.startup_finished();
     let started = StartedBuilder::new(Role::Observer, env!("CARGO_PKG_VERSION"))
         .config("vehicle", &*vehicle)?
@@ -91,8 +102,13 @@ fn run(args: &ServiceArgs) -> Result<()> {
         bad_measurements = summary.bad_measurements,
         covariance_resets = summary.covariance_resets,
         foreign_measurements = summary.foreign_measurements,
+        keyframes = summary.keyframes,
+        keyframes_lost = summary.keyframes_lost,
         "stopped"
     );
+    if let Some(e) = lp.keyframes().and_then(|k| k.last_error) {
+        tracing::warn!(error = %e, "keyframes were lost");
+    }
     write_summary(args.summary.as_deref(), &summary, false)?;
     Ok(result?)
 }

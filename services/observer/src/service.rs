@@ -1,6 +1,6 @@
 //! The observer as a service: its loop body served until shutdown
 //! ([`skyloop_runtime::skeleton::EventDriven`]), the live counters its stats (and `STATUS=`) are made of
-//! and the summary it writes when it stops.
+//! and the summary it writes when it stops (its keyframes among the counts).
 
 use crate::ObserverLoop;
 use skyloop_runtime::live::LiveCounters;
@@ -83,6 +83,10 @@ pub struct ObserverSummary {
     pub foreign_measurements: u64,
     /// Times the measurement writer was replaced by a successor (a restarted plant).
     pub measurement_writer_changes: u64,
+    /// Keyframes published.
+    pub keyframes: u64,
+    /// Keyframes that could not be published.
+    pub keyframes_lost: u64,
 }
 
 impl ObserverSummary {
@@ -96,6 +100,8 @@ impl ObserverSummary {
             covariance_resets: lp.resets,
             foreign_measurements: lp.input().foreign(),
             measurement_writer_changes: lp.input().writer_changes(),
+            keyframes: lp.keyframes().map_or(0, |k| k.published),
+            keyframes_lost: lp.keyframes().map_or(0, |k| k.lost),
         }
     }
 }

@@ -2,28 +2,36 @@
 //! over real ports, `ObserverLoop::serve_pending` makes exactly the one allocation
 //! iceoryx2 0.10 makes per loaned sample (see skyloop-plant's test) per estimate it
 //! publishes — the EKF's prediction, covariance propagation, update and covariance checks
-//! included. The measurements come from the real plant and sensors on the bump. The paced
+//! included — and per keyframe (every 100 ticks here), which is written in place into
+//! its loaned sample. The measurements come from the real plant and sensors on the bump. The paced
 //! turn ([`serve_once`] with an input pacer: sleep to the window, poll, discard the stale
 //! wake, serve) allocates nothing more.
 
 use skyloop_model::sensors::Sensors;
 use skyloop_model::sim::measurement_at;
 use skyloop_model::{Evaluation, Plant, Road, VehicleModel};
+use skyloop_observer::keyframes::{KeyframeOutput, OBSERVER_KEYFRAMES};
 use skyloop_observer::{Estimator, ObserverLoop};
 use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_runtime::clock::now_ns;
+use skyloop_runtime::keyframes::{open_keyframe_publisher, open_keyframe_subscriber};
 use skyloop_runtime::pacing::{InputPacer, PollSettings};
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
 use skyloop_runtime::skeleton::serve_once;
 use skyloop_runtime::stats::stats_feed;
 use skyloop_shared_types::config::{embedded, ObserverKind};
-use skyloop_shared_types::messages::{Estimate, EstimateStatus, Measurement, Topic};
+use skyloop_shared_types::messages::{
+    Estimate, EstimateStatus, KeyframeEstimator, Measurement, ObserverKeyframe, Topic,
+};
 use std::time::Duration;
 
 /// A pacer of a 20 µs tick with a 1 s window: every input after the first is polled for.
 fn pacer() -> Option<InputPacer> {
     InputPacer::new(PollSettings::from_us(0, 1_000_000), 20_000)
 }
+
+/// Keyframes here: every 100 ticks, so that the counted ticks hold ten.
+const KEYFRAME_EVERY_TICKS: u64 = 100;
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
@@ -58,7 +66,19 @@ fn serve_with(kind: ObserverKind, mut paced: Option<InputPacer>) {
             estimator,
         )
         // The stats path is part of the loop body: its pushes must not allocate either.
-        .with_stats_feed(feed);
+        .with_stats_feed(feed)
+        .with_keyframes(KeyframeOutput::new(
+            open_keyframe_publisher(&ipc, OBSERVER_KEYFRAMES).unwrap(),
+            KEYFRAME_EVERY_TICKS,
+        ));
+        let keyframes =
+            open_keyframe_subscriber::<ObserverKeyframe>(&peer, OBSERVER_KEYFRAMES).unwrap();
+        let expected_kind = match kind {
+            ObserverKind::Truth => KeyframeEstimator::PassThrough,
+            ObserverKind::Ekf => KeyframeEstimator::Ekf,
+            ObserverKind::Fixed => KeyframeEstimator::FixedGain,
+        };
+        let mut keyframe_ticks = Vec::new();
         let mut eval = Evaluation::default();
         let mut previous = *plant.applied();
         let mut total = 0;
@@ -91,10 +111,22 @@ fn serve_with(kind: ObserverKind, mut paced: Option<InputPacer>) {
             if kind == ObserverKind::Truth && k == 700 {
                 assert!(e.status.has(EstimateStatus::BAD_INPUT));
             }
+            if let Some((tick, code)) = keyframes.take_with(|kf| (kf.tick, kf.kind)).unwrap() {
+                assert_eq!((tick, code), (k, expected_kind.code()));
+                keyframe_ticks.push(tick);
+            }
             previous = *plant.applied();
             plant.advance(&mut eval);
         }
-        assert_eq!(total, 1000, "one iceoryx2 loan per estimate, nothing else");
+        assert_eq!(
+            total,
+            1000 + 10,
+            "one iceoryx2 loan per estimate and per keyframe, nothing else"
+        );
+        let every_100: Vec<u64> = (0..1100).step_by(100).collect();
+        assert_eq!(keyframe_ticks, every_100, "a keyframe at every 100th tick");
+        let output = lp.keyframes().unwrap();
+        assert_eq!((output.published, output.lost), (11, 0));
         assert_eq!(drain.drain(|_| {}), 1100, "a stats sample per estimate");
         if let Some(p) = &paced {
             assert_eq!(
