@@ -4,6 +4,8 @@
 //! - [`records`]: every wire message has a JSON record ([`Recordable`]) with units in its
 //!   field names, bit-exact both ways (f64 through [`Real`]), and a JSON Schema generated
 //!   from the record type ([`json_schema`]).
+//! - [`observer_keyframe`]: the observer's keyframe (`/keyframe/observer`), what a replay
+//!   restores the estimator from.
 //! - [`RecordingWriter`]: an MCAP file (zstd chunks, schema encoding `jsonschema`,
 //!   message encoding `json`: Foxglove opens it as is), written as `<path>.part` and
 //!   renamed when finished.
@@ -13,6 +15,7 @@
 //!   simulator's tick samples, for the plots.
 
 pub mod export;
+pub mod observer_keyframe;
 pub mod reader;
 pub mod real;
 pub mod records;
@@ -20,6 +23,7 @@ pub mod samples;
 pub mod writer;
 
 pub use export::{export_csv, table_file_name, ExportedTable};
+pub use observer_keyframe::ObserverKeyframeRecord;
 pub use reader::{read_recording, ChannelInfo, Damage, RecordedMessage, Recording};
 pub use real::Real;
 pub use records::{
