@@ -4,9 +4,9 @@
 //! configurations, gives every estimate from K+1 to the end bit for bit as the run that
 //! was not interrupted — EKF (with road events after K and a frozen channel across K),
 //! fixed gain (the frozen channel too) and pass-through (a bad true state right after
-//! K). The EKF's covariance check in progress is part of it: a P made indefinite is reset
-//! at the same tick after a restore, and at another tick when the check's state is not
-//! restored. A keyframe that does not fit is refused with its reason, changing nothing.
+//! K). The EKF's Cholesky check in progress is part of it: a copy of P that fails it
+//! resets P at the same tick after a restore, and not there when the check's state is
+//! not restored. A keyframe that does not fit is refused with its reason, changing nothing.
 
 use skyloop_model::sensors::Sensors;
 use skyloop_model::VehicleModel;
@@ -223,45 +223,51 @@ fn a_pass_through_restored_at_a_middle_tick_holds_the_last_good_state_bit_for_bi
 }
 
 #[test]
-fn the_covariance_check_in_progress_resets_an_indefinite_p_at_the_same_tick_after_a_restore() {
+fn the_cholesky_check_in_progress_is_restored_and_fails_at_the_same_tick() {
     let s = stream("iso8608", 3.0);
-    let k0 = 1000u64;
+    // A keyframe just after a copy of P was taken for the Cholesky check.
+    let candidates: Vec<u64> = (1000..1080).collect();
     let (_, keyframes) =
-        reference_with_keyframes(s.estimator(ObserverKind::Ekf), &s.measurements, &[k0]);
-    // P made indefinite with its diagonal intact: |ρ| = 1.5 between the two gyro biases.
-    let mut indefinite = keyframes[0].clone();
-    let (a, b) = (OBSERVER_FILTER_STATES - 2, OBSERVER_FILTER_STATES - 1);
-    let p = &mut indefinite.covariance.upper;
-    let (paa, pbb) = (
-        p[ObserverKeyframe::upper_index(a, a)],
-        p[ObserverKeyframe::upper_index(b, b)],
-    );
-    p[ObserverKeyframe::upper_index(a, b)] = 1.5 * (paa * pbb).sqrt();
+        reference_with_keyframes(s.estimator(ObserverKind::Ekf), &s.measurements, &candidates);
+    let copied = keyframes
+        .iter()
+        .find(|k| k.covariance.check.factored_columns == 0)
+        .expect("a copy within 80 updates");
+    let k0 = copied.tick;
+    // The copy being factored made indefinite (its last pivot negative; P itself is
+    // intact): the check fails when the factorisation reaches that column.
+    let mut doomed = copied.clone();
+    let last = OBSERVER_FILTER_STATES - 1;
+    doomed.covariance.check.factor_lower[ObserverKeyframe::lower_index(last, last)] = -1.0;
     let mut first = s.estimator(ObserverKind::Ekf);
-    first.restore(&indefinite).unwrap();
+    first.restore(&doomed).unwrap();
     let k1 = k0 + 1;
-    let from = k1 as usize + 1;
-    let step = &s.measurements[k0 as usize + 1];
-    first.estimate(step, 0);
+    first.estimate(&s.measurements[k1 as usize], 0);
     let mut at_k1 = Box::new(ObserverKeyframe::EMPTY);
     first.keyframe(k1, &mut at_k1);
-    let reference = run(&mut first, &s.measurements[from..]);
+    let factored = at_k1.covariance.check.factored_columns as usize;
+    assert!(
+        (1..OBSERVER_FILTER_STATES).contains(&factored),
+        "mid-way at K1: {factored} columns"
+    );
+    let reference = run(&mut first, &s.measurements[k1 as usize + 1..]);
     let reset_tick = |estimates: &[Estimate]| {
         estimates
             .iter()
             .find(|e| e.status.has(EstimateStatus::COVARIANCE_RESET))
             .map(|e| e.header.tick)
     };
-    let reset = reset_tick(&reference).expect("the check finds P indefinite");
-    assert!(
-        reset > k1 + 1,
-        "found by the Cholesky check, not at once: {reset}"
-    );
+    let reset = reset_tick(&reference).expect("the check fails on the indefinite copy");
+    assert!(reset > k1, "{reset}");
 
     let restored = restored_run(&s, ObserverKind::Ekf, &at_k1, &s.measurements);
-    assert_bit_identical(&restored, &reference, "EKF with an indefinite P");
+    assert_bit_identical(
+        &restored,
+        &reference,
+        "EKF with a failing check in progress",
+    );
 
-    // The check's state not restored (as if it had restarted): the reset moves.
+    // The check's state not restored (as if it had restarted): no reset there.
     let mut restarted = at_k1.clone();
     restarted.covariance.check.updates_since_copy = 0;
     restarted.covariance.check.factored_columns = OBSERVER_FILTER_STATES as u32;
@@ -269,7 +275,7 @@ fn the_covariance_check_in_progress_resets_an_indefinite_p_at_the_same_tick_afte
     assert_ne!(
         reset_tick(&other),
         Some(reset),
-        "the check's cadence decides when P is reset"
+        "the check's state decides when P is reset"
     );
 }
 
