@@ -47,7 +47,7 @@ impl KeyframeOutput {
     /// After Estimate{tick} was sent: `estimator`'s keyframe of `tick`, if `tick` is a
     /// keyframe tick. Does not allocate (but for iceoryx2's loan).
     pub fn after_estimate(&mut self, tick: u64, estimator: &Estimator) {
-        if tick % self.every_ticks != 0 {
+        if !tick.is_multiple_of(self.every_ticks) {
             return;
         }
         match self.publisher.publish_with(|out| {
