@@ -13,6 +13,7 @@ cd "$(dirname "$0")/.."
 scripts/install-rt-tests.sh || echo "test.sh: cyclictest could not be installed; the latency harness test will report its baseline as absent" >&2
 scripts/install-debian-package.sh tmux tmux || echo "test.sh: tmux could not be installed; the screen test of skyloop top will say it skipped" >&2
 scripts/install-fmpy.sh >/dev/null || echo "test.sh: FMPy could not be installed; the FMU tests will say they skipped" >&2
+scripts/install-mcap-python.sh >/dev/null || echo "test.sh: Python's mcap reader could not be installed; the recording crate's python_reader test will say it skipped" >&2
 # --lib --bins --tests: the same targets, hence the same features (dev-dependencies
 # unified in), as `cargo test` builds, so that it links what is built here instead of
 # building most of the tree a second time; --lib builds the plugins' cdylibs.

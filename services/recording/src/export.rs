@@ -73,8 +73,11 @@ pub fn export_csv(rec: &Recording, dir: &Path) -> Result<Vec<ExportedTable>, Rec
         let mut columns = Columns::default();
         let mut meta = Vec::new();
         for m in rec.messages_on(topic) {
+            let text =
+                crate::encoding::record_json_text(&m.message_encoding, &m.schema_name, &m.data)
+                    .map_err(|e| RecordingError::encoding(topic, e))?;
             let value: Ordered =
-                serde_json::from_slice(&m.data).map_err(|e| RecordingError::json(topic, e))?;
+                serde_json::from_slice(&text).map_err(|e| RecordingError::json(topic, e))?;
             let mut cells = Vec::new();
             flatten(&value, &mut String::new(), &mut cells);
             columns.add(cells.iter().map(|(path, _)| path.as_str()));

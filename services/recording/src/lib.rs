@@ -1,24 +1,30 @@
 //! Flight recordings of the skyloop loop, for `skyloop record`, `replay`, `export` and
 //! `plot`. No iceoryx2 here: the recorder subscribes, this crate writes and reads.
 //!
-//! - [`records`]: every wire message has a JSON record ([`Recordable`]) with units in its
+//! - [`records`]: every wire message has a record ([`Recordable`]) with units in its
 //!   field names, bit-exact both ways (f64 through [`Real`]), and a JSON Schema generated
 //!   from the record type ([`json_schema`]).
-//! - [`RecordingWriter`]: an MCAP file (zstd chunks, schema encoding `jsonschema`,
-//!   message encoding `json`: Foxglove opens it as is), written as `<path>.part` and
-//!   renamed when finished.
+//! - [`encoding`]: a record is written as JSON or as CDR ([`cdr`], ROS 2's binary
+//!   encoding, with a `ros2msg` schema traced from the same record type: [`ros2msg`]).
+//! - [`RecordingWriter`]: an MCAP file (zstd chunks, CDR + `ros2msg` by default or JSON +
+//!   `jsonschema`: Foxglove and PlotJuggler open either as is), written as `<path>.part`
+//!   and renamed when finished.
 //! - [`read_recording`]: every message of a file up to its first damage, and where that
 //!   is ([`Damage`]): a recorder killed mid-write still leaves a readable file.
 //! - [`export_csv`]: one CSV per topic; [`tick_samples`]: Truth and Command as the
 //!   simulator's tick samples, for the plots.
 
+pub mod cdr;
+pub mod encoding;
 pub mod export;
 pub mod reader;
 pub mod real;
 pub mod records;
+pub mod ros2msg;
 pub mod samples;
 pub mod writer;
 
+pub use encoding::{record_json, record_json_text, EncodingError, MessageEncoding};
 pub use export::{export_csv, table_file_name, ExportedTable};
 pub use reader::{read_recording, ChannelInfo, Damage, RecordedMessage, Recording};
 pub use real::Real;
@@ -26,7 +32,7 @@ pub use records::{
     event_topic, json_schema, schema_of, Gap, RecordError, Recordable, GAP_SCHEMA, GAP_TOPIC,
 };
 pub use samples::{started_info, tick_samples};
-pub use writer::{part_path, RecordingWriter, MESSAGE_ENCODING, SCHEMA_ENCODING};
+pub use writer::{part_path, RecordingWriter, WriterOptions, MESSAGE_ENCODING, SCHEMA_ENCODING};
 
 use std::path::{Path, PathBuf};
 
@@ -66,6 +72,15 @@ pub enum RecordingError {
         #[source]
         source: serde_json::Error,
     },
+    /// A record could not be encoded, or its bytes are not its type's JSON or CDR.
+    #[error("{topic}: {source}")]
+    Encoding {
+        /// The topic.
+        topic: String,
+        /// Why.
+        #[source]
+        source: EncodingError,
+    },
     /// A record does not give a message back.
     #[error("{topic}: {source}")]
     Record {
@@ -81,6 +96,13 @@ impl RecordingError {
     fn mcap(path: &Path, source: mcap::McapError) -> Self {
         RecordingError::Mcap {
             path: path.to_path_buf(),
+            source,
+        }
+    }
+
+    fn encoding(topic: &str, source: EncodingError) -> Self {
+        RecordingError::Encoding {
+            topic: topic.to_string(),
             source,
         }
     }

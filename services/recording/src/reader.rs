@@ -8,12 +8,14 @@
 //! of its messages is kept; the first record that fails any check ends the reading, and
 //! its offset and the reason are the recording's [`Damage`].
 
+use crate::encoding::{record_json, MessageEncoding};
 use crate::records::Recordable;
 use crate::RecordingError;
 use mcap::records::{op, Record};
 use std::collections::{BTreeMap, HashMap};
 use std::io::Read;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// A recording as read from its file.
 #[derive(Debug, Clone, PartialEq)]
@@ -59,7 +61,12 @@ pub struct RecordedMessage {
     pub publish_time_ns: u64,
     /// MCAP sequence: the tick as u32 for this crate's records.
     pub sequence: u32,
-    /// The record, as JSON.
+    /// Its channel's message encoding: "json" or "cdr" for this crate's records.
+    pub message_encoding: Arc<str>,
+    /// Its channel's schema name (e.g. "skyloop.Measurement", or "skyloop/msg/Measurement"
+    /// for CDR): which record type a CDR record is, for [`RecordedMessage::json`].
+    pub schema_name: Arc<str>,
+    /// The record, in `message_encoding`.
     pub data: Vec<u8>,
 }
 
@@ -80,19 +87,29 @@ impl std::fmt::Display for Damage {
 }
 
 impl RecordedMessage {
-    /// The message of this record as an `M` (its JSON parsed as `M::Record`).
+    /// The message of this record as an `M` (its JSON or CDR read as `M::Record`).
     pub fn decode<M: Recordable>(&self) -> Result<M, RecordingError> {
-        let record: M::Record =
-            serde_json::from_slice(&self.data).map_err(|e| RecordingError::json(&self.topic, e))?;
+        let encoding_error = |source| RecordingError::Encoding {
+            topic: self.topic.clone(),
+            source,
+        };
+        let record: M::Record = MessageEncoding::of_message_encoding(&self.message_encoding)
+            .and_then(|encoding| encoding.decode(&self.data))
+            .map_err(encoding_error)?;
         M::from_record(record).map_err(|source| RecordingError::Record {
             topic: self.topic.clone(),
             source,
         })
     }
 
-    /// The record as a JSON value.
+    /// The record as a JSON value (a CDR record as the JSON the JSON encoding writes).
     pub fn json(&self) -> Result<serde_json::Value, RecordingError> {
-        serde_json::from_slice(&self.data).map_err(|e| RecordingError::json(&self.topic, e))
+        record_json(&self.message_encoding, &self.schema_name, &self.data).map_err(|source| {
+            RecordingError::Encoding {
+                topic: self.topic.clone(),
+                source,
+            }
+        })
     }
 }
 
@@ -168,6 +185,7 @@ pub fn read_recording(path: &Path) -> Result<Recording, RecordingError> {
         rec: &mut rec,
         schemas: HashMap::new(),
         channels: HashMap::new(),
+        formats: HashMap::new(),
         last_chunk: None,
         unchecked: Vec::new(),
     };
@@ -191,6 +209,8 @@ struct Parser<'r> {
     rec: &'r mut Recording,
     schemas: HashMap<u16, SchemaInfo>,
     channels: HashMap<u16, String>,
+    /// Message encoding and schema name of each channel.
+    formats: HashMap<u16, (Arc<str>, Arc<str>)>,
     last_chunk: Option<(u64, ChunkIndex)>,
     /// Records before DataEnd that carry no check of their own (offset, what).
     unchecked: Vec<(u64, &'static str)>,
@@ -358,11 +378,14 @@ impl Parser<'_> {
                     }
                     self.unchecked.push((at, "message outside a chunk"));
                     let topic = self.topic_of(at, header.channel_id)?;
+                    let (message_encoding, schema_name) = self.formats[&header.channel_id].clone();
                     self.rec.messages.push(RecordedMessage {
                         topic,
                         log_time_ns: header.log_time,
                         publish_time_ns: header.publish_time,
                         sequence: header.sequence,
+                        message_encoding,
+                        schema_name,
                         data: data.into_owned(),
                     });
                 }
@@ -566,6 +589,13 @@ impl Parser<'_> {
             (s.name.clone(), s.encoding.clone(), s.data.clone())
         };
         self.channels.insert(c.id, c.topic.clone());
+        self.formats.insert(
+            c.id,
+            (
+                c.message_encoding.as_str().into(),
+                schema_name.as_str().into(),
+            ),
+        );
         self.rec.channels.push(ChannelInfo {
             topic: c.topic,
             schema_name,
@@ -669,6 +699,8 @@ impl Parser<'_> {
                     Record::Channel(c) => self.channel(at, c).map_err(|d| d.detail)?,
                     Record::Message { header, data } => {
                         let topic = self.topic_of(at, header.channel_id).map_err(|d| d.detail)?;
+                        let (message_encoding, schema_name) =
+                            self.formats[&header.channel_id].clone();
                         index
                             .entry(header.channel_id)
                             .or_default()
@@ -678,6 +710,8 @@ impl Parser<'_> {
                             log_time_ns: header.log_time,
                             publish_time_ns: header.publish_time,
                             sequence: header.sequence,
+                            message_encoding,
+                            schema_name,
                             data: data.into_owned(),
                         });
                     }

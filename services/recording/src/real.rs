@@ -1,4 +1,5 @@
-//! [`Real`]: an f64 that survives JSON whatever its value.
+//! [`Real`]: an f64 that survives JSON whatever its value (and binary formats as its raw
+//! bits).
 
 use schemars::{json_schema, JsonSchema, Schema, SchemaGenerator};
 use serde::de::{self, Visitor};
@@ -10,7 +11,9 @@ use std::fmt;
 /// parsed back exactly: serde_json's `float_roundtrip`), so every bit comes back, `-0.0`
 /// included; a non-finite one (a sensor fault can read NaN or infinity) is one of the
 /// strings `"NaN"`, `"inf"`, `"-inf"`, which JSON numbers cannot express. A NaN's payload
-/// and sign are not kept: every NaN reads back as [`f64::NAN`].
+/// and sign are not kept: every NaN reads back as [`f64::NAN`]. In a binary format
+/// (serde's `is_human_readable() == false`, e.g. [`crate::cdr`]) it is the plain f64, every
+/// bit kept, a NaN's payload too.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Real(pub f64);
 
@@ -60,6 +63,9 @@ impl From<Real> for f64 {
 
 impl Serialize for Real {
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        if !serializer.is_human_readable() {
+            return serializer.serialize_f64(self.0);
+        }
         match Real::non_finite_text(self.0) {
             Some(text) => serializer.serialize_str(text),
             None => serializer.serialize_f64(self.0),
@@ -97,6 +103,9 @@ impl Visitor<'_> for RealVisitor {
 
 impl<'de> Deserialize<'de> for Real {
     fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        if !deserializer.is_human_readable() {
+            return f64::deserialize(deserializer).map(Real);
+        }
         deserializer.deserialize_any(RealVisitor)
     }
 }

@@ -1,5 +1,7 @@
-//! [`RecordingWriter`]: records to an MCAP file, zstd-compressed chunks.
+//! [`RecordingWriter`]: records to an MCAP file, zstd-compressed chunks, each message in
+//! the [`MessageEncoding`] of its [`WriterOptions`].
 
+use crate::encoding::{EncodingError, MessageEncoding};
 use crate::records::{schema_of, Gap, Recordable, GAP_SCHEMA, GAP_TOPIC};
 use crate::RecordingError;
 use mcap::records::MessageHeader as McapHeader;
@@ -10,16 +12,42 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
-/// Uncompressed bytes after which a chunk is closed. A tick of the loop (Measurement,
-/// Truth, Estimate, Command) is ≈ 6 kB of JSON, so a chunk holds ≈ 170 ms at 1 kHz.
+/// Uncompressed bytes after which a chunk is closed by default. A tick of the loop
+/// (Measurement, Truth, Estimate, Command) is ≈ 1.6 kB of CDR (≈ 6 kB of JSON), so a chunk
+/// holds ≈ 0.65 s at 1 kHz (≈ 170 ms of JSON).
 pub const CHUNK_BYTES: u64 = 1024 * 1024;
 /// Log time after which a chunk is closed whatever its size, ns: a recording that is
 /// killed loses at most this much of its end (plus what arrived since the last write).
 pub const CHUNK_SPAN_NS: u64 = 1_000_000_000;
-/// Schema encoding of every channel.
-pub const SCHEMA_ENCODING: &str = "jsonschema";
-/// Message encoding of every channel.
-pub const MESSAGE_ENCODING: &str = "json";
+/// The zstd level of the chunks by default.
+pub const ZSTD_LEVEL: u32 = 1;
+/// Schema encoding of the JSON channels (and of "/gaps" in every recording).
+pub const SCHEMA_ENCODING: &str = crate::encoding::JSON_SCHEMA_ENCODING;
+/// Message encoding of the JSON channels (and of "/gaps" in every recording).
+pub const MESSAGE_ENCODING: &str = crate::encoding::JSON_ENCODING;
+
+/// How a [`RecordingWriter`] encodes and compresses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WriterOptions {
+    /// The messages' encoding (the gaps of "/gaps" are JSON in every recording).
+    pub encoding: MessageEncoding,
+    /// zstd level of the chunks (1–22).
+    pub zstd_level: u32,
+    /// Uncompressed bytes of message records after which a chunk is closed.
+    pub chunk_bytes: u64,
+}
+
+impl Default for WriterOptions {
+    /// CDR, zstd level 1, chunks of [`CHUNK_BYTES`]: the cheapest in CPU and in bytes of
+    /// the candidates measured (benches/encoding.rs, docs/results.md "Recording cost").
+    fn default() -> Self {
+        Self {
+            encoding: MessageEncoding::default(),
+            zstd_level: ZSTD_LEVEL,
+            chunk_bytes: CHUNK_BYTES,
+        }
+    }
+}
 
 /// A file that counts how far it reaches (the writer seeks back to fill in chunk headers).
 struct CountingFile {
@@ -48,31 +76,34 @@ impl Seek for CountingFile {
     }
 }
 
-/// Writes one MCAP recording: each message as its JSON record ([`Recordable`]) on its
-/// topic, each channel registered on first use with the record's JSON Schema (schema
-/// encoding `jsonschema`, message encoding `json`, as Foxglove reads them), chunks
-/// compressed with zstd.
+/// Writes one MCAP recording: each message as its record ([`Recordable`]) on its topic,
+/// in the [`MessageEncoding`] of the writer's options, each channel registered on first use
+/// with the record's schema generated from the record type (CDR: message encoding `cdr`,
+/// schema encoding `ros2msg`, [`crate::ros2msg`]; JSON: `json` and `jsonschema`, a JSON
+/// Schema; Foxglove and PlotJuggler read both), chunks compressed with zstd. Gaps
+/// ("/gaps") are JSON in every recording: they are rare, and readers take them as JSON.
 ///
 /// **Files.** The recording is written to `<path>.part` and renamed to `path` by
 /// [`RecordingWriter::finish`]; a file named `path` is therefore complete, with its
 /// summary and indexes. A `.part` file is readable ([`crate::read_recording`]) up to its
-/// last complete chunk: a chunk is closed, and flushed to the file, after [`CHUNK_BYTES`]
-/// of JSON or when a message comes [`CHUNK_SPAN_NS`] of log time after the chunk's first,
+/// last complete chunk: a chunk is closed, and flushed to the file, after
+/// [`WriterOptions::chunk_bytes`] of records or when a message comes [`CHUNK_SPAN_NS`] of log time after the chunk's first,
 /// whichever comes first, so a recorder that is killed loses at most ≈ 1 s (at 1 kHz,
-/// ≈ 0.2 s: a chunk is ≈ 180 ticks). [`RecordingWriter::flush`] closes a chunk at once (call it when
+/// ≈ 0.2 s of JSON: a chunk is ≈ 180 ticks). [`RecordingWriter::flush`] closes a chunk at once (call it when
 /// the loop goes quiet, or before a risky step).
 ///
 /// Compression runs on the calling thread (no zstd worker threads), so that the
 /// recorder never competes with the loop's pinned cores with more than its own thread.
-/// zstd level 1: on a realistic tick (≈ 5.7 kB of JSON) it was both faster and smaller
-/// than the crate's default (≈ 33 against ≈ 50 µs per tick, 1159 against 1314 bytes,
-/// `write_throughput` in tests/mcap_files.rs on the 2-core development VM).
+/// zstd level 1 by default: it was both faster and smaller than the crate's default on
+/// JSON ticks, and the cheapest per second of recording on CDR ticks too
+/// (benches/encoding.rs).
 pub struct RecordingWriter {
     writer: mcap::Writer<CountingFile>,
     part: PathBuf,
     path: PathBuf,
     end: Arc<AtomicU64>,
-    schemas: HashMap<&'static str, u16>,
+    options: WriterOptions,
+    schemas: HashMap<String, u16>,
     channels: HashMap<String, u16>,
     /// Log time of the open chunk's first message.
     chunk_first_log_ns: Option<u64>,
@@ -93,8 +124,18 @@ pub fn part_path(path: &Path) -> PathBuf {
 
 impl RecordingWriter {
     /// Starts the recording `path` (written as `<path>.part` until
-    /// [`RecordingWriter::finish`]) with the MCAP header's `profile` (e.g. "skyloop").
+    /// [`RecordingWriter::finish`]) with the MCAP header's `profile` (e.g. "skyloop"), with
+    /// the default [`WriterOptions`].
     pub fn create(path: &Path, profile: &str) -> Result<Self, RecordingError> {
+        Self::create_with(path, profile, WriterOptions::default())
+    }
+
+    /// [`RecordingWriter::create`] with `options`.
+    pub fn create_with(
+        path: &Path,
+        profile: &str,
+        options: WriterOptions,
+    ) -> Result<Self, RecordingError> {
         let part = part_path(path);
         let file = File::create(&part).map_err(|source| RecordingError::Io {
             path: part.clone(),
@@ -110,7 +151,7 @@ impl RecordingWriter {
             .profile(profile)
             .compression(Some(mcap::Compression::Zstd))
             .compression_threads(0)
-            .compression_level(1)
+            .compression_level(options.zstd_level)
             // Chunks are closed here, by size and by time (see `put`).
             .chunk_size(None)
             .create(out)
@@ -120,12 +161,18 @@ impl RecordingWriter {
             part,
             path: path.to_path_buf(),
             end,
+            options,
             schemas: HashMap::new(),
             channels: HashMap::new(),
             chunk_first_log_ns: None,
             chunk_bytes: 0,
             buffer: Vec::with_capacity(8 * 1024),
         })
+    }
+
+    /// The options it writes with.
+    pub fn options(&self) -> WriterOptions {
+        self.options
     }
 
     /// The file being written (`<path>.part`).
@@ -152,17 +199,27 @@ impl RecordingWriter {
         msg: &M,
         log_time_ns: u64,
     ) -> Result<(), RecordingError> {
-        let channel = self.channel(topic, M::SCHEMA, crate::records::json_schema::<M>)?;
-        self.buffer.clear();
-        serde_json::to_writer(&mut self.buffer, &msg.to_record())
-            .map_err(|e| RecordingError::json(topic, e))?;
+        let encoding = self.options.encoding;
+        let channel = self.channel(topic, M::SCHEMA, encoding, || match encoding {
+            MessageEncoding::Json => {
+                serde_json::to_vec(&crate::records::json_schema::<M>()).map_err(EncodingError::from)
+            }
+            MessageEncoding::Cdr => crate::ros2msg::ros2msg_schema::<M::Record>()
+                .map(String::into_bytes)
+                .map_err(EncodingError::from),
+        })?;
+        encoding
+            .encode(&msg.to_record(), &mut self.buffer)
+            .map_err(|e| RecordingError::encoding(topic, e))?;
         self.put(channel, msg.tick() as u32, log_time_ns, msg.publish_ns())
     }
 
     /// Records a gap on "/gaps" (schema "skyloop.Gap"); `sequence` is its first tick as
     /// u32.
     pub fn write_gap(&mut self, gap: &Gap, log_time_ns: u64) -> Result<(), RecordingError> {
-        let channel = self.channel(GAP_TOPIC, GAP_SCHEMA, || schema_of::<Gap>(GAP_SCHEMA))?;
+        let channel = self.channel(GAP_TOPIC, GAP_SCHEMA, MessageEncoding::Json, || {
+            serde_json::to_vec(&schema_of::<Gap>(GAP_SCHEMA)).map_err(EncodingError::from)
+        })?;
         self.buffer.clear();
         serde_json::to_writer(&mut self.buffer, gap)
             .map_err(|e| RecordingError::json(GAP_TOPIC, e))?;
@@ -187,7 +244,7 @@ impl RecordingWriter {
     }
 
     /// Closes the current chunk and flushes it to the file (the writer does so itself after
-    /// [`CHUNK_BYTES`] or [`CHUNK_SPAN_NS`]).
+    /// [`WriterOptions::chunk_bytes`] or [`CHUNK_SPAN_NS`]).
     pub fn flush(&mut self) -> Result<(), RecordingError> {
         self.chunk_first_log_ns = None;
         self.chunk_bytes = 0;
@@ -228,27 +285,33 @@ impl RecordingWriter {
         &mut self,
         topic: &str,
         schema: &'static str,
-        schema_json: impl FnOnce() -> serde_json::Value,
+        encoding: MessageEncoding,
+        schema_text: impl FnOnce() -> Result<Vec<u8>, EncodingError>,
     ) -> Result<u16, RecordingError> {
         if let Some(&id) = self.channels.get(topic) {
             return Ok(id);
         }
-        let schema_id = match self.schemas.get(schema) {
+        let schema_name = encoding.schema_name(schema);
+        let schema_id = match self.schemas.get(&schema_name) {
             Some(&id) => id,
             None => {
-                let text = serde_json::to_vec(&schema_json())
-                    .map_err(|e| RecordingError::json(topic, e))?;
+                let text = schema_text().map_err(|e| RecordingError::encoding(topic, e))?;
                 let id = self
                     .writer
-                    .add_schema(schema, SCHEMA_ENCODING, &text)
+                    .add_schema(&schema_name, encoding.schema_encoding(), &text)
                     .map_err(|e| RecordingError::mcap(&self.part, e))?;
-                self.schemas.insert(schema, id);
+                self.schemas.insert(schema_name, id);
                 id
             }
         };
         let id = self
             .writer
-            .add_channel(schema_id, topic, MESSAGE_ENCODING, &BTreeMap::new())
+            .add_channel(
+                schema_id,
+                topic,
+                encoding.message_encoding(),
+                &BTreeMap::new(),
+            )
             .map_err(|e| RecordingError::mcap(&self.part, e))?;
         self.channels.insert(topic.to_string(), id);
         Ok(id)
@@ -278,7 +341,7 @@ impl RecordingWriter {
             )
             .map_err(|e| RecordingError::mcap(&self.part, e))?;
         self.chunk_bytes += MESSAGE_RECORD_OVERHEAD + self.buffer.len() as u64;
-        if self.chunk_bytes >= CHUNK_BYTES {
+        if self.chunk_bytes >= self.options.chunk_bytes {
             self.flush()?;
         }
         Ok(())

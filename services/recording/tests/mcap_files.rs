@@ -25,8 +25,13 @@ fn log_time(k: u64) -> u64 {
 }
 
 /// A recording of `ticks` realistic ticks, an event at the start, a gap and metadata.
+/// A JSON recording (the tests of the file's JSON records and JSON Schemas read it).
 fn write_sample(path: &Path, ticks: u64) -> u64 {
-    let mut w = RecordingWriter::create(path, "skyloop").unwrap();
+    let options = skyloop_recording::WriterOptions {
+        encoding: skyloop_recording::MessageEncoding::Json,
+        ..Default::default()
+    };
+    let mut w = RecordingWriter::create_with(path, "skyloop", options).unwrap();
     let mut meta = BTreeMap::new();
     meta.insert("scenario".to_string(), "bump".to_string());
     meta.insert("law".to_string(), "skyhook-nonlinear".to_string());
@@ -377,7 +382,12 @@ fn write_throughput() {
         serde_json::to_writer(&mut buffer, &c.to_record()).unwrap();
     }
     let json_us = start.elapsed().as_secs_f64() * 1e6 / ticks as f64;
-    let mut w = RecordingWriter::create(&path, "skyloop").unwrap();
+    // JSON, as the numbers printed compare (benches/encoding.rs compares the encodings).
+    let options = skyloop_recording::WriterOptions {
+        encoding: skyloop_recording::MessageEncoding::Json,
+        ..Default::default()
+    };
+    let mut w = RecordingWriter::create_with(&path, "skyloop", options).unwrap();
     let start = Instant::now();
     for (k, (m, t, e, c)) in set.iter().enumerate() {
         let at = log_time(k as u64);
