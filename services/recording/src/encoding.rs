@@ -21,7 +21,9 @@ pub enum MessageEncoding {
     /// The JSON record (shortest round-trip text for every f64), JSON Schema per channel.
     Json,
     /// The record as CDR (XCDR1 little-endian, raw f64), a ros2msg schema per channel:
-    /// ≈ 4× fewer bytes and ≈ 10× less encoding time (docs/results.md, "Recording cost").
+    /// 0.12× the encoding time and 0.31× the bytes before compression, so the writer
+    /// takes 0.53× the CPU and writes 0.86× the bytes of JSON (docs/results.md,
+    /// "Recording cost").
     #[default]
     Cdr,
 }

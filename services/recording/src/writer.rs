@@ -13,8 +13,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
 /// Uncompressed bytes after which a chunk is closed by default. A tick of the loop
-/// (Measurement, Truth, Estimate, Command) is ≈ 1.6 kB of CDR (≈ 6 kB of JSON), so a chunk
-/// holds ≈ 0.65 s at 1 kHz (≈ 170 ms of JSON).
+/// (Measurement, Truth, Estimate, Command) is ≈ 1.8 kB of CDR (≈ 5.7 kB of JSON), so a
+/// chunk holds ≈ 0.55 s at 1 kHz (≈ 170 ms of JSON).
 pub const CHUNK_BYTES: u64 = 1024 * 1024;
 /// Log time after which a chunk is closed whatever its size, ns: a recording that is
 /// killed loses at most this much of its end (plus what arrived since the last write).
