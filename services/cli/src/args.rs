@@ -266,6 +266,14 @@ pub struct RunArgs {
     /// run.json's `recorder`.
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<PathBuf>,
+    /// Message encoding of `--record`'s file: `cdr` or `json` (see `skyloop record`).
+    #[arg(
+        long,
+        value_name = "cdr|json",
+        default_value = "cdr",
+        requires = "record"
+    )]
+    pub encoding: skyloop_recording::MessageEncoding,
 }
 
 /// `skyloop demo`.

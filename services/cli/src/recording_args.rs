@@ -3,6 +3,7 @@
 
 use crate::ranges::{RECORD_MB, RECORD_S};
 use clap::Args;
+use skyloop_recording::MessageEncoding;
 use skyloop_shared_types::config::ObserverKind;
 use std::path::PathBuf;
 
@@ -46,6 +47,11 @@ pub struct RecordArgs {
     /// asked).
     #[arg(long, value_name = "CPU")]
     pub cpu: Option<usize>,
+    /// Message encoding of the recording: `cdr` (ROS 2 CDR with ros2msg schemas: about
+    /// half the recorder's CPU and 0.86× the bytes of JSON) or `json` (JSON with JSON
+    /// Schemas). Foxglove and PlotJuggler read both; `replay`, `export` and `plot` too.
+    #[arg(long, value_name = "cdr|json", default_value = "cdr")]
+    pub encoding: MessageEncoding,
 }
 
 /// `skyloop replay`.

@@ -83,6 +83,10 @@ fn a_lockstep_run_recorded_replays_identically_and_a_changed_bit_is_found() {
         "2",
         "--record",
         &file.display().to_string(),
+        // JSON, whose records are checked against their JSON Schemas below (the other
+        // tests record CDR, the default).
+        "--encoding",
+        "json",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     // The recorder's last words (on its stdout, as it stops) reach `run`'s stderr under

@@ -402,6 +402,7 @@ fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
                     path_flag("out", file),
                     path_flag("summary", &summary),
                     path_flag("ready-file", &ready_file),
+                    flag("encoding", args.encoding),
                 ],
                 summary,
                 ready_file,

@@ -137,7 +137,8 @@ pub fn run(args: &RecordArgs) -> Result<()> {
         );
     }
 
-    let mut sink = Sink::new(segments, base_metadata(&instance, args), segment);
+    let mut sink =
+        Sink::new(segments, base_metadata(&instance, args), segment).with_encoding(args.encoding);
     let deadline = args.duration.map(Duration::from_secs_f64);
     let mut outcome = "stopped";
     let mut failure = None;

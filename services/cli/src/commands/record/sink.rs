@@ -9,7 +9,9 @@ use super::segments::Segments;
 use super::taps::{topic_index, Behind, Tapped};
 use anyhow::{Context, Result};
 use serde::Serialize;
-use skyloop_recording::{event_topic, Gap, Recordable, RecordingWriter};
+use skyloop_recording::{
+    event_topic, Gap, MessageEncoding, Recordable, RecordingWriter, WriterOptions,
+};
 use skyloop_shared_types::messages::{
     EventSource, ServiceEvent, ServiceEventKind, StartedInfo, Topic,
 };
@@ -79,6 +81,8 @@ pub struct Sink {
     report: SinkReport,
     /// The number of the segment being written, for the `STATUS=` line.
     segment: Arc<AtomicU32>,
+    /// How the segments are written.
+    options: WriterOptions,
 }
 
 impl Sink {
@@ -99,7 +103,14 @@ impl Sink {
             event_sequence: BTreeMap::new(),
             report: SinkReport::default(),
             segment,
+            options: WriterOptions::default(),
         }
+    }
+
+    /// Writes the segments in `encoding` (default: [`WriterOptions::default`]'s).
+    pub fn with_encoding(mut self, encoding: MessageEncoding) -> Self {
+        self.options.encoding = encoding;
+        self
     }
 
     /// The open segment (opened, with its metadata, on first use or after a rotation).
@@ -108,7 +119,7 @@ impl Sink {
             let path = self.segments.next_path();
             self.segment
                 .store(self.segments.index(), std::sync::atomic::Ordering::Relaxed);
-            let mut w = RecordingWriter::create(&path, "skyloop")
+            let mut w = RecordingWriter::create_with(&path, "skyloop", self.options)
                 .with_context(|| format!("cannot create the recording {}", path.display()))?;
             let mut base = self.base_metadata.clone();
             base.insert("segment".into(), self.segments.index().to_string());
