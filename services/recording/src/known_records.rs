@@ -4,10 +4,13 @@
 //! bare `NaN` is a malformed record, which costs that record only), and a message in
 //! another encoding is decoded as its type and given back as its JSON record.
 
+use crate::encoding::record_json_text;
 use crate::reader::RecordedMessage;
 use crate::records::{Gap, Recordable, GAP_SCHEMA};
 use crate::writer::MESSAGE_ENCODING;
-use skyloop_shared_types::messages::{Command, Estimate, Measurement, ServiceEvent, Truth};
+use skyloop_shared_types::messages::{
+    Command, Estimate, Measurement, ObserverKeyframe, ServiceEvent, Truth,
+};
 use std::borrow::Cow;
 
 /// The JSON text of `m`'s record, checked against the record type of `schema_name` when
@@ -17,15 +20,15 @@ pub(crate) fn checked_json<'m>(
     m: &'m RecordedMessage,
 ) -> Result<Cow<'m, [u8]>, String> {
     fn check<M: Recordable>(m: &RecordedMessage) -> Result<Cow<'_, [u8]>, String> {
-        if &*m.message_encoding == MESSAGE_ENCODING {
-            serde_json::from_slice::<M::Record>(&m.data).map_err(|e| e.to_string())?;
-            Ok(Cow::Borrowed(&m.data))
-        } else {
-            let message: M = m.decode().map_err(|e| e.to_string())?;
-            serde_json::to_vec(&message.to_record())
-                .map(Cow::Owned)
-                .map_err(|e| e.to_string())
-        }
+        serde_json::from_slice::<M::Record>(&m.data).map_err(|e| e.to_string())?;
+        Ok(Cow::Borrowed(&m.data))
+    }
+    if &*m.message_encoding != MESSAGE_ENCODING {
+        // A binary record is decoded as its schema's record type (which checks it) and
+        // given as the JSON the JSON encoding writes.
+        return record_json_text(&m.message_encoding, &m.schema_name, &m.data)
+            .map(|text| Cow::Owned(text.into_owned()))
+            .map_err(|e| e.to_string());
     }
     match schema_name {
         Measurement::SCHEMA => check::<Measurement>(m),
@@ -33,14 +36,11 @@ pub(crate) fn checked_json<'m>(
         Estimate::SCHEMA => check::<Estimate>(m),
         Command::SCHEMA => check::<Command>(m),
         ServiceEvent::SCHEMA => check::<ServiceEvent>(m),
-        GAP_SCHEMA if &*m.message_encoding == MESSAGE_ENCODING => {
+        ObserverKeyframe::SCHEMA => check::<ObserverKeyframe>(m),
+        GAP_SCHEMA => {
             serde_json::from_slice::<Gap>(&m.data).map_err(|e| e.to_string())?;
             Ok(Cow::Borrowed(&m.data))
         }
-        _ if &*m.message_encoding == MESSAGE_ENCODING => Ok(Cow::Borrowed(&m.data)),
-        _ => Err(format!(
-            "message encoding {:?} of an unknown schema {schema_name:?}, which the export does not read",
-            m.message_encoding
-        )),
+        _ => Ok(Cow::Borrowed(&m.data)),
     }
 }

@@ -9,6 +9,7 @@
 //! in order without holes (a replay needs every tick from 0). Consumers that can use the
 //! rest of a damaged file read the stream instead (`export_csv`, `tick_samples`).
 
+use crate::encoding::{record_json, MessageEncoding};
 use crate::records::Recordable;
 use crate::stream::{RecordingStream, StreamItem};
 use crate::RecordingError;
@@ -61,7 +62,10 @@ pub struct RecordedMessage {
     pub publish_time_ns: u64,
     /// MCAP sequence: the tick as u32 for this crate's records.
     pub sequence: u32,
-    /// The record, as JSON (as its channel's `message_encoding` says).
+    /// Its channel's schema name (e.g. "skyloop.Measurement", or "skyloop/msg/Measurement"
+    /// for CDR): which record type a CDR record is, for [`RecordedMessage::json`].
+    pub schema_name: Arc<str>,
+    /// The record, in its channel's `message_encoding`.
     pub data: Vec<u8>,
     /// Offset in the file of the chunk that holds it (of the message record itself when
     /// it is outside any chunk), bytes: where to look when it does not decode.
@@ -87,19 +91,29 @@ impl std::fmt::Display for Damage {
 }
 
 impl RecordedMessage {
-    /// The message of this record as an `M` (its JSON parsed as `M::Record`).
+    /// The message of this record as an `M` (its JSON or CDR read as `M::Record`).
     pub fn decode<M: Recordable>(&self) -> Result<M, RecordingError> {
-        let record: M::Record =
-            serde_json::from_slice(&self.data).map_err(|e| RecordingError::json(&self.topic, e))?;
+        let encoding_error = |source| RecordingError::Encoding {
+            topic: self.topic.clone(),
+            source,
+        };
+        let record: M::Record = MessageEncoding::of_message_encoding(&self.message_encoding)
+            .and_then(|encoding| encoding.decode(&self.data))
+            .map_err(encoding_error)?;
         M::from_record(record).map_err(|source| RecordingError::Record {
             topic: self.topic.clone(),
             source,
         })
     }
 
-    /// The record as a JSON value.
+    /// The record as a JSON value (a CDR record as the JSON the JSON encoding writes).
     pub fn json(&self) -> Result<serde_json::Value, RecordingError> {
-        serde_json::from_slice(&self.data).map_err(|e| RecordingError::json(&self.topic, e))
+        record_json(&self.message_encoding, &self.schema_name, &self.data).map_err(|source| {
+            RecordingError::Encoding {
+                topic: self.topic.clone(),
+                source,
+            }
+        })
     }
 }
 

@@ -90,6 +90,7 @@ const SUSPECTS_NAMED: usize = 8;
 struct KnownChannel {
     topic: String,
     message_encoding: Arc<str>,
+    schema_name: Arc<str>,
 }
 
 /// Which section the walk is in; its CRC so far.
@@ -596,7 +597,7 @@ impl RecordingStream {
                 } else {
                     self.note_unchecked(at, "message outside a chunk");
                     match self.resolve_channel(header.channel_id, &HashMap::new()) {
-                        Some((topic, message_encoding)) => {
+                        Some((topic, message_encoding, schema_name)) => {
                             self.pending.push_back(StreamItem::Message(RecordedMessage {
                                 topic,
                                 log_time_ns: header.log_time,
@@ -605,6 +606,7 @@ impl RecordingStream {
                                 data: data.into_owned(),
                                 chunk_offset: at,
                                 message_encoding,
+                                schema_name,
                             }));
                             Ok(())
                         }
@@ -855,6 +857,7 @@ impl RecordingStream {
             KnownChannel {
                 topic: info.topic.clone(),
                 message_encoding: Arc::from(info.message_encoding.as_str()),
+                schema_name: Arc::from(info.schema_name.as_str()),
             },
         );
         self.pending.push_back(StreamItem::Channel(info));
@@ -866,15 +869,23 @@ impl RecordingStream {
         &mut self,
         id: u16,
         pending: &HashMap<u16, KnownChannel>,
-    ) -> Option<(String, Arc<str>)> {
+    ) -> Option<(String, Arc<str>, Arc<str>)> {
         if let Some(c) = self.channels.get(&id).or_else(|| pending.get(&id)) {
-            return Some((c.topic.clone(), c.message_encoding.clone()));
+            return Some((
+                c.topic.clone(),
+                c.message_encoding.clone(),
+                c.schema_name.clone(),
+            ));
         }
         let c = self.summary.as_ref()?.channels.get(&id)?.clone();
         let info = self.check_channel(&c, &HashMap::new(), pending).ok()??;
         self.adopt_channel(id, info);
         let c = &self.channels[&id];
-        Some((c.topic.clone(), c.message_encoding.clone()))
+        Some((
+            c.topic.clone(),
+            c.message_encoding.clone(),
+            c.schema_name.clone(),
+        ))
     }
 
     /// A chunk that passed its own checks: its schemas and channels must agree with the
@@ -913,6 +924,7 @@ impl RecordingStream {
                                 KnownChannel {
                                     topic: info.topic.clone(),
                                     message_encoding: Arc::from(info.message_encoding.as_str()),
+                                    schema_name: Arc::from(info.schema_name.as_str()),
                                 },
                             );
                             channel_infos.push((c.id, info));
@@ -929,15 +941,18 @@ impl RecordingStream {
                         .or_default()
                         .push((header.log_time, offset_in_chunk));
                     match self.resolve_channel(header.channel_id, &channels) {
-                        Some((topic, message_encoding)) => messages.push(RecordedMessage {
-                            topic,
-                            log_time_ns: header.log_time,
-                            publish_time_ns: header.publish_time,
-                            sequence: header.sequence,
-                            data,
-                            chunk_offset: at,
-                            message_encoding,
-                        }),
+                        Some((topic, message_encoding, schema_name)) => {
+                            messages.push(RecordedMessage {
+                                topic,
+                                log_time_ns: header.log_time,
+                                publish_time_ns: header.publish_time,
+                                sequence: header.sequence,
+                                data,
+                                chunk_offset: at,
+                                message_encoding,
+                                schema_name,
+                            })
+                        }
                         None => *nameless.entry(header.channel_id).or_default() += 1,
                     }
                     Ok(())

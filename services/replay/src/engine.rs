@@ -129,6 +129,16 @@ impl Replayer {
         })
     }
 
+    /// Puts the observer in the state of `keyframe` (the state after its tick).
+    pub fn restore_observer(
+        &mut self,
+        keyframe: &skyloop_shared_types::messages::ObserverKeyframe,
+    ) -> Result<(), ReplayError> {
+        self.estimator
+            .restore(keyframe)
+            .map_err(|e| ReplayError::Setup(format!("the observer's keyframe: {e}")))
+    }
+
     /// Offers `law` (generation `generation`) for the next step, shadow-run on the
     /// estimates the law manager would have held, as the manager does before a swap.
     pub fn offer_swap(&mut self, law: &LawSpec, generation: u64) -> Result<(), ReplayError> {
