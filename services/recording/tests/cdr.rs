@@ -372,8 +372,14 @@ fn a_cdr_recording_reads_back_like_a_json_one() {
     assert!(err.to_string().starts_with("/truth: CDR:"), "{err}");
     // The CSV export is the same file for either encoding.
     let (a, b) = (dir.join("csv-cdr"), dir.join("csv-json"));
-    let ta = export_csv(&cdr, &a).unwrap();
-    let tb = export_csv(&json, &b).unwrap();
+    let export = |path: &std::path::Path, out: &std::path::Path| {
+        let mut stream = skyloop_recording::RecordingStream::open(path).unwrap();
+        let e = export_csv(&mut stream, out).unwrap();
+        assert!(e.report.damages.is_empty() && e.report.skipped.is_empty());
+        e.tables
+    };
+    let ta = export(&cdr_path, &a);
+    let tb = export(&json_path, &b);
     assert_eq!(ta.len(), tb.len());
     for (x, y) in ta.iter().zip(&tb) {
         assert_eq!(
