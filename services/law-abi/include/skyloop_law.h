@@ -2,7 +2,10 @@
  * skyloop_law.h — the control-law plugin ABI of skyloop, version 1, for laws written in C
  * (or any language that can export C functions).
  *
- * A law is a shared library that exports the seven functions declared below. The
+ * A law is a shared library that exports the seven functions declared below, and
+ * optionally the three state functions after them (save/restore of its state for the
+ * keyframes a recording carries; a stateless law declares itself with
+ * SKYLOOP_LAW_STATELESS()). The
  * skyloop controller loads it (from a sealed private copy of the file, after checking it
  * is a whole x86-64 ELF shared object), creates an instance, runs it on a few hundred
  * recent estimates (the shadow run) and, if every step passed the checks, hands it the
@@ -61,6 +64,11 @@ extern "C" {
 #define SKYLOOP_LAW_STEP_OK 0
 #define SKYLOOP_LAW_STEP_ERROR 1
 #define SKYLOOP_LAW_STEP_PANIC 2 /* a caught panic (Rust laws); C laws use ERROR */
+
+/* Status codes of skyloop_law_save_state and skyloop_law_restore_state. */
+#define SKYLOOP_LAW_STATE_OK 0
+#define SKYLOOP_LAW_STATE_ERROR 1
+#define SKYLOOP_LAW_STATE_PANIC 2 /* a caught panic (Rust laws); C laws use ERROR */
 
 /* Indices into position[] and velocity[]. Station j (0..13: right axles 1..7, then left
  * axles 1..7) has its wheel at SKYLOOP_LAW_WHEEL0 + j. */
@@ -121,6 +129,29 @@ void skyloop_law_destroy(void *instance);
  * law may return 0: the controller counts every allocation of its loop thread anyway. */
 uint64_t skyloop_law_allocations(void);
 
+/* The optional state functions, all three or none. Without them the controller knows
+ * nothing of the law's state, and a recording cannot be replayed from the middle of the
+ * law's run (a plugin built before them keeps working: they are optional in version 1).
+ *
+ * skyloop_law_state_size: the bytes a save of the instance's state needs now; 0 says the
+ *   law is STATELESS (its output depends on the tick's input alone): nothing is saved.
+ * skyloop_law_save_state: writes the state into buf[0..capacity), its length into *len,
+ *   returns SKYLOOP_LAW_STATE_OK; or SKYLOOP_LAW_STATE_ERROR with a message. Everything
+ *   the law needs to continue bit for bit from the next tick; the format is the law's
+ *   own (a copy of its fields will do: the bytes only ever go back into the same build,
+ *   pinned by SHA-256).
+ * Both run on the real-time thread at keyframe ticks (every 10 s by default), after the
+ * tick's command was sent: the rules of the step apply (no allocation, lock or I/O). A
+ * save that fails takes the law out at the next tick, as a step fault would.
+ * skyloop_law_restore_state: sets the state of a freshly created instance (same vehicle,
+ *   same parameters) from bytes its save wrote; SKYLOOP_LAW_STATE_ERROR with the reason
+ *   when it refuses them. Runs off the real-time thread. */
+size_t skyloop_law_state_size(void *instance);
+int32_t skyloop_law_save_state(void *instance, uint8_t *buf, size_t capacity, size_t *len,
+                               skyloop_law_message *error);
+int32_t skyloop_law_restore_state(void *instance, const uint8_t *buf, size_t len,
+                                  skyloop_law_message *error);
+
 /* Helpers (header-only, allocation-free). */
 
 /* A view of a NUL-terminated static string. */
@@ -143,6 +174,30 @@ static inline void skyloop_law_message_set(skyloop_law_message *m, const char *t
     memcpy(m->bytes, text, n);
     m->len = (uint32_t)n;
 }
+
+/* Defines the three state functions of a STATELESS law: state size 0, an empty save, and
+ * a restore that accepts only an empty state. Write it once, at file scope:
+ *     SKYLOOP_LAW_STATELESS()                                                        */
+#define SKYLOOP_LAW_STATELESS()                                                          \
+    size_t skyloop_law_state_size(void *instance) {                                      \
+        (void)instance;                                                                  \
+        return 0;                                                                        \
+    }                                                                                    \
+    int32_t skyloop_law_save_state(void *instance, uint8_t *buf, size_t capacity,        \
+                                   size_t *len, skyloop_law_message *error) {            \
+        (void)instance, (void)buf, (void)capacity, (void)error;                          \
+        *len = 0;                                                                        \
+        return SKYLOOP_LAW_STATE_OK;                                                     \
+    }                                                                                    \
+    int32_t skyloop_law_restore_state(void *instance, const uint8_t *buf, size_t len,    \
+                                      skyloop_law_message *error) {                      \
+        (void)instance, (void)buf;                                                       \
+        if (len == 0) {                                                                  \
+            return SKYLOOP_LAW_STATE_OK;                                                 \
+        }                                                                                \
+        skyloop_law_message_set(error, "the law is stateless; it was given a state");    \
+        return SKYLOOP_LAW_STATE_ERROR;                                                  \
+    }
 
 #ifdef __cplusplus
 }

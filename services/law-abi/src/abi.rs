@@ -241,6 +241,21 @@ pub const SYMBOL_DESTROY: &[u8] = b"skyloop_law_destroy\0";
 /// Symbol of [`AllocationsFn`].
 pub const SYMBOL_ALLOCATIONS: &[u8] = b"skyloop_law_allocations\0";
 
+/// Symbol of [`StateSizeFn`] (optional: the law's state can be saved and restored).
+pub const SYMBOL_STATE_SIZE: &[u8] = b"skyloop_law_state_size\0";
+/// Symbol of [`SaveStateFn`] (optional; exported together with [`SYMBOL_STATE_SIZE`]).
+pub const SYMBOL_SAVE_STATE: &[u8] = b"skyloop_law_save_state\0";
+/// Symbol of [`RestoreStateFn`] (optional; exported together with [`SYMBOL_STATE_SIZE`]).
+pub const SYMBOL_RESTORE_STATE: &[u8] = b"skyloop_law_restore_state\0";
+
+/// `skyloop_law_save_state` / `skyloop_law_restore_state`: done.
+pub const STATE_OK: i32 = 0;
+/// The law refused (the state does not fit, the bytes are not its state); the message is
+/// in the buffer.
+pub const STATE_ERROR: i32 = 1;
+/// The law panicked (caught in the plugin); the message is in the buffer.
+pub const STATE_PANIC: i32 = 2;
+
 /// `skyloop_law_abi_version() -> u32`: the ABI version the plugin was built against.
 pub type AbiVersionFn = unsafe extern "C" fn() -> u32;
 /// `skyloop_law_name() -> AbiStr` and `skyloop_law_version() -> AbiStr`: static strings,
@@ -267,6 +282,38 @@ pub type StepFn = unsafe extern "C" fn(
 pub type DestroyFn = unsafe extern "C" fn(instance: *mut c_void);
 /// `skyloop_law_allocations() -> u64`: heap allocations made in the plugin so far.
 pub type AllocationsFn = unsafe extern "C" fn() -> u64;
+
+/// `skyloop_law_state_size(instance) -> size_t` (optional): the bytes a save of the
+/// instance's state needs now; **0 says the law is stateless** (its output depends on the
+/// tick's input alone), so nothing needs saving. A plugin that does not export it does not
+/// support save/restore, which is not the same as stateless: its state is unknown. A
+/// plugin that exports it exports [`SaveStateFn`] and [`RestoreStateFn`] too (the host
+/// refuses it otherwise). Called on the real-time thread at keyframe ticks, after the
+/// tick's command was sent: the rules of the step apply (no allocation, lock or I/O).
+pub type StateSizeFn = unsafe extern "C" fn(instance: *mut c_void) -> usize;
+/// `skyloop_law_save_state(instance, buf, capacity, len, error) -> STATE_*` (optional):
+/// writes the instance's state into `buf[..capacity]` and its length into `*len`, or
+/// returns [`STATE_ERROR`] with a message (e.g. it does not fit). Everything the law needs
+/// to continue bit for bit from the next tick, in a format of its own (a plain copy of
+/// its fields is fine: the bytes are restored into the same build, pinned by SHA-256).
+/// The real-time thread's rules apply, as for [`StateSizeFn`].
+pub type SaveStateFn = unsafe extern "C" fn(
+    instance: *mut c_void,
+    buf: *mut u8,
+    capacity: usize,
+    len: *mut usize,
+    error: *mut MessageBuffer,
+) -> i32;
+/// `skyloop_law_restore_state(instance, buf, len, error) -> STATE_*` (optional): sets the
+/// state of a freshly created instance (same vehicle, same parameters) from bytes its
+/// save wrote; [`STATE_ERROR`] with the reason when the bytes are not acceptable. Called
+/// off the real-time thread: it may allocate.
+pub type RestoreStateFn = unsafe extern "C" fn(
+    instance: *mut c_void,
+    buf: *const u8,
+    len: usize,
+    error: *mut MessageBuffer,
+) -> i32;
 
 const _: () = assert!(std::mem::size_of::<LawInput>() == 8 + 8 + 2 * 8 * ABI_STATE_DOF);
 const _: () = assert!(std::mem::size_of::<LawOutput>() == 8 * ABI_DAMPERS);

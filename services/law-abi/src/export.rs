@@ -21,6 +21,14 @@
 //! # fn main() {}
 //! ```
 //!
+//! **State.** A law whose output depends on the tick's input alone says so with one word,
+//! `export_law!(Constant, stateless)`: the plugin exports the optional state symbols with
+//! a state size of 0, and a keyframe records "stateless". A law with memory (a filter, a
+//! counter) implements [`LawState`] and exports itself with `export_law!(MyLaw,
+//! stateful)`, so that a recording can be replayed from any keyframe. `export_law!(MyLaw)`
+//! alone exports no state symbols: the host then knows nothing of the law's state and a
+//! replay cannot start in the middle of its run.
+//!
 //! The macro expands to thin `#[no_mangle] extern "C"` functions that forward to the
 //! generic, panic-catching implementations in [`crate::__private`], and installs a counting
 //! global allocator in the plugin (a `cdylib` has its own allocator, which the host's
@@ -49,11 +57,123 @@ pub trait Law: Send + Sized + 'static {
     fn step(&mut self, input: &LawInput) -> Result<[f64; 4], &'static str>;
 }
 
+/// The state of a [`Law`] with memory, saved at keyframe ticks and restored into a fresh
+/// instance (same vehicle, same parameters) when a replay starts there.
+pub trait LawState: Law {
+    /// Bytes [`LawState::save_state`] needs now (more than 0: a stateless law uses
+    /// `export_law!(L, stateless)` instead).
+    fn state_size(&self) -> usize;
+
+    /// Writes the state into `out` (at least [`LawState::state_size`] bytes) and returns
+    /// the bytes written: everything needed to continue bit for bit from the next tick.
+    /// Runs on the real-time thread (after the tick's command was sent): no allocation,
+    /// lock or I/O, hence the static error text.
+    fn save_state(&self, out: &mut [u8]) -> Result<usize, &'static str>;
+
+    /// Sets the state from bytes [`LawState::save_state`] wrote; `Err` says why they are
+    /// refused. Runs off the real-time thread.
+    fn restore_state(&mut self, bytes: &[u8]) -> Result<(), String>;
+}
+
 /// Exports a [`Law`] as a skyloop control-law plugin. Invoke it once, at the root of a
-/// `cdylib` crate: `export_law!(MyLaw);`. It defines the `skyloop_law_*` symbols and the
-/// crate's `#[global_allocator]`.
+/// `cdylib` crate: `export_law!(MyLaw, stateless);` for a law without memory,
+/// `export_law!(MyLaw, stateful);` for one that implements [`LawState`], or
+/// `export_law!(MyLaw);` (its state cannot be saved: no keyframe restores it). It defines
+/// the `skyloop_law_*` symbols and the crate's `#[global_allocator]`.
 #[macro_export]
 macro_rules! export_law {
+    ($law:ty, stateless) => {
+        $crate::export_law!($law);
+
+        /// The law is stateless: nothing to save.
+        #[allow(unsafe_code)] // `no_mangle`: the symbol is the ABI.
+        #[no_mangle]
+        pub extern "C" fn skyloop_law_state_size(_instance: *mut ::std::ffi::c_void) -> usize {
+            0
+        }
+
+        /// Saves nothing (a stateless law).
+        ///
+        /// # Safety
+        /// The contract of `skyloop_law_abi::abi::SaveStateFn`.
+        #[allow(unsafe_code)] // `no_mangle` and the forwarded raw-pointer contract.
+        #[no_mangle]
+        pub unsafe extern "C" fn skyloop_law_save_state(
+            _instance: *mut ::std::ffi::c_void,
+            _buf: *mut u8,
+            _capacity: usize,
+            len: *mut usize,
+            error: *mut $crate::abi::MessageBuffer,
+        ) -> i32 {
+            // SAFETY: the host's guarantees for this call are those of `save_stateless`.
+            unsafe { $crate::__private::save_stateless(len, error) }
+        }
+
+        /// Accepts only an empty state (a stateless law).
+        ///
+        /// # Safety
+        /// The contract of `skyloop_law_abi::abi::RestoreStateFn`.
+        #[allow(unsafe_code)] // `no_mangle` and the forwarded raw-pointer contract.
+        #[no_mangle]
+        pub unsafe extern "C" fn skyloop_law_restore_state(
+            _instance: *mut ::std::ffi::c_void,
+            _buf: *const u8,
+            len: usize,
+            error: *mut $crate::abi::MessageBuffer,
+        ) -> i32 {
+            // SAFETY: the host's guarantees for this call are those of `restore_stateless`.
+            unsafe { $crate::__private::restore_stateless(len, error) }
+        }
+    };
+    ($law:ty, stateful) => {
+        $crate::export_law!($law);
+
+        /// Bytes a save of the instance's state needs now.
+        ///
+        /// # Safety
+        /// The contract of `skyloop_law_abi::abi::StateSizeFn`.
+        #[allow(unsafe_code)] // `no_mangle` and the forwarded raw-pointer contract.
+        #[no_mangle]
+        pub unsafe extern "C" fn skyloop_law_state_size(
+            instance: *mut ::std::ffi::c_void,
+        ) -> usize {
+            // SAFETY: the host's guarantees for this call are exactly those of `state_size`.
+            unsafe { $crate::__private::state_size::<$law>(instance) }
+        }
+
+        /// Saves the instance's state.
+        ///
+        /// # Safety
+        /// The contract of `skyloop_law_abi::abi::SaveStateFn`.
+        #[allow(unsafe_code)] // `no_mangle` and the forwarded raw-pointer contract.
+        #[no_mangle]
+        pub unsafe extern "C" fn skyloop_law_save_state(
+            instance: *mut ::std::ffi::c_void,
+            buf: *mut u8,
+            capacity: usize,
+            len: *mut usize,
+            error: *mut $crate::abi::MessageBuffer,
+        ) -> i32 {
+            // SAFETY: the host's guarantees for this call are exactly those of `save_state`.
+            unsafe { $crate::__private::save_state::<$law>(instance, buf, capacity, len, error) }
+        }
+
+        /// Restores the instance's state.
+        ///
+        /// # Safety
+        /// The contract of `skyloop_law_abi::abi::RestoreStateFn`.
+        #[allow(unsafe_code)] // `no_mangle` and the forwarded raw-pointer contract.
+        #[no_mangle]
+        pub unsafe extern "C" fn skyloop_law_restore_state(
+            instance: *mut ::std::ffi::c_void,
+            buf: *const u8,
+            len: usize,
+            error: *mut $crate::abi::MessageBuffer,
+        ) -> i32 {
+            // SAFETY: the host's guarantees for this call are exactly those of `restore_state`.
+            unsafe { $crate::__private::restore_state::<$law>(instance, buf, len, error) }
+        }
+    };
     ($law:ty) => {
         /// The plugin's global allocator: the system allocator, counting allocations for
         /// `skyloop_law_allocations`.

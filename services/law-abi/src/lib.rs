@@ -22,8 +22,8 @@ pub mod skyhook_plugin;
 pub mod __private;
 
 pub use abi::{LawInput, LawOutput, ABI_VERSION};
-pub use export::Law;
+pub use export::{Law, LawState};
 pub use host::{
-    FaultMessage, ObservedStep, PluginError, PluginLaw, PluginLibrary, PluginPolicy, StepFault,
-    StepSide, StepUsage,
+    FaultMessage, ObservedStep, PluginError, PluginLaw, PluginLibrary, PluginPolicy, SavedState,
+    StepFault, StepSide, StepUsage,
 };

@@ -26,8 +26,11 @@
 // which part of the ABI contract makes it sound.
 #![allow(unsafe_code)]
 
-use crate::abi::{AbiStr, LawInput, LawOutput, MessageBuffer, STEP_ERROR, STEP_OK, STEP_PANIC};
-use crate::export::{parse_params, Law};
+use crate::abi::{
+    AbiStr, LawInput, LawOutput, MessageBuffer, STATE_ERROR, STATE_OK, STATE_PANIC, STEP_ERROR,
+    STEP_OK, STEP_PANIC,
+};
+use crate::export::{parse_params, Law, LawState};
 use skyloop_model::{LawParams, VehicleModel};
 use skyloop_shared_types::config::{from_ron_str, VehicleConfig};
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -236,6 +239,164 @@ pub unsafe fn destroy<L: Law>(instance: *mut c_void) {
         take_panic_location();
         drop_payload(payload);
     }
+}
+
+/// Replaces the message in `error` (if any) with `text`.
+fn set_message(error: Option<&mut MessageBuffer>, text: &str) {
+    if let Some(e) = error {
+        e.clear();
+        e.push_str(text);
+    }
+}
+
+/// Body of `skyloop_law_state_size` (stateful laws). 0 for a null instance, or when
+/// [`LawState::state_size`] panics (the save that follows then reports it).
+///
+/// # Safety
+/// As [`step`]: `instance` is null or a live instance of `L` used by no other call.
+pub unsafe fn state_size<L: LawState>(instance: *mut c_void) -> usize {
+    if instance.is_null() {
+        return 0;
+    }
+    // SAFETY: non-null, made by `create::<L>`, used by nobody else (contract above).
+    let law = unsafe { &*instance.cast::<L>() };
+    match catch_unwind(AssertUnwindSafe(|| law.state_size())) {
+        Ok(size) => size,
+        Err(payload) => {
+            take_panic_location();
+            drop_payload(payload);
+            0
+        }
+    }
+}
+
+/// Body of `skyloop_law_save_state` (stateful laws). Allocates nothing unless the law
+/// panics.
+///
+/// # Safety
+/// As [`step`]; `buf` is writable for `capacity` bytes and `len` is null or writable, for
+/// the duration of the call.
+pub unsafe fn save_state<L: LawState>(
+    instance: *mut c_void,
+    buf: *mut u8,
+    capacity: usize,
+    len: *mut usize,
+    error: *mut MessageBuffer,
+) -> i32 {
+    // SAFETY: `error` is null or valid and exclusively ours for the call (contract above).
+    let error = unsafe { error.as_mut() };
+    if instance.is_null() || len.is_null() || (buf.is_null() && capacity > 0) {
+        set_message(
+            error,
+            "skyloop_law_save_state: null instance, buffer or length",
+        );
+        return STATE_ERROR;
+    }
+    // SAFETY: non-null, made by `create::<L>`, used by nobody else (contract above).
+    let law = unsafe { &*instance.cast::<L>() };
+    let out: &mut [u8] = if capacity == 0 {
+        &mut []
+    } else {
+        // SAFETY: non-null and writable for `capacity` bytes for the call (contract above).
+        unsafe { std::slice::from_raw_parts_mut(buf, capacity) }
+    };
+    match catch_unwind(AssertUnwindSafe(|| law.save_state(out))) {
+        Ok(Ok(written)) if written <= capacity => {
+            // SAFETY: non-null and writable for the call (contract above).
+            unsafe { len.write(written) };
+            STATE_OK
+        }
+        Ok(Ok(_)) => {
+            set_message(
+                error,
+                "the law reported more state bytes than the buffer holds",
+            );
+            STATE_ERROR
+        }
+        Ok(Err(message)) => {
+            set_message(error, message);
+            STATE_ERROR
+        }
+        Err(payload) => {
+            write_panic(error, payload);
+            STATE_PANIC
+        }
+    }
+}
+
+/// Body of `skyloop_law_restore_state` (stateful laws).
+///
+/// # Safety
+/// As [`step`]; `buf` is readable for `len` bytes (or `len` is 0) for the duration of the
+/// call.
+pub unsafe fn restore_state<L: LawState>(
+    instance: *mut c_void,
+    buf: *const u8,
+    len: usize,
+    error: *mut MessageBuffer,
+) -> i32 {
+    // SAFETY: `error` is null or valid and exclusively ours for the call (contract above).
+    let error = unsafe { error.as_mut() };
+    if instance.is_null() || (buf.is_null() && len > 0) {
+        set_message(error, "skyloop_law_restore_state: null instance or buffer");
+        return STATE_ERROR;
+    }
+    // SAFETY: non-null, made by `create::<L>`, used by nobody else (contract above).
+    let law = unsafe { &mut *instance.cast::<L>() };
+    let bytes: &[u8] = if len == 0 {
+        &[]
+    } else {
+        // SAFETY: non-null and readable for `len` bytes for the call (contract above).
+        unsafe { std::slice::from_raw_parts(buf, len) }
+    };
+    match catch_unwind(AssertUnwindSafe(|| law.restore_state(bytes))) {
+        Ok(Ok(())) => STATE_OK,
+        Ok(Err(message)) => {
+            set_message(error, &message);
+            STATE_ERROR
+        }
+        Err(payload) => {
+            write_panic(error, payload);
+            STATE_PANIC
+        }
+    }
+}
+
+/// Body of a stateless law's `skyloop_law_save_state`: zero bytes.
+///
+/// # Safety
+/// `len` and `error` are null or writable for the duration of the call.
+pub unsafe fn save_stateless(len: *mut usize, error: *mut MessageBuffer) -> i32 {
+    if len.is_null() {
+        // SAFETY: `error` is null or valid for the call (contract above).
+        set_message(
+            unsafe { error.as_mut() },
+            "skyloop_law_save_state: null length",
+        );
+        return STATE_ERROR;
+    }
+    // SAFETY: non-null and writable for the call (contract above).
+    unsafe { len.write(0) };
+    STATE_OK
+}
+
+/// Body of a stateless law's `skyloop_law_restore_state`: only an empty state is its own.
+///
+/// # Safety
+/// `error` is null or writable for the duration of the call.
+pub unsafe fn restore_stateless(len: usize, error: *mut MessageBuffer) -> i32 {
+    if len == 0 {
+        return STATE_OK;
+    }
+    let mut text = MessageBuffer::new();
+    // Formatting into the fixed buffer cannot fail and does not allocate.
+    let _ = write!(
+        text,
+        "the law is stateless; it was given {len} bytes of state"
+    );
+    // SAFETY: `error` is null or valid for the call (contract above).
+    set_message(unsafe { error.as_mut() }, text.as_str());
+    STATE_ERROR
 }
 
 /// Writes `panicked at <file:line:column>: <payload>` (`panicked: <payload>` when the

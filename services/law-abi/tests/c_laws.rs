@@ -10,11 +10,12 @@ mod common;
 use common::*;
 use skyloop_law_abi::abi::{
     AbiStr, LawInput, LawOutput, MessageBuffer, ABI_DAMPERS, ABI_STATE_DOF, ABI_VERSION,
-    MAX_METADATA_LEN, MESSAGE_CAPACITY, STEP_ERROR, STEP_OK, STEP_PANIC, SYMBOL_ABI_VERSION,
-    SYMBOL_ALLOCATIONS, SYMBOL_CREATE, SYMBOL_DESTROY, SYMBOL_NAME, SYMBOL_STEP, SYMBOL_VERSION,
+    MAX_METADATA_LEN, MESSAGE_CAPACITY, STATE_ERROR, STATE_OK, STATE_PANIC, STEP_ERROR, STEP_OK,
+    STEP_PANIC, SYMBOL_ABI_VERSION, SYMBOL_ALLOCATIONS, SYMBOL_CREATE, SYMBOL_DESTROY, SYMBOL_NAME,
+    SYMBOL_RESTORE_STATE, SYMBOL_SAVE_STATE, SYMBOL_STATE_SIZE, SYMBOL_STEP, SYMBOL_VERSION,
 };
 use skyloop_law_abi::host::thread_allocations;
-use skyloop_law_abi::{PluginError, PluginLibrary, StepFault, StepSide};
+use skyloop_law_abi::{PluginError, PluginLibrary, SavedState, StepFault, StepSide};
 use skyloop_shared_types::state::{VehicleState, HEAVE, PITCH, ROLL, WHEEL0};
 use std::mem::{offset_of, size_of};
 use std::path::{Path, PathBuf};
@@ -85,6 +86,9 @@ fn the_c_header_has_the_rust_abis_layouts_constants_and_symbols() {
         ("SKYLOOP_LAW_STEP_OK", STEP_OK as usize),
         ("SKYLOOP_LAW_STEP_ERROR", STEP_ERROR as usize),
         ("SKYLOOP_LAW_STEP_PANIC", STEP_PANIC as usize),
+        ("SKYLOOP_LAW_STATE_OK", STATE_OK as usize),
+        ("SKYLOOP_LAW_STATE_ERROR", STATE_ERROR as usize),
+        ("SKYLOOP_LAW_STATE_PANIC", STATE_PANIC as usize),
         ("SKYLOOP_LAW_HEAVE", HEAVE),
         ("SKYLOOP_LAW_PITCH", PITCH),
         ("SKYLOOP_LAW_ROLL", ROLL),
@@ -146,6 +150,12 @@ fn the_c_header_has_the_rust_abis_layouts_constants_and_symbols() {
          typedef int32_t (*step_fn)(void *, const skyloop_law_input *, skyloop_law_output *, skyloop_law_message *);\n\
          typedef void (*destroy_fn)(void *);\n\
          typedef uint64_t (*allocations_fn)(void);\n\
+         typedef size_t (*state_size_fn)(void *);\n\
+         typedef int32_t (*save_state_fn)(void *, uint8_t *, size_t, size_t *, skyloop_law_message *);\n\
+         typedef int32_t (*restore_state_fn)(void *, const uint8_t *, size_t, skyloop_law_message *);\n\
+         state_size_fn check_state_size = skyloop_law_state_size;\n\
+         save_state_fn check_save_state = skyloop_law_save_state;\n\
+         restore_state_fn check_restore_state = skyloop_law_restore_state;\n\
          abi_version_fn check_abi_version = skyloop_law_abi_version;\n\
          name_fn check_name = skyloop_law_name, check_version = skyloop_law_version;\n\
          create_fn check_create = skyloop_law_create;\n\
@@ -173,7 +183,13 @@ fn the_c_header_has_the_rust_abis_layouts_constants_and_symbols() {
     let header = std::fs::read_to_string(header_dir().join("skyloop_law.h")).unwrap();
     let declared: Vec<&str> = header
         .lines()
-        .filter(|l| !l.trim_start().starts_with(['*', '/', '#']) && !l.contains("static inline"))
+        // Not comments, preprocessor lines, inline helpers, or the body of the
+        // SKYLOOP_LAW_STATELESS macro (whose lines end in a backslash).
+        .filter(|l| {
+            !l.trim_start().starts_with(['*', '/', '#'])
+                && !l.contains("static inline")
+                && !l.trim_end().ends_with('\\')
+        })
         .filter_map(|l| {
             // The identifier right before the first `(` of a declaration line.
             let before = &l[..l.find('(')?];
@@ -191,6 +207,9 @@ fn the_c_header_has_the_rust_abis_layouts_constants_and_symbols() {
         SYMBOL_STEP,
         SYMBOL_DESTROY,
         SYMBOL_ALLOCATIONS,
+        SYMBOL_STATE_SIZE,
+        SYMBOL_SAVE_STATE,
+        SYMBOL_RESTORE_STATE,
     ]
     .iter()
     .map(|s| symbol_text(s))
@@ -270,6 +289,189 @@ fn the_c_example_law_runs_in_the_host_like_a_rust_plugin() {
         Err(PluginError::Create { law, message }) => {
             assert_eq!(law, "skyhook-onoff");
             assert!(message.starts_with("gain.ron: gain_a_per_m_s"), "{message}");
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn the_c_example_law_declares_itself_stateless() {
+    let Some(cc) = c_compiler() else { return };
+    let dir = TempDir::new();
+    compile_law(
+        &cc,
+        &[repo_file("services/laws/c/skyhook_onoff.c")],
+        &dir,
+        "libskyloop_law_skyhook_onoff.so",
+    );
+    let library = PluginLibrary::open("skyhook-onoff", &dir.policy()).unwrap();
+    assert!(library.supports_state());
+    let mut law = library.instantiate(&vehicle_ron(), "", "p.ron").unwrap();
+    let mut buf = [0xAAu8; 64];
+    let before = thread_allocations::count().unwrap();
+    assert_eq!(law.save_state(&mut buf), Ok(SavedState::Stateless));
+    assert_eq!(
+        thread_allocations::count().unwrap(),
+        before,
+        "the save allocated"
+    );
+    assert_eq!(buf, [0xAA; 64], "a stateless save writes nothing");
+    law.restore_state(&[]).unwrap();
+    match law.restore_state(&[1, 2, 3]) {
+        Err(PluginError::StateRefused { law, message }) => {
+            assert_eq!(law, "skyhook-onoff");
+            assert!(message.contains("stateless"), "{message}");
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+/// The law of [`a_c_law_that_allocates_in_its_step_is_seen`] without a step that
+/// allocates, plus `extra` (C source).
+fn minimal_c_law(name: &str, extra: &str) -> String {
+    format!(
+        r#"#include <stdlib.h>
+#include "skyloop_law.h"
+uint32_t skyloop_law_abi_version(void) {{ return SKYLOOP_LAW_ABI_VERSION; }}
+skyloop_law_str skyloop_law_name(void) {{ return skyloop_law_str_from("{name}"); }}
+skyloop_law_str skyloop_law_version(void) {{ return skyloop_law_str_from("0.1.0"); }}
+uint64_t skyloop_law_allocations(void) {{ return 0; }}
+void *skyloop_law_create(skyloop_law_str v, skyloop_law_str p, skyloop_law_str o,
+                         skyloop_law_message *e) {{
+    (void)v; (void)p; (void)o; (void)e;
+    return calloc(1, sizeof(double));
+}}
+int32_t skyloop_law_step(void *instance, const skyloop_law_input *input,
+                         skyloop_law_output *output, skyloop_law_message *error) {{
+    (void)error;
+    double *sum = instance;
+    *sum += input->time_s;
+    /* A running sum of the times: the output depends on every tick so far. */
+    for (int d = 0; d < SKYLOOP_LAW_DAMPERS; d++) output->current_a[d] = 1e-3 * *sum;
+    return SKYLOOP_LAW_STEP_OK;
+}}
+void skyloop_law_destroy(void *instance) {{ free(instance); }}
+{extra}
+"#
+    )
+}
+
+/// A law built before the state functions (ABI version 1 as it was) still loads, and says
+/// nothing of its state: "unsupported", distinct from stateless; a restore is refused.
+#[test]
+fn a_c_law_without_state_functions_loads_and_its_state_is_unsupported() {
+    let Some(cc) = c_compiler() else { return };
+    let dir = TempDir::new();
+    let source = dir.join("old.c");
+    std::fs::write(&source, minimal_c_law("old", "")).unwrap();
+    compile_law(&cc, &[source], &dir, "libskyloop_law_old.so");
+    let library = PluginLibrary::open("old", &dir.policy()).unwrap();
+    assert!(!library.supports_state());
+    let mut law = library.instantiate(&vehicle_ron(), "", "p").unwrap();
+    assert!(law.step(&input(1)).is_ok());
+    assert_eq!(law.save_state(&mut [0u8; 8]), Ok(SavedState::Unsupported));
+    match law.restore_state(&[]) {
+        Err(e @ PluginError::StateUnsupported { .. }) => {
+            assert!(e.to_string().contains("skyloop_law_state_size"), "{e}")
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+/// A stateful C law (a running sum): saved, restored into a fresh instance, the two
+/// continue with the same bits; a state that does not fit is "too large"; a save or a
+/// restore that returns an error is reported with its message; a plugin exporting only
+/// part of the state functions is refused at load.
+#[test]
+fn a_stateful_c_law_saves_and_restores_its_state() {
+    let Some(cc) = c_compiler() else { return };
+    let dir = TempDir::new();
+    let source = dir.join("summing.c");
+    std::fs::write(
+        &source,
+        minimal_c_law(
+            "summing",
+            r#"#include <string.h>
+size_t skyloop_law_state_size(void *instance) { (void)instance; return sizeof(double); }
+int32_t skyloop_law_save_state(void *instance, uint8_t *buf, size_t capacity, size_t *len,
+                               skyloop_law_message *error) {
+    if (*(double *)instance < 0) {
+        skyloop_law_message_set(error, "negative sum");
+        return SKYLOOP_LAW_STATE_ERROR;
+    }
+    if (capacity < sizeof(double)) return SKYLOOP_LAW_STATE_ERROR;
+    memcpy(buf, instance, sizeof(double));
+    *len = sizeof(double);
+    return SKYLOOP_LAW_STATE_OK;
+}
+int32_t skyloop_law_restore_state(void *instance, const uint8_t *buf, size_t len,
+                                  skyloop_law_message *error) {
+    if (len != sizeof(double)) {
+        skyloop_law_message_set(error, "not 8 bytes");
+        return SKYLOOP_LAW_STATE_ERROR;
+    }
+    memcpy(instance, buf, sizeof(double));
+    return SKYLOOP_LAW_STATE_OK;
+}"#,
+        ),
+    )
+    .unwrap();
+    compile_law(&cc, &[source], &dir, "libskyloop_law_summing.so");
+    let library = PluginLibrary::open("summing", &dir.policy()).unwrap();
+    let mut law = library.instantiate(&vehicle_ron(), "", "p").unwrap();
+    for k in 0..300 {
+        law.step(&input(k)).unwrap();
+    }
+    let mut buf = [0u8; 16];
+    assert_eq!(
+        law.save_state(&mut buf[..4]),
+        Ok(SavedState::TooLarge { size_bytes: 8 })
+    );
+    assert_eq!(
+        law.save_state(&mut buf),
+        Ok(SavedState::Saved { len_bytes: 8 })
+    );
+    let mut restored = library.instantiate(&vehicle_ron(), "", "p").unwrap();
+    restored.restore_state(&buf[..8]).unwrap();
+    for k in 300..1200 {
+        let (a, b) = (
+            law.step(&input(k)).unwrap(),
+            restored.step(&input(k)).unwrap(),
+        );
+        assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "tick {k}");
+    }
+    match restored.restore_state(&buf[..3]) {
+        Err(PluginError::StateRefused { message, .. }) => {
+            assert_eq!(message, "refused: not 8 bytes")
+        }
+        other => panic!("{other:?}"),
+    }
+    // A negative sum: the save's error comes back as a fault with the law's message.
+    restored.restore_state(&(-1.0f64).to_ne_bytes()).unwrap();
+    match restored.save_state(&mut buf) {
+        Err(StepFault::Error(m)) => assert_eq!(m.as_str(), "negative sum"),
+        other => panic!("{other:?}"),
+    }
+
+    let partial = dir.join("partial.c");
+    std::fs::write(
+        &partial,
+        minimal_c_law(
+            "partial",
+            "size_t skyloop_law_state_size(void *instance) { (void)instance; return 0; }",
+        ),
+    )
+    .unwrap();
+    compile_law(&cc, &[partial], &dir, "libskyloop_law_partial.so");
+    match PluginLibrary::open("partial", &dir.policy()) {
+        Err(PluginError::MissingSymbol {
+            symbol, message, ..
+        }) => {
+            assert_eq!(symbol, "skyloop_law_save_state");
+            assert!(
+                message.contains("exports skyloop_law_state_size"),
+                "{message}"
+            );
         }
         other => panic!("{other:?}"),
     }

@@ -22,7 +22,8 @@
  * (with /opt/skyloop/laws among the controller's plugin_dirs).
  *
  * The step allocates nothing, takes no lock and makes no system call: it reads the
- * input, computes four numbers and writes them.
+ * input, computes four numbers and writes them. The law is stateless, and declares it
+ * (SKYLOOP_LAW_STATELESS).
  */
 #include <math.h>
 #include <stdio.h>
@@ -45,6 +46,10 @@ uint32_t skyloop_law_abi_version(void) { return SKYLOOP_LAW_ABI_VERSION; }
 skyloop_law_str skyloop_law_name(void) { return skyloop_law_str_from("skyhook-onoff"); }
 skyloop_law_str skyloop_law_version(void) { return skyloop_law_str_from("1.0.0"); }
 uint64_t skyloop_law_allocations(void) { return 0; }
+
+/* The law has no memory (its currents depend on the tick's estimate alone): it says so,
+ * so that a recording of it can be replayed from any keyframe. */
+SKYLOOP_LAW_STATELESS()
 
 /* A NUL-terminated copy of a borrowed string (creation may allocate). */
 static char *copy_of(skyloop_law_str s) {

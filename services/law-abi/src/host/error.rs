@@ -194,4 +194,18 @@ pub enum PluginError {
         /// The plugin's message.
         message: String,
     },
+    /// A state restore was asked of a law whose plugin exports no state functions.
+    #[error("law `{law}` cannot restore a state: its plugin exports no skyloop_law_state_size")]
+    StateUnsupported {
+        /// The law's name.
+        law: String,
+    },
+    /// The law refused the state it was given (or panicked restoring it).
+    #[error("law `{law}` refused the state: {message}")]
+    StateRefused {
+        /// The law's name.
+        law: String,
+        /// Why, in the plugin's words.
+        message: String,
+    },
 }

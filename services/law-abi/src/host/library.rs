@@ -14,8 +14,9 @@ use super::thread_allocations;
 use super::{FaultMessage, PluginError, PluginPolicy, StepFault};
 use crate::abi::{
     AbiStr, AbiVersionFn, AllocationsFn, CreateFn, DestroyFn, LawInput, LawOutput, MessageBuffer,
-    NameFn, StepFn, ABI_VERSION, MAX_METADATA_LEN, STEP_ERROR, STEP_OK, STEP_PANIC,
-    SYMBOL_ABI_VERSION, SYMBOL_ALLOCATIONS, SYMBOL_CREATE, SYMBOL_DESTROY, SYMBOL_NAME,
+    NameFn, RestoreStateFn, SaveStateFn, StateSizeFn, StepFn, ABI_VERSION, MAX_METADATA_LEN,
+    STEP_ERROR, STEP_OK, STEP_PANIC, SYMBOL_ABI_VERSION, SYMBOL_ALLOCATIONS, SYMBOL_CREATE,
+    SYMBOL_DESTROY, SYMBOL_NAME, SYMBOL_RESTORE_STATE, SYMBOL_SAVE_STATE, SYMBOL_STATE_SIZE,
     SYMBOL_STEP, SYMBOL_VERSION,
 };
 use libloading::os::unix::Library;
@@ -23,6 +24,14 @@ use std::ffi::c_void;
 use std::fmt::{self, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+
+/// The three optional state functions, all or none.
+#[derive(Clone, Copy)]
+pub(super) struct StateFns {
+    pub(super) size: StateSizeFn,
+    pub(super) save: SaveStateFn,
+    pub(super) restore: RestoreStateFn,
+}
 
 /// One loaded plugin library, shared by its instances.
 pub struct PluginLibrary {
@@ -34,8 +43,10 @@ pub struct PluginLibrary {
     step: StepFn,
     destroy: DestroyFn,
     allocations: AllocationsFn,
+    /// The optional state functions (`None`: the plugin does not export them).
+    pub(super) state: Option<StateFns>,
     /// Announced calls into this library, shared by every handle of the same loaded file.
-    activity: Arc<Activity>,
+    pub(super) activity: Arc<Activity>,
     // Declared last: the function pointers above point into it, and every `PluginLaw`
     // holds an `Arc<PluginLibrary>`, so it is unloaded only after the last instance.
     _object: Arc<LoadedObject>,
@@ -90,6 +101,7 @@ impl PluginLibrary {
         let step: StepFn = unsafe { symbol(library, SYMBOL_STEP, &path) }?;
         let destroy: DestroyFn = unsafe { symbol(library, SYMBOL_DESTROY, &path) }?;
         let allocations: AllocationsFn = unsafe { symbol(library, SYMBOL_ALLOCATIONS, &path) }?;
+        let state = state_fns(library, &path)?;
         let name = metadata(name_fn, "name", &path)?;
         let version = metadata(version_fn, "version", &path)?;
         Ok(Arc::new(PluginLibrary {
@@ -101,6 +113,7 @@ impl PluginLibrary {
             step,
             destroy,
             allocations,
+            state,
             // The address of a symbol identifies the loaded file in this process.
             activity: Activity::of_library(allocations as usize),
             _object: Arc::clone(&object),
@@ -125,6 +138,12 @@ impl PluginLibrary {
     /// SHA-256 of the file loaded, lowercase hex.
     pub fn sha256_hex(&self) -> &str {
         &self.sha256_hex
+    }
+
+    /// True when the plugin exports the state functions (its laws may still be
+    /// stateless: [`PluginLaw::save_state`] tells).
+    pub fn supports_state(&self) -> bool {
+        self.state.is_some()
     }
 
     /// Heap allocations made inside the plugin so far (by its own allocator, which the
@@ -215,9 +234,9 @@ pub struct ObservedStep {
 
 /// An instance of a plugin's law.
 pub struct PluginLaw {
-    instance: *mut c_void,
-    message: MessageBuffer,
-    library: Arc<PluginLibrary>,
+    pub(super) instance: *mut c_void,
+    pub(super) message: MessageBuffer,
+    pub(super) library: Arc<PluginLibrary>,
 }
 
 // SAFETY: a law is `Send` by the export trait's bound (`Law: Send`), so its instance may
@@ -359,6 +378,40 @@ unsafe fn symbol<T: Copy>(
             message: e.to_string(),
         }),
     }
+}
+
+/// The optional state functions: none when `skyloop_law_state_size` is absent (the law
+/// does not support save/restore, an ABI version 1 plugin built before them); all three
+/// when it is present, or the plugin is refused naming the missing one.
+fn state_fns(library: &Library, path: &Path) -> Result<Option<StateFns>, PluginError> {
+    // SAFETY: ABI v1 declares `skyloop_law_state_size` (optional) with exactly this type.
+    let Ok(size) = (unsafe { symbol::<StateSizeFn>(library, SYMBOL_STATE_SIZE, path) }) else {
+        return Ok(None);
+    };
+    let partial = |e: PluginError| match e {
+        PluginError::MissingSymbol {
+            path,
+            symbol,
+            message,
+        } => PluginError::MissingSymbol {
+            path,
+            symbol,
+            message: format!(
+                "it exports skyloop_law_state_size, so it must export the other state \
+                 functions too ({message})"
+            ),
+        },
+        other => other,
+    };
+    // SAFETY (both): ABI v1 declares these optional symbols with exactly these types.
+    let save: SaveStateFn = unsafe { symbol(library, SYMBOL_SAVE_STATE, path) }.map_err(partial)?;
+    let restore: RestoreStateFn =
+        unsafe { symbol(library, SYMBOL_RESTORE_STATE, path) }.map_err(partial)?;
+    Ok(Some(StateFns {
+        size,
+        save,
+        restore,
+    }))
 }
 
 /// Reads the static name or version: UTF-8, non-empty, at most [`MAX_METADATA_LEN`].

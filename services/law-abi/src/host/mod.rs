@@ -2,13 +2,15 @@
 //! says where plugins may come from, [`PluginLibrary`] (a verified, loaded plugin),
 //! [`PluginLaw`] (an instance of its law, stepped on the real-time path) and
 //! [`PluginLaw::step_observed`], a step with what it cost ([`StepProbe`]: CPU time,
-//! voluntary context switches) and how often it allocated, told apart from other threads'
+//! voluntary context switches) and how often it allocated, and the optional save/restore
+//! of a law's state for keyframes ([`SavedState`]), told apart from other threads'
 //! calls into the same library (the `activity` module).
 
 mod activity;
 mod elf;
 mod error;
 mod fault;
+mod law_state;
 mod library;
 pub mod private_copy;
 mod probe;
@@ -17,6 +19,7 @@ pub mod thread_allocations;
 
 pub use error::PluginError;
 pub use fault::{FaultMessage, StepFault};
+pub use law_state::SavedState;
 pub use library::{ObservedStep, PluginLaw, PluginLibrary, StepSide};
 pub use private_copy::{LoadedObject, PrivateCopy, MAX_LIBRARY_BYTES};
 pub use probe::{clock_ns, voluntary_switches, StepProbe, StepUsage};

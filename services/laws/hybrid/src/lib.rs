@@ -28,7 +28,10 @@ impl Law for HybridPlugin {
     }
 }
 
-export_law!(HybridPlugin);
+// The law has no memory: the blend of two memoryless laws (neither the skyhook nor the
+// groundhook part filters or integrates anything), so its currents depend on the tick's
+// estimate alone.
+export_law!(HybridPlugin, stateless);
 
 #[cfg(test)]
 mod tests {

@@ -46,7 +46,8 @@ impl Law for PassivePlugin {
     }
 }
 
-export_law!(PassivePlugin);
+// The law has no memory: a constant current.
+export_law!(PassivePlugin, stateless);
 
 #[cfg(test)]
 mod tests {

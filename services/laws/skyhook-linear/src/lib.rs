@@ -18,4 +18,5 @@ impl SkyhookVariant for SkyhookLinear {
 /// The plugin this crate exports.
 pub type SkyhookLinearPlugin = SkyhookPlugin<SkyhookLinear>;
 
-export_law!(SkyhookLinearPlugin);
+// The law has no memory: its currents depend on the tick's estimate alone.
+export_law!(SkyhookLinearPlugin, stateless);

@@ -18,4 +18,5 @@ impl SkyhookVariant for SkyhookNonlinear {
 /// The plugin this crate exports.
 pub type SkyhookNonlinearPlugin = SkyhookPlugin<SkyhookNonlinear>;
 
-export_law!(SkyhookNonlinearPlugin);
+// The law has no memory: its currents depend on the tick's estimate alone.
+export_law!(SkyhookNonlinearPlugin, stateless);
