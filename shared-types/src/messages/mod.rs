@@ -7,6 +7,7 @@
 //! CLOCK_MONOTONIC stamps, so that any subscriber can read latency without extra traffic.
 
 mod command;
+mod controller_keyframe;
 mod estimate;
 mod header;
 mod law_control;
@@ -17,6 +18,10 @@ mod stats;
 mod truth;
 
 pub use command::{Command, CommandStatus, LAW_NAME_BYTES};
+pub use controller_keyframe::{
+    ControllerKeyframe, LawIdentityStatus, LawSlotKind, LawSnapshot, LawStateStatus, SlewSnapshot,
+    CONTROLLER_KEYFRAME_FORMAT, KEYFRAME_NOTE_BYTES, LAW_SHA256_HEX_BYTES, LAW_STATE_BYTES,
+};
 pub use estimate::{Estimate, EstimateStatus};
 pub use header::{MessageHeader, StepStamps};
 pub use law_control::{
