@@ -10,6 +10,7 @@
 /// can dev-depend on without iceoryx2); re-exported for tests written against this path.
 pub use skyloop_test_support::alloc_count;
 pub mod clock;
+pub mod controller_keyframes;
 pub mod events;
 pub mod guard;
 pub mod law_control;
