@@ -12,6 +12,7 @@
 //! - [`export_csv`]: one CSV per topic; [`tick_samples`]: Truth and Command as the
 //!   simulator's tick samples, for the plots.
 
+pub mod controller_keyframe;
 pub mod export;
 pub mod reader;
 pub mod real;
@@ -19,6 +20,7 @@ pub mod records;
 pub mod samples;
 pub mod writer;
 
+pub use controller_keyframe::ControllerKeyframeRecord;
 pub use export::{export_csv, table_file_name, ExportedTable};
 pub use reader::{read_recording, ChannelInfo, Damage, RecordedMessage, Recording};
 pub use real::Real;
