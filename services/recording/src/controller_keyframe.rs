@@ -252,7 +252,7 @@ fn from_hex(hex: &str, out: &mut [u8; LAW_STATE_BYTES]) -> Result<usize, RecordE
         detail,
     };
     let digits = hex.as_bytes();
-    if digits.len() % 2 != 0 {
+    if !digits.len().is_multiple_of(2) {
         return Err(bad(format!("{} hex digits, an odd number", digits.len())));
     }
     let len = digits.len() / 2;
