@@ -12,7 +12,9 @@
 //!    (`getrusage(RUSAGE_THREAD).ru_nvcsw`) — a law step makes no system call, so it
 //!    slept, waited for a lock or did I/O; preemption and VM stalls are involuntary;
 //! 4. a non-finite current or one outside `[0, i_max]`;
-//! 5. overruns: `overruns` of its last [`OVERRUN_WINDOW`] steps over the budget.
+//! 5. overruns: `overruns` of its last [`OVERRUN_WINDOW`] steps over the budget;
+//! 6. a failed save of its state at a keyframe tick ([`LawFault::StateSave`], judged at
+//!    the step of the tick after: see [`crate::keyframe`]).
 //!
 //! Each is judged on the step it happens in, so the law is taken out at that tick. A
 //! step's time is the stepping thread's CPU time (CLOCK_THREAD_CPUTIME_ID), not the wall
@@ -20,6 +22,7 @@
 //! overrun. And one slow step is not yet a fault (a law that really overruns does so on
 //! every step; a single interrupted step on a shared machine must not swap the law).
 
+use crate::law_identity::LawIdentity;
 use skyloop_fmi::FmuLaw;
 use skyloop_law_abi::host::{thread_allocations, StepProbe};
 use skyloop_law_abi::{FaultMessage, LawInput, ObservedStep, PluginLaw, StepFault, StepSide};
@@ -80,6 +83,10 @@ pub enum LawFault {
         /// Wall time of the step, ns.
         wall_ns: u64,
     },
+    /// The save of its state at a keyframe tick failed (an error, a panic, an
+    /// allocation): the law is taken out at the next step, since a law that cannot say
+    /// its state may no longer hold a consistent one.
+    StateSave(FaultMessage),
     /// Too many steps took longer than the budget.
     Overrun {
         /// How long the last one took, ns of CPU.
@@ -102,6 +109,7 @@ impl LawFault {
             LawFault::Allocated { .. } => "allocation",
             LawFault::Blocked { .. } => "blocked",
             LawFault::Overrun { .. } => "overrun",
+            LawFault::StateSave(_) => "state-save",
         }
     }
 }
@@ -137,6 +145,7 @@ impl std::fmt::Display for LawFault {
                 if *voluntary_switches == 1 { "" } else { "es" },
                 *wall_ns as f64 / 1e3
             ),
+            LawFault::StateSave(m) => write!(f, "the save of its state at a keyframe failed: {m}"),
             LawFault::Overrun {
                 took_ns,
                 budget_ns,
@@ -185,7 +194,7 @@ impl ObservedLaw for FmuLaw {
 /// What computes the currents. (The plugin variant is the large one; an `ActiveLaw` is
 /// boxed as a whole, so boxing the variant would only add an indirection.)
 #[allow(clippy::large_enum_variant)]
-enum LawBody {
+pub(crate) enum LawBody {
     /// A plugin instance.
     Plugin(PluginLaw),
     /// An FMU instance.
@@ -201,7 +210,7 @@ enum LawBody {
 pub struct StepGuard {
     side: StepSide,
     /// Bit i set: the step i steps ago was over budget.
-    overrun_bits: u16,
+    pub(crate) overrun_bits: u16,
 }
 
 impl StepGuard {
@@ -258,8 +267,12 @@ impl StepGuard {
 pub struct ActiveLaw {
     generation: u64,
     name: [u8; LAW_NAME_BYTES],
-    body: LawBody,
-    guard: StepGuard,
+    pub(crate) body: LawBody,
+    pub(crate) guard: StepGuard,
+    /// Which file and parameters made it (what a keyframe names).
+    pub(crate) identity: LawIdentity,
+    /// A fault judged outside a step (a failed state save), reported by the next step.
+    pub(crate) pending_fault: Option<LawFault>,
 }
 
 impl ActiveLaw {
@@ -270,6 +283,8 @@ impl ActiveLaw {
             name: Command::encode_law_name(law.name()),
             body: LawBody::Plugin(law),
             guard: StepGuard::new(StepSide::Loop),
+            identity: LawIdentity::UNKNOWN,
+            pending_fault: None,
         }
     }
 
@@ -280,6 +295,8 @@ impl ActiveLaw {
             name: Command::encode_law_name(law.name()),
             body: LawBody::Fmu(law),
             guard: StepGuard::new(StepSide::Loop),
+            identity: LawIdentity::UNKNOWN,
+            pending_fault: None,
         }
     }
 
@@ -292,12 +309,35 @@ impl ActiveLaw {
                 current_a: [current_a; 4],
             },
             guard: StepGuard::new(StepSide::Loop),
+            identity: LawIdentity::UNKNOWN,
+            pending_fault: None,
         }
+    }
+
+    /// This law, named by `identity` (the loader sets it; a keyframe records it).
+    pub fn with_identity(mut self, identity: LawIdentity) -> Self {
+        self.identity = identity;
+        self
+    }
+
+    /// Which file and parameters made this law.
+    pub fn identity(&self) -> &LawIdentity {
+        &self.identity
     }
 
     /// Which install this is ([`SAFE_GENERATION`] for the safe law).
     pub fn generation(&self) -> u64 {
         self.generation
+    }
+
+    /// What a keyframe slot holding this law says it is.
+    pub fn slot_kind(&self) -> skyloop_shared_types::messages::LawSlotKind {
+        use skyloop_shared_types::messages::LawSlotKind;
+        match self.body {
+            LawBody::Plugin(_) => LawSlotKind::Plugin,
+            LawBody::Fmu(_) => LawSlotKind::Fmu,
+            LawBody::Safe { .. } => LawSlotKind::Safe,
+        }
     }
 
     /// True for the safe law.
@@ -331,6 +371,9 @@ impl ActiveLaw {
     /// at this tick ([`StepGuard::step`]). Allocates nothing.
     #[allow(clippy::result_large_err)] // As `StepGuard::step`: no allocation for a fault.
     pub fn step(&mut self, input: &LawInput, limits: &StepLimits) -> Result<[f64; 4], LawFault> {
+        if let Some(fault) = self.pending_fault.take() {
+            return Err(fault);
+        }
         match &mut self.body {
             LawBody::Safe { current_a } => Ok(*current_a),
             LawBody::Plugin(law) => self.guard.step(law, input, limits),

@@ -13,6 +13,7 @@
 //! allocations. Only a law that passes all of it reaches the install slot.
 
 use crate::active_law::{ActiveLaw, ObservedLaw, StepGuard, StepLimits};
+use crate::law_identity::LawIdentity;
 use crate::law_spec::LawFileKind;
 use serde::Serialize;
 use skyloop_fmi::{Direction, FmuLaw, FmuLawLibrary, FmuLimits, OutputKind};
@@ -178,9 +179,11 @@ impl LawLoader {
         let loaded = self.load(spec, params_ron, params_origin)?;
         let mut instance = loaded.instantiate(&self.vehicle_ron, params_ron, params_origin)?;
         let shadow_estimates = self.shadow_run(&mut instance, recent)?;
+        let description = loaded.describe(generation, params_ron, params_origin, shadow_estimates);
+        let identity = LawIdentity::new(spec, &description.sha256, params_ron, params_origin);
         Ok(PreparedLaw {
-            description: loaded.describe(generation, params_ron, params_origin, shadow_estimates),
-            law: Box::new(instance.into_active(generation)),
+            description,
+            law: Box::new(instance.into_active(generation).with_identity(identity)),
         })
     }
 
@@ -194,14 +197,29 @@ impl LawLoader {
         params_ron: &str,
         params_origin: &str,
     ) -> Result<PreparedLaw, String> {
+        self.prepare_fresh(spec, params_ron, params_origin, 1)
+    }
+
+    /// [`Self::prepare_initial`] installed as `generation`: a fresh instance, after a
+    /// shadow run of a probe at rest. What a keyframe's restore builds its laws with
+    /// (`crate::keyframe`), before it sets their state.
+    pub fn prepare_fresh(
+        &self,
+        spec: &str,
+        params_ron: &str,
+        params_origin: &str,
+        generation: u64,
+    ) -> Result<PreparedLaw, String> {
         let loaded = self.load(spec, params_ron, params_origin)?;
         let mut probe = loaded.instantiate(&self.vehicle_ron, params_ron, params_origin)?;
         let shadow_estimates = self.shadow_run(&mut probe, &[])?;
         drop(probe);
         let fresh = loaded.instantiate(&self.vehicle_ron, params_ron, params_origin)?;
+        let description = loaded.describe(generation, params_ron, params_origin, shadow_estimates);
+        let identity = LawIdentity::new(spec, &description.sha256, params_ron, params_origin);
         Ok(PreparedLaw {
-            description: loaded.describe(1, params_ron, params_origin, shadow_estimates),
-            law: Box::new(fresh.into_active(1)),
+            description,
+            law: Box::new(fresh.into_active(generation).with_identity(identity)),
         })
     }
 

@@ -15,7 +15,7 @@ use crate::active_law::{ActiveLaw, LawFault, StepLimits};
 use crate::swap_channels::{LawEvent, RealtimeEnd, TakeOverCause};
 use skyloop_law_abi::LawInput;
 use skyloop_shared_types::config::{LawFallback, SwapConfig};
-use skyloop_shared_types::messages::{CommandStatus, LAW_NAME_BYTES};
+use skyloop_shared_types::messages::{CommandStatus, SlewSnapshot, LAW_NAME_BYTES};
 use std::mem;
 
 /// Limits the change of each current per tick for a number of ticks after a change of law.
@@ -41,6 +41,22 @@ impl SlewLimiter {
     /// A new law takes over: limit the next ticks.
     pub fn start(&mut self) {
         self.remaining = self.ticks;
+    }
+
+    /// The limiter's state, for a keyframe.
+    pub fn snapshot(&self) -> SlewSnapshot {
+        SlewSnapshot {
+            remaining_ticks: self.remaining,
+            has_last: u32::from(self.last_a.is_some()),
+            last_a: self.last_a.unwrap_or([0.0; 4]),
+        }
+    }
+
+    /// Takes the state a keyframe recorded (its limit and length stay this limiter's:
+    /// they come from the configuration).
+    pub fn restore(&mut self, snapshot: &SlewSnapshot) {
+        self.remaining = snapshot.remaining_ticks.min(self.ticks);
+        self.last_a = (snapshot.has_last != 0).then_some(snapshot.last_a);
     }
 
     /// The currents to command; true if the limit changed any of them.
@@ -125,6 +141,42 @@ impl LawRunner {
     /// Generation of the running law.
     pub fn current_generation(&self) -> u64 {
         self.current.generation()
+    }
+
+    /// The running law and the warm previous one, with the slew limiter: what a
+    /// keyframe saves ([`crate::keyframe::capture`]).
+    pub(crate) fn parts_mut(&mut self) -> (&mut ActiveLaw, Option<&mut ActiveLaw>, &SlewLimiter) {
+        (&mut self.current, self.previous.as_deref_mut(), &self.slew)
+    }
+
+    /// Puts the runner in the state of a keyframe ([`crate::keyframe::restore_into`]):
+    /// `current` runs, `previous` is warm, the slew limiter and the counters continue
+    /// from theirs. The laws replaced are dropped here (off the loop). Keeps the one safe
+    /// instance in the spare slot unless a slot holds it.
+    pub(crate) fn replace_parts(
+        &mut self,
+        current: Box<ActiveLaw>,
+        previous: Option<Box<ActiveLaw>>,
+        slew: &SlewSnapshot,
+        swaps: u64,
+        faults: u64,
+    ) {
+        let holds_safe = current.is_safe() || previous.as_ref().is_some_and(|p| p.is_safe());
+        self.current = current;
+        self.previous = previous;
+        self.safe_spare = if holds_safe {
+            None
+        } else {
+            Some(Box::new(ActiveLaw::safe(self.safe_current_a)))
+        };
+        self.slew.restore(slew);
+        self.swaps = swaps;
+        self.faults = faults;
+    }
+
+    /// The safe law's current, A (what a restored safe slot runs at).
+    pub fn safe_current_a(&self) -> f64 {
+        self.safe_current_a
     }
 
     /// The currents for `input` (the estimate of tick `input.tick`).

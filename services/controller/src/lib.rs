@@ -6,6 +6,9 @@
 //!   carried forward. It does not allocate.
 //! - [`law_runner`] installs swapped laws at tick boundaries, keeps the previous law warm,
 //!   falls back on faults within the same tick, and limits the slew after a change.
+//! - [`keyframe`] captures the runner's state at keyframe ticks (after the command was
+//!   sent; published on the controller's keyframe service) and restores a runner from one
+//!   ([`law_state`]: a law's own state; [`law_identity`]: which law it is).
 //! - [`manager`] (an ordinary thread) serves `skyloop law`, loads and validates laws
 //!   ([`law_loader`]), and destroys retired instances; it publishes the law history as
 //!   events ([`law_events`]); [`swap_channels`] (with
@@ -15,12 +18,15 @@ pub mod active_law;
 pub mod args;
 pub mod atomic_slot;
 pub mod in_process;
+pub mod keyframe;
 pub mod law_bench;
 pub mod law_events;
 pub mod law_history;
+pub mod law_identity;
 pub mod law_loader;
 pub mod law_runner;
 pub mod law_spec;
+pub mod law_state;
 pub mod manager;
 pub mod service;
 pub mod swap_channels;
@@ -29,6 +35,7 @@ pub use law_runner::{ForcedFault, LawRunner};
 
 use skyloop_law_abi::LawInput;
 use skyloop_runtime::clock::{now_ns, sleep_until_ns};
+use skyloop_runtime::controller_keyframes::ControllerKeyframePublisher;
 use skyloop_runtime::ports::{Receiver, Sender, TransferError};
 use skyloop_runtime::skeleton::InputStamps;
 use skyloop_runtime::stats::{LoopSample, StatsFeed};
@@ -54,6 +61,13 @@ pub struct ControllerLoop {
     inject: Option<InjectedDelay>,
     /// Where each command's stamps and law go for the stats thread (none in tests).
     stats: Option<StatsFeed>,
+    /// Where keyframes go, and every how many ticks (none in tests).
+    keyframes: Option<(ControllerKeyframePublisher, u64)>,
+    /// Keyframes published.
+    pub keyframes_published: u64,
+    /// Keyframes that could not be published (no sample to loan): the recording has a
+    /// longer span without one; the loop goes on.
+    pub keyframes_lost: u64,
     /// Commands published.
     pub handled: u64,
     /// The tick of the latest command published.
@@ -76,6 +90,9 @@ impl ControllerLoop {
             laws,
             inject,
             stats: None,
+            keyframes: None,
+            keyframes_published: 0,
+            keyframes_lost: 0,
             handled: 0,
             last_tick: None,
             last_input: None,
@@ -86,6 +103,17 @@ impl ControllerLoop {
     /// allocation).
     pub fn with_stats_feed(mut self, feed: StatsFeed) -> Self {
         self.stats = Some(feed);
+        self
+    }
+
+    /// Publishes a keyframe ([`keyframe::capture`]) on `publisher` after the command of
+    /// every tick divisible by `every_ticks` (0: none).
+    pub fn with_keyframes(
+        mut self,
+        publisher: ControllerKeyframePublisher,
+        every_ticks: u64,
+    ) -> Self {
+        self.keyframes = Some((publisher, every_ticks));
         self
     }
 
@@ -113,6 +141,16 @@ impl ControllerLoop {
             command.header.publish_ns = now_ns();
             command.stamps.command_publish_ns = command.header.publish_ns;
             self.commands.send(command)?;
+            let tick = command.header.tick;
+            if let Some((publisher, every_ticks)) = &self.keyframes {
+                if keyframe::is_keyframe_tick(tick, *every_ticks) {
+                    let laws = &mut self.laws;
+                    match publisher.publish_with(|k| keyframe::capture(laws, tick, k)) {
+                        Ok(()) => self.keyframes_published += 1,
+                        Err(_) => self.keyframes_lost += 1,
+                    }
+                }
+            }
             if let Some(feed) = &mut self.stats {
                 feed.push(LoopSample {
                     law_name: command.law_name,

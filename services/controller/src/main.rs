@@ -7,7 +7,9 @@
 //! up, `STATUS=` every second and `WATCHDOG=1` while the loop (not the law manager) turns,
 //! from a third, ordinary thread ([`skyloop_runtime::skeleton`]), which also publishes the
 //! start event (the effective configurations) on `events/controller`; the law manager
-//! publishes the law history on `events/laws`. `--summary FILE` keeps the counters and the
+//! publishes the law history on `events/laws`. At every keyframe tick (every 10 s), after
+//! the tick's command, the loop publishes the law runner's state on `keyframe/controller`
+//! ([`skyloop_controller::keyframe`]). `--summary FILE` keeps the counters and the
 //! law history ([`skyloop_controller::service::ControllerSummary`]).
 //!
 //! Exit status: 0 on SIGINT/SIGTERM; 1 a start-up error (configuration, a law that does
@@ -18,11 +20,14 @@ use skyloop_controller::active_law::StepLimits;
 use skyloop_controller::args::ControllerArgs;
 use skyloop_controller::law_loader::LawLoader;
 use skyloop_controller::manager::LawManager;
-use skyloop_controller::service::{fill_stats, ControllerSummary, COUNTERS, WATCHED};
+use skyloop_controller::service::{
+    fill_stats, keyframe_every_ticks, ControllerSummary, COUNTERS, WATCHED,
+};
 use skyloop_controller::swap_channels;
 use skyloop_controller::{ControllerLoop, LawRunner};
 use skyloop_model::checks::{check_loop_setup, LoopSetup};
 use skyloop_model::{LawParams, VehicleModel};
+use skyloop_runtime::controller_keyframes::ControllerKeyframePublisher;
 use skyloop_runtime::events::StartedBuilder;
 use skyloop_runtime::pacing::pacer_for;
 use skyloop_runtime::service::{Role, ServiceContext};
@@ -116,6 +121,11 @@ fn run(args: &ControllerArgs) -> Result<()> {
         ctx.ipc.sender(Topic::Command)?,
         runner,
         args.injected_delay(),
+    )
+    // After Command{k} at every keyframe tick: the runner's state, for replays.
+    .with_keyframes(
+        ControllerKeyframePublisher::open(&ctx.ipc)?,
+        keyframe_every_ticks(),
     );
     ctx.startup_finished();
     // WATCHDOG=1 follows the loop's progress only, never the law manager's.

@@ -12,6 +12,13 @@ use skyloop_runtime::skeleton::{EventDriven, InputStamps, SummaryHeader, Watched
 use skyloop_shared_types::messages::{Stats, Topic, NO_TICK};
 use std::time::Duration;
 
+/// Ticks between the controller's keyframes. The loop configuration's
+/// `keyframe_every_s` will set it (`keyframe_every_s / tick_period_s`); until then the
+/// default, [`crate::keyframe::DEFAULT_KEYFRAME_EVERY_TICKS`].
+pub fn keyframe_every_ticks() -> u64 {
+    crate::keyframe::DEFAULT_KEYFRAME_EVERY_TICKS
+}
+
 /// The live counters, in order.
 pub const COUNTERS: [&str; 5] = [
     "commands",
@@ -85,6 +92,10 @@ pub struct ControllerSummary {
     pub law_generation: u64,
     /// Estimates from a publisher other than the observer, dropped.
     pub foreign_estimates: u64,
+    /// Keyframes published.
+    pub keyframes_published: u64,
+    /// Keyframes that could not be published.
+    pub keyframes_lost: u64,
     /// Times the estimate writer was replaced by a successor (a restarted observer).
     pub estimate_writer_changes: u64,
     /// The law the controller started with.
@@ -121,6 +132,8 @@ impl ControllerSummary {
             law_faults: lp.laws().faults,
             law_generation: lp.laws().current_generation(),
             foreign_estimates: lp.input().foreign(),
+            keyframes_published: lp.keyframes_published,
+            keyframes_lost: lp.keyframes_lost,
             estimate_writer_changes: lp.input().writer_changes(),
             law_at_start: initial,
             // Without the manager (it panicked) the running law's name is not known here.

@@ -3,7 +3,8 @@
 //! allocation iceoryx2 0.10 makes per loaned sample per command it publishes, and the
 //! plugin itself (its own allocator, counted by the export macro) makes none. The paced
 //! turn ([`serve_once`] with an input pacer: sleep to the window, poll, discard the stale
-//! wake, serve) allocates nothing more.
+//! wake, serve) allocates nothing more. A keyframe's capture allocates nothing, and its
+//! publication only iceoryx2's loan.
 
 mod common;
 
@@ -147,6 +148,77 @@ fn serve(mut paced: Option<InputPacer>) {
             plugin_allocations_before,
             "the plugin allocated in its step"
         );
+    }
+    remove_instance_leftovers(&instance).unwrap();
+}
+
+/// A keyframe allocates nothing of its own: [`keyframe::capture`] of a stateful plugin
+/// law running with a stateless one warm makes no allocation, and publishing it through
+/// the keyframe service (loan, zero, capture in place, send) makes only iceoryx2's one
+/// allocation per loaned sample; the subscriber receives what was captured.
+#[test]
+fn a_keyframe_is_captured_and_published_with_only_the_iceoryx2_loan() {
+    use skyloop_controller::keyframe;
+    use skyloop_runtime::controller_keyframes::{
+        ControllerKeyframePublisher, ControllerKeyframeSubscriber,
+    };
+    use skyloop_shared_types::messages::{ControllerKeyframe, LawStateStatus};
+
+    let instance = format!("ctlkfalloc{}", std::process::id());
+    {
+        let ipc = Ipc::new(&instance, "test-controller").unwrap();
+        let peer = Ipc::new(&instance, "test-recorder").unwrap();
+        let publisher = ControllerKeyframePublisher::open(&ipc).unwrap();
+        let subscriber = ControllerKeyframeSubscriber::open(&peer).unwrap();
+        let dir = PluginDir::with(&["skyhook-nonlinear", "faulty"]);
+        let config = config_for(&dir.path);
+        let loader = loader(&config);
+        let first = loader.prepare("skyhook-nonlinear", "", "", 1, &[]).unwrap();
+        let (manager, realtime) = swap_channels::open(64);
+        let mut runner = LawRunner::new(
+            realtime,
+            first.law,
+            1.0,
+            config.fallback,
+            limits(&config),
+            &config.swap,
+        );
+        let input =
+            |k: u64| skyloop_law_abi::LawInput::new(k, k as f64 * 1e-3, &VehicleState::AT_REST);
+        for k in 0..5 {
+            runner.step(&input(k));
+        }
+        // The stateful law takes over; skyhook-nonlinear stays warm.
+        let faulty = loader
+            .prepare("faulty", "", "", 2, &[input(4)])
+            .unwrap()
+            .law;
+        assert!(manager.offer(faulty).is_none());
+        for k in 5..20 {
+            runner.step(&input(k));
+        }
+        let mut kf = Box::new(ControllerKeyframe::EMPTY);
+        let ((), n) = allocations_in(|| keyframe::capture(&mut runner, 19, &mut kf));
+        assert_eq!(n, 0, "capture allocated");
+        assert_eq!(kf.current.state_status, LawStateStatus::Saved);
+        assert_eq!(kf.previous.state_status, LawStateStatus::Stateless);
+        // The first loan of a publisher may set up what later ones reuse.
+        publisher
+            .publish_with(|k| keyframe::capture(&mut runner, 19, k))
+            .unwrap();
+        let mut received = Box::new(ControllerKeyframe::EMPTY);
+        assert!(subscriber.try_receive_into(&mut received).unwrap());
+        runner.step(&input(20));
+        let (sent, n) =
+            allocations_in(|| publisher.publish_with(|k| keyframe::capture(&mut runner, 20, k)));
+        sent.unwrap();
+        assert_eq!(n, 1, "one iceoryx2 loan, nothing else");
+        assert!(subscriber.try_receive_into(&mut received).unwrap());
+        assert_eq!(received.tick, 20);
+        assert_eq!(received.current.generation, 2);
+        // One shadow step, then the loop's ticks 5..=20.
+        assert_eq!(received.current.state_bytes(), 17u64.to_le_bytes());
+        assert_eq!(received.previous.spec.as_str(), Ok("skyhook-nonlinear"));
     }
     remove_instance_leftovers(&instance).unwrap();
 }
