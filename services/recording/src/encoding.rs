@@ -12,7 +12,7 @@ use crate::ros2msg::ros2_schema_name;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use skyloop_shared_types::messages::{
-    Command, Estimate, Measurement, ObserverKeyframe, ServiceEvent, Truth,
+    Command, ControllerKeyframe, Estimate, Measurement, ObserverKeyframe, ServiceEvent, Truth,
 };
 use std::borrow::Cow;
 use std::str::FromStr;
@@ -181,6 +181,8 @@ fn with_cdr_record<W: WithRecord>(
         read::<Gap, W>(data, w)
     } else if is(ObserverKeyframe::SCHEMA) {
         read::<<ObserverKeyframe as Recordable>::Record, W>(data, w)
+    } else if is(ControllerKeyframe::SCHEMA) {
+        read::<<ControllerKeyframe as Recordable>::Record, W>(data, w)
     } else {
         Err(EncodingError::UnknownSchema(schema_name.to_string()))
     }

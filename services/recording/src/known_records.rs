@@ -9,7 +9,7 @@ use crate::reader::RecordedMessage;
 use crate::records::{Gap, Recordable, GAP_SCHEMA};
 use crate::writer::MESSAGE_ENCODING;
 use skyloop_shared_types::messages::{
-    Command, Estimate, Measurement, ObserverKeyframe, ServiceEvent, Truth,
+    Command, ControllerKeyframe, Estimate, Measurement, ObserverKeyframe, ServiceEvent, Truth,
 };
 use std::borrow::Cow;
 
@@ -37,6 +37,7 @@ pub(crate) fn checked_json<'m>(
         Command::SCHEMA => check::<Command>(m),
         ServiceEvent::SCHEMA => check::<ServiceEvent>(m),
         ObserverKeyframe::SCHEMA => check::<ObserverKeyframe>(m),
+        ControllerKeyframe::SCHEMA => check::<ControllerKeyframe>(m),
         GAP_SCHEMA => {
             serde_json::from_slice::<Gap>(&m.data).map_err(|e| e.to_string())?;
             Ok(Cow::Borrowed(&m.data))

@@ -23,6 +23,7 @@
 
 pub mod cdr;
 mod chunk;
+pub mod controller_keyframe;
 pub mod encoding;
 pub mod export;
 mod framing;
@@ -39,6 +40,7 @@ mod summary;
 pub mod tick_window;
 pub mod writer;
 
+pub use controller_keyframe::ControllerKeyframeRecord;
 pub use encoding::{record_json, record_json_text, EncodingError, MessageEncoding};
 pub use export::{export_csv, table_file_name, CsvExport, ExportedTable};
 pub use observer_keyframe::ObserverKeyframeRecord;
