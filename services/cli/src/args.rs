@@ -266,6 +266,10 @@ pub struct RunArgs {
     /// run.json's `recorder`.
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<PathBuf>,
+    /// Replace an existing recording at `--record` (without it, an existing file is
+    /// refused before anything starts).
+    #[arg(long, requires = "record")]
+    pub overwrite: bool,
 }
 
 /// `skyloop demo`.

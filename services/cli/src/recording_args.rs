@@ -27,13 +27,28 @@ pub struct RecordArgs {
     /// Close a segment when it reaches this many megabytes (10⁶ bytes) and start the next.
     #[arg(long, value_name = "MB", value_parser = RECORD_MB.parser())]
     pub max_size: Option<f64>,
-    /// Close a segment after this many seconds and start the next.
+    /// Cut a segment every this many seconds of recorded time (S·1000 ticks, rounded up
+    /// to a multiple of `--keyframe-every-ticks`), whatever the wall clock.
     #[arg(long, value_name = "SECONDS", value_parser = RECORD_S.parser())]
     pub split_every: Option<f64>,
-    /// Disk budget: remove the oldest segments while the recording's files exceed this
-    /// many megabytes (needs `--max-size` or `--split-every`).
+    /// The loop's keyframe period: segments are cut only at ticks k with k % N == 0 (the
+    /// ticks a replay can start from), unless `--max-size` forces a cut in between.
+    #[arg(long, value_name = "TICKS", default_value_t = skyloop_recorder::DEFAULT_KEYFRAME_EVERY_TICKS,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub keyframe_every_ticks: u64,
+    /// Disk budget: remove the oldest segments while the recording's files, the one being
+    /// written included, exceed this many megabytes (needs `--max-size` or
+    /// `--split-every`).
     #[arg(long, value_name = "MB", value_parser = RECORD_MB.parser())]
     pub keep: Option<f64>,
+    /// The topics to record, comma-separated: measurement, truth, estimate, command,
+    /// events, gaps, keyframes.
+    #[arg(long, value_name = "LIST", default_value = skyloop_recorder::DEFAULT_TOPICS)]
+    pub topics: String,
+    /// Replace an existing recording at `--out` (a single file; numbered segments never
+    /// replace earlier ones: they are numbered after them).
+    #[arg(long)]
+    pub overwrite: bool,
     /// Write the recorder's summary (JSON) here when it stops.
     #[arg(long, value_name = "FILE")]
     pub summary: Option<PathBuf>,

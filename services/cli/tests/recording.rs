@@ -98,6 +98,15 @@ fn a_lockstep_run_recorded_replays_identically_and_a_changed_bit_is_found() {
     let recorder = &run["recorder"];
     assert_eq!(recorder["outcome"], "stopped", "{recorder}");
     assert_eq!(recorder["gaps"], 0, "{recorder}");
+    // What became of the recording: finished, the file, its bytes.
+    let outcome = &run["recording"];
+    assert_eq!(outcome["state"], "finished", "{outcome}");
+    assert_eq!(outcome["path"], file.display().to_string(), "{outcome}");
+    assert_eq!(
+        outcome["bytes"].as_u64(),
+        Some(std::fs::metadata(&file).unwrap().len()),
+        "{outcome}"
+    );
 
     let counts = check_with_mcap_crate(&file);
     for topic in ["/measurement", "/truth", "/estimate", "/command"] {
@@ -487,10 +496,23 @@ fn a_long_recording_rotates_into_segments_and_keeps_within_its_disk_budget() {
             record(
                 &by_size,
                 &summaries[0],
-                &["--max-size", "0.3", "--keep", "1"],
+                &[
+                    "--max-size",
+                    "0.3",
+                    "--keep",
+                    "1",
+                    "--keyframe-every-ticks",
+                    "100",
+                ],
             )
         });
-        let b = s.spawn(|| record(&by_time, &summaries[1], &["--split-every", "1"]));
+        let b = s.spawn(|| {
+            record(
+                &by_time,
+                &summaries[1],
+                &["--split-every", "1", "--keyframe-every-ticks", "1000"],
+            )
+        });
         (a.join().unwrap(), b.join().unwrap())
     });
     interrupt(&mut run, Duration::from_secs(30));
@@ -524,6 +546,13 @@ fn a_long_recording_rotates_into_segments_and_keeps_within_its_disk_budget() {
         "{total} bytes kept for a 1 MB budget: {kept:?}"
     );
     assert!(kept.len() >= 2, "{kept:?}");
+    // No segment exceeds --max-size, and the size cuts fell on keyframe ticks.
+    for seg in s["segments"].as_array().unwrap() {
+        assert!(seg["bytes"].as_u64().unwrap() <= 300_000, "{seg}");
+        if seg["cut"] == "size" {
+            assert_eq!(seg["end_tick"].as_u64().unwrap() % 100, 0, "{seg}");
+        }
+    }
     // Each kept segment is a whole recording that says which segment it is.
     for (i, file) in kept.iter().enumerate() {
         let rec = skyloop_recording::read_recording(file).unwrap();
@@ -552,6 +581,26 @@ fn a_long_recording_rotates_into_segments_and_keeps_within_its_disk_budget() {
         (3..=6).contains(&by_time_files.len()),
         "4 s split every second: {by_time_files:?}"
     );
+    // Cut by ticks: each segment but the first and the last holds ticks [1000 j, 1000 (j+1)).
+    let t: Value = serde_json::from_str(&std::fs::read_to_string(&summaries[1]).unwrap()).unwrap();
+    let segs = t["segments"].as_array().unwrap();
+    for seg in &segs[1..segs.len() - 1] {
+        let (a, b) = (
+            seg["first_tick"].as_u64().unwrap(),
+            seg["end_tick"].as_u64().unwrap(),
+        );
+        assert!(
+            a % 1000 == 0 && b == a + 1000 && seg["cut"] == "time",
+            "{seg}"
+        );
+        let rec =
+            skyloop_recording::read_recording(Path::new(seg["path"].as_str().unwrap())).unwrap();
+        let ticks: std::collections::BTreeSet<u64> = rec
+            .messages_on("/measurement")
+            .map(|m| u64::from(m.sequence))
+            .collect();
+        assert_eq!(ticks, (a..b).collect(), "{seg}");
+    }
 }
 
 #[test]
@@ -645,4 +694,197 @@ fn a_controller_restarted_mid_recording_is_recorded_as_such_and_replay_stops_bef
         replayed_to >= 900 && replayed_to < back_at,
         "replayed up to {replayed_to}; the controller came back at {back_at}"
     );
+}
+
+/// The PID of `skyloop record` started by `skyloop run --instance NAME --record`.
+fn recorder_pid(instance: &str) -> Option<i32> {
+    let wanted = format!("--instance={instance}");
+    std::fs::read_dir("/proc").ok()?.flatten().find_map(|e| {
+        let pid: i32 = e.file_name().to_str()?.parse().ok()?;
+        let cmdline = std::fs::read(e.path().join("cmdline")).ok()?;
+        let args: Vec<&[u8]> = cmdline.split(|b| *b == 0).collect();
+        let is_recorder = args.get(1) == Some(&b"record".as_slice())
+            && args.iter().any(|a| *a == wanted.as_bytes());
+        is_recorder.then_some(pid)
+    })
+}
+
+#[test]
+fn a_run_whose_recorder_is_killed_says_so_in_run_json_and_exits_1() {
+    let _serial = serial();
+    let inst = Instance::new("rec-killed");
+    let file = recording(&inst, "killed.mcap");
+    let run = Command::new(env!("CARGO_BIN_EXE_skyloop"))
+        .args(["run", "--instance", &inst.name, "--out", &inst.out()])
+        .args([
+            "--scenario",
+            "sine",
+            "--duration",
+            "6",
+            "--max-miss-ratio",
+            "1",
+        ])
+        .args(["--record", &file.display().to_string()])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for_commands(&inst.name, 200);
+    let pid = recorder_pid(&inst.name).expect("the recorder runs beside the loop");
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(pid),
+        nix::sys::signal::Signal::SIGKILL,
+    )
+    .unwrap();
+    let o = run.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains("the flight recorder ended during the run"),
+        "{err}"
+    );
+    assert!(
+        err.contains("its recording did not: recorder-died"),
+        "{err}"
+    );
+    let run = inst.run_json();
+    // The loop itself completed; the recording did not.
+    assert_eq!(run["outcome"], "completed", "{run}");
+    let outcome = &run["recording"];
+    assert_eq!(outcome["state"], "recorder-died", "{outcome}");
+    assert_eq!(outcome["signal"], "SIGKILL", "{outcome}");
+    let part = format!("{}.part", file.display());
+    assert_eq!(outcome["part"], part, "{outcome}");
+    assert!(Path::new(&part).exists() && !file.exists());
+}
+
+#[test]
+fn run_record_refuses_an_unusable_or_existing_path_before_anything_starts() {
+    let _serial = serial();
+    let inst = Instance::new("rec-paths");
+    let existing = recording(&inst, "old.mcap");
+    std::fs::write(&existing, b"an earlier recording").unwrap();
+    let a_dir = recording(&inst, "dir.mcap");
+    std::fs::create_dir(&a_dir).unwrap();
+    let cases = [
+        (recording(&inst, "no-such-dir/x.mcap"), "does not exist"),
+        (
+            existing.clone(),
+            "exists: a recording is never replaced silently",
+        ),
+        (a_dir, "is a directory"),
+        (PathBuf::from("/sys/x.mcap"), "cannot write into /sys"),
+    ];
+    for (path, expected) in &cases {
+        let o = inst.run(&[
+            "--lockstep",
+            "--scenario",
+            "bump",
+            "--duration",
+            "0.2",
+            "--record",
+            &path.display().to_string(),
+        ]);
+        assert_eq!(
+            o.status.code(),
+            Some(2),
+            "{}: {}",
+            path.display(),
+            stderr(&o)
+        );
+        assert!(
+            stderr(&o).contains(expected),
+            "{}: {}",
+            path.display(),
+            stderr(&o)
+        );
+        assert!(!inst.dir.join("run.json").exists(), "nothing started");
+    }
+    assert_eq!(std::fs::read(&existing).unwrap(), b"an earlier recording");
+    // --overwrite replaces it.
+    let o = inst.run(&[
+        "--lockstep",
+        "--scenario",
+        "bump",
+        "--duration",
+        "0.2",
+        "--record",
+        &existing.display().to_string(),
+        "--overwrite",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(inst.run_json()["recording"]["state"], "finished");
+    let rec = skyloop_recording::read_recording(&existing).unwrap();
+    assert_eq!(rec.messages_on("/measurement").count(), 200);
+}
+
+#[test]
+fn record_refuses_bad_options_a_second_recorder_and_an_existing_file_with_exit_2() {
+    let _serial = serial();
+    let inst = Instance::new("rec-options");
+    let out = recording(&inst, "drive.mcap");
+    let out_arg = out.display().to_string();
+    let record = |extra: &[&str]| {
+        let mut args = vec![
+            "record",
+            "--instance",
+            inst.name.as_str(),
+            "--out",
+            out_arg.as_str(),
+        ];
+        args.extend_from_slice(extra);
+        skyloop(&args)
+    };
+    for (extra, expected) in [
+        (
+            &["--keep", "10"][..],
+            "--keep needs --max-size or --split-every",
+        ),
+        (
+            &["--topics", "measurement,stats"][..],
+            "unknown topic `stats`",
+        ),
+        (&["--max-size", "0.01"][..], "a segment needs at least"),
+    ] {
+        let o = record(extra);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(expected), "{extra:?}: {}", stderr(&o));
+    }
+    // One recorder per recording: the second is refused at once, naming the first.
+    let mut first =
+        Running::spawn_skyloop(&["record", "--instance", &inst.name, "--out", &out_arg]);
+    let lock = PathBuf::from(format!("{out_arg}.lock"));
+    let start = Instant::now();
+    while !lock.exists()
+        || std::fs::read_to_string(&lock)
+            .unwrap_or_default()
+            .trim()
+            .is_empty()
+    {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the first recorder took no lock"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let o = record(&[]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("another recorder (PID ") && stderr(&o).contains("drive.mcap.lock"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(first.interrupt().success());
+    assert!(!lock.exists(), "the lock is removed when its recorder ends");
+    let first_bytes = std::fs::read(&out).unwrap();
+    assert!(skyloop_recording::read_recording(&out)
+        .unwrap()
+        .damage
+        .is_none());
+    // The finished recording is not replaced by the next recorder.
+    let o = record(&["--duration", "0.2"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("pass --overwrite"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&out).unwrap(), first_bytes);
 }

@@ -61,6 +61,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
                 max_miss_ratio: args.max_miss_ratio,
                 json: false,
                 record: None,
+                overwrite: false,
             },
         )?;
         if let Some(reason) = &run.failure {

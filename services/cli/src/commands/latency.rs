@@ -291,6 +291,7 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
             max_miss_ratio: Some(1.0),
             json: false,
             record: args.record.clone(),
+            overwrite: false,
         },
     )
     .map(|r| r.json);

@@ -18,6 +18,14 @@
 //! started with, `law_history` every take-over (tick, from, to, cause, plugin), refused
 //! swap and fault the controller recorded, `final_law` the law running at the end; and
 //! `services` keeps the three services' own summaries whole.
+//!
+//! With `--record FILE` the flight recorder (`skyloop record`) starts first, its path
+//! checked like `--out` before anything starts (its directory exists and takes a file,
+//! not a directory, no existing recording unless `--overwrite`: a usage error, exit 2).
+//! The supervisor watches it as it watches the services: a recorder that dies does not
+//! stop the loop, but run.json's `recording` says what became of the recording
+//! ([`recording_outcome`]: `finished`, `recorder-died`, `recorder-failed`,
+//! `not-started`) and the run exits 1 unless the recording finished.
 
 use super::child_output::{self, Forwarder};
 use crate::args::RunArgs;
@@ -220,6 +228,8 @@ struct Plan {
 /// `skyloop record` as `--record` starts it.
 struct Recorder {
     args: Vec<String>,
+    /// `--record`.
+    file: PathBuf,
     summary: PathBuf,
     ready_file: PathBuf,
 }
@@ -390,19 +400,28 @@ fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
     let recorder = match &args.record {
         None => None,
         Some(file) => {
+            skyloop_recorder::SegmentPolicy::single(file.clone())
+                .check(args.overwrite)
+                .map_err(|e| super::record::cli_error(e).context("--record"))
+                .map_err(usage_kept)?;
             // The plant starts once the recorder reads its measurements too: tick 0 is in
             // the recording.
             plant_args.push(flag("readers", 2));
             let summary = args.out.join("recorder.json");
             let ready_file = args.out.join("recorder.ready");
+            let mut recorder_args = vec![
+                "record".to_string(),
+                flag("instance", &instance),
+                path_flag("out", file),
+                path_flag("summary", &summary),
+                path_flag("ready-file", &ready_file),
+            ];
+            if args.overwrite {
+                recorder_args.push("--overwrite".into());
+            }
             Some(Recorder {
-                args: vec![
-                    "record".to_string(),
-                    flag("instance", &instance),
-                    path_flag("out", file),
-                    path_flag("summary", &summary),
-                    path_flag("ready-file", &ready_file),
-                ],
+                args: recorder_args,
+                file: file.clone(),
                 summary,
                 ready_file,
             })
@@ -459,7 +478,24 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<RunResult> {
     // The recorder first: subscribed before any service starts.
     let mut recorder = match &plan.recorder {
         None => None,
-        Some(r) => Some(start_recorder(r)?),
+        Some(r) => match start_recorder(r) {
+            Ok(s) => Some(s),
+            Err(e) => {
+                drop(claim);
+                reclaim_dead_nodes(&plan.instance);
+                let json = serde_json::json!({
+                    "schema_version": SCHEMA_VERSION,
+                    "outcome": "not-started",
+                    "instance": plan.instance,
+                    "recording": recording_not_started(&format!("{e:#}")),
+                });
+                write_json(&args.out.join("run.json"), &VersionFirst::of(&json))?;
+                return Err(e.context(format!(
+                    "no service was started; see {}",
+                    args.out.join("run.json").display()
+                )));
+            }
+        },
     };
     let mut services: Vec<Service> = Vec::with_capacity(3);
     let mut started = Ok(());
@@ -475,7 +511,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<RunResult> {
     let mut rss = RssSamples::default();
     // A failure to supervise still stops the children below before it is reported.
     let outcome = match &started {
-        Ok(()) => supervise(&mut services, &shutdown, &mut rss),
+        Ok(()) => supervise(&mut services, recorder.as_mut(), &shutdown, &mut rss),
         Err(_) => Ok(Outcome::Interrupted),
     };
     // The others first: the plant's summary is written as it stops.
@@ -499,7 +535,8 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<RunResult> {
     started?;
     let outcome = outcome?;
 
-    let (result, outcome) = assemble(&plan, args, &outcome, &rss)?;
+    let recorder_status = recorder.as_ref().and_then(|r| r.status);
+    let (result, outcome) = assemble(&plan, args, &outcome, &rss, recorder_status)?;
     write_json(&args.out.join("run.json"), &VersionFirst::of(&result.json))?;
     let j = &result.json;
     say!(
@@ -521,6 +558,18 @@ pub fn run(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<RunResult> {
             args.out.join("run.json").display()
         );
     }
+    let recording = &result.json["recording"];
+    match recording["state"].as_str() {
+        None | Some("finished") => {}
+        Some(state) => bail!(
+            "the run completed but its recording did not: {state}{}; see `recording` in {}",
+            recording["part"]
+                .as_str()
+                .map(|p| format!(" (what it wrote is in {p})"))
+                .unwrap_or_default(),
+            args.out.join("run.json").display()
+        ),
+    }
     Ok(result)
 }
 
@@ -532,6 +581,7 @@ fn assemble(
     args: &RunArgs,
     outcome: &Outcome,
     rss: &RssSamples,
+    recorder_status: Option<ExitStatus>,
 ) -> Result<(RunResult, Outcome)> {
     let read = |path: &Path| -> Option<Value> {
         let text = std::fs::read_to_string(path).ok()?;
@@ -585,7 +635,9 @@ fn assemble(
     }
     run["rss"] = Value::Object(rss_json);
     if let Some(r) = &plan.recorder {
-        run["recorder"] = read(&r.summary).unwrap_or(Value::Null);
+        let summary = read(&r.summary);
+        run["recording"] = recording_outcome(&r.file, recorder_status, summary.as_ref());
+        run["recorder"] = summary.unwrap_or(Value::Null);
     }
     let failure = match (&outcome, run["ticks"].as_u64(), run["misses"].as_u64()) {
         (Outcome::Completed, Some(ticks), Some(misses)) => {
@@ -694,12 +746,27 @@ struct RssSamples {
 /// is requested; says which.
 fn supervise(
     services: &mut [Service],
+    mut recorder: Option<&mut Service>,
     shutdown: &Shutdown,
     rss: &mut RssSamples,
 ) -> Result<Outcome> {
     let started = Instant::now();
     let mut next_sample = Duration::from_secs(2);
+    let mut recorder_gone = false;
     loop {
+        // A recorder that ends before the run does not stop the loop; it is said at once
+        // and in run.json's `recording`.
+        if let Some(r) = recorder.as_deref_mut() {
+            if !recorder_gone {
+                if let Some(status) = r.poll()? {
+                    recorder_gone = true;
+                    say_err!(
+                        "skyloop: the flight recorder ended during the run ({status}); the \
+                         loop goes on unrecorded"
+                    );
+                }
+            }
+        }
         if started.elapsed() >= next_sample {
             let sample: Vec<Option<u64>> = services.iter().map(|s| rss_kb(s.child.id())).collect();
             if rss.early.is_empty() {
@@ -732,6 +799,82 @@ fn supervise(
             return Ok(Outcome::Interrupted);
         }
         std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// run.json's `recording` when the recorder could not start: `{"state": "not-started",
+/// "reason": …}`.
+fn recording_not_started(reason: &str) -> Value {
+    serde_json::json!({ "state": "not-started", "reason": reason })
+}
+
+/// run.json's `recording`: what became of the recording `file`, from how the recorder
+/// exited and its summary.
+/// - `{"state": "finished", "path", "bytes", "segments": [{path, bytes, first_tick,
+///   end_tick, cut}], "files": [...]}`: it stopped cleanly;
+/// - `{"state": "recorder-died", "signal": "SIGKILL", "part": "x.mcap.part" | null}`:
+///   killed; `part` is the unfinished file it leaves (readable up to its last chunk);
+/// - `{"state": "recorder-failed", "exit_status": N, "error": …}`: it failed;
+/// - `{"state": "not-started", "reason"}` ([`recording_not_started`]).
+fn recording_outcome(file: &Path, status: Option<ExitStatus>, summary: Option<&Value>) -> Value {
+    let part = |path: &Path| {
+        let part = skyloop_recording::part_path(path);
+        part.exists().then(|| part.display().to_string())
+    };
+    // The unfinished file: the single file's, or the newest segment's.
+    let unfinished = || {
+        part(file).or_else(|| {
+            let dir = file.parent().filter(|d| !d.as_os_str().is_empty())?;
+            let stem = file.file_stem()?.to_string_lossy().into_owned();
+            let mut parts: Vec<PathBuf> = std::fs::read_dir(dir)
+                .ok()?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| {
+                    p.file_name().and_then(|n| n.to_str()).is_some_and(|n| {
+                        n.starts_with(&format!("{stem}-")) && n.ends_with(".mcap.part")
+                    })
+                })
+                .collect();
+            parts.sort();
+            parts.pop().map(|p| p.display().to_string())
+        })
+    };
+    match status {
+        None => {
+            serde_json::json!({ "state": "recorder-died", "signal": Value::Null, "part": unfinished() })
+        }
+        Some(s) if s.signal().is_some() => {
+            let sig = s.signal().unwrap_or(0);
+            let signal = Signal::try_from(sig)
+                .map(|s| s.as_str().to_string())
+                .unwrap_or_else(|_| format!("signal {sig}"));
+            serde_json::json!({ "state": "recorder-died", "signal": signal, "part": unfinished() })
+        }
+        Some(s) if s.success() && summary.is_some_and(|j| j["outcome"] != "failed") => {
+            let j = summary.cloned().unwrap_or(Value::Null);
+            serde_json::json!({
+                "state": "finished",
+                "path": file.display().to_string(),
+                "bytes": j["bytes"],
+                "files": j["files"],
+                "segments": j["segments"],
+            })
+        }
+        Some(s) => serde_json::json!({
+            "state": "recorder-failed",
+            "exit_status": s.code(),
+            "error": summary.map_or(Value::Null, |j| j["failure"].clone()),
+            "part": unfinished(),
+        }),
+    }
+}
+
+/// A usage error keeps its kind (exit status 2) under the context added to it.
+fn usage_kept(e: anyhow::Error) -> anyhow::Error {
+    if e.chain().any(|c| c.is::<crate::exit::UsageError>()) {
+        crate::exit::UsageError(format!("{e:#}")).into()
+    } else {
+        e
     }
 }
 
