@@ -274,6 +274,10 @@ pub struct RunArgs {
         requires = "record"
     )]
     pub encoding: skyloop_recording::MessageEncoding,
+    /// Replace an existing recording at `--record` (without it, an existing file is
+    /// refused before anything starts).
+    #[arg(long, requires = "record")]
+    pub overwrite: bool,
 }
 
 /// `skyloop demo`.

@@ -62,6 +62,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
                 json: false,
                 record: None,
                 encoding: skyloop_recording::MessageEncoding::default(),
+                overwrite: false,
             },
         )?;
         if let Some(reason) = &run.failure {

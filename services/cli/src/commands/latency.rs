@@ -292,6 +292,7 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
             json: false,
             record: args.record.clone(),
             encoding: skyloop_recording::MessageEncoding::default(),
+            overwrite: false,
         },
     )
     .map(|r| r.json);
