@@ -831,8 +831,8 @@ fn recorder_pid(instance: &str) -> Option<i32> {
         let pid: i32 = e.file_name().to_str()?.parse().ok()?;
         let cmdline = std::fs::read(e.path().join("cmdline")).ok()?;
         let args: Vec<&[u8]> = cmdline.split(|b| *b == 0).collect();
-        let is_recorder = args.get(1) == Some(&b"record".as_slice())
-            && args.contains(&wanted.as_bytes());
+        let is_recorder =
+            args.get(1) == Some(&b"record".as_slice()) && args.contains(&wanted.as_bytes());
         is_recorder.then_some(pid)
     })
 }

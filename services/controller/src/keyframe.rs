@@ -10,8 +10,8 @@
 //! — the slew limiter, and the swap and fault counters. The safe law after a fault is the
 //! running slot's [`LawSlotKind::Safe`]; a faulted law is in no slot.
 //!
-//! The keyframe period is [`DEFAULT_KEYFRAME_EVERY_TICKS`] in this branch (10 s at 1 kHz);
-//! it will come from the loop configuration's `keyframe_every_s`.
+//! The keyframe period is the loop configuration's `keyframe_every_s` in ticks
+//! (`check_keyframe_period`, as the observer's).
 
 use crate::active_law::ActiveLaw;
 use crate::law_loader::LawLoader;
@@ -23,7 +23,7 @@ use skyloop_shared_types::messages::{
     CONTROLLER_KEYFRAME_FORMAT,
 };
 
-/// Ticks between keyframes until the loop configuration says (10 s at 1 kHz).
+/// Ticks between keyframes of the default `keyframe_every_s` (10 s) at 1 kHz.
 pub const DEFAULT_KEYFRAME_EVERY_TICKS: u64 = 10_000;
 
 /// True when `tick` is a keyframe tick (`tick % every_ticks == 0`, tick 0 included); never

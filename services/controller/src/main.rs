@@ -20,9 +20,7 @@ use skyloop_controller::active_law::StepLimits;
 use skyloop_controller::args::ControllerArgs;
 use skyloop_controller::law_loader::LawLoader;
 use skyloop_controller::manager::LawManager;
-use skyloop_controller::service::{
-    fill_stats, keyframe_every_ticks, ControllerSummary, COUNTERS, WATCHED,
-};
+use skyloop_controller::service::{fill_stats, ControllerSummary, COUNTERS, WATCHED};
 use skyloop_controller::swap_channels;
 use skyloop_controller::{ControllerLoop, LawRunner};
 use skyloop_model::checks::{check_loop_setup, LoopSetup};
@@ -60,6 +58,9 @@ fn run(args: &ControllerArgs) -> Result<()> {
         road: None,
         real_time: false,
     })?;
+    // loop.ron's `keyframe_every_s` in ticks of this vehicle (checked whole above).
+    let keyframe_every_ticks =
+        skyloop_shared_types::config::check_keyframe_period(&loop_config, &vehicle)?;
     let vehicle = vehicle.into_inner();
     let mut config = embedded::controller_or_file(args.controller_config.as_deref())?;
     for dir in &args.plugin_dirs {
@@ -125,7 +126,7 @@ fn run(args: &ControllerArgs) -> Result<()> {
     // After Command{k} at every keyframe tick: the runner's state, for replays.
     .with_keyframes(
         ControllerKeyframePublisher::open(&ctx.ipc)?,
-        keyframe_every_ticks(),
+        keyframe_every_ticks,
     );
     ctx.startup_finished();
     // WATCHDOG=1 follows the loop's progress only, never the law manager's.

@@ -12,13 +12,6 @@ use skyloop_runtime::skeleton::{EventDriven, InputStamps, SummaryHeader, Watched
 use skyloop_shared_types::messages::{Stats, Topic, NO_TICK};
 use std::time::Duration;
 
-/// Ticks between the controller's keyframes. The loop configuration's
-/// `keyframe_every_s` will set it (`keyframe_every_s / tick_period_s`); until then the
-/// default, [`crate::keyframe::DEFAULT_KEYFRAME_EVERY_TICKS`].
-pub fn keyframe_every_ticks() -> u64 {
-    crate::keyframe::DEFAULT_KEYFRAME_EVERY_TICKS
-}
-
 /// The live counters, in order.
 pub const COUNTERS: [&str; 5] = [
     "commands",

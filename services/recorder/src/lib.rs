@@ -17,6 +17,7 @@
 pub mod cut;
 pub mod error;
 pub mod gaps;
+pub mod keyframe_taps;
 pub mod lock;
 pub mod recorder;
 pub mod reorder;

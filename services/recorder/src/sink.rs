@@ -117,9 +117,11 @@ impl Sink {
     /// Takes one message read (it may wait in the reorder window).
     pub fn take(&mut self, tapped: Tapped, behind: &Behind) -> Result<(), RecorderError> {
         self.progress.recorded.fetch_add(1, Ordering::Relaxed);
+        // Ordered and cut by segment tick (see `DataMessage::segment_tick`): an event of
+        // tick t, like a message of tick t, goes with the keyframe of tick t − 1.
         let tick = match &tapped.message {
-            TappedMessage::Data(m) => Some(m.tick()),
-            TappedMessage::Event(_, e) => (e.tick != NO_TICK).then_some(e.tick),
+            TappedMessage::Data(m) => Some(m.segment_tick()),
+            TappedMessage::Event(_, e) => (e.tick != NO_TICK).then_some(e.tick.saturating_sub(1)),
         };
         let Some(tick) = tick else {
             // A start: into the segment open now (its metadata goes into every later one).
@@ -293,7 +295,11 @@ impl Sink {
     ) -> Result<(), RecorderError> {
         let tick = message.tick();
         let topic = message.topic();
-        let missing = self.followers[slot].take(tick, behind.take(slot));
+        let missing = if message.every_tick() {
+            self.followers[slot].take(tick, behind.take(slot))
+        } else {
+            None
+        };
         let counts = self.report.topics.entry(topic.to_string()).or_default();
         counts.recorded += 1;
         counts.first_tick.get_or_insert(tick);

@@ -16,7 +16,7 @@
 //! (`open: |ipc| data_tap::<Message>(ipc, Topic::…)` for any message type with a
 //! `skyloop_recording::Recordable` impl, whose ticks the writer then follows for gaps and
 //! cuts). The keyframe topics `/keyframe/observer` and `/keyframe/controller` (group
-//! `keyframes`) go there once their services and records exist.
+//! `keyframes`) have their own taps ([`crate::keyframe_taps`]).
 
 use crate::topics::TopicSelection;
 use skyloop_recording::{Recordable, RecordingError, RecordingWriter};
@@ -92,9 +92,16 @@ pub const TAPS: &[TapEntry] = &[
         mcap_topic: "/command",
         open: |ipc| data_tap::<Command>(ipc, Topic::Command),
     },
-    // Keyframes (group `keyframes`) go here, e.g.
-    // TapEntry { group: "keyframes", mcap_topic: "/keyframe/observer",
-    //            open: |ipc| data_tap::<ObserverKeyframe>(ipc, Topic::…) },
+    TapEntry {
+        group: "keyframes",
+        mcap_topic: "/keyframe/observer",
+        open: crate::keyframe_taps::observer_keyframe_tap,
+    },
+    TapEntry {
+        group: "keyframes",
+        mcap_topic: "/keyframe/controller",
+        open: crate::keyframe_taps::controller_keyframe_tap,
+    },
     TapEntry {
         group: "measurement",
         mcap_topic: "/measurement",
@@ -106,6 +113,16 @@ pub const TAPS: &[TapEntry] = &[
 pub trait DataMessage: Send {
     /// Its tick.
     fn tick(&self) -> u64;
+    /// The tick by which the writer orders it and cuts segments: a message of tick t
+    /// belongs to segment tick t − 1, a keyframe of tick k (the state after k) to k, so
+    /// that a segment cut at k holds that keyframe and the ticks from k + 1 on.
+    fn segment_tick(&self) -> u64 {
+        self.tick().saturating_sub(1)
+    }
+    /// Whether one comes every tick (the writer then follows its ticks for gaps).
+    fn every_tick(&self) -> bool {
+        true
+    }
     /// Its MCAP topic.
     fn topic(&self) -> &'static str;
     /// Writes it at `log_time_ns`.
@@ -191,6 +208,12 @@ impl Default for Behind {
 }
 
 impl Behind {
+    /// A message of tap `slot` could not be handed to the writer (its queue was full).
+    pub(crate) fn note_dropped(&self, slot: usize) {
+        self.dropped[slot].fetch_add(1, Ordering::Relaxed);
+        self.mark(slot);
+    }
+
     fn mark(&self, slot: usize) {
         self.flags[slot].store(true, Ordering::Relaxed);
     }

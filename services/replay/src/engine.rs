@@ -139,6 +139,15 @@ impl Replayer {
             .map_err(|e| ReplayError::Setup(format!("the observer's keyframe: {e}")))
     }
 
+    /// Puts the controller's laws in the state of `keyframe` (the state after its tick).
+    pub fn restore_controller(
+        &mut self,
+        keyframe: &skyloop_shared_types::messages::ControllerKeyframe,
+    ) -> Result<(), ReplayError> {
+        skyloop_controller::keyframe::restore_into(&mut self.runner, &self.loader, keyframe)
+            .map_err(|e| ReplayError::Setup(format!("the controller's keyframe: {e}")))
+    }
+
     /// Offers `law` (generation `generation`) for the next step, shadow-run on the
     /// estimates the law manager would have held, as the manager does before a swap.
     pub fn offer_swap(&mut self, law: &LawSpec, generation: u64) -> Result<(), ReplayError> {

@@ -8,8 +8,12 @@ use crate::drive::KeyframeMessages;
 use crate::engine::Replayer;
 use crate::plan::{ReplayPlan, Span, SpanStart};
 use crate::setup::setup_at;
+use crate::LawSpec;
 use crate::ReplayError;
 use skyloop_shared_types::config::ObserverKind;
+use skyloop_shared_types::messages::{
+    ControllerKeyframe, LawSlotKind, LawSnapshot, ObserverKeyframe,
+};
 use std::path::PathBuf;
 
 /// Builds the replayers of a plan's spans.
@@ -51,11 +55,66 @@ impl<'a> SpanReplayers<'a> {
                 Replayer::new(&setup, &self.exe_dir, self.observer, self.law.as_ref())
             }
             SpanStart::Keyframe(k) => {
-                let _ = keyframes;
-                Err(ReplayError::Setup(format!(
-                    "the keyframes of tick {k} cannot be restored by this build"
-                )))
+                let missing = |who: &str| {
+                    ReplayError::Missing(format!(
+                        "the {who}'s keyframe of tick {k} is not in the recording"
+                    ))
+                };
+                let observer: ObserverKeyframe = keyframes
+                    .observer
+                    .as_ref()
+                    .ok_or_else(|| missing("observer"))?
+                    .decode()?;
+                let controller: ControllerKeyframe = keyframes
+                    .controller
+                    .as_ref()
+                    .ok_or_else(|| missing("controller"))?
+                    .decode()?;
+                // The replayer is built with the law the keyframe's running slot names
+                // (or the recorded start's), then both are put in the keyframe's state.
+                let law = law_of(&controller.current)
+                    .or_else(|| self.plan.initial_law.clone())
+                    .unwrap_or_else(|| LawSpec {
+                        name: "passive".into(),
+                        sha256: None,
+                        params_ron: String::new(),
+                        params_origin: String::new(),
+                    });
+                let setup = setup_at(self.plan, k + 1, law)?;
+                let mut r = Replayer::new(&setup, &self.exe_dir, self.observer, self.law.as_ref())?;
+                r.restore_observer(&observer)?;
+                if self.law.is_none() {
+                    r.restore_controller(&controller)?;
+                }
+                Ok(r)
             }
         }
     }
+}
+
+/// The law a keyframe's slot names, as a take-over event would.
+fn law_of(slot: &LawSnapshot) -> Option<LawSpec> {
+    if !matches!(slot.kind, LawSlotKind::Plugin | LawSlotKind::Fmu) {
+        return None;
+    }
+    let text = |t: &dyn Fn() -> Result<String, String>| t().ok();
+    let name = text(&|| {
+        slot.spec
+            .as_str()
+            .map(str::to_string)
+            .map_err(|e| e.to_string())
+    })?;
+    let sha256 = text(&|| {
+        slot.sha256
+            .as_str()
+            .map(str::to_string)
+            .map_err(|e| e.to_string())
+    })
+    .filter(|s| !s.is_empty());
+    Some(LawSpec {
+        name,
+        sha256,
+        params_ron: slot.params.as_str().unwrap_or("").to_string(),
+        params_origin: slot.params_origin.as_str().unwrap_or("").to_string(),
+    })
 }

@@ -1,0 +1,128 @@
+//! The taps of the keyframe topics (`/keyframe/observer`, `/keyframe/controller`): the
+//! snapshots the observer and the controller publish at keyframe ticks, which a replay
+//! starts from. A keyframe of tick k is the state *after* tick k, so it belongs with the
+//! ticks that follow it: its segment tick is k, while a measurement of tick t has segment
+//! tick t − 1 ([`DataMessage::segment_tick`]). A segment cut at segment tick k therefore
+//! holds the keyframe of tick k and the measurements from tick k + 1 on: it replays on
+//! its own from its first tick. Keyframes come every `keyframe_every_ticks` ticks, not
+//! every tick, so the writer does not follow their ticks for gaps.
+
+use crate::taps::{Behind, DataMessage, Tap, Tapped, TappedMessage};
+use skyloop_recording::{Recordable, RecordingError, RecordingWriter};
+use skyloop_runtime::clock::now_ns;
+use skyloop_runtime::controller_keyframes::ControllerKeyframeSubscriber;
+use skyloop_runtime::keyframes::{open_keyframe_subscriber, KeyframeSubscriber};
+use skyloop_runtime::ports::{Ipc, PortError};
+use skyloop_runtime::transfer::{Operation, TransferError};
+use skyloop_shared_types::messages::{ControllerKeyframe, ObserverKeyframe, Topic};
+use std::sync::mpsc::{SyncSender, TrySendError};
+
+/// A keyframe as the writer sees it (boxed: 38 kB and 150 kB).
+struct KeyframeMessage<M>(Box<M>);
+
+impl<M: Recordable + Send> DataMessage for KeyframeMessage<M> {
+    fn tick(&self) -> u64 {
+        Recordable::tick(&*self.0)
+    }
+
+    fn segment_tick(&self) -> u64 {
+        Recordable::tick(&*self.0)
+    }
+
+    fn every_tick(&self) -> bool {
+        false
+    }
+
+    fn topic(&self) -> &'static str {
+        M::TOPIC
+    }
+
+    fn write(&self, writer: &mut RecordingWriter, log_time_ns: u64) -> Result<(), RecordingError> {
+        writer.write(&*self.0, log_time_ns)
+    }
+
+    fn json_bytes(&self) -> u64 {
+        crate::taps::json_bytes(&self.0.to_record())
+    }
+
+    fn schema_bytes(&self) -> u64 {
+        crate::taps::json_bytes(&skyloop_recording::records::json_schema::<M>())
+    }
+}
+
+fn hand_over(
+    slot: usize,
+    queue: &SyncSender<Tapped>,
+    behind: &Behind,
+    message: Box<dyn DataMessage>,
+) {
+    let tapped = Tapped {
+        slot,
+        log_time_ns: now_ns(),
+        message: TappedMessage::Data(message),
+    };
+    match queue.try_send(tapped) {
+        Ok(()) | Err(TrySendError::Disconnected(_)) => {}
+        Err(TrySendError::Full(_)) => behind.note_dropped(slot),
+    }
+}
+
+struct ObserverKeyframeTap {
+    rx: KeyframeSubscriber<ObserverKeyframe>,
+}
+
+/// The tap of the observer's keyframes.
+pub fn observer_keyframe_tap(ipc: &Ipc) -> Result<Box<dyn Tap>, PortError> {
+    Ok(Box::new(ObserverKeyframeTap {
+        rx: open_keyframe_subscriber::<ObserverKeyframe>(ipc, "observer")?,
+    }))
+}
+
+impl Tap for ObserverKeyframeTap {
+    fn drain(
+        &self,
+        slot: usize,
+        queue: &SyncSender<Tapped>,
+        behind: &Behind,
+    ) -> Result<(), TransferError> {
+        loop {
+            let taken = self
+                .rx
+                .take_with(|k| Box::new(*k))
+                .map_err(|e| TransferError::new(Operation::Receive, Topic::Estimate, e.cause))?;
+            match taken {
+                Some(k) => hand_over(slot, queue, behind, Box::new(KeyframeMessage(k))),
+                None => return Ok(()),
+            }
+        }
+    }
+}
+
+struct ControllerKeyframeTap {
+    rx: ControllerKeyframeSubscriber,
+}
+
+/// The tap of the controller's keyframes.
+pub fn controller_keyframe_tap(ipc: &Ipc) -> Result<Box<dyn Tap>, PortError> {
+    Ok(Box::new(ControllerKeyframeTap {
+        rx: ControllerKeyframeSubscriber::open(ipc)?,
+    }))
+}
+
+impl Tap for ControllerKeyframeTap {
+    fn drain(
+        &self,
+        slot: usize,
+        queue: &SyncSender<Tapped>,
+        behind: &Behind,
+    ) -> Result<(), TransferError> {
+        loop {
+            // Received straight into the heap: 150 kB does not go on the stack.
+            let mut k: Box<ControllerKeyframe> = Box::new(ControllerKeyframe::EMPTY);
+            if !self.rx.try_receive_into(&mut k)? {
+                return Ok(());
+            }
+            hand_over(slot, queue, behind, Box::new(KeyframeMessage(k)));
+        }
+    }
+}
