@@ -119,6 +119,7 @@ pub struct ControllerKeyframeRecord {
 }
 
 impl Recordable for ControllerKeyframe {
+    const JSON_ONLY: bool = true;
     const TOPIC: &'static str = "/keyframe/controller";
     const SCHEMA: &'static str = "skyloop.ControllerKeyframe";
     type Record = ControllerKeyframeRecord;

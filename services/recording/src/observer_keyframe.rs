@@ -315,6 +315,7 @@ fn covariance(r: &CovarianceRecord, c: &mut CovarianceKeyframe) {
 }
 
 impl Recordable for ObserverKeyframe {
+    const JSON_ONLY: bool = true;
     const TOPIC: &'static str = "/keyframe/observer";
     const SCHEMA: &'static str = "skyloop.ObserverKeyframe";
     type Record = ObserverKeyframeRecord;

@@ -59,6 +59,10 @@ pub trait Recordable: Copy + Sized {
     fn tick(&self) -> u64;
     /// CLOCK_MONOTONIC publish stamp, ns (0 when not stamped, e.g. lockstep).
     fn publish_ns(&self) -> u64;
+    /// Written as JSON whatever the recording's encoding: the keyframes, which come once
+    /// every few seconds (their encoding costs nothing that matters) and whose records
+    /// check the lengths of their matrices, which the ros2msg schema trace cannot meet.
+    const JSON_ONLY: bool = false;
 }
 
 /// The MCAP topic of the events of `source`: `/events/<source.name()>`.

@@ -199,7 +199,11 @@ impl RecordingWriter {
         msg: &M,
         log_time_ns: u64,
     ) -> Result<(), RecordingError> {
-        let encoding = self.options.encoding;
+        let encoding = if M::JSON_ONLY {
+            MessageEncoding::Json
+        } else {
+            self.options.encoding
+        };
         let channel = self.channel(topic, M::SCHEMA, encoding, || match encoding {
             MessageEncoding::Json => {
                 serde_json::to_vec(&crate::records::json_schema::<M>()).map_err(EncodingError::from)
