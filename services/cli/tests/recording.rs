@@ -1016,3 +1016,156 @@ fn record_refuses_bad_options_a_second_recorder_and_an_existing_file_with_exit_2
     assert!(stderr(&o).contains("pass --overwrite"), "{}", stderr(&o));
     assert_eq!(std::fs::read(&out).unwrap(), first_bytes);
 }
+
+/// Writes `src` again into `dst` without the messages `drop` picks (by topic and tick).
+fn rewrite_without(src: &Path, dst: &Path, drop: impl Fn(&str, u64) -> bool) {
+    use skyloop_shared_types::messages::*;
+    let mut stream = skyloop_recording::RecordingStream::open(src).unwrap();
+    let mut w = skyloop_recording::RecordingWriter::create(dst, "skyloop").unwrap();
+    while let Some(item) = stream.next_item().unwrap() {
+        let m = match item {
+            skyloop_recording::StreamItem::Metadata { name, entries } => {
+                w.write_metadata(&name, &entries).unwrap();
+                continue;
+            }
+            skyloop_recording::StreamItem::Message(m) => m,
+            _ => continue,
+        };
+        if drop(&m.topic, u64::from(m.sequence)) {
+            continue;
+        }
+        let t = m.log_time_ns;
+        match m.topic.as_str() {
+            "/measurement" => w.write(&m.decode::<Measurement>().unwrap(), t),
+            "/truth" => w.write(&m.decode::<Truth>().unwrap(), t),
+            "/estimate" => w.write(&m.decode::<Estimate>().unwrap(), t),
+            "/command" => w.write(&m.decode::<Command>().unwrap(), t),
+            "/keyframe/observer" => w.write(&m.decode::<ObserverKeyframe>().unwrap(), t),
+            "/keyframe/controller" => w.write(&m.decode::<ControllerKeyframe>().unwrap(), t),
+            "/gaps" => w.write_gap(&serde_json::from_slice(&m.data).unwrap(), t),
+            topic if topic.starts_with("/events/") => {
+                w.write_on(topic, &m.decode::<ServiceEvent>().unwrap(), t)
+            }
+            other => panic!("unexpected topic {other}"),
+        }
+        .unwrap();
+    }
+    w.finish().unwrap();
+}
+
+/// `skyloop replay ARGS… --json`: its exit status and document.
+fn replay_args_json(args: &[&str]) -> (Output, Value) {
+    let mut all = vec!["replay"];
+    all.extend_from_slice(args);
+    all.push("--json");
+    let o = skyloop(&all);
+    let doc = serde_json::from_str(&stdout(&o))
+        .unwrap_or_else(|e| panic!("replay --json printed no document ({e}): {}", stderr(&o)));
+    (o, doc)
+}
+
+#[test]
+fn keyframes_let_a_replay_start_at_any_keyframe_and_a_hole_costs_only_the_ticks_to_the_next() {
+    let _serial = serial();
+    let inst = Instance::new("rec-keyframes");
+    // Keyframes every second of a 9 s lockstep drive on an ISO 8608 road.
+    let loop_config = inst.dir.join("loop.ron");
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/loop.ron"
+    ))
+    .unwrap()
+    .replace("keyframe_every_s: 10.0", "keyframe_every_s: 1.0");
+    std::fs::write(&loop_config, text).unwrap();
+    let file = recording(&inst, "kf.mcap");
+    let o = inst.run(&[
+        "--lockstep",
+        "--scenario",
+        "iso8608",
+        "--duration",
+        "9",
+        "--loop-config",
+        &loop_config.display().to_string(),
+        "--record",
+        &file.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let f = file.display().to_string();
+
+    // The whole recording: identical, from tick 0.
+    let (o, doc) = replay_args_json(&[&f]);
+    assert!(o.status.success(), "{}\n{doc}", stderr(&o));
+    assert_eq!(doc["outcome"], "identical", "{doc}");
+    assert_eq!(doc["covered_ticks"], 9000);
+    assert_eq!(doc["recorded_ticks"], 9000);
+
+    // --from 5.5 --to 7: from the keyframe of tick 5000, ticks 5001..=7000 replayed and
+    // compared, 5500..=7000 counted.
+    let (o, doc) = replay_args_json(&[&f, "--from", "5.5", "--to", "7"]);
+    assert!(o.status.success(), "{}\n{doc}", stderr(&o));
+    assert_eq!(doc["outcome"], "identical", "{doc}");
+    assert_eq!(doc["spans"][0]["start"], "keyframe at tick 5000", "{doc}");
+    assert_eq!(doc["spans"][0]["first_tick"], 5001, "{doc}");
+    assert_eq!(doc["covered_ticks"], 1501, "{doc}");
+    assert_eq!(doc["estimates_compared"], 2000, "{doc}");
+
+    // 100 ticks of measurements missing from tick 3000: the replay stops before them,
+    // starts again from the keyframe of tick 4000 and says what it left: not identical.
+    let holed = recording(&inst, "holed.mcap");
+    rewrite_without(&file, &holed, |topic, tick| {
+        topic == "/measurement" && (3000..3100).contains(&tick)
+    });
+    let (o, doc) = replay_args_json(&[&holed.display().to_string()]);
+    assert_eq!(o.status.code(), Some(3), "{}\n{doc}", stderr(&o));
+    assert_eq!(doc["outcome"], "incomplete", "{doc}");
+    assert_eq!(doc["recorded_ticks"], 8900, "{doc}");
+    assert_eq!(doc["covered_ticks"], 3000 + (8999 - 4000), "{doc}");
+    let u = &doc["uncovered"][0];
+    assert_eq!(
+        (u["first_tick"].as_u64(), u["last_tick"].as_u64()),
+        (Some(3000), Some(4000)),
+        "{doc}"
+    );
+    assert!(u["reason"].as_str().unwrap().contains("3000..=3099"), "{u}");
+    assert_eq!(doc["spans"][1]["start"], "keyframe at tick 4000", "{doc}");
+    assert!(
+        stderr(&o).contains("incomplete: replayed"),
+        "{}",
+        stderr(&o)
+    );
+
+    // The second half on its own (as a later segment would be): from its first keyframe.
+    let half = recording(&inst, "half.mcap");
+    rewrite_without(&file, &half, |topic, tick| {
+        if topic.starts_with("/keyframe/") {
+            tick < 6000
+        } else {
+            tick <= 6000 && !topic.starts_with("/events/") && topic != "/gaps"
+        }
+    });
+    let (o, doc) = replay_args_json(&[&half.display().to_string()]);
+    assert!(o.status.success(), "{}\n{doc}", stderr(&o));
+    assert_eq!(doc["outcome"], "identical", "{doc}");
+    assert_eq!(doc["spans"][0]["start"], "keyframe at tick 6000", "{doc}");
+    assert_eq!(doc["covered_ticks"], 2999, "{doc}");
+
+    // Both parts given one by one (in any order) or as a directory replay as one.
+    let dir = inst.dir.join("parts");
+    std::fs::create_dir_all(&dir).unwrap();
+    let first = dir.join("kf-0001.mcap");
+    rewrite_without(&file, &first, |topic, tick| {
+        !topic.starts_with("/events/") && topic != "/gaps" && tick > 6000
+            || topic.starts_with("/keyframe/") && tick >= 6000
+    });
+    std::fs::copy(&half, dir.join("kf-0002.mcap")).unwrap();
+    let (o, doc) = replay_args_json(&[&dir.display().to_string()]);
+    assert!(o.status.success(), "{}\n{doc}", stderr(&o));
+    assert_eq!(doc["outcome"], "identical", "{doc}");
+    assert_eq!(doc["covered_ticks"], 9000, "{doc}");
+    let (o, doc) = replay_args_json(&[
+        &dir.join("kf-0002.mcap").display().to_string(),
+        &first.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}\n{doc}", stderr(&o));
+    assert_eq!(doc["covered_ticks"], 9000, "{doc}");
+}
