@@ -1,11 +1,11 @@
 //! The taps of the keyframe topics (`/keyframe/observer`, `/keyframe/controller`): the
 //! snapshots the observer and the controller publish at keyframe ticks, which a replay
-//! starts from. A keyframe of tick k is the state *after* tick k, so it belongs with the
-//! ticks that follow it: its segment tick is k, while a measurement of tick t has segment
-//! tick t − 1 ([`DataMessage::segment_tick`]). A segment cut at segment tick k therefore
-//! holds the keyframe of tick k and the measurements from tick k + 1 on: it replays on
-//! its own from its first tick. Keyframes come every `keyframe_every_ticks` ticks, not
-//! every tick, so the writer does not follow their ticks for gaps.
+//! starts from. A keyframe of tick k (the state after tick k) is written with the ticks
+//! of its tick, so a segment cut at k starts with the measurement of tick k and the
+//! keyframe of tick k: a replay of the segment alone starts after that keyframe, and the
+//! replay counts tick k as the keyframe's context, not as a tick it left out. Keyframes
+//! come every `keyframe_every_ticks` ticks, not every tick, so the writer does not follow
+//! their ticks for gaps.
 
 use crate::taps::{Behind, DataMessage, Tap, Tapped, TappedMessage};
 use skyloop_recording::{Recordable, RecordingError, RecordingWriter};
@@ -22,10 +22,6 @@ struct KeyframeMessage<M>(Box<M>);
 
 impl<M: Recordable + Send> DataMessage for KeyframeMessage<M> {
     fn tick(&self) -> u64 {
-        Recordable::tick(&*self.0)
-    }
-
-    fn segment_tick(&self) -> u64 {
         Recordable::tick(&*self.0)
     }
 

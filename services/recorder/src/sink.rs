@@ -117,11 +117,9 @@ impl Sink {
     /// Takes one message read (it may wait in the reorder window).
     pub fn take(&mut self, tapped: Tapped, behind: &Behind) -> Result<(), RecorderError> {
         self.progress.recorded.fetch_add(1, Ordering::Relaxed);
-        // Ordered and cut by segment tick (see `DataMessage::segment_tick`): an event of
-        // tick t, like a message of tick t, goes with the keyframe of tick t − 1.
         let tick = match &tapped.message {
-            TappedMessage::Data(m) => Some(m.segment_tick()),
-            TappedMessage::Event(_, e) => (e.tick != NO_TICK).then_some(e.tick.saturating_sub(1)),
+            TappedMessage::Data(m) => Some(m.tick()),
+            TappedMessage::Event(_, e) => (e.tick != NO_TICK).then_some(e.tick),
         };
         let Some(tick) = tick else {
             // A start: into the segment open now (its metadata goes into every later one).

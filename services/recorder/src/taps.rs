@@ -113,12 +113,6 @@ pub const TAPS: &[TapEntry] = &[
 pub trait DataMessage: Send {
     /// Its tick.
     fn tick(&self) -> u64;
-    /// The tick by which the writer orders it and cuts segments: a message of tick t
-    /// belongs to segment tick t − 1, a keyframe of tick k (the state after k) to k, so
-    /// that a segment cut at k holds that keyframe and the ticks from k + 1 on.
-    fn segment_tick(&self) -> u64 {
-        self.tick().saturating_sub(1)
-    }
     /// Whether one comes every tick (the writer then follows its ticks for gaps).
     fn every_tick(&self) -> bool {
         true

@@ -761,6 +761,19 @@ impl Scan {
             .intersection(&self.controller_keyframes)
             .copied()
             .collect();
+        // A recording (a later segment) that starts at a keyframe tick k holds tick k as
+        // the context of its keyframe: it is replayed from k + 1, and tick k belongs to
+        // the segment before, which replays it.
+        if let Some(first) = plan.measurements.first() {
+            if first > 0 && plan.keyframes.contains(&first) {
+                plan.measurements.remove_first();
+                plan.notes.push(format!(
+                    "the recording starts at keyframe tick {first}: it replays from tick {} \
+                     (tick {first} is its keyframe's, replayed with the recording before it)",
+                    first + 1
+                ));
+            }
+        }
         Ok(plan)
     }
 }

@@ -55,6 +55,17 @@ impl TickRanges {
         self.ranges.insert(i, (tick, tick));
     }
 
+    /// Takes the smallest tick out of the set.
+    pub fn remove_first(&mut self) {
+        if let Some(first) = self.ranges.first_mut() {
+            if first.0 == first.1 {
+                self.ranges.remove(0);
+            } else {
+                first.0 += 1;
+            }
+        }
+    }
+
     /// Whether `tick` is in the set.
     pub fn contains(&self, tick: u64) -> bool {
         let i = self.ranges.partition_point(|&(_, b)| b < tick);
