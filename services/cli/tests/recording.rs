@@ -162,6 +162,12 @@ fn a_lockstep_run_recorded_replays_identically_and_a_changed_bit_is_found() {
                 w.write(&e, m.log_time_ns)
             }
             "/command" => w.write(&m.decode::<Command>().unwrap(), m.log_time_ns),
+            "/keyframe/observer" => {
+                w.write(&m.decode::<ObserverKeyframe>().unwrap(), m.log_time_ns)
+            }
+            "/keyframe/controller" => {
+                w.write(&m.decode::<ControllerKeyframe>().unwrap(), m.log_time_ns)
+            }
             topic if topic.starts_with("/events/") => {
                 w.write_on(topic, &m.decode::<ServiceEvent>().unwrap(), m.log_time_ns)
             }
@@ -695,10 +701,12 @@ fn a_controller_restarted_mid_recording_is_recorded_as_such_and_replay_stops_bef
         "{outage}"
     );
 
+    // Identical up to the restart, and not passing for a whole replay: the ticks after
+    // it are named with the reason (exit 3, incomplete).
     let (o, doc) = replay_json(&file);
-    assert!(o.status.success(), "{}\n{doc}", stderr(&o));
-    assert_eq!(doc["outcome"], "identical", "{doc}");
-    let notes = doc["not_replayed"].to_string();
+    assert_eq!(o.status.code(), Some(3), "{}\n{doc}", stderr(&o));
+    assert_eq!(doc["outcome"], "incomplete", "{doc}");
+    let notes = doc["uncovered"].to_string();
     assert!(notes.contains("the controller restarted"), "{notes}");
     let replayed_to = doc["last_tick"].as_u64().unwrap();
     assert!(

@@ -295,7 +295,12 @@ impl ReplayPlan {
                 Some(SpanStart::Keyframe(k)) => (SpanStart::Keyframe(k), k + 1),
                 None => {
                     // No start reaches `cursor`: the next keyframe after it does.
-                    let next = self.keyframes.range(cursor..to).next().copied();
+                    // The first keyframe after `cursor` whose next tick is no block's.
+                    let next = self
+                        .keyframes
+                        .range(cursor..to)
+                        .copied()
+                        .find(|&k| self.first_block_within(k + 1, k + 1).is_none());
                     let reason = self.why_not_reached(cursor);
                     match next {
                         Some(k) => {
