@@ -8,8 +8,7 @@
 //! loans a sample, zeroes it (all-zero bytes are a valid keyframe) and hands it to the
 //! caller to fill in place ([`ControllerKeyframePublisher::publish_with`]), which
 //! allocates nothing on the host's side. The subscriber buffers two keyframes and a late
-//! one is handed none of the earlier ones (no history: a recorder that joins late must not
-//! get a keyframe of a tick long before the ones it records, as the observer's service).
+//! one is handed the latest (history 1).
 //!
 //! This is the controller side's own minimal opener; the observer side opens its keyframe
 //! service the same way (one generic opener will replace both).
@@ -54,7 +53,7 @@ fn open_service(
         .enable_safe_overflow(true)
         .subscriber_max_buffer_size(SUBSCRIBER_KEYFRAMES)
         .subscriber_max_borrowed_samples(1)
-        .history_size(0)
+        .history_size(1)
         .open_or_create()
         .map_err(|e| {
             let detail = format!("{e:?}");
