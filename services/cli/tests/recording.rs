@@ -520,6 +520,8 @@ fn a_long_recording_rotates_into_segments_and_keeps_within_its_disk_budget() {
                     "1",
                     "--keyframe-every-ticks",
                     "100",
+                    "--encoding",
+                    "json",
                 ],
             )
         });
@@ -567,7 +569,10 @@ fn a_long_recording_rotates_into_segments_and_keeps_within_its_disk_budget() {
     for seg in s["segments"].as_array().unwrap() {
         assert!(seg["bytes"].as_u64().unwrap() <= 300_000, "{seg}");
         if seg["cut"] == "size" {
-            assert_eq!(seg["end_tick"].as_u64().unwrap() % 100, 0, "{seg}");
+            let end = seg["end_tick"]
+                .as_u64()
+                .unwrap_or_else(|| panic!("a size cut without its end tick: {s}"));
+            assert_eq!(end % 100, 0, "{seg}");
         }
     }
     // Each kept segment is a whole recording that says which segment it is.

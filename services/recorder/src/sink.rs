@@ -72,12 +72,9 @@ pub struct Sink {
     progress: Arc<Progress>,
     /// How the segments are written (encoding, compression, chunk size).
     writer_options: WriterOptions,
-    /// The newest tick of a message that comes every tick.
-    newest_tick: Option<u64>,
+    /// The first tick of a message that comes every tick.
+    first_tick: Option<u64>,
 }
-
-/// A keyframe this many ticks older than the newest tick is from before the recording.
-const STALE_KEYFRAME_TICKS: u64 = 512;
 
 impl Sink {
     /// Writes the segments with `options` (default: [`WriterOptions::default`]'s).
@@ -112,7 +109,7 @@ impl Sink {
             followers: vec![TickFollower::default(); TAPS.len()],
             event_sequence: BTreeMap::new(),
             writer_options: WriterOptions::default(),
-            newest_tick: None,
+            first_tick: None,
             record_gaps: topics.has("gaps"),
             schema_bytes: HashMap::new(),
             report: SinkReport::default(),
@@ -125,13 +122,11 @@ impl Sink {
         self.progress.recorded.fetch_add(1, Ordering::Relaxed);
         if let TappedMessage::Data(m) = &tapped.message {
             if m.every_tick() {
-                self.newest_tick = Some(self.newest_tick.map_or(m.tick(), |n| n.max(m.tick())));
-            } else if self
-                .newest_tick
-                .is_some_and(|n| m.tick() + STALE_KEYFRAME_TICKS < n)
-            {
-                // A keyframe from before the recording (a service's history hands a
-                // late subscriber its last one): no replay can use it.
+                self.first_tick = Some(self.first_tick.map_or(m.tick(), |f| f.min(m.tick())));
+            } else if self.first_tick.is_none_or(|f| m.tick() < f) {
+                // A keyframe before anything of its tick was recorded (a service's
+                // history hands a late subscriber its last one): no replay can use it,
+                // and a recording from tick 0 starts fresh without it.
                 self.report.late_messages += 1;
                 return Ok(());
             }
