@@ -550,7 +550,8 @@ fn a_long_recording_rotates_into_segments_and_keeps_within_its_disk_budget() {
     for seg in s["segments"].as_array().unwrap() {
         assert!(seg["bytes"].as_u64().unwrap() <= 300_000, "{seg}");
         if seg["cut"] == "size" {
-            assert_eq!(seg["end_tick"].as_u64().unwrap() % 100, 0, "{seg}");
+            let end = seg["end_tick"].as_u64();
+            assert_eq!(end.map(|t| t % 100), Some(0), "{seg}");
         }
     }
     // Each kept segment is a whole recording that says which segment it is.
@@ -703,8 +704,8 @@ fn recorder_pid(instance: &str) -> Option<i32> {
         let pid: i32 = e.file_name().to_str()?.parse().ok()?;
         let cmdline = std::fs::read(e.path().join("cmdline")).ok()?;
         let args: Vec<&[u8]> = cmdline.split(|b| *b == 0).collect();
-        let is_recorder = args.get(1) == Some(&b"record".as_slice())
-            && args.iter().any(|a| *a == wanted.as_bytes());
+        let is_recorder =
+            args.get(1) == Some(&b"record".as_slice()) && args.contains(&wanted.as_bytes());
         is_recorder.then_some(pid)
     })
 }

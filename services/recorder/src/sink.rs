@@ -145,7 +145,12 @@ impl Sink {
         behind: &Behind,
     ) -> Result<(), RecorderError> {
         for r in released.drain(..) {
-            if !r.late {
+            // An event with a tick follows the segment's ticks, but never starts them: a
+            // take-over long ago (a recorder joining a running loop) is no tick of this
+            // segment's data.
+            let is_data = matches!(r.item.message, TappedMessage::Data(_));
+            let follows = is_data || self.cutter.current_tick().is_some();
+            if !r.late && follows {
                 match self.open.is_some() {
                     true => {
                         let bound = self.bound();

@@ -453,3 +453,53 @@ fn ticks_that_go_back_start_a_segment() {
         ]
     );
 }
+
+#[test]
+fn a_take_over_long_before_the_first_tick_recorded_does_not_cut() {
+    // A recorder that joins a running loop gets the last take-over (tick 0) from the
+    // event topic's history, then ticks from 700000 on.
+    let dir = tempfile::tempdir().unwrap();
+    let segments = skyloop_recorder::segments::Segments::new(
+        policy(dir.path(), Some(2_000_000), Some(1000), None),
+        false,
+    )
+    .unwrap();
+    let mut sink = Sink::new(
+        segments,
+        BTreeMap::new(),
+        &TopicSelection::default(),
+        Arc::new(Progress::default()),
+    );
+    let behind = Behind::default();
+    let e = event(ServiceEventKind::LawTookOver, 7, 0, 0);
+    sink.take(
+        Tapped {
+            slot: slot("/events/laws"),
+            log_time_ns: 0,
+            message: TappedMessage::Event(EventSource::Laws, Box::new(e)),
+        },
+        &behind,
+    )
+    .unwrap();
+    let mut noise = Noise(11);
+    for tick in 700_000..700_900 {
+        for (slot, m) in tick_messages(tick, &mut noise) {
+            sink.take(
+                Tapped {
+                    slot,
+                    log_time_ns: tick,
+                    message: m,
+                },
+                &behind,
+            )
+            .unwrap();
+        }
+    }
+    let report = sink.finish(&behind).unwrap();
+    let cuts: Vec<(Option<u64>, Option<u64>, &str)> = report
+        .segments
+        .iter()
+        .map(|s| (s.first_tick, s.end_tick, s.cut.as_str()))
+        .collect();
+    assert_eq!(cuts, vec![(Some(700_000), Some(700_900), "end")]);
+}
