@@ -176,7 +176,12 @@ impl Cutter {
             let per_tick = bytes.saturating_sub(self.bytes_at_first_tick) as f64
                 / self.ticks_in_segment.max(1) as f64;
             let until_next = per_tick * SIZE_MARGIN * k as f64;
-            if bytes as f64 + until_next + self.largest_tick_bytes as f64 > max as f64 {
+            // The bound counts the open chunk uncompressed until the sink closes it: it
+            // may stand a whole chunk higher at any tick before the next keyframe than
+            // the average growth says (a chunk just closed here, nearly full there).
+            let open_chunk = crate::size_bound::sized_chunk_bytes(max) as f64;
+            if bytes as f64 + until_next + open_chunk + self.largest_tick_bytes as f64 > max as f64
+            {
                 return Some(CutReason::Size);
             }
         }

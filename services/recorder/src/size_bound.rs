@@ -40,6 +40,14 @@ pub const END_METADATA_BYTES: u64 = 8192;
 /// The largest chunk the sink lets grow while sized.
 const MAX_SIZED_CHUNK_BYTES: u64 = 512 * 1024;
 
+/// The uncompressed bytes the sink lets a chunk grow to in a segment of at most
+/// `max_bytes`: the bound counts an open chunk at these bytes before it closes it and
+/// counts it compressed, so the bound rises and falls by up to this much within a
+/// keyframe period ([`crate::cut::Cutter`] keeps it as headroom).
+pub fn sized_chunk_bytes(max_bytes: u64) -> u64 {
+    (max_bytes / 8).clamp(4096, MAX_SIZED_CHUNK_BYTES)
+}
+
 /// The size bound of one segment.
 #[derive(Debug, Clone)]
 pub struct SizeBound {
@@ -61,8 +69,7 @@ impl SizeBound {
     pub fn new(max_bytes: Option<u64>) -> Self {
         Self {
             sized: max_bytes.is_some(),
-            chunk_budget: max_bytes
-                .map_or(CHUNK_BYTES, |m| (m / 8).clamp(4096, MAX_SIZED_CHUNK_BYTES)),
+            chunk_budget: max_bytes.map_or(CHUNK_BYTES, sized_chunk_bytes),
             open_bytes: 0,
             open_messages: 0,
             chunk_first_log_ns: None,
