@@ -266,7 +266,28 @@ pub struct RunArgs {
     /// run.json's `recorder`.
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<PathBuf>,
-    /// Message encoding of `--record`'s file: `cdr` or `json` (see `skyloop record`).
+    #[command(flatten)]
+    pub record_encoding: RecordEncoding,
+    /// Replace an existing recording at `--record` (without it, an existing file is
+    /// refused before anything starts).
+    #[arg(long, requires = "record")]
+    pub overwrite: bool,
+    /// Rotate `--record` into numbered segments (`drive.mcap` → `drive-0001.mcap`, …),
+    /// one every this many seconds of recorded time, cut at the loop's keyframe ticks
+    /// (`skyloop record --split-every`).
+    #[arg(long, value_name = "SECONDS", requires = "record", value_parser = crate::ranges::RECORD_S.parser())]
+    pub record_split_every: Option<f64>,
+    /// Rotate `--record` into numbered segments of at most this many megabytes
+    /// (`skyloop record --max-size`).
+    #[arg(long, value_name = "MB", requires = "record", value_parser = crate::ranges::RECORD_MB.parser())]
+    pub record_max_size: Option<f64>,
+}
+
+/// `--encoding` beside a `--record FILE` (`skyloop run`, `skyloop bench latency`).
+#[derive(Debug, Args)]
+pub struct RecordEncoding {
+    /// Message encoding of `--record`'s file: `cdr` or `json` (see `skyloop record`;
+    /// `scripts/bench-recorder.sh` compares them).
     #[arg(
         long,
         value_name = "cdr|json",
@@ -274,10 +295,6 @@ pub struct RunArgs {
         requires = "record"
     )]
     pub encoding: skyloop_recording::MessageEncoding,
-    /// Replace an existing recording at `--record` (without it, an existing file is
-    /// refused before anything starts).
-    #[arg(long, requires = "record")]
-    pub overwrite: bool,
 }
 
 /// `skyloop demo`.
@@ -551,6 +568,8 @@ pub struct LatencyArgs {
     /// it compare side by side.
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<PathBuf>,
+    #[command(flatten)]
+    pub record_encoding: RecordEncoding,
     /// Do not run the stall witness (a second cyclictest beside the loop, one thread per
     /// loop CPU, that tells which misses fell in a stall of the machine).
     #[arg(long)]

@@ -755,15 +755,9 @@ fn write_chunked(file: &Path, ticks: u64) {
     w.finish().unwrap();
 }
 
-#[test]
-fn export_and_plot_of_a_damaged_middle_chunk_use_the_rest_name_the_damage_and_exit_1() {
-    let dir = std::env::temp_dir().join(format!("skyloop-export-damaged-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let file = dir.join("run.mcap");
-    write_chunked(&file, 3000);
-    let mut bytes = std::fs::read(&file).unwrap();
-    // The chunks (opcode 0x06), walking the framing.
+/// The chunk records (opcode 0x06) of an MCAP file, walking its framing: (start, end)
+/// byte offsets.
+fn chunks_of(bytes: &[u8]) -> Vec<(usize, usize)> {
     let mut chunks = Vec::new();
     let mut pos = 8;
     while bytes[pos] != 0x0f {
@@ -773,6 +767,18 @@ fn export_and_plot_of_a_damaged_middle_chunk_use_the_rest_name_the_damage_and_ex
         }
         pos += 9 + len;
     }
+    chunks
+}
+
+#[test]
+fn export_and_plot_of_a_damaged_middle_chunk_use_the_rest_name_the_damage_and_exit_1() {
+    let dir = std::env::temp_dir().join(format!("skyloop-export-damaged-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("run.mcap");
+    write_chunked(&file, 3000);
+    let mut bytes = std::fs::read(&file).unwrap();
+    let chunks = chunks_of(&bytes);
     assert_eq!(chunks.len(), 6, "a chunk per 500 ticks");
     let (third, third_end) = chunks[2];
     bytes[(third + third_end) / 2] ^= 0xff;
@@ -1073,19 +1079,33 @@ fn replay_args_json(args: &[&str]) -> (Output, Value) {
     (o, doc)
 }
 
-#[test]
-fn keyframes_let_a_replay_start_at_any_keyframe_and_a_hole_costs_only_the_ticks_to_the_next() {
-    let _serial = serial();
-    let inst = Instance::new("rec-keyframes");
-    // Keyframes every second of a 9 s lockstep drive on an ISO 8608 road.
+/// A loop configuration in `inst`'s directory: configs/loop.ron with keyframes every
+/// `seconds` (as written in RON).
+fn keyframes_every(inst: &Instance, seconds: &str) -> String {
     let loop_config = inst.dir.join("loop.ron");
     let text = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../configs/loop.ron"
     ))
-    .unwrap()
-    .replace("keyframe_every_s: 10.0", "keyframe_every_s: 1.0");
+    .unwrap();
+    assert!(
+        text.contains("keyframe_every_s: 10.0"),
+        "configs/loop.ron changed"
+    );
+    let text = text.replace(
+        "keyframe_every_s: 10.0",
+        &format!("keyframe_every_s: {seconds}"),
+    );
     std::fs::write(&loop_config, text).unwrap();
+    loop_config.display().to_string()
+}
+
+#[test]
+fn keyframes_let_a_replay_start_at_any_keyframe_and_a_hole_costs_only_the_ticks_to_the_next() {
+    let _serial = serial();
+    let inst = Instance::new("rec-keyframes");
+    // Keyframes every second of a 9 s lockstep drive on an ISO 8608 road.
+    let loop_config = keyframes_every(&inst, "1.0");
     let file = recording(&inst, "kf.mcap");
     let o = inst.run(&[
         "--lockstep",
@@ -1094,7 +1114,7 @@ fn keyframes_let_a_replay_start_at_any_keyframe_and_a_hole_costs_only_the_ticks_
         "--duration",
         "9",
         "--loop-config",
-        &loop_config.display().to_string(),
+        &loop_config,
         "--record",
         &file.display().to_string(),
     ]);
@@ -1107,6 +1127,59 @@ fn keyframes_let_a_replay_start_at_any_keyframe_and_a_hole_costs_only_the_ticks_
     assert_eq!(doc["outcome"], "identical", "{doc}");
     assert_eq!(doc["covered_ticks"], 9000);
     assert_eq!(doc["recorded_ticks"], 9000);
+
+    // One chunk in the middle damaged: replay and export name it with its offset, skip
+    // it and go on — the replay from the next keyframe after it, identical elsewhere.
+    let mut bytes = std::fs::read(&file).unwrap();
+    let chunks = chunks_of(&bytes);
+    assert!(chunks.len() >= 3, "{} chunks", chunks.len());
+    let (middle, middle_end) = chunks[chunks.len() / 2];
+    bytes[(middle + middle_end) / 2] ^= 0xff;
+    let damaged = recording(&inst, "damaged.mcap");
+    std::fs::write(&damaged, &bytes).unwrap();
+    let (o, doc) = replay_args_json(&[&damaged.display().to_string()]);
+    assert_eq!(o.status.code(), Some(3), "{}\n{doc}", stderr(&o));
+    assert_eq!(doc["outcome"], "incomplete", "{doc}");
+    assert!(doc["divergence"].is_null(), "{doc}");
+    assert!(
+        doc["damage"]
+            .to_string()
+            .contains(&format!("damaged at byte {middle}: ")),
+        "{doc}"
+    );
+    let lost = &doc["uncovered"][0];
+    let (lost_from, lost_to) = (
+        lost["first_tick"].as_u64().unwrap(),
+        lost["last_tick"].as_u64().unwrap(),
+    );
+    assert!(lost_from > 0 && lost_to < 8999, "{doc}");
+    assert_eq!(lost_to % 1000, 0, "it resumes at a keyframe tick: {doc}");
+    assert_eq!(
+        doc["spans"][1]["start"],
+        format!("keyframe at tick {lost_to}"),
+        "{doc}"
+    );
+    assert_eq!(doc["spans"].as_array().unwrap().len(), 2, "{doc}");
+    assert_eq!(doc["last_tick"], 8999, "{doc}");
+    let csv = inst.dir.join("damaged-csv");
+    let o = skyloop(&[
+        "export",
+        &damaged.display().to_string(),
+        "--csv",
+        &csv.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains(&format!("damaged at byte offset {middle}: ")),
+        "{err}"
+    );
+    let measurements = std::fs::read_to_string(csv.join("measurement.csv")).unwrap();
+    let rows = measurements.lines().count() - 1;
+    assert!(
+        rows < 9000 && rows > 9000 / 2,
+        "{rows} measurements exported"
+    );
 
     // --from 5.5 --to 7: from the keyframe of tick 5000, ticks 5001..=7000 replayed and
     // compared, 5500..=7000 counted.
@@ -1177,4 +1250,93 @@ fn keyframes_let_a_replay_start_at_any_keyframe_and_a_hole_costs_only_the_ticks_
     ]);
     assert!(o.status.success(), "{}\n{doc}", stderr(&o));
     assert_eq!(doc["covered_ticks"], 9000, "{doc}");
+}
+
+#[test]
+fn a_real_time_run_rotated_into_segments_replays_each_segment_and_the_series_identically() {
+    let _serial = serial();
+    let inst = Instance::new("rec-series");
+    // Keyframes every 0.5 s, a segment every 2.5 s of an 8 s real-time drive: segments
+    // [0, 2500), [2500, 5000), [5000, 7500), [7500, 8000). Every 250th command 2.5 ms late
+    // (misses in every segment) and a law swap inside the second.
+    let loop_config = keyframes_every(&inst, "0.5");
+    let dir = inst.dir.join("series");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("drive.mcap");
+    let out = inst.out();
+    let mut run = Running::from_command(
+        Command::new(env!("CARGO_BIN_EXE_skyloop"))
+            .args(["run", "--instance", &inst.name, "--out", &out])
+            .args(["--scenario", "sine", "--duration", "8"])
+            .args(["--loop-config", &loop_config])
+            .args(["--inject-delay-us", "2500", "--inject-every", "250"])
+            .args(["--max-miss-ratio", "1"])
+            .args(["--record", &file.display().to_string()])
+            .args(["--record-split-every", "2.5"]),
+    );
+    wait_for_commands(&inst.name, 2700);
+    let swapped_at = swap(&inst.name, "passive");
+    assert!(
+        run.wait().success(),
+        "the run failed: {}",
+        inst.dir.display()
+    );
+    assert!(
+        (2500..5000).contains(&swapped_at),
+        "the swap took over at tick {swapped_at}, not in the second segment"
+    );
+    let run_doc = inst.run_json();
+    assert_eq!(run_doc["recording"]["state"], "finished", "{run_doc}");
+    let misses = run_doc["misses"].as_u64().unwrap();
+
+    let mut segments: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    segments.sort();
+    let names: Vec<String> = segments
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "drive-0001.mcap",
+            "drive-0002.mcap",
+            "drive-0003.mcap",
+            "drive-0004.mcap"
+        ],
+        "cut by ticks at 2500, 5000, 7500"
+    );
+
+    // Each segment alone: identical over its ticks, the later ones from the keyframe
+    // they start with.
+    let mut covered = 0;
+    for (i, segment) in segments.iter().enumerate() {
+        let (o, doc) = replay_json(segment);
+        assert!(o.status.success(), "{}: {}\n{doc}", names[i], stderr(&o));
+        assert_eq!(doc["outcome"], "identical", "{}: {doc}", names[i]);
+        let first = (i as u64) * 2500;
+        if i > 0 {
+            assert_eq!(
+                doc["spans"][0]["start"],
+                format!("keyframe at tick {first}"),
+                "{}: {doc}",
+                names[i]
+            );
+        }
+        assert!(doc["recorded_misses"].as_u64().unwrap() > 0, "{doc}");
+        assert_eq!(doc["swaps"], u64::from(i == 1), "{}: {doc}", names[i]);
+        covered += doc["covered_ticks"].as_u64().unwrap();
+    }
+    // The series (the directory): one replay across the cuts, every tick.
+    let (o, doc) = replay_json(&dir);
+    assert!(o.status.success(), "{}\n{doc}", stderr(&o));
+    assert_eq!(doc["outcome"], "identical", "{doc}");
+    assert_eq!(doc["covered_ticks"], 8000, "{doc}");
+    assert_eq!(doc["spans"].as_array().unwrap().len(), 1, "{doc}");
+    assert_eq!(doc["swaps"], 1, "{doc}");
+    assert_eq!(doc["recorded_misses"], misses, "{doc}");
+    // A later segment's first tick is its keyframe's context, not replayed on its own.
+    assert_eq!(covered, 8000 - 3, "the segments alone");
 }

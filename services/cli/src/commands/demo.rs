@@ -61,8 +61,12 @@ pub fn run(vehicle_config: Option<&Path>, args: &DemoArgs) -> Result<()> {
                 max_miss_ratio: args.max_miss_ratio,
                 json: false,
                 record: None,
-                encoding: skyloop_recording::MessageEncoding::default(),
+                record_encoding: crate::args::RecordEncoding {
+                    encoding: skyloop_recording::MessageEncoding::default(),
+                },
                 overwrite: false,
+                record_split_every: None,
+                record_max_size: None,
             },
         )?;
         if let Some(reason) = &run.failure {

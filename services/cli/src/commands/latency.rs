@@ -291,8 +291,12 @@ fn measure(vehicle_config: Option<&Path>, args: &LatencyArgs) -> Result<Value> {
             max_miss_ratio: Some(1.0),
             json: false,
             record: args.record.clone(),
-            encoding: skyloop_recording::MessageEncoding::default(),
+            record_encoding: crate::args::RecordEncoding {
+                encoding: args.record_encoding.encoding,
+            },
             overwrite: false,
+            record_split_every: None,
+            record_max_size: None,
         },
     )
     .map(|r| r.json);

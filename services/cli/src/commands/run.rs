@@ -43,7 +43,7 @@ use skyloop_runtime::ports::remove_instance_leftovers;
 use skyloop_runtime::results::{probe_writable, write_json, SCHEMA_VERSION};
 use skyloop_runtime::service::SUPERVISED_ENV;
 use skyloop_runtime::shutdown::Shutdown;
-use skyloop_shared_types::config::embedded;
+use skyloop_shared_types::config::{check_keyframe_period, embedded};
 use skyloop_shared_types::messages::ServiceNames;
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
@@ -400,10 +400,22 @@ fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
     let recorder = match &args.record {
         None => None,
         Some(file) => {
-            skyloop_recorder::SegmentPolicy::single(file.clone())
-                .check(args.overwrite)
-                .map_err(|e| super::record::cli_error(e).context("--record"))
-                .map_err(usage_kept)?;
+            // The recorder cuts segments at the ticks the observer and the controller
+            // publish keyframes at: the loop's period, not the recorder's default.
+            let keyframe_every_ticks = check_keyframe_period(&loop_config, &vehicle)?;
+            let split = args
+                .record_split_every
+                .map(|s| skyloop_recorder::SegmentPolicy::split_every_s(s, keyframe_every_ticks).0);
+            skyloop_recorder::SegmentPolicy {
+                out: file.clone(),
+                max_bytes: args.record_max_size.map(|mb| (mb * 1e6) as u64),
+                split_every_ticks: split,
+                keyframe_every_ticks,
+                keep_bytes: None,
+            }
+            .check(args.overwrite)
+            .map_err(|e| super::record::cli_error(e).context("--record"))
+            .map_err(usage_kept)?;
             // The plant starts once the recorder reads its measurements too: tick 0 is in
             // the recording.
             plant_args.push(flag("readers", 2));
@@ -419,7 +431,14 @@ fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
             if args.overwrite {
                 recorder_args.push("--overwrite".into());
             }
-            recorder_args.push(flag("encoding", args.encoding));
+            recorder_args.push(flag("encoding", args.record_encoding.encoding));
+            recorder_args.push(flag("keyframe-every-ticks", keyframe_every_ticks));
+            if let Some(s) = args.record_split_every {
+                recorder_args.push(flag("split-every", s));
+            }
+            if let Some(mb) = args.record_max_size {
+                recorder_args.push(flag("max-size", mb));
+            }
             Some(Recorder {
                 args: recorder_args,
                 file: file.clone(),
