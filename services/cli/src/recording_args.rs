@@ -14,9 +14,10 @@ pub struct RecordArgs {
     /// configuration, as for `skyloop run`.
     #[arg(long)]
     pub instance: Option<String>,
-    /// Loop configuration (RON) that supplies the default instance (so not with
-    /// `--instance`). Default: the embedded configs/loop.ron.
-    #[arg(long, value_name = "FILE", conflicts_with = "instance")]
+    /// Loop configuration (RON) of the loop being recorded: its `instance` (unless
+    /// `--instance`) and its keyframe period (unless `--keyframe-every-ticks`). Default:
+    /// the embedded configs/loop.ron.
+    #[arg(long, value_name = "FILE")]
     pub loop_config: Option<PathBuf>,
     /// The recording (`.mcap`); with `--max-size` or `--split-every`, the name the
     /// numbered segments are made from (`drive.mcap` → `drive-0001.mcap`, …).
@@ -34,9 +35,10 @@ pub struct RecordArgs {
     pub split_every: Option<f64>,
     /// The loop's keyframe period: segments are cut only at ticks k with k % N == 0 (the
     /// ticks a replay can start from), unless `--max-size` forces a cut in between.
-    #[arg(long, value_name = "TICKS", default_value_t = skyloop_recorder::DEFAULT_KEYFRAME_EVERY_TICKS,
-          value_parser = clap::value_parser!(u64).range(1..))]
-    pub keyframe_every_ticks: u64,
+    /// Default: `keyframe_every_s` of the loop configuration (`--loop-config`, else the
+    /// embedded one: 10 s, 10000 ticks).
+    #[arg(long, value_name = "TICKS", value_parser = clap::value_parser!(u64).range(1..))]
+    pub keyframe_every_ticks: Option<u64>,
     /// Disk budget: remove the oldest segments while the recording's files, the one being
     /// written included, exceed this many megabytes (needs `--max-size` or
     /// `--split-every`).

@@ -1030,6 +1030,23 @@ fn record_refuses_bad_options_a_second_recorder_and_an_existing_file_with_exit_2
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("pass --overwrite"), "{}", stderr(&o));
     assert_eq!(std::fs::read(&out).unwrap(), first_bytes);
+    // The keyframe period is the loop configuration's: with keyframes every 0.5 s,
+    // `--split-every 0.7` cuts every 1000 ticks.
+    let loop_config = keyframes_every(&inst, "0.5");
+    let o = record(&[
+        "--loop-config",
+        &loop_config,
+        "--split-every",
+        "0.7",
+        "--duration",
+        "0.2",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("(500 ticks): segments are cut every 1000 ticks"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 /// Writes `src` again into `dst` without the messages `drop` picks (by topic and tick).

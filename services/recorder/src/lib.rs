@@ -29,7 +29,7 @@ pub mod summary;
 pub mod taps;
 pub mod topics;
 
-pub use cut::{CutReason, DEFAULT_KEYFRAME_EVERY_TICKS};
+pub use cut::{CutReason, DEFAULT_KEYFRAME_EVERY_TICKS, TICKS_PER_S};
 pub use error::RecorderError;
 pub use lock::{lock_path, RecordingLock};
 pub use recorder::{Recorder, RecorderOptions, StopCause};

@@ -70,6 +70,9 @@ struct Table {
     topic: String,
     schema_name: String,
     columns: Columns,
+    /// The leaf paths of the last row, and their column ids.
+    shape: Vec<String>,
+    ids: Vec<u32>,
     spool: Option<(PathBuf, BufWriter<File>)>,
     rows: usize,
 }
@@ -101,8 +104,11 @@ pub fn export_csv(stream: &mut RecordingStream, dir: &Path) -> Result<CsvExport,
     let mut tables: Vec<Table> = Vec::new();
     let mut by_topic: HashMap<String, usize> = HashMap::new();
     let mut report = ReadReport::default();
-    let mut cells = Vec::new();
     let mut row = Vec::new();
+    let mut path = String::new();
+    let mut texts = String::new();
+    let mut ends: Vec<usize> = Vec::new();
+    let mut pending: Vec<String> = Vec::new();
     let result = (|| -> Result<(), RecordingError> {
         while let Some(item) = stream.next_item()? {
             let m = match item {
@@ -135,25 +141,48 @@ pub fn export_csv(stream: &mut RecordingStream, dir: &Path) -> Result<CsvExport,
                     continue;
                 }
             };
-            cells.clear();
-            flatten(&value, &mut String::new(), &mut cells);
+            // The row's leaves: their text into `texts`, and their paths checked
+            // against the table's last shape (a topic's rows nearly always have the
+            // same fields, so the column ids are looked up only when they change).
+            texts.clear();
+            ends.clear();
+            let mut leaf = 0usize;
+            let mut same_shape = true;
+            walk_leaves(&value, &mut path, &mut |path: &str, v: &Ordered| {
+                if !(same_shape && table.shape.get(leaf).is_some_and(|p| p == path)) {
+                    if same_shape {
+                        same_shape = false;
+                        pending.clear();
+                        pending.extend(table.shape[..leaf].iter().cloned());
+                    }
+                    pending.push(path.to_string());
+                }
+                write_leaf(v, &mut texts);
+                ends.push(texts.len());
+                leaf += 1;
+            });
+            if same_shape && leaf != table.shape.len() {
+                same_shape = false;
+                pending.clear();
+                pending.extend(table.shape[..leaf].iter().cloned());
+            }
+            if !same_shape {
+                table.ids = pending.iter().map(|p| table.columns.id(p)).collect();
+                table.columns.add(pending.iter().map(String::as_str));
+                std::mem::swap(&mut table.shape, &mut pending);
+            }
             row.clear();
             row.extend_from_slice(&m.log_time_ns.to_le_bytes());
             row.extend_from_slice(&m.publish_time_ns.to_le_bytes());
             row.extend_from_slice(&m.sequence.to_le_bytes());
-            row.extend_from_slice(&(cells.len() as u32).to_le_bytes());
-            let mut text = String::new();
-            for (name, cell) in &cells {
-                let id = table.columns.id(name);
-                text.clear();
-                cell.write(&mut text);
+            row.extend_from_slice(&(leaf as u32).to_le_bytes());
+            let mut start = 0;
+            for (&id, &end) in table.ids.iter().zip(&ends) {
                 row.extend_from_slice(&id.to_le_bytes());
-                row.extend_from_slice(&(text.len() as u32).to_le_bytes());
-                row.extend_from_slice(text.as_bytes());
+                row.extend_from_slice(&((end - start) as u32).to_le_bytes());
+                row.extend_from_slice(&texts.as_bytes()[start..end]);
+                start = end;
             }
-            table
-                .columns
-                .add(cells.iter().map(|(path, _)| path.as_str()));
             if table.spool.is_none() {
                 let path = dir.join(format!(".{}.spool", table_file_name(&table.topic)));
                 let file = File::options()
@@ -201,6 +230,8 @@ impl Table {
             topic,
             schema_name,
             columns: Columns::default(),
+            shape: Vec::new(),
+            ids: Vec::new(),
             spool: None,
             rows: 0,
         }
@@ -258,7 +289,10 @@ fn write_table(
             by_column[position[id as usize]] = Some((start, len));
         }
         line.clear();
-        line.push_str(&format!("{log},{publish},{sequence}"));
+        {
+            use std::fmt::Write as _;
+            let _ = write!(line, "{log},{publish},{sequence}");
+        }
         for cell in &by_column {
             line.push(',');
             if let Some((start, len)) = *cell {
@@ -385,23 +419,18 @@ impl<'de> Deserialize<'de> for Ordered {
     }
 }
 
-/// A CSV cell.
-#[derive(Clone)]
-enum Cell {
-    Null,
-    Bool(bool),
-    Number(serde_json::Number),
-    String(String),
-}
-
-impl Cell {
-    fn write(&self, out: &mut String) {
-        match self {
-            Cell::Null => {}
-            Cell::Bool(b) => out.push_str(if *b { "true" } else { "false" }),
-            Cell::Number(n) => out.push_str(&n.to_string()),
-            Cell::String(s) => out.push_str(&quoted(s)),
+/// Appends the CSV text of the leaf `value`: nothing for null, `true`/`false`, a number
+/// as the JSON has it, a string [`quoted`].
+fn write_leaf(value: &Ordered, out: &mut String) {
+    use std::fmt::Write as _;
+    match value {
+        Ordered::Null => {}
+        Ordered::Bool(b) => out.push_str(if *b { "true" } else { "false" }),
+        Ordered::Number(n) => {
+            let _ = write!(out, "{n}");
         }
+        Ordered::String(s) => out.push_str(&quoted(s)),
+        Ordered::Object(_) | Ordered::Array(_) => {}
     }
 }
 
@@ -418,31 +447,31 @@ fn quoted(s: &str) -> String {
     }
 }
 
-fn flatten(value: &Ordered, path: &mut String, out: &mut Vec<(String, Cell)>) {
-    let child = |key: &str, v: &Ordered, path: &mut String, out: &mut Vec<(String, Cell)>| {
+/// Calls `visit` with each leaf of `value` in order and its dotted path (`path` is the
+/// path so far, restored on return).
+fn walk_leaves(value: &Ordered, path: &mut String, visit: &mut impl FnMut(&str, &Ordered)) {
+    let mut child = |key: &dyn fmt::Display, v: &Ordered, path: &mut String| {
+        use std::fmt::Write as _;
         let len = path.len();
         if !path.is_empty() {
             path.push('.');
         }
-        path.push_str(key);
-        flatten(v, path, out);
+        let _ = write!(path, "{key}");
+        walk_leaves(v, path, visit);
         path.truncate(len);
     };
     match value {
         Ordered::Object(entries) => {
             for (k, v) in entries {
-                child(k, v, path, out);
+                child(k, v, path);
             }
         }
         Ordered::Array(items) => {
             for (i, v) in items.iter().enumerate() {
-                child(&i.to_string(), v, path, out);
+                child(&i, v, path);
             }
         }
-        Ordered::Null => out.push((path.clone(), Cell::Null)),
-        Ordered::Bool(b) => out.push((path.clone(), Cell::Bool(*b))),
-        Ordered::Number(n) => out.push((path.clone(), Cell::Number(n.clone()))),
-        Ordered::String(s) => out.push((path.clone(), Cell::String(s.clone()))),
+        leaf => visit(path, leaf),
     }
 }
 

@@ -2,8 +2,66 @@
 //! records: every leaf is compared as text, and a number's text is the shortest one that
 //! reads back to the same bits, so equal text is equal bits (0.0 and -0.0 differ). The
 //! stamps are left out: they are when the machine did it, not what it computed.
+//!
+//! [`differ`] first compares the two messages' CDR records with their stamps cleared,
+//! byte for byte (CDR writes every f64's bits, so equal bytes are equal bits); only when
+//! they differ does it build the JSON records to name the field. A replay compares two
+//! messages a tick, and the JSON trees were most of its time.
 
 use serde_json::Value;
+use skyloop_recording::{MessageEncoding, Recordable};
+use skyloop_shared_types::messages::{Command, Estimate, StepStamps};
+use std::cell::RefCell;
+
+/// A replayed message type: what it holds apart from machine time.
+pub trait Compared: Recordable + Copy {
+    /// The message with its stamps (the fields [`is_stamp`] names) cleared.
+    fn without_stamps(self) -> Self;
+}
+
+impl Compared for Estimate {
+    fn without_stamps(mut self) -> Self {
+        self.header.input_arrival_ns = 0;
+        self.header.publish_ns = 0;
+        self.stamps = StepStamps::default();
+        self
+    }
+}
+
+impl Compared for Command {
+    fn without_stamps(mut self) -> Self {
+        self.header.input_arrival_ns = 0;
+        self.header.publish_ns = 0;
+        self.stamps = StepStamps::default();
+        self
+    }
+}
+
+thread_local! {
+    /// The two CDR records [`differ`] compares, kept between calls.
+    static CDR_RECORDS: RefCell<(Vec<u8>, Vec<u8>)> = const { RefCell::new((Vec::new(), Vec::new())) };
+}
+
+/// The first field in which `recorded` and `replayed` differ, stamps left out; `None`
+/// when they are identical.
+pub fn differ<M: Compared>(recorded: &M, replayed: &M) -> Option<FieldDifference> {
+    let same_bytes = CDR_RECORDS.with(|buffers| {
+        let (a, b) = &mut *buffers.borrow_mut();
+        MessageEncoding::Cdr
+            .encode(&recorded.without_stamps().to_record(), a)
+            .is_ok()
+            && MessageEncoding::Cdr
+                .encode(&replayed.without_stamps().to_record(), b)
+                .is_ok()
+            && a == b
+    });
+    if same_bytes {
+        return None;
+    }
+    let a = serde_json::to_value(recorded.to_record()).ok()?;
+    let b = serde_json::to_value(replayed.to_record()).ok()?;
+    first_difference(&a, &b)
+}
 
 /// The first field in which two records differ.
 #[derive(Debug, Clone, PartialEq, Eq)]

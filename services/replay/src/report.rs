@@ -4,7 +4,7 @@
 //! others, so that a replay that could not cover the whole recording never looks like
 //! one that did.
 
-use crate::compare::{first_difference, FieldDifference};
+use crate::compare::{differ, FieldDifference};
 use crate::drive::{drive, KeyframeMessages, TickVisitor, Ticked};
 use crate::engine::Replayer;
 use crate::plan::{ReplayPlan, Span, SpanStart, Uncovered};
@@ -154,12 +154,6 @@ impl TickVisitor for Comparison {
 }
 
 use skyloop_shared_types::messages::{Command, Estimate};
-
-fn differ<M: Recordable>(recorded: &M, replayed: &M) -> Option<FieldDifference> {
-    let a = serde_json::to_value(recorded.to_record()).ok()?;
-    let b = serde_json::to_value(replayed.to_record()).ok()?;
-    first_difference(&a, &b)
-}
 
 fn divergence(tick: u64, topic: &str, d: FieldDifference) -> Divergence {
     Divergence {

@@ -16,7 +16,7 @@ use skyloop_recorder::{
 };
 use skyloop_runtime::notify::Supervision;
 use skyloop_runtime::shutdown::Shutdown;
-use skyloop_shared_types::config::embedded;
+use skyloop_shared_types::config::{embedded, LoopConfig};
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
@@ -34,9 +34,15 @@ pub fn cli_error(e: RecorderError) -> anyhow::Error {
 
 /// The recorder's options from the command line (checked: [`SegmentPolicy::check`] and
 /// `--topics`), and a note when `--split-every` was rounded up to keyframe ticks.
-pub fn options(args: &RecordArgs, instance: String) -> Result<(RecorderOptions, Option<String>)> {
+pub fn options(
+    args: &RecordArgs,
+    instance: String,
+    loop_config: &LoopConfig,
+) -> Result<(RecorderOptions, Option<String>)> {
     let mb = |v: Option<f64>| v.map(|mb| (mb * 1e6) as u64);
-    let keyframe_every_ticks = args.keyframe_every_ticks;
+    let keyframe_every_ticks = args
+        .keyframe_every_ticks
+        .unwrap_or_else(|| loop_config.keyframe_every_ticks(1.0 / skyloop_recorder::TICKS_PER_S));
     let split = args
         .split_every
         .map(|s| SegmentPolicy::split_every_s(s, keyframe_every_ticks));
@@ -89,11 +95,12 @@ pub fn options(args: &RecordArgs, instance: String) -> Result<(RecorderOptions, 
 
 /// Runs the recorder until a signal, `--duration` or a failure.
 pub fn run(args: &RecordArgs) -> Result<()> {
-    let instance = match &args.instance {
-        Some(i) => i.clone(),
-        None => embedded::loop_or_file(args.loop_config.as_deref())?.instance,
-    };
-    let (options, note) = options(args, instance.clone())?;
+    let loop_config = embedded::loop_or_file(args.loop_config.as_deref())?;
+    let instance = args
+        .instance
+        .clone()
+        .unwrap_or_else(|| loop_config.instance.clone());
+    let (options, note) = options(args, instance.clone(), &loop_config)?;
     if let Some(cpu) = args.cpu {
         let ids = core_affinity::get_core_ids().unwrap_or_default();
         let id = ids

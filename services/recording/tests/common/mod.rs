@@ -285,9 +285,15 @@ pub fn log_time(k: u64) -> u64 {
 /// A recording of `ticks` realistic ticks written by RecordingWriter (metadata, a start
 /// event, the four loop topics per tick); its size.
 pub fn write_sample(path: &std::path::Path, ticks: u64) -> u64 {
-    use skyloop_recording::{event_topic, RecordingWriter};
+    use skyloop_recording::{event_topic, MessageEncoding, RecordingWriter, WriterOptions};
     use skyloop_shared_types::messages::EventSource;
-    let mut w = RecordingWriter::create(path, "skyloop").unwrap();
+    // JSON, as the stream tests' chunk counts and encodings expect (CDR's smaller
+    // records fill fewer chunks; tests/cdr.rs streams CDR files).
+    let options = WriterOptions {
+        encoding: MessageEncoding::Json,
+        ..WriterOptions::default()
+    };
+    let mut w = RecordingWriter::create_with(path, "skyloop", options).unwrap();
     let mut meta = std::collections::BTreeMap::new();
     meta.insert("instance".to_string(), "test".to_string());
     w.write_metadata("skyloop", &meta).unwrap();
