@@ -157,6 +157,43 @@ mod tests {
         assert_eq!((d.recorded.as_str(), d.replayed.as_str()), ("0.0", "-0.0"));
     }
 
+    fn estimate() -> Estimate {
+        use skyloop_shared_types::messages::{EstimateStatus, MessageHeader};
+        use skyloop_shared_types::state::VehicleState;
+        Estimate {
+            header: MessageHeader {
+                tick: 7,
+                ..MessageHeader::default()
+            },
+            state: VehicleState::AT_REST,
+            variance: VehicleState::AT_REST,
+            nis: 3.5,
+            nis_dof: 17,
+            status: EstimateStatus::default(),
+            stamps: StepStamps::default(),
+        }
+    }
+
+    #[test]
+    fn messages_that_differ_in_their_stamps_only_are_identical_and_one_bit_is_named() {
+        let recorded = estimate();
+        let mut replayed = recorded;
+        replayed.header.publish_ns = 123_456;
+        replayed.header.input_arrival_ns = 99;
+        replayed.stamps = StepStamps {
+            plant_wake_ns: 5,
+            ..StepStamps::default()
+        };
+        assert_eq!(differ(&recorded, &replayed), None);
+        replayed.state.velocity[2] = -0.0;
+        assert_ne!(recorded.state.velocity[2].to_bits(), (-0.0f64).to_bits());
+        let d = differ(&recorded, &replayed).expect("-0.0 is another bit pattern");
+        assert!(d.field.starts_with("state."), "{d:?}");
+        let mut one_ulp = recorded;
+        one_ulp.nis = f64::from_bits(recorded.nis.to_bits() + 1);
+        assert_eq!(differ(&recorded, &one_ulp).unwrap().field, "nis");
+    }
+
     #[test]
     fn numbers_one_ulp_apart_differ() {
         let x = 0.1f64;
