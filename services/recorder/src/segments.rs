@@ -50,6 +50,26 @@ impl SegmentPolicy {
         }
     }
 
+    /// A policy in the command line's units: `--max-size` and `--keep` in megabytes
+    /// (10⁶ bytes), `--split-every` in seconds of recorded time (S·1000 ticks).
+    pub fn from_units(
+        out: PathBuf,
+        keyframe_every_ticks: u64,
+        max_size_mb: Option<f64>,
+        split_every_s: Option<f64>,
+        keep_mb: Option<f64>,
+    ) -> Self {
+        let bytes = |mb: Option<f64>| mb.map(|mb| (mb * 1e6) as u64);
+        Self {
+            out,
+            max_bytes: bytes(max_size_mb),
+            split_every_ticks: split_every_s
+                .map(|s| Self::split_every_s(s, keyframe_every_ticks).0),
+            keyframe_every_ticks,
+            keep_bytes: bytes(keep_mb),
+        }
+    }
+
     /// True when the recording is split into numbered segments.
     pub fn splits(&self) -> bool {
         self.max_bytes.is_some() || self.split_every_ticks.is_some()

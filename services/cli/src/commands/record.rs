@@ -39,7 +39,6 @@ pub fn options(
     instance: String,
     loop_config: &LoopConfig,
 ) -> Result<(RecorderOptions, Option<String>)> {
-    let mb = |v: Option<f64>| v.map(|mb| (mb * 1e6) as u64);
     let keyframe_every_ticks = args
         .keyframe_every_ticks
         .unwrap_or_else(|| loop_config.keyframe_every_ticks(1.0 / skyloop_recorder::TICKS_PER_S));
@@ -56,13 +55,13 @@ pub fn options(
                 used as f64 / 1000.0
             )
         });
-    let segments = SegmentPolicy {
-        out: args.out.clone(),
-        max_bytes: mb(args.max_size),
-        split_every_ticks: split.map(|(asked, _)| asked),
+    let segments = SegmentPolicy::from_units(
+        args.out.clone(),
         keyframe_every_ticks,
-        keep_bytes: mb(args.keep),
-    };
+        args.max_size,
+        args.split_every,
+        args.keep,
+    );
     segments.check(args.overwrite).map_err(cli_error)?;
     let topics = TopicSelection::parse(&args.topics).map_err(cli_error)?;
     let mut metadata = BTreeMap::new();

@@ -403,16 +403,13 @@ fn plan(vehicle_config: Option<&Path>, args: &RunArgs) -> Result<Plan> {
             // The recorder cuts segments at the ticks the observer and the controller
             // publish keyframes at: the loop's period, not the recorder's default.
             let keyframe_every_ticks = check_keyframe_period(&loop_config, &vehicle)?;
-            let split = args
-                .record_split_every
-                .map(|s| skyloop_recorder::SegmentPolicy::split_every_s(s, keyframe_every_ticks).0);
-            skyloop_recorder::SegmentPolicy {
-                out: file.clone(),
-                max_bytes: args.record_max_size.map(|mb| (mb * 1e6) as u64),
-                split_every_ticks: split,
+            skyloop_recorder::SegmentPolicy::from_units(
+                file.clone(),
                 keyframe_every_ticks,
-                keep_bytes: None,
-            }
+                args.record_max_size,
+                args.record_split_every,
+                None,
+            )
             .check(args.overwrite)
             .map_err(|e| super::record::cli_error(e).context("--record"))
             .map_err(usage_kept)?;
