@@ -8,7 +8,7 @@
 
 use crate::cdr::{from_cdr, to_cdr, CdrError};
 use crate::records::{Gap, Recordable, GAP_SCHEMA};
-use crate::ros2msg::ros2_schema_name;
+use crate::ros2msg::{ros2_schema_name, ROS_PACKAGE};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use skyloop_shared_types::messages::{
@@ -130,8 +130,8 @@ impl std::fmt::Display for MessageEncoding {
     }
 }
 
-/// What to make of a CDR record once its type is known.
-trait WithRecord {
+/// What to make of a record once its type is known.
+pub(crate) trait WithRecord {
     type Out;
     fn with<R: Serialize>(self, record: &R) -> Result<Self::Out, EncodingError>;
 }
@@ -154,38 +154,62 @@ impl WithRecord for AsText {
     }
 }
 
+/// Whether `name`, as a channel gives it, names the record schema `schema`: the schema
+/// itself ("skyloop.Measurement", JSON) or its ros2msg name ("skyloop/msg/Measurement").
+fn names_schema(name: &str, schema: &str) -> bool {
+    let short = schema.rsplit('.').next().unwrap_or(schema);
+    name == schema
+        || name
+            .strip_prefix(ROS_PACKAGE)
+            .and_then(|rest| rest.strip_prefix("/msg/"))
+            .is_some_and(|rest| rest == short)
+}
+
+/// The record `data` of schema `schema_name` in `encoding` read as its record type (which
+/// checks it: a field the type does not have, a wrong type, a bare `NaN` is an error),
+/// given to `w`.
+pub(crate) fn with_record<W: WithRecord>(
+    encoding: MessageEncoding,
+    schema_name: &str,
+    data: &[u8],
+    w: W,
+) -> Result<W::Out, EncodingError> {
+    fn read<R: DeserializeOwned + Serialize, W: WithRecord>(
+        encoding: MessageEncoding,
+        data: &[u8],
+        w: W,
+    ) -> Result<W::Out, EncodingError> {
+        w.with(&encoding.decode::<R>(data)?)
+    }
+    let is = |schema: &str| names_schema(schema_name, schema);
+    if is(Measurement::SCHEMA) {
+        read::<<Measurement as Recordable>::Record, W>(encoding, data, w)
+    } else if is(Truth::SCHEMA) {
+        read::<<Truth as Recordable>::Record, W>(encoding, data, w)
+    } else if is(Estimate::SCHEMA) {
+        read::<<Estimate as Recordable>::Record, W>(encoding, data, w)
+    } else if is(Command::SCHEMA) {
+        read::<<Command as Recordable>::Record, W>(encoding, data, w)
+    } else if is(ServiceEvent::SCHEMA) {
+        read::<<ServiceEvent as Recordable>::Record, W>(encoding, data, w)
+    } else if is(GAP_SCHEMA) {
+        read::<Gap, W>(encoding, data, w)
+    } else if is(ObserverKeyframe::SCHEMA) {
+        read::<<ObserverKeyframe as Recordable>::Record, W>(encoding, data, w)
+    } else if is(ControllerKeyframe::SCHEMA) {
+        read::<<ControllerKeyframe as Recordable>::Record, W>(encoding, data, w)
+    } else {
+        Err(EncodingError::UnknownSchema(schema_name.to_string()))
+    }
+}
+
 /// The CDR record `data` of schema `schema_name` read as its record type, given to `w`.
 fn with_cdr_record<W: WithRecord>(
     schema_name: &str,
     data: &[u8],
     w: W,
 ) -> Result<W::Out, EncodingError> {
-    fn read<R: DeserializeOwned + Serialize, W: WithRecord>(
-        data: &[u8],
-        w: W,
-    ) -> Result<W::Out, EncodingError> {
-        w.with(&from_cdr::<R>(data)?)
-    }
-    let is = |schema: &str| schema_name == ros2_schema_name(schema) || schema_name == schema;
-    if is(Measurement::SCHEMA) {
-        read::<<Measurement as Recordable>::Record, W>(data, w)
-    } else if is(Truth::SCHEMA) {
-        read::<<Truth as Recordable>::Record, W>(data, w)
-    } else if is(Estimate::SCHEMA) {
-        read::<<Estimate as Recordable>::Record, W>(data, w)
-    } else if is(Command::SCHEMA) {
-        read::<<Command as Recordable>::Record, W>(data, w)
-    } else if is(ServiceEvent::SCHEMA) {
-        read::<<ServiceEvent as Recordable>::Record, W>(data, w)
-    } else if is(GAP_SCHEMA) {
-        read::<Gap, W>(data, w)
-    } else if is(ObserverKeyframe::SCHEMA) {
-        read::<<ObserverKeyframe as Recordable>::Record, W>(data, w)
-    } else if is(ControllerKeyframe::SCHEMA) {
-        read::<<ControllerKeyframe as Recordable>::Record, W>(data, w)
-    } else {
-        Err(EncodingError::UnknownSchema(schema_name.to_string()))
-    }
+    with_record(MessageEncoding::Cdr, schema_name, data, w)
 }
 
 /// The JSON value of a record of schema `schema_name` (as the channel names it) in

@@ -1,23 +1,24 @@
 //! [`export_csv`]: one CSV table per topic, from a [`RecordingStream`].
 //!
-//! One pass over the file, in bounded memory: a CSV's columns are known only once every
-//! row of its topic was seen (a field that only some records have gets its column where
-//! it first appears), so each row is spooled, with its cells keyed by column, to a
-//! hidden file beside the table (`.<table>.spool`) and the table is written from it at
-//! the end, then the spool removed. A record that does not decode (malformed JSON, a
-//! field its type does not have, a wrong type) is skipped and reported in the
-//! [`ReadReport`], with its topic, tick and chunk; a damaged part of the file is reported
-//! there too; every other record is exported.
+//! One pass over the file, in bounded memory, each record flattened straight into its
+//! table's line ([`RowCells`]) and the line written. A CSV's columns are known only once
+//! every row of its topic was seen (a field that only some records have gets its column
+//! where it first appears), so a table is written under the columns known so far, into a
+//! hidden `.<table>.part` beside it; in the rare case that a later row brings a new
+//! column, the table is rewritten once at the end with every row under the final
+//! columns. Each table is renamed into place only when the whole export succeeded. A
+//! record that does not decode (malformed JSON, a field its type does not have, a wrong
+//! type) is skipped and reported in the [`ReadReport`], with its topic, tick and chunk; a
+//! damaged part of the file is reported there too; every other record is exported.
 
-use crate::known_records::checked_json;
+use crate::known_records::record_cells;
 use crate::report::ReadReport;
+use crate::row_cells::{push_quoted, RowCells};
 use crate::stream::{RecordingStream, StreamItem};
 use crate::RecordingError;
-use serde::de::{Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
 use std::collections::HashMap;
-use std::fmt;
 use std::fs::File;
-use std::io::{BufReader, BufWriter, Read, Write};
+use std::io::{BufRead, BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 /// One CSV table written by [`export_csv`].
@@ -68,47 +69,52 @@ pub fn table_file_name(topic: &str) -> String {
 /// One topic's table while the stream is read.
 struct Table {
     topic: String,
-    schema_name: String,
     columns: Columns,
-    /// The leaf paths of the last row, and their column ids.
-    shape: Vec<String>,
-    ids: Vec<u32>,
-    spool: Option<(PathBuf, BufWriter<File>)>,
+    /// The line being built and the leaf paths of the last row.
+    cells: RowCells,
+    /// The column of each leaf of `cells.shape`, in `columns` as they are now.
+    positions: Vec<usize>,
+    /// `positions` is 0, 1, … and covers every column: the line is written as built.
+    in_order: bool,
+    /// Where each leaf's text goes when not `in_order` (by column).
+    by_column: Vec<Option<(usize, usize)>>,
+    out: Option<TableFile>,
     rows: usize,
 }
 
+/// A table's file while it is written.
+struct TableFile {
+    part: PathBuf,
+    file: BufWriter<File>,
+    /// Bytes written so far.
+    bytes: u64,
+    /// Each run of rows written under one column list: the byte where it starts, and the
+    /// columns (the header's for the first).
+    epochs: Vec<(u64, Vec<String>)>,
+}
+
 /// Writes one CSV file per topic that has messages into `dir` (created if missing),
-/// named by [`table_file_name`]: the columns [`LEADING_COLUMNS`], then the JSON record
+/// named by [`table_file_name`]: the columns [`LEADING_COLUMNS`], then the record
 /// flattened with dotted paths in the record's field order (`state.wheel_heave_m.3`,
-/// `applied_current_a.right_1`); a field that only some records have (e.g. a command's
-/// `law_name_bytes`) gets its column where it first appears and is empty elsewhere.
+/// `applied_current_a.right_1`), the paths its JSON text has; a field that only some
+/// records have (e.g. a command's `law_name_bytes`) gets its column where it first
+/// appears and is empty elsewhere.
 ///
-/// Cells: numbers as the JSON has them (shortest round-trip text, so they parse back to
-/// the same f64), `NaN`/`inf`/`-inf` as such, `true`/`false`, null empty, strings quoted
-/// per RFC 4180 when they hold a comma, a quote, a line break or leading or trailing
-/// space. Lines end with CRLF, as RFC 4180 says.
+/// Cells: numbers as the JSON encoding writes them (shortest round-trip text, so they
+/// parse back to the same f64), `NaN`/`inf`/`-inf` as such, `true`/`false`, null empty,
+/// strings quoted per RFC 4180 when they hold a comma, a quote, a line break or leading
+/// or trailing space. Lines end with CRLF, as RFC 4180 says.
 ///
 /// A damaged recording exports everything that reads; a record of one of this crate's
 /// schemas that does not decode as its type is skipped; both are in
 /// [`CsvExport::report`]. Fails only when a file cannot be written or the recording can
-/// no longer be read.
+/// no longer be read; then no table is left (an earlier export's files stay as they
+/// were).
 pub fn export_csv(stream: &mut RecordingStream, dir: &Path) -> Result<CsvExport, RecordingError> {
-    let io_at = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| RecordingError::Io {
-            path: path.clone(),
-            source,
-        }
-    };
     std::fs::create_dir_all(dir).map_err(io_at(dir))?;
     let mut tables: Vec<Table> = Vec::new();
     let mut by_topic: HashMap<String, usize> = HashMap::new();
     let mut report = ReadReport::default();
-    let mut row = Vec::new();
-    let mut path = String::new();
-    let mut texts = String::new();
-    let mut ends: Vec<usize> = Vec::new();
-    let mut pending: Vec<String> = Vec::new();
     let result = (|| -> Result<(), RecordingError> {
         while let Some(item) = stream.next_item()? {
             let m = match item {
@@ -120,83 +126,39 @@ pub fn export_csv(stream: &mut RecordingStream, dir: &Path) -> Result<CsvExport,
                 StreamItem::Channel(c) => {
                     if !by_topic.contains_key(&c.topic) {
                         by_topic.insert(c.topic.clone(), tables.len());
-                        tables.push(Table::new(c.topic, c.schema_name));
+                        tables.push(Table::new(c.topic));
                     }
                     continue;
                 }
                 StreamItem::Message(m) => m,
             };
-            let index = *by_topic.entry(m.topic.clone()).or_insert_with(|| {
-                tables.push(Table::new(m.topic.clone(), String::new()));
-                tables.len() - 1
-            });
+            let index = match by_topic.get(&m.topic) {
+                Some(&i) => i,
+                None => {
+                    by_topic.insert(m.topic.clone(), tables.len());
+                    tables.push(Table::new(m.topic.clone()));
+                    tables.len() - 1
+                }
+            };
             let table = &mut tables[index];
-            let value = checked_json(&table.schema_name, &m).and_then(|json| {
-                serde_json::from_slice::<Ordered>(&json).map_err(|e| e.to_string())
+            table.cells.set_leading(|line| {
+                // Integers as serde_json writes them, like every other number.
+                use serde_json::ser::{CompactFormatter, Formatter};
+                let _ = CompactFormatter.write_u64(line, m.log_time_ns);
+                line.push(b',');
+                let _ = CompactFormatter.write_u64(line, m.publish_time_ns);
+                line.push(b',');
+                let _ = CompactFormatter.write_u32(line, m.sequence);
             });
-            let value = match value {
-                Ok(v) => v,
+            match record_cells(&m, &mut table.cells) {
+                Ok(true) => table.reshape(),
+                Ok(false) => {}
                 Err(reason) => {
                     report.skip(&m, format!("the record does not decode: {reason}"));
                     continue;
                 }
-            };
-            // The row's leaves: their text into `texts`, and their paths checked
-            // against the table's last shape (a topic's rows nearly always have the
-            // same fields, so the column ids are looked up only when they change).
-            texts.clear();
-            ends.clear();
-            let mut leaf = 0usize;
-            let mut same_shape = true;
-            walk_leaves(&value, &mut path, &mut |path: &str, v: &Ordered| {
-                if !(same_shape && table.shape.get(leaf).is_some_and(|p| p == path)) {
-                    if same_shape {
-                        same_shape = false;
-                        pending.clear();
-                        pending.extend(table.shape[..leaf].iter().cloned());
-                    }
-                    pending.push(path.to_string());
-                }
-                write_leaf(v, &mut texts);
-                ends.push(texts.len());
-                leaf += 1;
-            });
-            if same_shape && leaf != table.shape.len() {
-                same_shape = false;
-                pending.clear();
-                pending.extend(table.shape[..leaf].iter().cloned());
             }
-            if !same_shape {
-                table.ids = pending.iter().map(|p| table.columns.id(p)).collect();
-                table.columns.add(pending.iter().map(String::as_str));
-                std::mem::swap(&mut table.shape, &mut pending);
-            }
-            row.clear();
-            row.extend_from_slice(&m.log_time_ns.to_le_bytes());
-            row.extend_from_slice(&m.publish_time_ns.to_le_bytes());
-            row.extend_from_slice(&m.sequence.to_le_bytes());
-            row.extend_from_slice(&(leaf as u32).to_le_bytes());
-            let mut start = 0;
-            for (&id, &end) in table.ids.iter().zip(&ends) {
-                row.extend_from_slice(&id.to_le_bytes());
-                row.extend_from_slice(&((end - start) as u32).to_le_bytes());
-                row.extend_from_slice(&texts.as_bytes()[start..end]);
-                start = end;
-            }
-            if table.spool.is_none() {
-                let path = dir.join(format!(".{}.spool", table_file_name(&table.topic)));
-                let file = File::options()
-                    .read(true)
-                    .write(true)
-                    .create(true)
-                    .truncate(true)
-                    .open(&path)
-                    .map_err(io_at(&path))?;
-                table.spool = Some((path, BufWriter::with_capacity(64 * 1024, file)));
-            }
-            let (path, spool) = table.spool.as_mut().expect("created above");
-            spool.write_all(&row).map_err(io_at(path))?;
-            table.rows += 1;
+            table.write_row(dir)?;
             report.messages_used += 1;
         }
         Ok(())
@@ -204,19 +166,26 @@ pub fn export_csv(stream: &mut RecordingStream, dir: &Path) -> Result<CsvExport,
     let mut exported = Vec::new();
     let mut failure = result.err();
     for table in tables {
-        let Some((spool_path, spool)) = table.spool else {
+        let Some(out) = table.out else {
             continue;
         };
+        let part = out.part.clone();
         if failure.is_none() {
-            match write_table(dir, &table.topic, &table.columns, table.rows, spool) {
+            let columns = table.columns.names;
+            match finish_table(dir, &table.topic, columns, table.rows, out) {
                 Ok(t) => exported.push(t),
                 Err(e) => failure = Some(e),
             }
         }
-        let _ = std::fs::remove_file(&spool_path);
+        let _ = std::fs::remove_file(&part);
     }
     match failure {
-        Some(e) => Err(e),
+        Some(e) => {
+            for t in &exported {
+                let _ = std::fs::remove_file(&t.path);
+            }
+            Err(e)
+        }
         None => Ok(CsvExport {
             tables: exported,
             report,
@@ -224,116 +193,242 @@ pub fn export_csv(stream: &mut RecordingStream, dir: &Path) -> Result<CsvExport,
     }
 }
 
+/// The error of an I/O failure on `path`.
+fn io_at(path: &Path) -> impl Fn(std::io::Error) -> RecordingError {
+    let path = path.to_path_buf();
+    move |source| RecordingError::Io {
+        path: path.clone(),
+        source,
+    }
+}
+
 impl Table {
-    fn new(topic: String, schema_name: String) -> Self {
+    fn new(topic: String) -> Self {
         Self {
             topic,
-            schema_name,
             columns: Columns::default(),
-            shape: Vec::new(),
-            ids: Vec::new(),
-            spool: None,
+            cells: RowCells::default(),
+            positions: Vec::new(),
+            in_order: false,
+            by_column: Vec::new(),
+            out: None,
             rows: 0,
         }
     }
-}
 
-/// Writes `topic`'s table from its spool.
-fn write_table(
-    dir: &Path,
-    topic: &str,
-    columns: &Columns,
-    rows: usize,
-    spool: BufWriter<File>,
-) -> Result<ExportedTable, RecordingError> {
-    let path = dir.join(table_file_name(topic));
-    let io = |source| RecordingError::Io {
-        path: path.clone(),
-        source,
-    };
-    let spool = spool.into_inner().map_err(|e| io(e.into_error()))?;
-    let mut spool = BufReader::with_capacity(64 * 1024, spool);
-    std::io::Seek::rewind(&mut spool).map_err(io)?;
-    let mut out = BufWriter::new(File::create(&path).map_err(io)?);
-    let names: Vec<String> = LEADING_COLUMNS
-        .iter()
-        .map(|s| s.to_string())
-        .chain(columns.names.iter().cloned())
-        .collect();
-    let header: Vec<String> = names.iter().map(|n| quoted(n)).collect();
-    write!(out, "{}\r\n", header.join(",")).map_err(io)?;
-    // Column id → position.
-    let mut position = vec![0usize; columns.names.len()];
-    for (name, &id) in &columns.ids {
-        position[id as usize] = columns.index[name];
-    }
-    let mut line = String::new();
-    let mut by_column: Vec<Option<(usize, usize)>> = vec![None; columns.names.len()];
-    let mut texts = Vec::new();
-    for _ in 0..rows {
-        let mut fixed = [0u8; 8 + 8 + 4 + 4];
-        spool.read_exact(&mut fixed).map_err(io)?;
-        let u64_at = |i: usize| u64::from_le_bytes(fixed[i..i + 8].try_into().expect("8 bytes"));
-        let u32_at = |i: usize| u32::from_le_bytes(fixed[i..i + 4].try_into().expect("4 bytes"));
-        let (log, publish, sequence, count) = (u64_at(0), u64_at(8), u32_at(16), u32_at(20));
-        by_column.fill(None);
-        texts.clear();
-        for _ in 0..count {
-            let mut cell = [0u8; 8];
-            spool.read_exact(&mut cell).map_err(io)?;
-            let id = u32::from_le_bytes(cell[..4].try_into().expect("4 bytes"));
-            let len = u32::from_le_bytes(cell[4..].try_into().expect("4 bytes")) as usize;
-            let start = texts.len();
-            texts.resize(start + len, 0);
-            spool.read_exact(&mut texts[start..]).map_err(io)?;
-            by_column[position[id as usize]] = Some((start, len));
-        }
-        line.clear();
-        {
-            use std::fmt::Write as _;
-            let _ = write!(line, "{log},{publish},{sequence}");
-        }
-        for cell in &by_column {
-            line.push(',');
-            if let Some((start, len)) = *cell {
-                line.push_str(
-                    std::str::from_utf8(&texts[start..start + len]).expect("cells are text"),
-                );
+    /// The last row's leaves differ from the row's before: places new columns, and the
+    /// rows from here on are a new epoch if the columns changed.
+    fn reshape(&mut self) {
+        let before = self.columns.names.len();
+        self.columns
+            .add(self.cells.shape.iter().map(String::as_str));
+        if self.columns.names.len() != before {
+            if let Some(out) = &mut self.out {
+                out.epochs.push((out.bytes, self.columns.names.clone()));
             }
         }
-        line.push_str("\r\n");
-        out.write_all(line.as_bytes()).map_err(io)?;
+        self.positions.clear();
+        self.positions
+            .extend(self.cells.shape.iter().map(|p| self.columns.index[p]));
+        self.in_order = self.positions.len() == self.columns.names.len()
+            && self.positions.iter().enumerate().all(|(i, &p)| i == p);
+        self.by_column.clear();
+        self.by_column.resize(self.columns.names.len(), None);
     }
-    out.flush().map_err(io)?;
+
+    /// Writes the row in `cells` (creating the file with the columns known now, for its
+    /// first).
+    fn write_row(&mut self, dir: &Path) -> Result<(), RecordingError> {
+        if self.out.is_none() {
+            let part = dir.join(format!(".{}.part", table_file_name(&self.topic)));
+            let file = File::create(&part).map_err(io_at(&part))?;
+            let mut file = BufWriter::with_capacity(256 * 1024, file);
+            let header = header_line(&self.columns.names);
+            file.write_all(&header).map_err(io_at(&part))?;
+            self.out = Some(TableFile {
+                part,
+                file,
+                bytes: header.len() as u64,
+                epochs: vec![(header.len() as u64, self.columns.names.clone())],
+            });
+        }
+        let out = self.out.as_mut().expect("created above");
+        let cells = &mut self.cells;
+        let line: &[u8] = if self.in_order {
+            cells.line.extend_from_slice(b"\r\n");
+            &cells.line
+        } else {
+            // Cells by column, then the line rebuilt after the leading cells.
+            self.by_column.fill(None);
+            for (&position, &span) in self.positions.iter().zip(&cells.spans) {
+                self.by_column[position] = Some(span);
+            }
+            let leading = cells.spans.first().map_or(cells.line.len(), |s| s.0 - 1);
+            let mut line = cells.line[..leading].to_vec();
+            for cell in &self.by_column {
+                line.push(b',');
+                if let Some((start, end)) = *cell {
+                    line.extend_from_slice(&cells.line[start..end]);
+                }
+            }
+            line.extend_from_slice(b"\r\n");
+            cells.line = line;
+            &cells.line
+        };
+        out.file.write_all(line).map_err(io_at(&out.part))?;
+        out.bytes += line.len() as u64;
+        self.rows += 1;
+        Ok(())
+    }
+}
+
+/// The header line of `columns` (after [`LEADING_COLUMNS`]).
+fn header_line(columns: &[String]) -> Vec<u8> {
+    let mut line = Vec::new();
+    for (i, name) in LEADING_COLUMNS
+        .iter()
+        .copied()
+        .chain(columns.iter().map(String::as_str))
+        .enumerate()
+    {
+        if i > 0 {
+            line.push(b',');
+        }
+        push_quoted(name, &mut line);
+    }
+    line.extend_from_slice(b"\r\n");
+    line
+}
+
+/// Puts `topic`'s table in place: its part file renamed when every row was written under
+/// the final columns, else every row rewritten under them first.
+fn finish_table(
+    dir: &Path,
+    topic: &str,
+    columns: Vec<String>,
+    rows: usize,
+    out: TableFile,
+) -> Result<ExportedTable, RecordingError> {
+    let path = dir.join(table_file_name(topic));
+    let part = out.part.clone();
+    out.file
+        .into_inner()
+        .map_err(|e| io_at(&part)(e.into_error()))?;
+    if out.epochs.len() > 1 {
+        rewrite_under(&columns, &part, &out.epochs).map_err(io_at(&part))?;
+    }
+    std::fs::rename(&part, &path).map_err(io_at(&path))?;
     Ok(ExportedTable {
         topic: topic.to_string(),
-        path: path.clone(),
+        path,
         rows,
-        columns: names,
+        columns: LEADING_COLUMNS
+            .iter()
+            .map(|s| s.to_string())
+            .chain(columns)
+            .collect(),
     })
 }
 
+/// Rewrites the table in `part`, whose rows were written in `epochs` under changing
+/// columns, with every row under `columns` (which hold every epoch's).
+fn rewrite_under(
+    columns: &[String],
+    part: &Path,
+    epochs: &[(u64, Vec<String>)],
+) -> std::io::Result<()> {
+    let index: HashMap<&str, usize> = columns
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (n.as_str(), i))
+        .collect();
+    let rewritten = part.with_extension("rewrite");
+    let mut input = BufReader::with_capacity(256 * 1024, File::open(part)?);
+    let mut output = BufWriter::with_capacity(256 * 1024, File::create(&rewritten)?);
+    output.write_all(&header_line(columns))?;
+    let mut skip_header = Vec::new();
+    input.read_until(b'\n', &mut skip_header)?;
+    let mut at = epochs[0].0;
+    let mut line = Vec::new();
+    let mut cells = Vec::new();
+    let mut by_column: Vec<Option<(usize, usize)>> = vec![None; columns.len()];
+    for (e, (_, epoch_columns)) in epochs.iter().enumerate() {
+        let end = epochs.get(e + 1).map_or(u64::MAX, |next| next.0);
+        let to_final: Vec<usize> = epoch_columns.iter().map(|c| index[c.as_str()]).collect();
+        while at < end {
+            line.clear();
+            let n = read_csv_record(&mut input, &mut line)?;
+            if n == 0 {
+                break;
+            }
+            at += n as u64;
+            split_cells(&line, &mut cells);
+            by_column.fill(None);
+            for (k, &span) in cells.iter().enumerate().skip(LEADING_COLUMNS.len()) {
+                by_column[to_final[k - LEADING_COLUMNS.len()]] = Some(span);
+            }
+            for (k, &(start, stop)) in cells.iter().take(LEADING_COLUMNS.len()).enumerate() {
+                if k > 0 {
+                    output.write_all(b",")?;
+                }
+                output.write_all(&line[start..stop])?;
+            }
+            for cell in &by_column {
+                output.write_all(b",")?;
+                if let Some((start, stop)) = *cell {
+                    output.write_all(&line[start..stop])?;
+                }
+            }
+            output.write_all(b"\r\n")?;
+        }
+    }
+    output.into_inner().map_err(|e| e.into_error())?;
+    std::fs::rename(&rewritten, part)
+}
+
+/// Reads one CSV record (its line break included; a quoted cell may hold line breaks)
+/// into `line`; the bytes read, 0 at the end.
+fn read_csv_record(input: &mut impl BufRead, line: &mut Vec<u8>) -> std::io::Result<usize> {
+    let mut read = 0;
+    loop {
+        let n = input.read_until(b'\n', line)?;
+        read += n;
+        // Quotes pair up outside a cell's text: an odd count means a cell goes on.
+        if n == 0 || line.iter().filter(|&&b| b == b'"').count() % 2 == 0 {
+            return Ok(read);
+        }
+    }
+}
+
+/// The spans of the cells of one record (its line break left out), each as written
+/// (quotes kept).
+fn split_cells(line: &[u8], cells: &mut Vec<(usize, usize)>) {
+    cells.clear();
+    let end = line.len() - line.ends_with(b"\r\n") as usize * 2;
+    let mut start = 0;
+    let mut quoted = false;
+    for (i, &b) in line[..end].iter().enumerate() {
+        match b {
+            b'"' => quoted = !quoted,
+            b',' if !quoted => {
+                cells.push((start, i));
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    cells.push((start, end));
+}
+
 /// Column names in first-seen order; a new name goes right after the name that came
-/// before it in the row that brought it. Each name also has an id that never changes
-/// (the order it was first seen in), for the spooled rows.
+/// before it in the row that brought it.
 #[derive(Default)]
 struct Columns {
     names: Vec<String>,
     index: HashMap<String, usize>,
-    ids: HashMap<String, u32>,
 }
 
 impl Columns {
-    /// The id of `name` (a new one if it is new; [`Columns::add`] then places it).
-    fn id(&mut self, name: &str) -> u32 {
-        if let Some(&id) = self.ids.get(name) {
-            return id;
-        }
-        let id = self.ids.len() as u32;
-        self.ids.insert(name.to_string(), id);
-        id
-    }
-
     fn add<'a>(&mut self, row: impl Iterator<Item = &'a str>) {
         let mut after: Option<usize> = None;
         for name in row {
@@ -353,131 +448,15 @@ impl Columns {
     }
 }
 
-/// A JSON value that keeps its object's keys in their text order.
-enum Ordered {
-    Null,
-    Bool(bool),
-    Number(serde_json::Number),
-    String(String),
-    Array(Vec<Ordered>),
-    Object(Vec<(String, Ordered)>),
-}
-
-struct OrderedVisitor;
-
-impl<'de> Visitor<'de> for OrderedVisitor {
-    type Value = Ordered;
-
-    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str("any JSON value")
-    }
-    fn visit_unit<E>(self) -> Result<Ordered, E> {
-        Ok(Ordered::Null)
-    }
-    fn visit_none<E>(self) -> Result<Ordered, E> {
-        Ok(Ordered::Null)
-    }
-    fn visit_bool<E>(self, v: bool) -> Result<Ordered, E> {
-        Ok(Ordered::Bool(v))
-    }
-    fn visit_i64<E>(self, v: i64) -> Result<Ordered, E> {
-        Ok(Ordered::Number(v.into()))
-    }
-    fn visit_u64<E>(self, v: u64) -> Result<Ordered, E> {
-        Ok(Ordered::Number(v.into()))
-    }
-    fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Ordered, E> {
-        serde_json::Number::from_f64(v)
-            .map(Ordered::Number)
-            .ok_or_else(|| E::custom("a non-finite number"))
-    }
-    fn visit_str<E>(self, v: &str) -> Result<Ordered, E> {
-        Ok(Ordered::String(v.to_string()))
-    }
-    fn visit_string<E>(self, v: String) -> Result<Ordered, E> {
-        Ok(Ordered::String(v))
-    }
-    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Ordered, A::Error> {
-        let mut items = Vec::new();
-        while let Some(item) = seq.next_element()? {
-            items.push(item);
-        }
-        Ok(Ordered::Array(items))
-    }
-    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Ordered, A::Error> {
-        let mut entries = Vec::new();
-        while let Some((k, v)) = map.next_entry::<String, Ordered>()? {
-            entries.push((k, v));
-        }
-        Ok(Ordered::Object(entries))
-    }
-}
-
-impl<'de> Deserialize<'de> for Ordered {
-    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
-        deserializer.deserialize_any(OrderedVisitor)
-    }
-}
-
-/// Appends the CSV text of the leaf `value`: nothing for null, `true`/`false`, a number
-/// as the JSON has it, a string [`quoted`].
-fn write_leaf(value: &Ordered, out: &mut String) {
-    use std::fmt::Write as _;
-    match value {
-        Ordered::Null => {}
-        Ordered::Bool(b) => out.push_str(if *b { "true" } else { "false" }),
-        Ordered::Number(n) => {
-            let _ = write!(out, "{n}");
-        }
-        Ordered::String(s) => out.push_str(&quoted(s)),
-        Ordered::Object(_) | Ordered::Array(_) => {}
-    }
-}
-
-/// `s` as a CSV field: quoted (quotes doubled) when it holds a comma, a quote, a line
-/// break or leading or trailing space.
-fn quoted(s: &str) -> String {
-    let needs = s.contains([',', '"', '\r', '\n'])
-        || s.starts_with(char::is_whitespace)
-        || s.ends_with(char::is_whitespace);
-    if needs {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
-/// Calls `visit` with each leaf of `value` in order and its dotted path (`path` is the
-/// path so far, restored on return).
-fn walk_leaves(value: &Ordered, path: &mut String, visit: &mut impl FnMut(&str, &Ordered)) {
-    let mut child = |key: &dyn fmt::Display, v: &Ordered, path: &mut String| {
-        use std::fmt::Write as _;
-        let len = path.len();
-        if !path.is_empty() {
-            path.push('.');
-        }
-        let _ = write!(path, "{key}");
-        walk_leaves(v, path, visit);
-        path.truncate(len);
-    };
-    match value {
-        Ordered::Object(entries) => {
-            for (k, v) in entries {
-                child(k, v, path);
-            }
-        }
-        Ordered::Array(items) => {
-            for (i, v) in items.iter().enumerate() {
-                child(&i, v, path);
-            }
-        }
-        leaf => visit(path, leaf),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn quoted(s: &str) -> String {
+        let mut out = Vec::new();
+        push_quoted(s, &mut out);
+        String::from_utf8(out).unwrap()
+    }
 
     #[test]
     fn names_and_quotes() {
@@ -485,6 +464,7 @@ mod tests {
         assert_eq!(table_file_name("/measurement"), "measurement.csv");
         assert_eq!(quoted("a,b"), "\"a,b\"");
         assert_eq!(quoted("say \"hi\""), "\"say \"\"hi\"\"\"");
+        assert_eq!(quoted(" x"), "\" x\"");
         assert_eq!(quoted("plain"), "plain");
     }
 
@@ -492,17 +472,28 @@ mod tests {
     fn a_new_field_goes_after_the_one_before_it() {
         let mut c = Columns::default();
         for row in [&["a", "b", "d"][..], &["a", "b", "c", "d"], &["x", "a"]] {
-            for name in row {
-                c.id(name);
-            }
             c.add(row.iter().copied());
         }
         assert_eq!(c.names, ["x", "a", "b", "c", "d"]);
         assert_eq!(c.index["d"], 4);
-        // Ids keep the order names were first seen in.
-        assert_eq!(
-            (c.ids["a"], c.ids["d"], c.ids["c"], c.ids["x"]),
-            (0, 2, 3, 4)
-        );
+    }
+
+    #[test]
+    fn records_split_where_quotes_allow() {
+        let text = b"1,\"a,\r\nb\",\"\"\"q\"\r\n2,,\r\n";
+        let mut input = &text[..];
+        let mut line = Vec::new();
+        let mut cells = Vec::new();
+        let n = read_csv_record(&mut input, &mut line).unwrap();
+        assert_eq!(n, 17);
+        split_cells(&line, &mut cells);
+        let texts: Vec<&[u8]> = cells.iter().map(|&(s, e)| &line[s..e]).collect();
+        assert_eq!(texts, [&b"1"[..], b"\"a,\r\nb\"", b"\"\"\"q\""]);
+        line.clear();
+        read_csv_record(&mut input, &mut line).unwrap();
+        split_cells(&line, &mut cells);
+        assert_eq!(cells.len(), 3);
+        line.clear();
+        assert_eq!(read_csv_record(&mut input, &mut line).unwrap(), 0);
     }
 }

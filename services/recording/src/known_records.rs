@@ -1,47 +1,126 @@
 //! The record types of the schemas this crate writes, found by a channel's schema name,
-//! for consumers that take any topic (the CSV export): a JSON record of a known schema is
-//! checked against its type (an extra field, a wrong type, a number out of range or a
-//! bare `NaN` is a malformed record, which costs that record only), and a message in
-//! another encoding is decoded as its type and given back as its JSON record.
+//! for consumers that take any topic (the CSV export): a record of a known schema, JSON or
+//! CDR, is read as its type (an extra field, a wrong type, a number out of range or a
+//! bare `NaN` is a malformed record, which costs that record only) and flattened into CSV
+//! cells ([`RowCells`]); a JSON record of another schema is flattened as its JSON text
+//! says, keys in their order.
 
-use crate::encoding::record_json_text;
+use crate::encoding::{with_record, EncodingError, MessageEncoding, WithRecord};
 use crate::reader::RecordedMessage;
-use crate::records::{Gap, Recordable, GAP_SCHEMA};
-use crate::writer::MESSAGE_ENCODING;
-use skyloop_shared_types::messages::{
-    Command, ControllerKeyframe, Estimate, Measurement, ObserverKeyframe, ServiceEvent, Truth,
-};
-use std::borrow::Cow;
+use crate::row_cells::{CellError, RowCells};
+use serde::de::{Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
+use serde::ser::{Serialize, SerializeMap, SerializeSeq, Serializer};
+use std::fmt;
 
-/// The JSON text of `m`'s record, checked against the record type of `schema_name` when
-/// it is one of this crate's; or why it is malformed.
-pub(crate) fn checked_json<'m>(
-    schema_name: &str,
-    m: &'m RecordedMessage,
-) -> Result<Cow<'m, [u8]>, String> {
-    fn check<M: Recordable>(m: &RecordedMessage) -> Result<Cow<'_, [u8]>, String> {
-        serde_json::from_slice::<M::Record>(&m.data).map_err(|e| e.to_string())?;
-        Ok(Cow::Borrowed(&m.data))
-    }
-    if &*m.message_encoding != MESSAGE_ENCODING {
-        // A binary record is decoded as its schema's record type (which checks it) and
-        // given as the JSON the JSON encoding writes.
-        return record_json_text(&m.message_encoding, &m.schema_name, &m.data)
-            .map(|text| Cow::Owned(text.into_owned()))
-            .map_err(|e| e.to_string());
-    }
-    match schema_name {
-        Measurement::SCHEMA => check::<Measurement>(m),
-        Truth::SCHEMA => check::<Truth>(m),
-        Estimate::SCHEMA => check::<Estimate>(m),
-        Command::SCHEMA => check::<Command>(m),
-        ServiceEvent::SCHEMA => check::<ServiceEvent>(m),
-        ObserverKeyframe::SCHEMA => check::<ObserverKeyframe>(m),
-        ControllerKeyframe::SCHEMA => check::<ControllerKeyframe>(m),
-        GAP_SCHEMA => {
-            serde_json::from_slice::<Gap>(&m.data).map_err(|e| e.to_string())?;
-            Ok(Cow::Borrowed(&m.data))
+/// Flattens `m`'s record into `cells` ([`RowCells::flatten`]: true when the row's leaf
+/// paths differ from the last row's), or says why it is malformed.
+pub(crate) fn record_cells(m: &RecordedMessage, cells: &mut RowCells) -> Result<bool, String> {
+    struct IntoCells<'c>(&'c mut RowCells);
+    impl WithRecord for IntoCells<'_> {
+        type Out = Result<bool, CellError>;
+        fn with<R: Serialize>(self, record: &R) -> Result<Self::Out, EncodingError> {
+            Ok(self.0.flatten(record))
         }
-        _ => Ok(Cow::Borrowed(&m.data)),
+    }
+    let encoding =
+        MessageEncoding::of_message_encoding(&m.message_encoding).map_err(|e| e.to_string())?;
+    match with_record(encoding, &m.schema_name, &m.data, IntoCells(&mut *cells)) {
+        Ok(flattened) => flattened.map_err(|e| e.to_string()),
+        Err(EncodingError::UnknownSchema(_)) if encoding == MessageEncoding::Json => {
+            let value: Ordered = serde_json::from_slice(&m.data).map_err(|e| e.to_string())?;
+            cells.flatten(&value).map_err(|e| e.to_string())
+        }
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// A JSON value that keeps its object's keys in their text order.
+pub(crate) enum Ordered {
+    Null,
+    Bool(bool),
+    Number(serde_json::Number),
+    String(String),
+    Array(Vec<Ordered>),
+    Object(Vec<(String, Ordered)>),
+}
+
+impl Serialize for Ordered {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Ordered::Null => serializer.serialize_unit(),
+            Ordered::Bool(b) => serializer.serialize_bool(*b),
+            Ordered::Number(n) => n.serialize(serializer),
+            Ordered::String(s) => serializer.serialize_str(s),
+            Ordered::Array(items) => {
+                let mut seq = serializer.serialize_seq(Some(items.len()))?;
+                for item in items {
+                    seq.serialize_element(item)?;
+                }
+                seq.end()
+            }
+            Ordered::Object(entries) => {
+                let mut map = serializer.serialize_map(Some(entries.len()))?;
+                for (k, v) in entries {
+                    map.serialize_entry(k, v)?;
+                }
+                map.end()
+            }
+        }
+    }
+}
+
+struct OrderedVisitor;
+
+impl<'de> Visitor<'de> for OrderedVisitor {
+    type Value = Ordered;
+
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("any JSON value")
+    }
+    fn visit_unit<E>(self) -> Result<Ordered, E> {
+        Ok(Ordered::Null)
+    }
+    fn visit_none<E>(self) -> Result<Ordered, E> {
+        Ok(Ordered::Null)
+    }
+    fn visit_bool<E>(self, v: bool) -> Result<Ordered, E> {
+        Ok(Ordered::Bool(v))
+    }
+    fn visit_i64<E>(self, v: i64) -> Result<Ordered, E> {
+        Ok(Ordered::Number(v.into()))
+    }
+    fn visit_u64<E>(self, v: u64) -> Result<Ordered, E> {
+        Ok(Ordered::Number(v.into()))
+    }
+    fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Ordered, E> {
+        serde_json::Number::from_f64(v)
+            .map(Ordered::Number)
+            .ok_or_else(|| E::custom("a non-finite number"))
+    }
+    fn visit_str<E>(self, v: &str) -> Result<Ordered, E> {
+        Ok(Ordered::String(v.to_string()))
+    }
+    fn visit_string<E>(self, v: String) -> Result<Ordered, E> {
+        Ok(Ordered::String(v))
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Ordered, A::Error> {
+        let mut items = Vec::new();
+        while let Some(item) = seq.next_element()? {
+            items.push(item);
+        }
+        Ok(Ordered::Array(items))
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Ordered, A::Error> {
+        let mut entries = Vec::new();
+        while let Some((k, v)) = map.next_entry::<String, Ordered>()? {
+            entries.push((k, v));
+        }
+        Ok(Ordered::Object(entries))
+    }
+}
+
+impl<'de> Deserialize<'de> for Ordered {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        deserializer.deserialize_any(OrderedVisitor)
     }
 }

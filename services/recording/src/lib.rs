@@ -34,6 +34,7 @@ pub mod real;
 pub mod records;
 pub mod report;
 pub mod ros2msg;
+mod row_cells;
 pub mod samples;
 pub mod stream;
 mod summary;

@@ -276,12 +276,17 @@ fn schemas_are_traced_from_the_record_types_in_field_order() {
     );
 }
 
-fn write_every_type(path: &std::path::Path, encoding: MessageEncoding) {
+/// A recording at `path` written in `encoding`.
+fn writer_in(path: &std::path::Path, encoding: MessageEncoding) -> RecordingWriter {
     let options = WriterOptions {
         encoding,
         ..WriterOptions::default()
     };
-    let mut w = RecordingWriter::create_with(path, "skyloop", options).unwrap();
+    RecordingWriter::create_with(path, "skyloop", options).unwrap()
+}
+
+fn write_every_type(path: &std::path::Path, encoding: MessageEncoding) {
+    let mut w = writer_in(path, encoding);
     let mut rng = Rng(77);
     for k in 0..200u64 {
         let (m, t, e, c) = common::realistic_tick(k);
@@ -397,5 +402,161 @@ fn a_cdr_recording_reads_back_like_a_json_one() {
         size(&cdr_path),
         size(&json_path)
     );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A JSON text's leaves in text order, each with its dotted path and the text its CSV
+/// cell should hold: numbers as serde_json writes them, strings as they are, `null`
+/// empty. Read here with serde_json's own parser, independently of the export's path.
+fn json_leaves(text: &[u8]) -> Vec<(String, String)> {
+    use serde::de::{Deserializer as _, MapAccess, SeqAccess, Visitor};
+    enum J {
+        Leaf(String),
+        Items(Vec<(String, J)>),
+    }
+    struct V;
+    impl<'de> Visitor<'de> for V {
+        type Value = J;
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("JSON")
+        }
+        fn visit_unit<E>(self) -> Result<J, E> {
+            Ok(J::Leaf(String::new()))
+        }
+        fn visit_bool<E>(self, v: bool) -> Result<J, E> {
+            Ok(J::Leaf(v.to_string()))
+        }
+        fn visit_u64<E>(self, v: u64) -> Result<J, E> {
+            Ok(J::Leaf(v.to_string()))
+        }
+        fn visit_i64<E>(self, v: i64) -> Result<J, E> {
+            Ok(J::Leaf(v.to_string()))
+        }
+        fn visit_f64<E>(self, v: f64) -> Result<J, E> {
+            Ok(J::Leaf(serde_json::to_string(&v).unwrap()))
+        }
+        fn visit_str<E>(self, v: &str) -> Result<J, E> {
+            Ok(J::Leaf(v.to_string()))
+        }
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<J, A::Error> {
+            let mut items = Vec::new();
+            while let Some(item) = seq.next_element_seed(S)? {
+                items.push((items.len().to_string(), item));
+            }
+            Ok(J::Items(items))
+        }
+        fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<J, A::Error> {
+            let mut items = Vec::new();
+            while let Some(key) = map.next_key::<String>()? {
+                items.push((key, map.next_value_seed(S)?));
+            }
+            Ok(J::Items(items))
+        }
+    }
+    struct S;
+    impl<'de> serde::de::DeserializeSeed<'de> for S {
+        type Value = J;
+        fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<J, D::Error> {
+            d.deserialize_any(V)
+        }
+    }
+    fn walk(j: J, path: &str, out: &mut Vec<(String, String)>) {
+        match j {
+            J::Leaf(text) => out.push((path.to_string(), text)),
+            J::Items(items) => {
+                for (key, item) in items {
+                    let child = if path.is_empty() {
+                        key
+                    } else {
+                        format!("{path}.{key}")
+                    };
+                    walk(item, &child, out);
+                }
+            }
+        }
+    }
+    let mut de = serde_json::Deserializer::from_slice(text);
+    let mut out = Vec::new();
+    walk(de.deserialize_any(V).unwrap(), "", &mut out);
+    out
+}
+
+#[test]
+fn every_csv_cell_is_its_records_json_text_in_either_encoding() {
+    let dir = std::env::temp_dir().join(format!("skyloop-cells-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // Realistic ticks, and records of any bit patterns (NaN, ±inf, -0.0, subnormals,
+    // raw law-name bytes, texts with commas, quotes and line breaks).
+    let random = |path: &std::path::Path, encoding| {
+        let mut w = writer_in(path, encoding);
+        let mut rng = Rng(4242);
+        for k in 0..60u64 {
+            w.write(&rng.measurement(), k).unwrap();
+            w.write(&rng.truth(), k).unwrap();
+            w.write(&rng.estimate(), k).unwrap();
+            w.write(&rng.command(), k).unwrap();
+            w.write_on(
+                &skyloop_recording::event_topic(EventSource::Plant),
+                &rng.event(),
+                k,
+            )
+            .unwrap();
+        }
+        w.finish().unwrap();
+    };
+    for (name, encoding) in [
+        ("realistic", MessageEncoding::Cdr),
+        ("realistic", MessageEncoding::Json),
+        ("random", MessageEncoding::Cdr),
+        ("random", MessageEncoding::Json),
+    ] {
+        let path = dir.join(format!("{name}-{encoding}.mcap"));
+        if name == "realistic" {
+            write_every_type(&path, encoding);
+        } else {
+            random(&path, encoding);
+        }
+        let out = dir.join(format!("csv-{name}-{encoding}"));
+        let mut stream = skyloop_recording::RecordingStream::open(&path).unwrap();
+        let export = export_csv(&mut stream, &out).unwrap();
+        assert!(export.report.is_clean(), "{:?}", export.report);
+        let recording = read_recording(&path).unwrap();
+        let mut checked_cells = 0usize;
+        for table in &export.tables {
+            let rows = common::parse_csv(&std::fs::read_to_string(&table.path).unwrap());
+            assert_eq!(rows[0], table.columns, "{}", table.topic);
+            let column: std::collections::HashMap<&str, usize> = rows[0]
+                .iter()
+                .enumerate()
+                .map(|(i, c)| (c.as_str(), i))
+                .collect();
+            let messages: Vec<_> = recording.messages_on(&table.topic).collect();
+            assert_eq!(rows.len() - 1, messages.len(), "{}", table.topic);
+            for (row, m) in rows[1..].iter().zip(&messages) {
+                assert_eq!(row.len(), rows[0].len(), "{}", table.topic);
+                let json = record_json_text(&m.message_encoding, &m.schema_name, &m.data).unwrap();
+                let mut expected = vec![String::new(); row.len()];
+                expected[0] = m.log_time_ns.to_string();
+                expected[1] = m.publish_time_ns.to_string();
+                expected[2] = m.sequence.to_string();
+                for (leaf_path, text) in json_leaves(&json) {
+                    expected[column[leaf_path.as_str()]] = text;
+                }
+                assert_eq!(row, &expected, "{} tick {}", table.topic, m.sequence);
+                checked_cells += row.len();
+            }
+            if name == "random" && table.topic == "/command" {
+                // Raw law-name bytes first come after the first row: the table was
+                // written under fewer columns, then rewritten under all of them.
+                let raw = column["law_name_bytes.0"];
+                assert_eq!(rows[1][raw], "");
+                assert!(rows.iter().skip(2).any(|r| !r[raw].is_empty()));
+            }
+        }
+        assert!(
+            checked_cells > 50 * 200,
+            "{name} {encoding}: {checked_cells}"
+        );
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

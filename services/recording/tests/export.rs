@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::Rng;
+use common::{parse_csv, Rng};
 use skyloop_recording::{
     event_topic, export_csv, read_recording, tick_samples, Gap, Recordable, RecordingStream,
     RecordingWriter,
@@ -15,48 +15,6 @@ fn temp_dir(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
-}
-
-/// RFC 4180: fields separated by commas, records by CRLF, quoted fields with doubled
-/// quotes (and line breaks inside).
-fn parse_csv(text: &str) -> Vec<Vec<String>> {
-    let mut rows = Vec::new();
-    let mut row = Vec::new();
-    let mut field = String::new();
-    let mut chars = text.chars().peekable();
-    let mut quoted = false;
-    while let Some(c) = chars.next() {
-        if quoted {
-            match c {
-                '"' if chars.peek() == Some(&'"') => {
-                    chars.next();
-                    field.push('"');
-                }
-                '"' => quoted = false,
-                _ => field.push(c),
-            }
-            continue;
-        }
-        match c {
-            '"' => {
-                assert!(field.is_empty(), "a quote inside an unquoted field");
-                quoted = true;
-            }
-            ',' => row.push(std::mem::take(&mut field)),
-            '\r' => {
-                assert_eq!(chars.next(), Some('\n'), "CR without LF");
-                row.push(std::mem::take(&mut field));
-                rows.push(std::mem::take(&mut row));
-            }
-            '\n' => panic!("LF without CR outside quotes"),
-            _ => field.push(c),
-        }
-    }
-    assert!(
-        !quoted && field.is_empty() && row.is_empty(),
-        "the file ends mid-record"
-    );
-    rows
 }
 
 fn same(cell: &str, v: f64) -> bool {
@@ -101,7 +59,7 @@ fn csv_tables_parse_back_to_the_same_values() {
     assert!(export.report.is_clean(), "{:?}", export.report);
     assert_eq!(export.report.messages_used, 200 + 50 + 50 + 1);
     let tables = export.tables;
-    // No spool is left beside the tables.
+    // No part file is left beside the tables.
     let mut files: Vec<String> = std::fs::read_dir(&out)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
