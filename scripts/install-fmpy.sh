@@ -10,31 +10,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 FMPY_VERSION="0.3.32"
-venv="target/fmpy-venv"
-python="$venv/bin/python"
-if [ -x "$python" ] && "$python" -c "import fmpy, sys; sys.exit(fmpy.__version__ != '$FMPY_VERSION')" 2>/dev/null; then
-    echo "$(pwd)/$python"
-    exit 0
-fi
-if ! command -v python3 >/dev/null; then
-    echo "install-fmpy.sh: python3 not found" >&2
-    exit 1
-fi
-# Several test binaries may ask at once: one installs, the others wait for it.
-mkdir -p target
-exec 9>target/fmpy-venv.lock
-flock 9
-if [ -x "$python" ] && "$python" -c "import fmpy, sys; sys.exit(fmpy.__version__ != '$FMPY_VERSION')" 2>/dev/null; then
-    echo "$(pwd)/$python"
-    exit 0
-fi
-rm -rf "$venv"
-if ! python3 -m venv "$venv" >&2; then
-    echo "install-fmpy.sh: cannot create a virtual environment (python3 -m venv)" >&2
-    exit 1
-fi
-if ! "$python" -m pip install --quiet --disable-pip-version-check "fmpy==$FMPY_VERSION" >&2; then
-    echo "install-fmpy.sh: pip could not install fmpy==$FMPY_VERSION (is PyPI reachable?)" >&2
-    exit 1
-fi
-echo "$(pwd)/$python"
+. scripts/lib-python-venv.sh
+install_venv install-fmpy.sh target/fmpy-venv \
+    "import fmpy, sys; sys.exit(fmpy.__version__ != '$FMPY_VERSION')" \
+    "fmpy==$FMPY_VERSION"

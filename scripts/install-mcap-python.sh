@@ -10,33 +10,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 MCAP_VERSION="1.6.0"
 MCAP_ROS2_VERSION="0.6.0"
-venv="target/mcap-venv"
-python="$venv/bin/python"
-check="import importlib.metadata as m, sys; sys.exit(m.version('mcap') != '$MCAP_VERSION' or m.version('mcap-ros2-support') != '$MCAP_ROS2_VERSION')"
-if [ -x "$python" ] && "$python" -c "$check" 2>/dev/null; then
-    echo "$(pwd)/$python"
-    exit 0
-fi
-if ! command -v python3 >/dev/null; then
-    echo "install-mcap-python.sh: python3 not found" >&2
-    exit 1
-fi
-# Several test binaries may ask at once: one installs, the others wait for it.
-mkdir -p target
-exec 9>target/mcap-venv.lock
-flock 9
-if [ -x "$python" ] && "$python" -c "$check" 2>/dev/null; then
-    echo "$(pwd)/$python"
-    exit 0
-fi
-rm -rf "$venv"
-if ! python3 -m venv "$venv" >&2; then
-    echo "install-mcap-python.sh: cannot create a virtual environment (python3 -m venv)" >&2
-    exit 1
-fi
-if ! "$python" -m pip install --quiet --disable-pip-version-check \
-    "mcap==$MCAP_VERSION" "mcap-ros2-support==$MCAP_ROS2_VERSION" >&2; then
-    echo "install-mcap-python.sh: pip could not install mcap==$MCAP_VERSION and mcap-ros2-support==$MCAP_ROS2_VERSION (is PyPI reachable?)" >&2
-    exit 1
-fi
-echo "$(pwd)/$python"
+. scripts/lib-python-venv.sh
+install_venv install-mcap-python.sh target/mcap-venv \
+    "import importlib.metadata as m, sys; sys.exit(m.version('mcap') != '$MCAP_VERSION' or m.version('mcap-ros2-support') != '$MCAP_ROS2_VERSION')" \
+    "mcap==$MCAP_VERSION" "mcap-ros2-support==$MCAP_ROS2_VERSION"

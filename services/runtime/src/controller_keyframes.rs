@@ -10,19 +10,19 @@
 //! allocates nothing on the host's side. The subscriber buffers two keyframes and a late
 //! one is handed the latest (history 1).
 //!
-//! This is the controller side's own minimal opener; the observer side opens its keyframe
-//! service the same way (one generic opener will replace both).
+//! The service is opened by the same opener as the observer's
+//! ([`crate::keyframes::open_keyframe_factory`]), with history 1.
 // The loaned sample is zeroed through a raw pointer and then declared initialised: the
 // one unsafe step, sound because every bit pattern of zeros is a valid `ControllerKeyframe`
 // (its module documents it and tests it).
 #![allow(unsafe_code)]
 
-use crate::ports::{Ipc, PortError, MAX_READERS, MAX_WRITERS};
+use crate::keyframes::{create_keyframe_publisher, open_keyframe_factory, KeyframeFactory};
+use crate::ports::{Ipc, PortError};
 use crate::transfer::{Cause, Operation, TransferError};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use skyloop_shared_types::messages::{ControllerKeyframe, Topic};
 
 /// The service's name under `instance`.
@@ -36,47 +36,15 @@ const SUBSCRIBER_KEYFRAMES: usize = 2;
 /// Topic reported in transfer errors (the keyframe is the command's companion).
 const ERROR_TOPIC: Topic = Topic::Command;
 
-fn open_service(
-    ipc: &Ipc,
-) -> Result<PubSubFactory<ipc::Service, ControllerKeyframe, ()>, PortError> {
+fn open_service(ipc: &Ipc) -> Result<KeyframeFactory<ControllerKeyframe>, PortError> {
     let name = controller_keyframe_service(ipc.names().instance());
-    let service_name = ServiceName::new(&name).map_err(|e| PortError::Service {
-        service: name.clone(),
-        detail: format!("{e:?}"),
-    })?;
-    let factory = ipc
-        .node()
-        .service_builder(&service_name)
-        .publish_subscribe::<ControllerKeyframe>()
-        .max_publishers(MAX_WRITERS)
-        .max_subscribers(MAX_READERS)
-        .enable_safe_overflow(true)
-        .subscriber_max_buffer_size(SUBSCRIBER_KEYFRAMES)
-        .subscriber_max_borrowed_samples(1)
-        .history_size(1)
-        .open_or_create()
-        .map_err(|e| {
-            let detail = format!("{e:?}");
-            if detail.contains("IncompatibleTypes") {
-                PortError::IncompatibleTypes {
-                    service: name.clone(),
-                    type_name: std::any::type_name::<ControllerKeyframe>(),
-                }
-            } else {
-                ipc.unusable_service(&name, detail)
-            }
-        })?;
-    let found = factory.static_config().max_publishers();
-    if found != MAX_WRITERS {
-        return Err(ipc.foreign_service(&name, "publishers", found, MAX_WRITERS));
-    }
-    Ok(factory)
+    open_keyframe_factory(ipc, &name, SUBSCRIBER_KEYFRAMES, 1)
 }
 
 /// The controller's keyframe publisher.
 pub struct ControllerKeyframePublisher {
     publisher: Publisher<ipc::Service, ControllerKeyframe, ()>,
-    _service: PubSubFactory<ipc::Service, ControllerKeyframe, ()>,
+    _service: KeyframeFactory<ControllerKeyframe>,
 }
 
 impl ControllerKeyframePublisher {
@@ -84,20 +52,7 @@ impl ControllerKeyframePublisher {
     pub fn open(ipc: &Ipc) -> Result<Self, PortError> {
         let service = open_service(ipc)?;
         let name = controller_keyframe_service(ipc.names().instance());
-        let publisher = service.publisher_builder().create().map_err(|e| {
-            let detail = format!("{e:?}");
-            if detail.contains("ExceedsMaxSupported") {
-                PortError::SecondWriter {
-                    service: name.clone(),
-                    instance: ipc.names().instance().to_string(),
-                }
-            } else {
-                PortError::Port {
-                    service: name.clone(),
-                    detail,
-                }
-            }
-        })?;
+        let publisher = create_keyframe_publisher(ipc, &service, &name)?;
         Ok(Self {
             publisher,
             _service: service,
@@ -134,7 +89,7 @@ impl ControllerKeyframePublisher {
 /// A reader of the controller's keyframes (the recorder, tests).
 pub struct ControllerKeyframeSubscriber {
     subscriber: Subscriber<ipc::Service, ControllerKeyframe, ()>,
-    _service: PubSubFactory<ipc::Service, ControllerKeyframe, ()>,
+    _service: KeyframeFactory<ControllerKeyframe>,
 }
 
 impl ControllerKeyframeSubscriber {

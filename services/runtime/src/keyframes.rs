@@ -58,7 +58,7 @@ pub struct KeyframeTransferError {
     pub cause: Cause,
 }
 
-type KeyframeFactory<T> =
+pub(crate) type KeyframeFactory<T> =
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>;
 
 /// Opens (or creates) `producer`'s keyframe service of `T` on `ipc`'s node.
@@ -67,8 +67,22 @@ fn keyframe_service<T: Keyframe>(
     producer: &str,
 ) -> Result<(KeyframeFactory<T>, String), PortError> {
     let name = keyframe_service_name(ipc.names(), producer);
-    let service_name = ServiceName::new(&name).map_err(|e| PortError::Service {
-        service: name.clone(),
+    let factory = open_keyframe_factory::<T>(ipc, &name, KEYFRAME_BUFFER, 0)?;
+    Ok((factory, name))
+}
+
+/// Opens (or creates) the keyframe service `name` of `T`: one writer, the loop's readers,
+/// `buffer` keyframes per subscriber (the oldest overwritten), `history` of them handed to
+/// a late subscriber. A service of another type, or opened by something else with other
+/// limits, is refused naming it.
+pub(crate) fn open_keyframe_factory<T: Message>(
+    ipc: &Ipc,
+    name: &str,
+    buffer: usize,
+    history: usize,
+) -> Result<KeyframeFactory<T>, PortError> {
+    let service_name = ServiceName::new(name).map_err(|e| PortError::Service {
+        service: name.to_string(),
         detail: format!("{e:?}"),
     })?;
     let factory = ipc
@@ -78,26 +92,49 @@ fn keyframe_service<T: Keyframe>(
         .max_publishers(MAX_WRITERS)
         .max_subscribers(MAX_READERS)
         .enable_safe_overflow(true)
-        .subscriber_max_buffer_size(KEYFRAME_BUFFER)
+        .subscriber_max_buffer_size(buffer)
         .subscriber_max_borrowed_samples(1)
-        .history_size(0)
+        .history_size(history)
         .open_or_create()
         .map_err(|e| {
             let detail = format!("{e:?}");
             if detail.contains("IncompatibleTypes") {
                 PortError::IncompatibleTypes {
-                    service: name.clone(),
+                    service: name.to_string(),
                     type_name: std::any::type_name::<T>(),
                 }
             } else {
-                ipc.unusable_service(&name, detail)
+                ipc.unusable_service(name, detail)
             }
         })?;
     let found = factory.static_config().max_publishers();
     if found != MAX_WRITERS {
-        return Err(ipc.foreign_service(&name, "publishers", found, MAX_WRITERS));
+        return Err(ipc.foreign_service(name, "publishers", found, MAX_WRITERS));
     }
-    Ok((factory, name))
+    Ok(factory)
+}
+
+/// The one publisher of the keyframe service `name` (a second one is a
+/// [`PortError::SecondWriter`]).
+pub(crate) fn create_keyframe_publisher<T: Message>(
+    ipc: &Ipc,
+    factory: &KeyframeFactory<T>,
+    name: &str,
+) -> Result<Publisher<ipc::Service, T, ()>, PortError> {
+    factory.publisher_builder().create().map_err(|e| {
+        let detail = format!("{e:?}");
+        if detail.contains("ExceedsMaxSupported") {
+            PortError::SecondWriter {
+                service: name.to_string(),
+                instance: ipc.names().instance().to_string(),
+            }
+        } else {
+            PortError::Port {
+                service: name.to_string(),
+                detail,
+            }
+        }
+    })
 }
 
 /// The writer of `producer`'s keyframes of `T` (the service's one publisher: a second
@@ -107,20 +144,7 @@ pub fn open_keyframe_publisher<T: Keyframe>(
     producer: &'static str,
 ) -> Result<KeyframePublisher<T>, PortError> {
     let (factory, name) = keyframe_service::<T>(ipc, producer)?;
-    let publisher = factory.publisher_builder().create().map_err(|e| {
-        let detail = format!("{e:?}");
-        if detail.contains("ExceedsMaxSupported") {
-            PortError::SecondWriter {
-                service: name.clone(),
-                instance: ipc.names().instance().to_string(),
-            }
-        } else {
-            PortError::Port {
-                service: name.clone(),
-                detail,
-            }
-        }
-    })?;
+    let publisher = create_keyframe_publisher(ipc, &factory, &name)?;
     Ok(KeyframePublisher {
         publisher,
         factory,

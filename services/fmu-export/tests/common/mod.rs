@@ -5,6 +5,7 @@
 #![allow(dead_code)] // each test binary uses its own part
 
 use skyloop_fmu_export::layout::{PlantVar, PLANT};
+use skyloop_fmu_export::{export, ExportKind, ExportReport, ExportRequest, FmiVersion};
 use skyloop_model::sensors::{Sensors, NUM_CHANNELS};
 use skyloop_model::sim::{run_loop, Observe, TrueState};
 use skyloop_model::{ControlLaw, LawKind, LawParams, Plant, Road, TickSample, VehicleModel};
@@ -193,6 +194,19 @@ pub fn differences(k: usize, got: &[f64], want: &[f64]) -> Vec<String> {
             format!("tick {k}: {name} = {g:e}, skyloop sim {w:e}")
         })
         .collect()
+}
+
+/// Exports an FMU of `kind` for `fmi` of the embedded 2S1 and sensors to `out`.
+pub fn export_default(kind: ExportKind, fmi: FmiVersion, out: &Path) -> ExportReport {
+    export(&ExportRequest {
+        kind,
+        fmi,
+        vehicle: embedded::vehicle(),
+        sensors: embedded::sensors_or_file(None).unwrap(),
+        binary: built_binary(),
+        out: out.to_path_buf(),
+    })
+    .unwrap()
 }
 
 /// The built FMU binary beside this test executable (`target/<profile>/deps/x` →

@@ -14,10 +14,9 @@
 use crate::common::*;
 use libloading::Library;
 use skyloop_fmu_export::layout::{LawVar, PlantVar, LAW, PLANT};
-use skyloop_fmu_export::{export, ExportKind, ExportRequest, FmiVersion};
+use skyloop_fmu_export::{ExportKind, FmiVersion};
 use skyloop_model::sensors::NUM_CHANNELS;
 use skyloop_model::{LawKind, LawParams, TickSample};
-use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::VehicleState;
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::io::Read;
@@ -39,15 +38,7 @@ struct Unpacked {
 fn unpacked(kind: ExportKind, fmi: FmiVersion) -> Unpacked {
     let scratch = Scratch::new("c-abi");
     let out = scratch.join("model.fmu");
-    let report = export(&ExportRequest {
-        kind,
-        fmi,
-        vehicle: embedded::vehicle(),
-        sensors: embedded::sensors_or_file(None).unwrap(),
-        binary: built_binary(),
-        out: out.clone(),
-    })
-    .unwrap();
+    let report = export_default(kind, fmi, &out);
     let dir = scratch.join("unpacked");
     let mut zip = zip::ZipArchive::new(std::fs::File::open(&out).unwrap()).unwrap();
     for i in 0..zip.len() {

@@ -11,11 +11,10 @@
 //! Every FMU gets a fresh scratch directory (FMPy's TMPDIR too), removed afterwards. When
 //! FMPy cannot be installed (no Python, no PyPI) the tests say so and return.
 
-use crate::common::{built_binary, model, scenario, Scratch};
-use skyloop_fmu_export::{export, ExportKind, ExportRequest, FmiVersion};
+use crate::common::{export_default, model, scenario, Scratch};
+use skyloop_fmu_export::{ExportKind, FmiVersion};
 use skyloop_model::sim::simulate;
 use skyloop_model::{LawKind, TickSample};
-use skyloop_shared_types::config::embedded;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -39,15 +38,7 @@ fn checker() -> PathBuf {
 fn fmu(kind: ExportKind, fmi: FmiVersion) -> (Scratch, PathBuf) {
     let scratch = Scratch::new("fmpy");
     let out = scratch.join(&format!("{}.fmu", kind.model_identifier()));
-    export(&ExportRequest {
-        kind,
-        fmi,
-        vehicle: embedded::vehicle(),
-        sensors: embedded::sensors_or_file(None).unwrap(),
-        binary: built_binary(),
-        out: out.clone(),
-    })
-    .unwrap();
+    export_default(kind, fmi, &out);
     (scratch, out)
 }
 
