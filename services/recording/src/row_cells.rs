@@ -306,28 +306,29 @@ impl std::io::Write for ShortCopy<'_> {
     }
 }
 
-/// Appends `s` to `out`: up to 32 bytes as two overlapping fixed-size copies (the head,
-/// then the tail written over the head's end).
+/// Appends `s` to `out`: up to 32 bytes as 32 bytes appended at once, the text copied
+/// over them as two overlapping fixed-size copies (its head and its tail), the rest cut.
+#[inline]
 fn push_short(out: &mut Vec<u8>, s: &[u8]) {
-    fn two<const N: usize>(out: &mut Vec<u8>, s: &[u8]) {
-        let start = out.len();
-        let head: [u8; N] = s[..N].try_into().expect("N bytes");
-        let tail: [u8; N] = s[s.len() - N..].try_into().expect("N bytes");
-        out.extend_from_slice(&head);
-        out.truncate(start + s.len() - N);
-        out.extend_from_slice(&tail);
+    let n = s.len();
+    if !(4..=32).contains(&n) {
+        out.extend_from_slice(s);
+        return;
     }
-    match s.len() {
-        16..=32 => two::<16>(out, s),
-        8..=15 => two::<8>(out, s),
-        4..=7 => two::<4>(out, s),
-        0..=3 => {
-            for &b in s {
-                out.push(b);
-            }
-        }
-        _ => out.extend_from_slice(s),
+    let start = out.len();
+    out.extend_from_slice(&[0u8; 32]);
+    let room = &mut out[start..start + 32];
+    if n >= 16 {
+        room[..16].copy_from_slice(&s[..16]);
+        room[n - 16..n].copy_from_slice(&s[n - 16..]);
+    } else if n >= 8 {
+        room[..8].copy_from_slice(&s[..8]);
+        room[n - 8..n].copy_from_slice(&s[n - 8..]);
+    } else {
+        room[..4].copy_from_slice(&s[..4]);
+        room[n - 4..n].copy_from_slice(&s[n - 4..]);
     }
+    out.truncate(start + n);
 }
 
 impl<'a> Serializer for &'a mut RowCells {
