@@ -278,8 +278,8 @@ struct Factored {
     y_m: [f64; NUM_STATIONS],
     /// γh·k_j, the stiffness term of `rhs = M r_vel + γh K r_pos`.
     gamma_h_stiffness: [f64; NUM_STATIONS],
-    /// γh·k_t.
-    gamma_h_ground_stiffness: f64,
+    /// γh·k_t of each wheel (0 off the ground).
+    gamma_h_ground_stiffness: [f64; NUM_STATIONS],
     coupling: [f64; NUM_STATIONS],
     wheel_pivot_inv: [f64; NUM_STATIONS],
     /// coupling_j / pivot_j, the weight of a wheel's right-hand side in the body's.
@@ -291,7 +291,6 @@ struct Factored {
 fn factor(model: &VehicleModel, e: &Evaluation, h: f64) -> Factored {
     let gh = GAMMA * h;
     let gh2 = gh * gh;
-    let ground = gh * model.ground_damping_n_s_m + gh2 * model.ground_stiffness_n_m;
     let (x_m, y_m) = (model.geometry.x_m, model.geometry.y_m);
     let mut schur =
         Matrix3::from_diagonal(&Vector3::new(model.mass[0], model.mass[1], model.mass[2]));
@@ -299,7 +298,11 @@ fn factor(model: &VehicleModel, e: &Evaluation, h: f64) -> Factored {
     let mut wheel_pivot_inv = [0.0; NUM_STATIONS];
     let mut coupling_over_pivot = [0.0; NUM_STATIONS];
     let mut gamma_h_stiffness = [0.0; NUM_STATIONS];
+    let mut gamma_h_ground_stiffness = [0.0; NUM_STATIONS];
     for j in 0..NUM_STATIONS {
+        // The wheel's contact slopes: k_t, c_t on the ground, 0 off it (unilateral).
+        let ground = gh * e.contact_damping_n_s_m[j] + gh2 * e.contact_stiffness_n_m[j];
+        gamma_h_ground_stiffness[j] = gh * e.contact_stiffness_n_m[j];
         let (x, y) = (x_m[j], y_m[j]);
         let coupling_j = gh * e.station_damping_n_s_m[j] + gh2 * e.station_stiffness_n_m[j];
         let pivot = model.mass[WHEEL0 + j] + coupling_j + ground;
@@ -327,7 +330,7 @@ fn factor(model: &VehicleModel, e: &Evaluation, h: f64) -> Factored {
         x_m,
         y_m,
         gamma_h_stiffness,
-        gamma_h_ground_stiffness: gh * model.ground_stiffness_n_m,
+        gamma_h_ground_stiffness,
         coupling,
         wheel_pivot_inv,
         coupling_over_pivot,
@@ -344,7 +347,7 @@ impl Factored {
         r_vel: &[f64; NUM_DOF],
     ) -> ([f64; NUM_DOF], [f64; NUM_DOF]) {
         let gh = self.gamma_h;
-        // rhs = M r_vel + γh K r_pos, with K r = −Σ k_j a_j (a_j·r) − k_t r_u.
+        // rhs = M r_vel + γh K r_pos, with K r = −Σ k_j a_j (a_j·r) − k_t,j r_u.
         let mut rhs = [0.0; NUM_DOF];
         for i in 0..NUM_DOF {
             rhs[i] = model.mass[i] * r_vel[i];
@@ -357,7 +360,7 @@ impl Factored {
             rhs[0] -= f;
             rhs[1] -= f * x;
             rhs[2] -= f * y;
-            rhs[u] += f - self.gamma_h_ground_stiffness * r_pos[u];
+            rhs[u] += f - self.gamma_h_ground_stiffness[j] * r_pos[u];
         }
         // Arrowhead solve: eliminate the wheels into the body's 3×3 Schur complement.
         let mut body_rhs = Vector3::new(rhs[0], rhs[1], rhs[2]);

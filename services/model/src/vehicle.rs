@@ -1,7 +1,8 @@
 //! The 17-degree-of-freedom model of the 2S1: body heave, pitch and roll and 14 road
-//! wheels; 14 spiral-spring packages, 4 MR dampers, and linear bilateral wheel-to-ground
-//! elements. Evaluates the equations of motion and, alongside, the per-station stiffness
-//! and damping slopes that the linearly implicit integrator needs.
+//! wheels; 14 spiral-spring packages, 4 MR dampers, and linear wheel-to-ground elements,
+//! bilateral as in the paper or unilateral ([`GroundContact`]). Evaluates the equations of
+//! motion and, alongside, the per-station stiffness and damping slopes and the per-wheel
+//! contact slopes that the linearly implicit integrator needs.
 //!
 //! Coordinates are measured from the static equilibrium under gravity, which is solved for
 //! at construction ([`VehicleModel::new`]); gravity and the static preloads stay in the
@@ -14,7 +15,9 @@ use crate::damper::BinghamDamper;
 use crate::kinematics::StationGeometry;
 use crate::spring::SpiralSpring;
 use nalgebra::{Matrix3, Vector3};
-use skyloop_shared_types::config::{cut_long_runs, embedded, short_number, Loaded, VehicleConfig};
+use skyloop_shared_types::config::{
+    cut_long_runs, embedded, short_number, GroundContact, Loaded, VehicleConfig,
+};
 use skyloop_shared_types::state::{DamperCurrents, VehicleState, HEAVE, PITCH, ROLL, WHEEL0};
 use skyloop_shared_types::stations::{
     station_axle, station_side, Side, DAMPER_STATIONS, NUM_DAMPERS, NUM_DOF, NUM_STATIONS,
@@ -49,6 +52,12 @@ pub struct Evaluation {
     pub station_stiffness_n_m: [f64; NUM_STATIONS],
     /// ∂(station element force)/∂(deflection rate), N·s/m: friction and damper slopes.
     pub station_damping_n_s_m: [f64; NUM_STATIONS],
+    /// ∂(ground force)/∂(road height − wheel position) of each wheel, N/m: k_t while the
+    /// wheel is on the ground, 0 while a unilateral contact is open.
+    pub contact_stiffness_n_m: [f64; NUM_STATIONS],
+    /// ∂(ground force)/∂(road rate − wheel velocity) of each wheel, N·s/m: c_t on the
+    /// ground, 0 while a unilateral contact is open.
+    pub contact_damping_n_s_m: [f64; NUM_STATIONS],
 }
 
 impl Default for Evaluation {
@@ -62,6 +71,8 @@ impl Default for Evaluation {
             damper_velocity_m_s: [0.0; NUM_DAMPERS],
             station_stiffness_n_m: [0.0; NUM_STATIONS],
             station_damping_n_s_m: [0.0; NUM_STATIONS],
+            contact_stiffness_n_m: [0.0; NUM_STATIONS],
+            contact_damping_n_s_m: [0.0; NUM_STATIONS],
         }
     }
 }
@@ -212,6 +223,8 @@ pub struct VehicleModel {
     pub ground_stiffness_n_m: f64,
     /// c_t, N·s/m.
     pub ground_damping_n_s_m: f64,
+    /// Bilateral (the paper's) or unilateral wheel-to-ground contact.
+    pub ground_contact: GroundContact,
     /// g, m/s².
     pub gravity_m_s2: f64,
 }
@@ -260,6 +273,7 @@ impl VehicleModel {
             ground_preload_n: [0.0; NUM_STATIONS],
             ground_stiffness_n_m: config.wheel.ground_stiffness_n_m,
             ground_damping_n_s_m: config.wheel.ground_damping_n_s_m,
+            ground_contact: config.wheel.ground_contact,
             gravity_m_s2: config.gravity_m_s2,
         };
         if let Err(reason) = model.solve_static_equilibrium() {
@@ -421,11 +435,16 @@ impl VehicleModel {
                 element_force_n[j] -= self.damper.force_n(current_a, velocity);
             }
         }
+        let unilateral = self.ground_contact == GroundContact::Unilateral;
         let mut body_force = [-self.mass[HEAVE] * self.gravity_m_s2, 0.0, 0.0];
         for (j, &element_force) in element_force_n.iter().enumerate() {
-            let ground = self.ground_preload_n[j]
+            // F_b = F_pre + k_t (w − z_u) + c_t (ẇ − ż_u), compression positive.
+            let bilateral = self.ground_preload_n[j]
                 + self.ground_stiffness_n_m * (road.height_m[j] - state.position[WHEEL0 + j])
                 + self.ground_damping_n_s_m * (road.rate_m_s[j] - state.velocity[WHEEL0 + j]);
+            // Unilateral: F = max(0, F_b), an exact clip; its slopes are 0 off the ground.
+            let off_ground = unilateral && bilateral <= 0.0;
+            let ground = if off_ground { 0.0 } else { bilateral };
             body_force[0] += element_force;
             body_force[1] += geo.x_m[j] * element_force;
             body_force[2] += geo.y_m[j] * element_force;
@@ -433,6 +452,13 @@ impl VehicleModel {
             out.acceleration[WHEEL0 + j] = (ground - element_force) / m_u - self.gravity_m_s2;
             if FULL {
                 out.ground_force_n[j] = ground;
+                let (k, c) = if off_ground {
+                    (0.0, 0.0)
+                } else {
+                    (self.ground_stiffness_n_m, self.ground_damping_n_s_m)
+                };
+                out.contact_stiffness_n_m[j] = k;
+                out.contact_damping_n_s_m[j] = c;
             }
         }
         for (i, f) in body_force.iter().enumerate() {
@@ -456,9 +482,14 @@ impl VehicleModel {
             energy += self.spring.elastic_energy_j(z)
                 - self.spring.elastic_energy_j(self.static_deflection_m[j]);
             let u = state.position[WHEEL0 + j];
-            // Ground element: preload·(−u) + ½ k_t u², wheel weight m_u g u.
-            energy += -self.ground_preload_n[j] * u + 0.5 * self.ground_stiffness_n_m * u * u;
             energy += self.mass[WHEEL0 + j] * self.gravity_m_s2 * u;
+            // Ground element: preload·(−u) + ½ k_t u²; a unilateral one stores nothing
+            // beyond its release height u = F_pre/k_t (flat road).
+            let u = match self.ground_contact {
+                GroundContact::Bilateral => u,
+                GroundContact::Unilateral => u.min(self.ground_preload_n[j] / self.ground_stiffness_n_m),
+            };
+            energy += -self.ground_preload_n[j] * u + 0.5 * self.ground_stiffness_n_m * u * u;
         }
         energy
     }

@@ -50,6 +50,9 @@ fn per_station(
         out.ground_force_n[j] = ground;
         out.station_stiffness_n_m[j] = spring.stiffness_n_m;
         out.station_damping_n_s_m[j] = damping;
+        // The reference vehicle is bilateral: always in contact.
+        out.contact_stiffness_n_m[j] = model.ground_stiffness_n_m;
+        out.contact_damping_n_s_m[j] = model.ground_damping_n_s_m;
     }
     for (i, f) in body_force.iter().enumerate() {
         out.acceleration[i] = f / model.mass[i];

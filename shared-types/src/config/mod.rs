@@ -46,7 +46,8 @@ pub use scenario::{
 };
 pub use sensors::{ChannelConfig, ChannelId, FaultConfig, FaultKind, SensorConfig};
 pub use vehicle::{
-    BinghamConfig, BodyConfig, ControlConfig, GeometryConfig, IntegratorConfig, SpringConfig,
+    BinghamConfig, BodyConfig, ControlConfig, GeometryConfig, GroundContact, IntegratorConfig,
+    SpringConfig,
     VehicleConfig, WheelConfig, MAX_TICK_PERIOD_S, MIN_TICK_PERIOD_S,
 };
 

@@ -67,7 +67,8 @@ pub struct GeometryConfig {
     pub half_track_left_m: f64,
 }
 
-/// Road wheel (unsprung mass) and wheel-to-ground element (linear, bilateral).
+/// Road wheel (unsprung mass) and wheel-to-ground element (a preloaded linear spring
+/// k_t and damper c_t; bilateral as in the paper, or unilateral, see [`GroundContact`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WheelConfig {
@@ -77,6 +78,38 @@ pub struct WheelConfig {
     pub ground_stiffness_n_m: f64,
     /// Wheel-to-ground damping c_t, N·s/m, ≥ 0.
     pub ground_damping_n_s_m: f64,
+    /// Whether the ground can pull a wheel down (`Bilateral`, the paper's, the default
+    /// when the field is absent) or only push it up (`Unilateral`).
+    #[serde(default, skip_serializing_if = "GroundContact::is_bilateral")]
+    pub ground_contact: GroundContact,
+}
+
+/// The wheel-to-ground contact law. With F_b = F_pre − k_t (z_u − w) − c_t (ż_u − ẇ)
+/// the bilateral force (compression positive, F_pre the static preload):
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum GroundContact {
+    /// F = F_b: the wheel is tied to the ground and the tyre may carry tension (the
+    /// paper's simplification; every reproduction of its tables uses it).
+    #[default]
+    Bilateral,
+    /// F = max(0, F_b): the ground pushes and never pulls; the wheel leaves the ground
+    /// while F_b ≤ 0 and carries nothing until F_b turns positive again.
+    Unilateral,
+}
+
+impl GroundContact {
+    /// The paper's bilateral contact.
+    pub fn is_bilateral(&self) -> bool {
+        *self == GroundContact::Bilateral
+    }
+
+    /// `bilateral` or `unilateral`, as summaries print it.
+    pub fn name(self) -> &'static str {
+        match self {
+            GroundContact::Bilateral => "bilateral",
+            GroundContact::Unilateral => "unilateral",
+        }
+    }
 }
 
 /// Spiral-spring package, Eq. (1):

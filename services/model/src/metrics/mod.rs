@@ -1,17 +1,19 @@
 //! What a run is judged by. The paper's indicators — RMS (Eq. 28) and peak of the heave,
 //! pitch and roll accelerations, exposure time, transmissibility (Eq. 29) — and, beyond the
 //! paper, ISO 2631-1 Wk-weighted RMS and VDV of the vertical acceleration, suspension
-//! travel, dynamic wheel load and damper power.
+//! travel, dynamic wheel load, road holding per wheel ([`road_holding`]) and damper power.
 //!
 //! Accelerations come from the equations of motion at each tick sample (docs/design.md §5),
 //! never from finite differences.
 
 pub mod iso2631;
+pub mod road_holding;
 pub mod transmissibility;
 
 use crate::tick_sample::TickSample;
 use crate::vehicle::VehicleModel;
 use iso2631::{WeightedExposure, Weighting};
+use road_holding::{RoadHoldingAccumulator, WheelRoadHolding};
 use skyloop_shared_types::stations::{DAMPER_STATIONS, NUM_DAMPERS, NUM_STATIONS};
 
 /// A body coordinate of the paper's indicators (Tables 2–4) and transmissibility plots
@@ -112,8 +114,21 @@ pub struct RunMetrics {
     /// Largest change of a wheel-to-ground force from its static value, N.
     pub dynamic_wheel_load_max_n: f64,
     /// Smallest wheel-to-ground force, N (negative: the bilateral tyre is in tension,
-    /// where a real wheel would lift off).
+    /// where a real wheel would lift off). A tick sample: on the bump it depends on where
+    /// the ticks fall against each wheel's trailing edge (docs/design.md).
     pub ground_force_min_n: f64,
+    /// Lift-off events summed over the 14 wheels ([`WheelRoadHolding::lift_off_events`]).
+    pub lift_off_events_total: u64,
+    /// Longest time one wheel spent off the ground, s.
+    pub time_off_ground_max_s: f64,
+    /// Largest fraction of the run one wheel spent off the ground, in [0, 1].
+    pub fraction_off_ground_max: f64,
+    /// Largest dynamic load coefficient of a wheel (σ of its ground force ÷ its static
+    /// load).
+    pub dynamic_load_coefficient_max: f64,
+    /// Road holding of each wheel, in station order (right-1 … right-7, left-1 …
+    /// left-7); see [`road_holding`].
+    pub wheels: [WheelRoadHolding; NUM_STATIONS],
     /// Mean power dissipated by the four dampers, W.
     pub damper_power_mean_w: f64,
     /// Mean commanded current over the four dampers, A.
@@ -144,6 +159,7 @@ pub struct MetricsAccumulator {
     travel_max_m: f64,
     dynamic_load_max_n: f64,
     ground_min_n: f64,
+    road_holding: RoadHoldingAccumulator,
     damper_energy_j: f64,
     current_sum_a: f64,
     samples: u64,
@@ -163,6 +179,7 @@ impl MetricsAccumulator {
             travel_max_m: 0.0,
             dynamic_load_max_n: 0.0,
             ground_min_n: f64::INFINITY,
+            road_holding: RoadHoldingAccumulator::new(model.ground_preload_n, tick_s),
             damper_energy_j: 0.0,
             current_sum_a: 0.0,
             samples: 0,
@@ -186,6 +203,7 @@ impl MetricsAccumulator {
                 .max((s.ground_force_n[j] - self.ground_preload_n[j]).abs());
             self.ground_min_n = self.ground_min_n.min(s.ground_force_n[j]);
         }
+        self.road_holding.push(&s.ground_force_n);
         for d in 0..NUM_DAMPERS {
             self.damper_energy_j += s.damper_force_n[d] * s.damper_velocity_m_s[d] * self.tick_s;
             self.current_sum_a += s.applied_current_a[d];
@@ -196,6 +214,8 @@ impl MetricsAccumulator {
     /// The indicators so far.
     pub fn finish(&self) -> RunMetrics {
         let n = self.samples.max(1) as f64;
+        let wheels = self.road_holding.finish();
+        let most = |f: fn(&WheelRoadHolding) -> f64| wheels.iter().map(f).fold(0.0, f64::max);
         RunMetrics {
             samples: self.samples,
             heave_acc_rms: self.heave.rms(),
@@ -213,6 +233,11 @@ impl MetricsAccumulator {
             } else {
                 self.ground_min_n
             },
+            lift_off_events_total: wheels.iter().map(|w| u64::from(w.lift_off_events)).sum(),
+            time_off_ground_max_s: most(|w| w.time_off_ground_s),
+            fraction_off_ground_max: most(|w| w.fraction_off_ground),
+            dynamic_load_coefficient_max: most(|w| w.dynamic_load_coefficient),
+            wheels,
             damper_power_mean_w: self.damper_energy_j / (n * self.tick_s),
             current_mean_a: self.current_sum_a / (n * NUM_DAMPERS as f64),
         }
