@@ -2,7 +2,8 @@
 //! never a panic. Each case edits one line of the reference file.
 
 use skyloop_shared_types::config::{
-    embedded, from_ron_file, from_ron_str, ConfigError, ScenarioConfig, VehicleConfig,
+    embedded, from_ron_file, from_ron_str, ConfigError, GroundContact, ScenarioConfig,
+    VehicleConfig,
 };
 
 const FILE: &str = "test-vehicle.ron";
@@ -103,6 +104,30 @@ fn unknown_field_is_named() {
     let err = vehicle_error(&source);
     assert_eq!(err.line(), Some(line), "{err}");
     assert_eq!(err.field(), Some("gravity_typo"), "{err}");
+}
+
+#[test]
+fn ground_contact_defaults_to_bilateral_and_parses_unilateral() {
+    let v = from_ron_str::<VehicleConfig>(embedded::VEHICLE_2S1, FILE).unwrap();
+    assert_eq!(v.wheel.ground_contact, GroundContact::Bilateral);
+    let (source, _) = edited(
+        "ground_damping_n_s_m",
+        "        ground_damping_n_s_m: 2000.0, ground_contact: Unilateral,",
+    );
+    let v = from_ron_str::<VehicleConfig>(&source, FILE).unwrap();
+    assert_eq!(v.wheel.ground_contact, GroundContact::Unilateral);
+}
+
+#[test]
+fn unknown_ground_contact_names_file_line_and_field() {
+    let (source, line) = edited(
+        "ground_damping_n_s_m",
+        "        ground_damping_n_s_m: 2000.0,\n        ground_contact: Sticky,",
+    );
+    let err = vehicle_error(&source);
+    assert!(matches!(err, ConfigError::Parse { .. }), "{err}");
+    assert_names(&err, line + 1, "ground_contact");
+    assert!(err.to_string().contains("Sticky"), "{err}");
 }
 
 #[test]

@@ -487,7 +487,9 @@ impl VehicleModel {
             // beyond its release height u = F_pre/k_t (flat road).
             let u = match self.ground_contact {
                 GroundContact::Bilateral => u,
-                GroundContact::Unilateral => u.min(self.ground_preload_n[j] / self.ground_stiffness_n_m),
+                GroundContact::Unilateral => {
+                    u.min(self.ground_preload_n[j] / self.ground_stiffness_n_m)
+                }
             };
             energy += -self.ground_preload_n[j] * u + 0.5 * self.ground_stiffness_n_m * u * u;
         }

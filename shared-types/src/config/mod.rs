@@ -47,8 +47,7 @@ pub use scenario::{
 pub use sensors::{ChannelConfig, ChannelId, FaultConfig, FaultKind, SensorConfig};
 pub use vehicle::{
     BinghamConfig, BodyConfig, ControlConfig, GeometryConfig, GroundContact, IntegratorConfig,
-    SpringConfig,
-    VehicleConfig, WheelConfig, MAX_TICK_PERIOD_S, MIN_TICK_PERIOD_S,
+    SpringConfig, VehicleConfig, WheelConfig, MAX_TICK_PERIOD_S, MIN_TICK_PERIOD_S,
 };
 
 use error::Validator;

@@ -12,8 +12,10 @@ use serde_json::json;
 use skyloop_model::checks::check_simulation;
 use skyloop_model::command_policy::CommandPolicy;
 use skyloop_model::laws::ControlLaw;
-use skyloop_model::metrics::{exposure_times_s, Axis};
+use skyloop_model::metrics::road_holding::WheelRoadHolding;
+use skyloop_model::metrics::{exposure_times_s, Axis, RunMetrics};
 use skyloop_model::sim::Misses;
+use skyloop_model::vehicle::station_name;
 use skyloop_model::{RunOutput, VehicleModel};
 use skyloop_shared_types::config::{embedded, Loaded, RoadConfig, ScenarioConfig};
 use skyloop_shared_types::signal_names as names;
@@ -50,7 +52,7 @@ pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
     };
     let law_name = law.name().to_string();
     let summary = summary_json(model, &scenario, &law_name, &out);
-    say!("{}", summary_text(&scenario, &law_name, &out))?;
+    say!("{}", summary_text(model, &scenario, &law_name, &out))?;
     if args.digest {
         say!("digest {}", out.digest_hex)?;
     }
@@ -113,8 +115,15 @@ fn summary_json(
         "tick_s": model.config.tick_period_s,
         "ticks": out.samples.len(),
         "trajectory_digest": out.digest_hex,
+        "ground_contact": model.ground_contact.name(),
         "metrics": serde_json::to_value(&out.metrics).unwrap_or_default(),
     });
+    // Name each wheel of the road-holding array (station order).
+    if let Some(wheels) = summary["metrics"]["wheels"].as_array_mut() {
+        for (j, w) in wheels.iter_mut().enumerate() {
+            w["station"] = json!(station_name(j));
+        }
+    }
     if let Some(v) = scenario.speed_m_s() {
         summary["speed_m_s"] = json!(v);
     }
@@ -126,7 +135,12 @@ fn summary_json(
     summary
 }
 
-fn summary_text(scenario: &ScenarioConfig, law: &str, out: &RunOutput) -> String {
+fn summary_text(
+    model: &VehicleModel,
+    scenario: &ScenarioConfig,
+    law: &str,
+    out: &RunOutput,
+) -> String {
     let m = &out.metrics;
     let mut s = String::new();
     let speed = scenario
@@ -170,12 +184,36 @@ fn summary_text(scenario: &ScenarioConfig, law: &str, out: &RunOutput) -> String
             ""
         }
     );
+    let _ = writeln!(s, "{}", road_holding_text(model, &out.metrics));
     let _ = write!(
         s,
         "  damper power mean {:.1} W, mean current {:.3} A",
         m.damper_power_mean_w, m.current_mean_a
     );
     s
+}
+
+/// The road-holding line: lift-offs, time off the ground and DLC, each with its worst
+/// wheel ("off the ground" is F ≤ 0 for either contact model).
+fn road_holding_text(model: &VehicleModel, m: &RunMetrics) -> String {
+    let worst = |f: fn(&WheelRoadHolding) -> f64| {
+        let j = (0..NUM_STATIONS)
+            .max_by(|&a, &b| f(&m.wheels[a]).total_cmp(&f(&m.wheels[b])))
+            .unwrap_or(0);
+        station_name(j)
+    };
+    let wheels_off = m.wheels.iter().filter(|w| w.lift_off_events > 0).count();
+    format!(
+        "  road holding ({} contact): {} lift-offs on {wheels_off} wheels, time off ground max \
+         {:.1} ms ({:.2} % of the run, {}), DLC max {:.3} ({})",
+        model.ground_contact.name(),
+        m.lift_off_events_total,
+        m.time_off_ground_max_s * 1e3,
+        m.fraction_off_ground_max * 100.0,
+        worst(|w| w.time_off_ground_s),
+        m.dynamic_load_coefficient_max,
+        worst(|w| w.dynamic_load_coefficient),
+    )
 }
 
 /// Column names of the time series, in order (the shared signal names, so that a column

@@ -25,6 +25,11 @@ pub struct Tangents {
     pub stiffness_n_m: [f64; NUM_STATIONS],
     /// ∂(element force)/∂(deflection rate) per station, N·s/m (spring friction and damper).
     pub damping_n_s_m: [f64; NUM_STATIONS],
+    /// Wheel–ground contact stiffness per wheel, N/m: k_t on the ground, 0 while a
+    /// unilateral contact is open (the plant's contact rule, `GroundContact`).
+    pub contact_stiffness_n_m: [f64; NUM_STATIONS],
+    /// Wheel–ground contact damping per wheel, N·s/m: c_t on the ground, 0 off it.
+    pub contact_damping_n_s_m: [f64; NUM_STATIONS],
 }
 
 impl Tangents {
@@ -33,6 +38,8 @@ impl Tangents {
         Self {
             stiffness_n_m: eval.station_stiffness_n_m,
             damping_n_s_m: eval.station_damping_n_s_m,
+            contact_stiffness_n_m: eval.contact_stiffness_n_m,
+            contact_damping_n_s_m: eval.contact_damping_n_s_m,
         }
     }
 }
@@ -46,9 +53,10 @@ pub struct Structure {
     pub inv_body_mass: [f64; 3],
     /// 1/m_u of each wheel.
     pub inv_wheel_mass: [f64; NUM_STATIONS],
-    /// Wheel–ground stiffness k_t, N/m.
+    /// Wheel–ground stiffness k_t in contact, N/m (the Jacobian takes each wheel's
+    /// present contact slope from [`Tangents`]).
     pub ground_stiffness_n_m: f64,
-    /// Wheel–ground damping c_t, N·s/m.
+    /// Wheel–ground damping c_t in contact, N·s/m.
     pub ground_damping_n_s_m: f64,
     /// 1/τ of the road height's Gauss–Markov model, 1/s.
     pub road_decay_per_s: f64,
@@ -194,7 +202,6 @@ impl Discretisation {
     /// Factors A at the tangents `t`.
     pub fn new(s: &Structure, t: &Tangents) -> Result<Self, SingularDiscretisation> {
         let h = s.tick_s;
-        let (kt, ct) = (s.ground_stiffness_n_m, s.ground_damping_n_s_m);
         // Body block: A_BB = I − T·[[0, I, 0], [Kq, Kv, I], [0, 0, −I/τ_d]].
         let mut body = SMatrix::<f64, NB, NB>::identity();
         for i in 0..3 {
@@ -211,6 +218,8 @@ impl Discretisation {
         let mut coupling = SMatrix::<f64, NB, NB>::zeros();
         for j in 0..NUM_STATIONS {
             let (k, c) = (t.stiffness_n_m[j], t.damping_n_s_m[j]);
+            // k_t, c_t while the wheel is on the ground; 0 off it (unilateral contact).
+            let (kt, ct) = (t.contact_stiffness_n_m[j], t.contact_damping_n_s_m[j]);
             let lever = &s.lever[j];
             let inv_mu = s.inv_wheel_mass[j];
             for i in 0..3 {

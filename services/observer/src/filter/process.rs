@@ -1,7 +1,10 @@
 //! The filter's process model: the plant's nonlinear model advanced over one tick by the
 //! plant's own ROS2 integrator, with the estimated road held under the wheels; the road
 //! heights and the body disturbances as first-order Gauss–Markov processes, the IMU biases
-//! as constants; and the process noise Q per tick.
+//! as constants; and the process noise Q per tick. The model is built from the plant's
+//! vehicle configuration, so it has the plant's wheel–ground contact rule (bilateral or
+//! unilateral), and its Jacobian takes each wheel's contact slopes at the estimate
+//! (`linearisation::Tangents`: zero while a unilateral wheel is off the ground).
 //!
 //! The road under each wheel has a white rate (ISO 8608's n⁻² displacement PSD) with
 //! one-sided PSD `S = (2π)²·G_d(n₀)·n₀²·V`, so one tick adds `q_r = S/2·T` of variance to

@@ -35,7 +35,8 @@ fn hybrid_gains_json(model: &VehicleModel) -> Value {
 }
 
 /// The bump rows of `beyond_the_paper`: those of `bump` for [`BEYOND_COMPARISON`], plus
-/// the wheel-to-ground force at the damped road wheels.
+/// the wheel-to-ground force at the damped road wheels and the run's road holding
+/// (lift-offs, longest time off the ground, largest DLC; `skyloop_model::metrics::road_holding`).
 fn beyond_bump_json(model: &VehicleModel, bumps: &[ScenarioConfig], runs: &Runs) -> Value {
     let mut rows = bump_json(model, bumps, runs, &BEYOND_COMPARISON);
     if let Value::Array(rows) = &mut rows {
@@ -44,6 +45,10 @@ fn beyond_bump_json(model: &VehicleModel, bumps: &[ScenarioConfig], runs: &Runs)
             let loads = damped_wheel_loads(model, &runs[&key].samples);
             row["damped_wheel_ground_force_min_n"] = json!(loads.ground_force_min_n);
             row["damped_wheel_dynamic_load_rms_n"] = json!(loads.dynamic_load_rms_n);
+            let m = &runs[&key].metrics;
+            row["lift_off_events_total"] = json!(m.lift_off_events_total);
+            row["time_off_ground_max_s"] = json!(m.time_off_ground_max_s);
+            row["dynamic_load_coefficient_max"] = json!(m.dynamic_load_coefficient_max);
         }
     }
     rows
@@ -107,6 +112,7 @@ pub fn beyond_json(
         }
     }
     json!({
+        "ground_contact": model.ground_contact.name(),
         "hybrid": {
             "law": LawKind::HybridSkyhookGroundhook.name(),
             "gains": hybrid_gains_json(model),
@@ -173,7 +179,8 @@ pub fn beyond_markdown(
     }
     let _ = writeln!(
         md,
-        "\n### Bump: wheel-to-ground forces [N] (negative: the bilateral tyre in tension)\n"
+        "\n### Bump: wheel-to-ground forces [N], {} contact (negative: the bilateral tyre in tension)\n",
+        model.ground_contact.name()
     );
     let _ = writeln!(
         md,
