@@ -20,7 +20,7 @@ const UNIT_SUFFIXES: [&str; 16] = [
 ];
 
 /// Keys without a unit: names, digests, counts and groups of other keys.
-const UNITLESS: [&str; 17] = [
+const UNITLESS: [&str; 22] = [
     "schema_version",
     "scenario",
     "description",
@@ -38,6 +38,11 @@ const UNITLESS: [&str; 17] = [
     "sensor_seed",
     "bad_input_ticks",
     "covariance_resets",
+    "ground_contact",
+    "wheels",
+    "station",
+    "lift_off_events",
+    "lift_off_events_total",
 ];
 
 /// NIS statistics, χ² values and their degrees of freedom (dimensionless, documented in

@@ -89,6 +89,68 @@ fn lockstep_run_reproduces_the_in_process_digest() {
     }
 }
 
+/// The lockstep loop honours the vehicle file's unilateral contact in all three processes:
+/// it gives the simulator's digest with the same file, which differs from the bilateral
+/// default's, and the wheels lift off on the bump instead of pulling.
+#[test]
+fn lockstep_run_with_unilateral_contact_reproduces_the_in_process_digest() {
+    let inst = Instance::new("lockstep-unilateral");
+    let vehicle = std::env::temp_dir().join(format!(
+        "skyloop-vehicle-unilateral-{}.ron",
+        std::process::id()
+    ));
+    let needle = "ground_damping_n_s_m: 2000.0,";
+    let source = skyloop_shared_types::config::embedded::VEHICLE_2S1;
+    assert!(source.contains(needle));
+    let edited = source.replacen(needle, &format!("{needle} ground_contact: Unilateral,"), 1);
+    std::fs::write(&vehicle, edited).unwrap();
+    let config = vehicle.display().to_string();
+    let out = inst.out();
+    let common = [
+        "--scenario",
+        "bump",
+        "--law",
+        "skyhook-nonlinear",
+        "--duration",
+        "2",
+    ];
+    let mut args = vec![
+        "--config",
+        &config,
+        "run",
+        "--lockstep",
+        "--instance",
+        &inst.name,
+    ];
+    args.extend(["--out", &out]);
+    args.extend(common);
+    let o = skyloop(&args);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let run = inst.run_json();
+    assert_eq!(run["clock"], "lockstep");
+    assert_eq!(run["misses"], 0);
+    let digest = run["trajectory_digest"].as_str().unwrap();
+    let mut sim_args = vec!["--config", config.as_str(), "sim", "--digest"];
+    sim_args.extend(common);
+    let o = skyloop(&sim_args);
+    std::fs::remove_file(&vehicle).unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let sim = text(&o.stdout);
+    let sim_digest_unilateral = sim.lines().find_map(|l| l.strip_prefix("digest ")).unwrap();
+    assert_eq!(digest, sim_digest_unilateral);
+    assert_ne!(digest, sim_digest(&common), "the bilateral default differs");
+    assert!(sim.contains("unilateral contact"), "{sim}");
+    let metrics = &run["metrics"];
+    assert!(
+        metrics["lift_off_events_total"].as_u64().unwrap() > 0,
+        "{metrics}"
+    );
+    assert!(
+        metrics["ground_force_min_n"].as_f64().unwrap() >= 0.0,
+        "{metrics}"
+    );
+}
+
 /// A 2 s real-time run of the bump with `extra` arguments, checked against the digest
 /// contract: the run, misses and all, is reproduced bit for bit by the in-process replay
 /// of its misses, and equals the simulator when it missed nothing. Returns run.json.

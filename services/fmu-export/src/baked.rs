@@ -289,7 +289,7 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-    use skyloop_shared_types::config::embedded;
+    use skyloop_shared_types::config::{embedded, GroundContact};
 
     fn plant() -> BakedConfig {
         BakedConfig::new(
@@ -312,6 +312,22 @@ mod tests {
             "{}",
             baked.token
         );
+    }
+
+    #[test]
+    fn a_unilateral_vehicle_is_baked_and_read_back_with_its_contact() {
+        let mut vehicle = embedded::vehicle();
+        vehicle.wheel.ground_contact = GroundContact::Unilateral;
+        let sensors = embedded::sensors_or_file(None).unwrap();
+        let baked =
+            BakedConfig::new(ExportKind::Plant, FmiVersion::V2, &vehicle, &sensors).unwrap();
+        let text = baked.to_ron().unwrap();
+        assert!(text.contains("Unilateral"), "{text}");
+        let back = BakedConfig::from_ron(&text, "skyloop-fmu.ron").unwrap();
+        assert_eq!(back.vehicle.wheel.ground_contact, GroundContact::Unilateral);
+        // The bilateral default bakes as before: the field is left out.
+        assert!(!plant().to_ron().unwrap().contains("ground_contact"));
+        assert_ne!(baked.token, plant().token);
     }
 
     #[test]

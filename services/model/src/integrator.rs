@@ -11,6 +11,12 @@
 //! so the 10.9 Hz wheel hop keeps its physical damping at h = 1 ms. Sub-steps per tick are
 //! configurable; the accuracy against a much finer solution is a test of this crate.
 //!
+//! Unilateral contact (`GroundContact::Unilateral`) clips each ground force at zero, a
+//! kink of the right-hand side that depends on the state. The Jacobian takes each wheel's
+//! contact slopes from the evaluation (k_t, c_t on the ground, 0 off it), so it is exact
+//! on either side; a step that straddles a lift-off or touch-down is not cut there but is
+//! held to the error control like any other (tests/unilateral_contact.rs measures it).
+//!
 //! One step, W = I − γhJ:
 //! `W k1 = f(t, y)`, `W k2 = f(t + h, y + h k1) − 2 k1`, `y' = y + h(3/2 k1 + 1/2 k2)`.
 //!

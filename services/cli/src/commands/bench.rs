@@ -104,24 +104,32 @@ pub fn run_accuracy(config: &VehicleConfig, args: &BenchAccuracyArgs) -> Result<
     ];
     let reference_model = with(fixed(args.reference_substeps))?;
     say!(
-        "integrator accuracy on the {} scenario at {} m/s against fixed {} steps/tick; relative errors",
+        "integrator accuracy on the {} scenario at {} m/s, {} ground contact, against fixed {} \
+         steps/tick; relative errors, and the largest difference of a wheel's time off the ground",
         args.scenario,
         args.speed,
+        reference_model.ground_contact.name(),
         args.reference_substeps
     )?;
     for law in [LawKind::Passive, LawKind::SkyhookNonlinear] {
         let reference = simulate(&reference_model, &scenario, law);
-        say!("\nlaw {law}")?;
         say!(
-            "{:<24} {:>10} {:>10} {:>10} {:>10} {:>12} {:>11}",
+            "\nlaw {law} (reference: {} lift-offs, longest time off the ground {:.1} ms)",
+            reference.metrics.lift_off_events_total,
+            reference.metrics.time_off_ground_max_s * 1e3
+        )?;
+        say!(
+            "{:<24} {:>10} {:>10} {:>10} {:>10} {:>10} {:>12} {:>11}",
             "integrator",
             "heave RMS",
             "roll RMS",
             "heave max",
             "z(t) max",
+            "Δt_off ms",
             "steps/tick",
             "µs/tick"
         )?;
+
         for (name, integrator) in &settings {
             let model = with(integrator.clone())?;
             let t = Instant::now();
@@ -140,18 +148,27 @@ pub fn run_accuracy(config: &VehicleConfig, args: &BenchAccuracyArgs) -> Result<
                 .fold(0.0f64, |acc, (a, b)| {
                     acc.max((a.state.heave_m() - b.state.heave_m()).abs())
                 });
+            // Lift-off and touch-down: a wheel's time off the ground (F ≤ 0), in ticks.
+            let off_err_s = run
+                .metrics
+                .wheels
+                .iter()
+                .zip(&reference.metrics.wheels)
+                .map(|(a, b)| (a.time_off_ground_s - b.time_off_ground_s).abs())
+                .fold(0.0, f64::max);
             let steps: u64 = run
                 .samples
                 .iter()
                 .map(|s| u64::from(s.integrator_steps))
                 .sum();
             say!(
-                "{:<24} {:>10.1e} {:>10.1e} {:>10.1e} {:>10.1e} {:>12.2} {:>11.2}",
+                "{:<24} {:>10.1e} {:>10.1e} {:>10.1e} {:>10.1e} {:>10.1} {:>12.2} {:>11.2}",
                 name,
                 rel(m.heave_acc_rms, r.heave_acc_rms),
                 rel(m.roll_acc_rms, r.roll_acc_rms),
                 rel(m.heave_acc_max, r.heave_acc_max),
                 z_err / z_max,
+                off_err_s * 1e3,
                 steps as f64 / run.samples.len() as f64,
                 us_per_tick
             )?;

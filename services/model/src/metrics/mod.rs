@@ -122,9 +122,11 @@ pub struct RunMetrics {
     /// Longest time one wheel spent off the ground, s.
     pub time_off_ground_max_s: f64,
     /// Largest fraction of the run one wheel spent off the ground, in [0, 1].
+    #[serde(rename = "max_off_ground_time_ratio")]
     pub fraction_off_ground_max: f64,
     /// Largest dynamic load coefficient of a wheel (σ of its ground force ÷ its static
     /// load).
+    #[serde(rename = "max_dynamic_load_coefficient_ratio")]
     pub dynamic_load_coefficient_max: f64,
     /// Road holding of each wheel, in station order (right-1 … right-7, left-1 …
     /// left-7); see [`road_holding`].

@@ -21,11 +21,13 @@ pub struct WheelRoadHolding {
     /// Time off the ground, s: ticks with F ≤ 0 times the tick.
     pub time_off_ground_s: f64,
     /// Fraction of the run's ticks off the ground, in [0, 1].
+    #[serde(rename = "off_ground_time_ratio")]
     pub fraction_off_ground: f64,
     /// Smallest ground force, N (compression positive; negative only for bilateral).
     pub ground_force_min_n: f64,
     /// Dynamic load coefficient: the standard deviation of the ground force over the
     /// run divided by the static load (the wheel's preload F_pre), dimensionless.
+    #[serde(rename = "dynamic_load_coefficient_ratio")]
     pub dynamic_load_coefficient: f64,
 }
 

@@ -48,7 +48,7 @@ fn beyond_bump_json(model: &VehicleModel, bumps: &[ScenarioConfig], runs: &Runs)
             let m = &runs[&key].metrics;
             row["lift_off_events_total"] = json!(m.lift_off_events_total);
             row["time_off_ground_max_s"] = json!(m.time_off_ground_max_s);
-            row["dynamic_load_coefficient_max"] = json!(m.dynamic_load_coefficient_max);
+            row["max_dynamic_load_coefficient_ratio"] = json!(m.dynamic_load_coefficient_max);
         }
     }
     rows
