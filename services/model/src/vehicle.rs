@@ -482,16 +482,17 @@ impl VehicleModel {
             energy += self.spring.elastic_energy_j(z)
                 - self.spring.elastic_energy_j(self.static_deflection_m[j]);
             let u = state.position[WHEEL0 + j];
-            energy += self.mass[WHEEL0 + j] * self.gravity_m_s2 * u;
             // Ground element: preload·(−u) + ½ k_t u²; a unilateral one stores nothing
-            // beyond its release height u = F_pre/k_t (flat road).
-            let u = match self.ground_contact {
+            // beyond its release height u = F_pre/k_t (flat road). Wheel weight m_u g u.
+            let u_ground = match self.ground_contact {
                 GroundContact::Bilateral => u,
                 GroundContact::Unilateral => {
                     u.min(self.ground_preload_n[j] / self.ground_stiffness_n_m)
                 }
             };
-            energy += -self.ground_preload_n[j] * u + 0.5 * self.ground_stiffness_n_m * u * u;
+            energy += -self.ground_preload_n[j] * u_ground
+                + 0.5 * self.ground_stiffness_n_m * u_ground * u_ground;
+            energy += self.mass[WHEEL0 + j] * self.gravity_m_s2 * u;
         }
         energy
     }

@@ -1,16 +1,37 @@
 //! With damping and friction switched off, the model is conservative: the mechanical energy
 //! (kinetic, elastic, gravitational) stays constant while the body and wheels oscillate.
-//! This checks the force assembly against the potential it derives from.
+//! This checks the force assembly against the potential it derives from, bilateral and
+//! unilateral (the clipped ground force is still the gradient of a potential).
 
 mod common;
 
 use skyloop_model::sim::run_ticks;
 use skyloop_model::{LawKind, LawParams, Plant, Road};
+use skyloop_shared_types::config::GroundContact;
 use skyloop_shared_types::state::{VehicleState, WHEEL0};
 
 #[test]
 fn energy_is_conserved_without_damping_or_friction() {
+    let worst = conservative_energy_error(GroundContact::Bilateral, 0.3);
+    assert!(worst < 5e-5, "relative energy error {worst:e}");
+}
+
+/// A unilateral wheel thrown up at 3 m/s leaves the ground (it rises ≈ 44 mm, beyond its
+/// release height F_pre/k_t ≈ 18 mm) and lands again, over and over: the clipped force is
+/// still conservative, and the integrator keeps the energy through every lift-off and
+/// touch-down (measured 1.7e-4 over 10 s at 16 fixed steps per tick; bilateral 8.7e-6:
+/// a fixed step straddles every kink).
+#[test]
+fn energy_is_conserved_through_lift_offs_without_damping_or_friction() {
+    let worst = conservative_energy_error(GroundContact::Unilateral, 3.0);
+    assert!(worst < 5e-4, "relative energy error {worst:e}");
+}
+
+/// The worst relative energy error over 10 s of the conservative model with `contact`,
+/// one wheel starting at `wheel_velocity_m_s`.
+fn conservative_energy_error(contact: GroundContact, wheel_velocity_m_s: f64) -> f64 {
     let mut config = common::reference_config();
+    config.wheel.ground_contact = contact;
     config.wheel.ground_damping_n_s_m = 0.0;
     config.spring.q2_n_m = 0.0;
     let d = &mut config.damper;
@@ -31,7 +52,7 @@ fn energy_is_conserved_without_damping_or_friction() {
     start.velocity[0] = 0.2; // heave, m/s
     start.velocity[1] = 0.05; // pitch, rad/s
     start.velocity[2] = -0.08; // roll, rad/s
-    start.velocity[WHEEL0 + 3] = 0.3; // one wheel, m/s
+    start.velocity[WHEEL0 + 3] = wheel_velocity_m_s; // one wheel
     let initial = model.mechanical_energy_j(&start);
     assert!(
         initial > 100.0,
@@ -42,11 +63,15 @@ fn energy_is_conserved_without_damping_or_friction() {
     let mut plant = Plant::new(model.clone(), Road::new(&scenario, &model)).with_state(start);
     let mut law = LawKind::Passive.instantiate(&LawParams::from_model(&model));
     let mut worst: f64 = 0.0;
+    let mut lifted = false;
     run_ticks(&mut plant, law.as_mut(), 10_000, |s| {
         let e = model.mechanical_energy_j(&s.state);
         worst = worst.max((e - initial).abs() / initial);
+        lifted |= s.ground_force_n[3] == 0.0;
     });
-    assert!(worst < 5e-5, "relative energy error {worst:e}");
+    assert_eq!(lifted, contact == GroundContact::Unilateral, "{contact:?}");
+    println!("{contact:?}: relative energy error {worst:e}");
+    worst
 }
 
 #[test]

@@ -203,14 +203,21 @@ fn road_holding_text(model: &VehicleModel, m: &RunMetrics) -> String {
         station_name(j)
     };
     let wheels_off = m.wheels.iter().filter(|w| w.lift_off_events > 0).count();
+    let off = if wheels_off == 0 {
+        "every wheel on the ground at every tick".to_string()
+    } else {
+        format!(
+            "{} lift-offs on {wheels_off} wheels, time off ground max {:.1} ms ({:.2} % of the \
+             run, {})",
+            m.lift_off_events_total,
+            m.time_off_ground_max_s * 1e3,
+            m.fraction_off_ground_max * 100.0,
+            worst(|w| w.time_off_ground_s),
+        )
+    };
     format!(
-        "  road holding ({} contact): {} lift-offs on {wheels_off} wheels, time off ground max \
-         {:.1} ms ({:.2} % of the run, {}), DLC max {:.3} ({})",
+        "  road holding ({} contact): {off}, DLC max {:.3} ({})",
         model.ground_contact.name(),
-        m.lift_off_events_total,
-        m.time_off_ground_max_s * 1e3,
-        m.fraction_off_ground_max * 100.0,
-        worst(|w| w.time_off_ground_s),
         m.dynamic_load_coefficient_max,
         worst(|w| w.dynamic_load_coefficient),
     )
