@@ -45,6 +45,10 @@ pub enum Command {
     /// The main job: the bump at 12 m/s, passive then skyhook-nonlinear, each for real in
     /// the three-process loop at 1 kHz; comparison, latency summary and a report.
     Demo(DemoArgs),
+    /// ISO 8608 campaign: road classes × speeds × laws (× seeds, vehicles, contact
+    /// models) on all cores, resumable; campaign.json, campaign.md and figures of each
+    /// law against passive, for comfort and road holding.
+    Campaign(CampaignArgs),
     /// Benchmarks that print numbers (never pass/fail).
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -166,6 +170,26 @@ pub struct ObserverArgs {
     /// Sensor configuration (RON). Default: the embedded configs/sensors.ron.
     #[arg(long, value_name = "FILE")]
     pub sensors: Option<PathBuf>,
+}
+
+/// `skyloop campaign`.
+#[derive(Debug, Args)]
+pub struct CampaignArgs {
+    /// The campaign (RON, docs/campaign.md). Default: the embedded configs/campaign.ron
+    /// (4 classes × 3 speeds × 4 laws × 2 contact models, 20 s each).
+    #[arg(long, value_name = "FILE")]
+    pub spec: Option<PathBuf>,
+    /// Directory of the campaign: cells/ (one file per finished drive; a campaign run
+    /// again with the same directory computes only what is missing), campaign.json,
+    /// campaign.md and the figures.
+    #[arg(long, value_name = "DIR", default_value = "skyloop-out/campaign")]
+    pub out: PathBuf,
+    /// Worker threads (default: one per core).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=256))]
+    pub jobs: Option<u16>,
+    /// No progress bar and no table on standard output (the files are written).
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// `skyloop sim`.

@@ -50,7 +50,7 @@ pub use vehicle::{
     SpringConfig, VehicleConfig, WheelConfig, MAX_TICK_PERIOD_S, MIN_TICK_PERIOD_S,
 };
 
-use error::Validator;
+pub use error::Validator;
 
 /// A configuration type that can be parsed from RON and validated.
 pub trait LoadableConfig: serde::de::DeserializeOwned {

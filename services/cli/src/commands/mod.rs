@@ -6,6 +6,7 @@ mod bench_law;
 mod bench_observer;
 mod bridge;
 mod bridge_listen;
+mod campaign;
 mod child_output;
 mod cleanup;
 mod demo;
@@ -51,6 +52,7 @@ pub fn run(cli: Cli) -> Result<()> {
             })
             .map(|_| ()),
         Command::Demo(args) => demo::run(cli.config.as_deref(), args),
+        Command::Campaign(args) => campaign::run(cli.config.as_deref(), args),
         Command::Bench(BenchCommand::Sim(args)) => {
             bench::run_sim(&load_model(cli.config.as_deref())?, args)
         }
