@@ -47,9 +47,9 @@ fn run(
 }
 
 #[test]
-fn the_default_campaign_is_every_law_on_four_classes_three_speeds_two_contacts() {
+fn the_default_campaign_is_every_law_on_four_classes_three_speeds_three_seeds_two_contacts() {
     let spec = CampaignSpec::embedded();
-    assert_eq!(spec.cell_count(), 4 * 3 * 4 * 2);
+    assert_eq!(spec.cell_count(), 4 * 3 * 4 * 3 * 2);
     assert_eq!(spec.law_kinds(), LawKind::ALL);
 }
 
@@ -81,15 +81,15 @@ fn a_bad_campaign_is_refused_naming_its_field_and_line() {
             "laws",
             "must include \"passive\"",
         ),
-        ("seeds: [1]", "seeds: []", "seeds", "at least one"),
+        ("seeds: [1, 2, 3]", "seeds: []", "seeds", "at least one"),
         (
-            "duration_s: 20.0",
+            "duration_s: 30.0",
             "duration_s: 0.0",
             "duration_s",
             "(0, 600]",
         ),
         (
-            "duration_s: 20.0",
+            "duration_s: 30.0",
             "duration: 20.0",
             "duration",
             "Unexpected field",

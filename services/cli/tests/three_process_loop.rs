@@ -548,16 +548,34 @@ fn demo_runs_both_laws_in_the_loop_and_writes_the_report() {
         "{report}"
     );
     assert!(report.contains("release lateness"));
-    assert!(std::fs::read_to_string(inst.dir.join("demo-bump.svg"))
-        .unwrap()
-        .starts_with("<svg"));
-    for law in ["passive", "skyhook-nonlinear"] {
-        let run: serde_json::Value = serde_json::from_str(
-            &std::fs::read_to_string(inst.dir.join("demo").join(law).join("run.json")).unwrap(),
-        )
-        .unwrap();
-        assert_eq!(run["ticks"], 5000);
-        assert_eq!(run["law"], law);
+    // The bump, then the ISO 8608 drive, comfort beside road holding for each.
+    assert!(report.contains("## bump at 12 m/s"), "{report}");
+    assert!(
+        report.contains("## ISO 8608 class C road at 12 m/s, 10 s"),
+        "{report}"
+    );
+    assert_eq!(report.matches("| largest DLC |").count(), 2, "{report}");
+    assert_eq!(
+        report
+            .matches("skyhook-nonlinear vs passive: heave RMS")
+            .count(),
+        2,
+        "{report}"
+    );
+    for svg in ["demo-bump.svg", "demo-iso8608.svg"] {
+        assert!(std::fs::read_to_string(inst.dir.join(svg))
+            .unwrap()
+            .starts_with("<svg"));
+    }
+    for (dir, ticks) in [("demo", 5000), ("demo-iso8608", 10_000)] {
+        for law in ["passive", "skyhook-nonlinear"] {
+            let run: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(inst.dir.join(dir).join(law).join("run.json")).unwrap(),
+            )
+            .unwrap();
+            assert_eq!(run["ticks"], ticks, "{dir} {law}");
+            assert_eq!(run["law"], law);
+        }
     }
 }
 
