@@ -98,10 +98,8 @@ pub fn run(config: Option<&Path>, args: &CampaignArgs) -> Result<()> {
     }
     eprintln!(
         "campaign: {} drives ({computed} computed, {reused} from an earlier run) in {elapsed_s:.1} s \
-         on {jobs} threads; {} and {} in {}, figures {}",
+         on {jobs} threads; campaign.json and campaign.md in {}, figures {}",
         report.cells.len(),
-        "campaign.json",
-        "campaign.md",
         args.out.display(),
         figures
             .iter()

@@ -77,6 +77,18 @@ pub fn time_response(
             panel("mean damper current", "[A]", runs, |s| {
                 s.applied_current_a.iter().sum::<f64>() / 4.0
             }),
+            panel(
+                "smallest wheel-ground force of the 14 (≤ 0: off the ground)",
+                "[kN]",
+                runs,
+                |s| {
+                    s.ground_force_n
+                        .iter()
+                        .copied()
+                        .fold(f64::INFINITY, f64::min)
+                        / 1000.0
+                },
+            ),
         ],
     };
     let columns = if panels.len() > 2 { 2 } else { panels.len() };
