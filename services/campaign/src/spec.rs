@@ -2,6 +2,7 @@
 //! configuration (errors name the file, line and field), with the default campaign
 //! compiled in (`configs/campaign.ron`).
 
+use crate::cell::vehicle_label;
 use serde::{Deserialize, Serialize};
 use skyloop_model::LawKind;
 use skyloop_shared_types::config::{
@@ -119,6 +120,19 @@ impl LoadableConfig for CampaignSpec {
         for (i, vehicle) in self.vehicles.iter().enumerate() {
             if vehicle.trim().is_empty() {
                 v.fail(&format!("vehicles.{i}"), "must not be empty");
+            }
+            // Cells and tables name a vehicle by its label (a file's stem).
+            let label = vehicle_label(vehicle);
+            if let Some(other) = self.vehicles[..i]
+                .iter()
+                .find(|o| vehicle_label(o) == label)
+            {
+                v.fail(
+                    &format!("vehicles.{i}"),
+                    format!(
+                        "{vehicle:?} and {other:?} would both be called {label:?}: rename one file"
+                    ),
+                );
             }
         }
         v.positive_up_to("duration_s", self.duration_s, 600.0, "one drive");

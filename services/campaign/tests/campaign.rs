@@ -5,7 +5,7 @@
 use skyloop_campaign::{run_campaign, CampaignReport, CampaignSpec, Progress, RunOptions};
 use skyloop_model::{simulate, LawKind, VehicleModel};
 use skyloop_shared_types::config::{embedded, from_ron_str, GroundContact, RoadClass};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 fn scratch(name: &str) -> PathBuf {
@@ -29,16 +29,16 @@ fn small() -> CampaignSpec {
 
 fn run(
     spec: &CampaignSpec,
-    out: &PathBuf,
+    out: &Path,
     jobs: usize,
 ) -> (skyloop_campaign::CampaignOutcome, Vec<Progress>) {
     let seen = Mutex::new(Vec::new());
     let outcome = run_campaign(
         spec,
         &RunOptions {
-            out: out.clone(),
+            out: out.to_path_buf(),
             jobs,
-            base_dir: out.clone(),
+            base_dir: out.to_path_buf(),
         },
         &|p: &Progress| seen.lock().unwrap().push(p.clone()),
     )
@@ -57,6 +57,12 @@ fn the_default_campaign_is_every_law_on_four_classes_three_speeds_three_seeds_tw
 fn a_bad_campaign_is_refused_naming_its_field_and_line() {
     let text = skyloop_campaign::spec::DEFAULT_SPEC;
     let cases = [
+        (
+            "vehicles: [\"embedded\"]",
+            "vehicles: [\"a/heavy.ron\", \"b/heavy.ron\"]",
+            "vehicles.1",
+            "would both be called \"heavy\"",
+        ),
         (
             "\"hybrid\"]",
             "\"hybird\"]",
