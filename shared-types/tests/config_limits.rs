@@ -567,6 +567,8 @@ fn every_file_in_configs_loads_as_its_kind() {
             "controller.ron" => from_ron_file::<ControllerConfig>(&path).map(drop),
             "budgets.ron" => from_ron_file::<BudgetConfig>(&path).map(drop),
             n if n.starts_with("loop") => from_ron_file::<LoopConfig>(&path).map(drop),
+            // CampaignSpec is skyloop-campaign's; its tests load these files.
+            n if n.starts_with("campaign") => continue,
             other => panic!("configs/{other}: name its kind in this test"),
         };
         result.unwrap_or_else(|e| panic!("{e}"));
@@ -576,5 +578,11 @@ fn every_file_in_configs_loads_as_its_kind() {
         from_ron_file::<ScenarioConfig>(&entry.unwrap().path()).unwrap();
         loaded += 1;
     }
-    assert_eq!(loaded, 9 + embedded::SCENARIOS.len());
+    // The vehicle variants of the campaigns.
+    for entry in std::fs::read_dir(dir.join("vehicles")).unwrap() {
+        let path = entry.unwrap().path();
+        from_ron_file::<VehicleConfig>(&path).unwrap_or_else(|e| panic!("{e}"));
+        loaded += 1;
+    }
+    assert_eq!(loaded, 9 + embedded::SCENARIOS.len() + 3);
 }

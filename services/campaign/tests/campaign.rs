@@ -54,6 +54,27 @@ fn the_default_campaign_is_every_law_on_four_classes_three_speeds_three_seeds_tw
 }
 
 #[test]
+fn every_campaign_file_in_configs_loads_with_its_vehicles() {
+    let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    let mut files = 0;
+    for entry in std::fs::read_dir(&configs).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        if !name.starts_with("campaign") {
+            continue;
+        }
+        let spec = CampaignSpec::from_file(&path).unwrap_or_else(|e| panic!("{e}"));
+        for vehicle in spec.vehicles.iter().filter(|v| *v != "embedded") {
+            let config = embedded::vehicle_or_file(Some(&configs.join(vehicle)))
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
+            VehicleModel::new(&config).unwrap_or_else(|e| panic!("{name}: {vehicle}: {e}"));
+        }
+        files += 1;
+    }
+    assert_eq!(files, 2);
+}
+
+#[test]
 fn a_bad_campaign_is_refused_naming_its_field_and_line() {
     let text = skyloop_campaign::spec::DEFAULT_SPEC;
     let cases = [
