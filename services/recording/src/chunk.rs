@@ -41,7 +41,10 @@ pub(crate) struct CheckedChunk {
 }
 
 /// Checks the body of a chunk record and gives back its records; or why it is damaged.
-pub(crate) fn check_chunk(body: &[u8]) -> Result<CheckedChunk, String> {
+/// `data` is where the chunk is decompressed: the reader passes the same buffer for every
+/// chunk, so its pages are touched once per file instead of fresh pages faulted in (and
+/// zeroed by the kernel) for every chunk.
+pub(crate) fn check_chunk(body: &[u8], data: &mut Vec<u8>) -> Result<CheckedChunk, String> {
     let (header, compressed) = match mcap::parse_record(op::CHUNK, body) {
         Ok(Record::Chunk { header, data }) => (header, data),
         Ok(_) => unreachable!("parse_record gives a chunk for the chunk's opcode"),
@@ -62,24 +65,25 @@ pub(crate) fn check_chunk(body: &[u8]) -> Result<CheckedChunk, String> {
             header.uncompressed_size
         ));
     }
-    let data: Vec<u8> = match header.compression.as_str() {
-        "" => compressed.to_vec(),
+    data.clear();
+    match header.compression.as_str() {
+        "" => data.extend_from_slice(&compressed),
         "zstd" => {
-            let mut out = Vec::with_capacity(header.uncompressed_size as usize);
+            data.reserve(header.uncompressed_size as usize);
             let decoder = zstd::stream::read::Decoder::new(&compressed[..])
                 .map_err(|e| format!("chunk: zstd: {e}"))?;
             decoder
                 .take(header.uncompressed_size + 1)
-                .read_to_end(&mut out)
+                .read_to_end(data)
                 .map_err(|e| format!("chunk does not decompress: {e}"))?;
-            out
         }
         other => {
             return Err(format!(
                 "chunk compressed with {other:?}, which this reader does not read"
             ))
         }
-    };
+    }
+    let data = &data[..];
     if data.len() as u64 != header.uncompressed_size {
         return Err(format!(
             "chunk decompresses to {} bytes, its header says {}",
@@ -88,7 +92,7 @@ pub(crate) fn check_chunk(body: &[u8]) -> Result<CheckedChunk, String> {
         ));
     }
     if header.uncompressed_crc != 0 {
-        let calculated = crc32fast::hash(&data);
+        let calculated = crc32fast::hash(data);
         if calculated != header.uncompressed_crc {
             return Err(format!(
                 "chunk CRC is {calculated:08x}, its header says {:08x}",
@@ -100,7 +104,7 @@ pub(crate) fn check_chunk(body: &[u8]) -> Result<CheckedChunk, String> {
     let mut pos = 0;
     while pos < data.len() {
         let (opcode, body, end) =
-            frame_in(&data, pos).map_err(|d| format!("inside the chunk at {pos}: {d}"))?;
+            frame_in(data, pos).map_err(|d| format!("inside the chunk at {pos}: {d}"))?;
         let record = mcap::parse_record(opcode, body)
             .map_err(|e| format!("inside the chunk at {pos}: unreadable record: {e}"))?;
         records.push(match record {

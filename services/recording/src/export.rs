@@ -15,6 +15,7 @@ use crate::known_records::record_cells;
 use crate::report::ReadReport;
 use crate::row_cells::{push_quoted, RowCells};
 use crate::stream::{RecordingStream, StreamItem};
+use crate::write_behind::WriteBehind;
 use crate::RecordingError;
 use std::collections::HashMap;
 use std::fs::File;
@@ -85,7 +86,7 @@ struct Table {
 /// A table's file while it is written.
 struct TableFile {
     part: PathBuf,
-    file: BufWriter<File>,
+    file: BufWriter<WriteBehind>,
     /// Bytes written so far.
     bytes: u64,
     /// Each run of rows written under one column list: the byte where it starts, and the
@@ -232,6 +233,7 @@ impl Table {
             .extend(self.cells.shape.iter().map(|p| self.columns.index[p]));
         self.in_order = self.positions.len() == self.columns.names.len()
             && self.positions.iter().enumerate().all(|(i, &p)| i == p);
+        self.cells.spans_skipped = self.in_order;
         self.by_column.clear();
         self.by_column.resize(self.columns.names.len(), None);
     }
@@ -242,7 +244,7 @@ impl Table {
         if self.out.is_none() {
             let part = dir.join(format!(".{}.part", table_file_name(&self.topic)));
             let file = File::create(&part).map_err(io_at(&part))?;
-            let mut file = BufWriter::with_capacity(256 * 1024, file);
+            let mut file = BufWriter::with_capacity(256 * 1024, WriteBehind::new(file));
             let header = header_line(&self.columns.names);
             file.write_all(&header).map_err(io_at(&part))?;
             self.out = Some(TableFile {
@@ -344,7 +346,8 @@ fn rewrite_under(
         .collect();
     let rewritten = part.with_extension("rewrite");
     let mut input = BufReader::with_capacity(256 * 1024, File::open(part)?);
-    let mut output = BufWriter::with_capacity(256 * 1024, File::create(&rewritten)?);
+    let mut output =
+        BufWriter::with_capacity(256 * 1024, WriteBehind::new(File::create(&rewritten)?));
     output.write_all(&header_line(columns))?;
     let mut skip_header = Vec::new();
     input.read_until(b'\n', &mut skip_header)?;

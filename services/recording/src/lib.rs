@@ -39,6 +39,7 @@ pub mod samples;
 pub mod stream;
 mod summary;
 pub mod tick_window;
+mod write_behind;
 pub mod writer;
 
 pub use controller_keyframe::ControllerKeyframeRecord;

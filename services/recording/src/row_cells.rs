@@ -28,8 +28,14 @@ use std::fmt;
 pub(crate) struct RowCells {
     /// The line: the leading cells, then `,` and the text of each leaf.
     pub line: Vec<u8>,
-    /// Where each leaf's text lies in `line` (the comma before it excluded).
+    /// Where each leaf's text lies in `line` (the comma before it excluded); left empty
+    /// while `spans_skipped`, except in a row whose paths are being built.
     pub spans: Vec<(usize, usize)>,
+    /// The caller writes the line as it is (its table's columns are the row's leaves in
+    /// order) and needs no spans: a push per leaf saved.
+    pub spans_skipped: bool,
+    /// The leaves of the row being flattened.
+    leaves: usize,
     /// The leaf paths of the last row that changed them, dotted.
     pub shape: Vec<String>,
     /// The cells every row starts with.
@@ -160,6 +166,7 @@ impl RowCells {
         self.line.clear();
         self.line.extend_from_slice(&self.leading);
         self.spans.clear();
+        self.leaves = 0;
         self.trace.clear();
         self.with_paths = with_paths;
         self.path.clear();
@@ -170,7 +177,7 @@ impl RowCells {
     /// Ends a row serialised with paths: true when they differ from the shape, which
     /// then becomes them.
     fn finish(&mut self) -> bool {
-        let leaves = self.spans.len();
+        let leaves = self.leaves;
         if self.diverged_at.is_none() && leaves != self.shape_segments.len() {
             self.diverged_at = Some(leaves);
         }
@@ -192,7 +199,7 @@ impl RowCells {
     fn leaf(&mut self, text: impl FnOnce(&mut Vec<u8>)) {
         self.trace.push(TAG_LEAF);
         if self.with_paths {
-            let index = self.spans.len();
+            let index = self.leaves;
             if self.diverged_at.is_none() && self.shape_segments.get(index) != Some(&self.path) {
                 self.diverged_at = Some(index);
             }
@@ -203,7 +210,10 @@ impl RowCells {
         self.line.push(b',');
         let start = self.line.len();
         text(&mut self.line);
-        self.spans.push((start, self.line.len()));
+        self.leaves += 1;
+        if !self.spans_skipped || self.with_paths {
+            self.spans.push((start, self.line.len()));
+        }
     }
 
     /// Goes one step down the path.

@@ -142,6 +142,11 @@ pub struct RecordingStream {
     progress: Option<ProgressFn>,
     progress_reported_bytes: u64,
     scratch: Vec<u8>,
+    /// A chunk record's body and its decompressed data: kept from chunk to chunk (a fresh
+    /// buffer of megabytes per chunk cost a page fault per 4 KiB, a fifth of an export's
+    /// time on an hour's recording).
+    chunk_body: Vec<u8>,
+    chunk_data: Vec<u8>,
 }
 
 impl std::fmt::Debug for RecordingStream {
@@ -228,6 +233,8 @@ impl RecordingStream {
             progress: None,
             progress_reported_bytes: 0,
             scratch: Vec::new(),
+            chunk_body: Vec::new(),
+            chunk_data: Vec::new(),
         })
     }
 
@@ -369,13 +376,6 @@ impl RecordingStream {
         Ok(())
     }
 
-    fn read_body(&mut self, len: u64) -> std::io::Result<Vec<u8>> {
-        let mut body = vec![0u8; len as usize];
-        self.read_exact(&mut body)?;
-        self.hash(&body);
-        Ok(body)
-    }
-
     fn in_summary(&self) -> bool {
         matches!(self.section, Section::Summary { .. })
     }
@@ -484,9 +484,14 @@ impl RecordingStream {
             }
             // Its header first: a length field that disagrees with it is refused before
             // the body is held (a corrupt length must not cost memory).
-            let mut body = self.read_body(len.min(CANDIDATE_BYTES as u64))?;
+            let mut body = std::mem::take(&mut self.chunk_body);
+            body.clear();
+            body.resize(len.min(CANDIDATE_BYTES as u64) as usize, 0);
+            self.read_exact(&mut body)?;
+            self.hash(&body);
             if let Some((header_len, compressed, uncompressed)) = claimed_sizes(&body) {
                 if header_len.saturating_add(compressed) != len || uncompressed > MAX_CHUNK_BYTES {
+                    self.chunk_body = body;
                     self.fail(
                         damage(
                             at,
@@ -504,11 +509,10 @@ impl RecordingStream {
             body.resize(len as usize, 0);
             self.read_exact(&mut body[head..])?;
             self.hash(&body[head..]);
-            match check_chunk(&body) {
-                Ok(checked) => {
-                    drop(body);
-                    self.take_chunk(at, checked);
-                }
+            let checked = check_chunk(&body, &mut self.chunk_data);
+            self.chunk_body = body;
+            match checked {
+                Ok(checked) => self.take_chunk(at, checked),
                 Err(detail) => self.fail(damage(at, detail), at),
             }
             return Ok(());
@@ -1034,11 +1038,14 @@ impl RecordingStream {
             return Ok(());
         };
         self.seek(candidate + FRAME_BYTES as u64)?;
-        let mut body = vec![0u8; len as usize];
+        let mut body = std::mem::take(&mut self.chunk_body);
+        body.clear();
+        body.resize(len as usize, 0);
         self.read_exact(&mut body)?;
-        match check_chunk(&body) {
+        let checked = check_chunk(&body, &mut self.chunk_data);
+        self.chunk_body = body;
+        match checked {
             Ok(checked) if checked.crc_checked => {
-                drop(body);
                 // Resumes after it (a chunk that checks but contradicts the channels known
                 // is a damage of its own, and the scan goes on after it).
                 self.phase = Phase::Walk;
