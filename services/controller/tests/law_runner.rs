@@ -9,9 +9,9 @@ mod common;
 use common::{assert_fault_hand_over, input, name, reference, Rig};
 use skyloop_controller::swap_channels::{LawEvent, TakeOverCause};
 use skyloop_model::LawKind;
-use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_shared_types::config::LawFallback;
 use skyloop_shared_types::messages::CommandStatus;
+use skyloop_test_support::alloc_count::{allocations_in, CountingAllocator};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;

@@ -12,7 +12,6 @@ use common::{config_for, limits, loader, PluginDir};
 use skyloop_controller::swap_channels;
 use skyloop_controller::{ControllerLoop, LawRunner};
 use skyloop_model::{LawKind, LawParams, VehicleModel};
-use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::pacing::{InputPacer, PollSettings};
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
@@ -21,6 +20,7 @@ use skyloop_runtime::stats::stats_feed;
 use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::{Command, Estimate, EstimateStatus, MessageHeader, Topic};
 use skyloop_shared_types::VehicleState;
+use skyloop_test_support::alloc_count::{allocations_in, CountingAllocator};
 use std::time::Duration;
 
 #[global_allocator]

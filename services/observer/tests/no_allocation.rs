@@ -12,7 +12,6 @@ use skyloop_model::sim::measurement_at;
 use skyloop_model::{Evaluation, Plant, Road, VehicleModel};
 use skyloop_observer::keyframes::{KeyframeOutput, OBSERVER_KEYFRAMES};
 use skyloop_observer::{Estimator, ObserverLoop};
-use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::keyframes::{open_keyframe_publisher, open_keyframe_subscriber};
 use skyloop_runtime::pacing::{InputPacer, PollSettings};
@@ -23,6 +22,7 @@ use skyloop_shared_types::config::{embedded, ObserverKind};
 use skyloop_shared_types::messages::{
     Estimate, EstimateStatus, KeyframeEstimator, Measurement, ObserverKeyframe, Topic,
 };
+use skyloop_test_support::alloc_count::{allocations_in, CountingAllocator};
 use std::time::Duration;
 
 /// A pacer of a 20 µs tick with a 1 s window: every input after the first is polled for.

@@ -10,10 +10,10 @@ mod common;
 
 use common::{bump_plant_loop, test_command};
 use skyloop_plant::{LoopResults, PlantLoop};
-use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
 use skyloop_shared_types::messages::{Command, Measurement, Topic};
+use skyloop_test_support::alloc_count::{allocations_in, CountingAllocator};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;

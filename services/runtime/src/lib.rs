@@ -7,9 +7,6 @@
 //! instance's files, one process per role, a start-up deadline) and result files written
 //! atomically ([`results`]).
 
-/// The counting allocator, now in `skyloop-test-support` (which the model and the law ABI
-/// can dev-depend on without iceoryx2); re-exported for tests written against this path.
-pub use skyloop_test_support::alloc_count;
 pub mod clock;
 pub mod controller_keyframes;
 pub mod events;

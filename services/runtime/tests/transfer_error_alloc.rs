@@ -8,9 +8,9 @@
 use iceoryx2::port::listener::ListenerWaitError;
 use iceoryx2::port::notifier::NotifierNotifyError;
 use iceoryx2::port::{LoanError, ReceiveError, SendError};
-use skyloop_runtime::alloc_count::{allocations_in, CountingAllocator};
 use skyloop_runtime::ports::{Cause, Operation, TransferError};
 use skyloop_shared_types::messages::Topic;
+use skyloop_test_support::alloc_count::{allocations_in, CountingAllocator};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
