@@ -62,7 +62,8 @@ pub enum Command {
     Fmu(FmuCommand),
     /// Remove what a stopped loop left in /dev/shm and in iceoryx2's root directory (the
     /// resources of dead processes, the instance's management file); nothing while a
-    /// process of the instance is alive. Run by the systemd units' `ExecStopPost=`.
+    /// process of the instance is alive (exit 1, naming it by PID and command line). Run
+    /// by the systemd units' `ExecStopPost=`.
     Cleanup(CleanupArgs),
     /// Flight recorder: record every message of a running instance into an MCAP file
     /// (Foxglove, PlotJuggler), with gap records for what it missed.

@@ -156,13 +156,13 @@ fn a_second_loop_service_or_writer_is_refused_and_the_running_loop_is_undisturbe
         }
     }
 
-    // A clean-up while the loop runs leaves everything alone and says why.
+    // A clean-up while the loop runs leaves everything alone, says why and exits 1.
     let o = skyloop(&["cleanup", "--instance", &inst.name]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
     assert!(
-        stdout(&o).contains("is in use (its run is held by PID"),
+        stderr(&o).contains("is in use (its run is held by PID"),
         "{}",
-        stdout(&o)
+        stderr(&o)
     );
 
     let o = first.wait_with_output().unwrap();

@@ -24,6 +24,7 @@
 use crate::guard::file_audit;
 use crate::guard::ipc_root::IpcRoot;
 use crate::guard::GuardError;
+use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -787,7 +788,8 @@ pub fn instance_files(instance: &str) -> Vec<String> {
 pub struct Cleanup {
     /// Files and directories removed.
     pub removed: usize,
-    /// Why nothing was removed: a process of the instance is alive or holds a claim.
+    /// Why nothing was removed: a process of the instance holds a claim or has a live
+    /// node (each named by PID and command line).
     pub busy: Option<String>,
     /// Files under the instance's names that belong to another user (left in place).
     pub foreign: Vec<PathBuf>,
@@ -818,10 +820,10 @@ pub fn clean_instance(instance: &str) -> Result<Cleanup, PortError> {
         });
     }
     let config = instance_config_for(&names, &root)?;
-    let mut alive = 0usize;
+    let mut alive = Vec::new();
     let listed = Node::<ipc::Service>::list(&config, |state| {
         match state {
-            NodeState::Alive(_) => alive += 1,
+            NodeState::Alive(view) => alive.push(view.details().clone()),
             NodeState::Dead(view) => {
                 let _ = view.try_remove_stale_resources();
             }
@@ -835,9 +837,13 @@ pub fn clean_instance(instance: &str) -> Result<Cleanup, PortError> {
             ..Cleanup::default()
         });
     }
-    if alive > 0 {
+    if !alive.is_empty() {
         return Ok(Cleanup {
-            busy: Some(format!("{alive} of its iceoryx2 nodes are alive")),
+            busy: Some(format!(
+                "{} of its iceoryx2 nodes are alive: {}",
+                alive.len(),
+                crate::guard::live_nodes::describe(&alive)
+            )),
             ..Cleanup::default()
         });
     }

@@ -60,16 +60,7 @@ impl Holder {
     }
 
     fn of_this_process() -> Self {
-        let command = std::fs::read("/proc/self/cmdline")
-            .map(|raw| {
-                raw.split(|b| *b == 0)
-                    .filter(|a| !a.is_empty())
-                    .map(|a| String::from_utf8_lossy(a).into_owned())
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            })
-            .unwrap_or_default();
-        let command = cut(&command, 120);
+        let command = super::live_nodes::command_line("self").unwrap_or_default();
         Self {
             pid: std::process::id(),
             command,
@@ -313,14 +304,6 @@ fn still_named(file: &File, path: &Path) -> bool {
     match (file.metadata(), std::fs::symlink_metadata(path)) {
         (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
         _ => false,
-    }
-}
-
-/// `text` cut to at most `max` characters (an ellipsis marks the cut).
-fn cut(text: &str, max: usize) -> String {
-    match text.char_indices().nth(max) {
-        Some((at, _)) => format!("{}…", &text[..at]),
-        None => text.to_string(),
     }
 }
 
