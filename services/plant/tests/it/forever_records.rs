@@ -6,17 +6,14 @@
 //! (every record would be pushed), and its counters still count; a loop that keeps
 //! records has them all, as before.
 
-mod common;
+use crate::common;
 
 use common::{bump_plant_loop, test_command};
 use skyloop_plant::{LoopResults, PlantLoop};
 use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
 use skyloop_shared_types::messages::{Command, Measurement, Topic};
-use skyloop_test_support::alloc_count::{allocations_in, CountingAllocator};
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+use skyloop_test_support::alloc_count::allocations_in;
 
 /// Ticks measured after the warm-up.
 const TICKS: u64 = 2000;

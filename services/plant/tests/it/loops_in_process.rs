@@ -6,7 +6,7 @@
 //! real-time loop accounts for every tick after the first as either an applied command
 //! (with its latency recorded) or a miss.
 
-mod common;
+use crate::common;
 
 use common::{bump_plant_loop, test_command};
 use skyloop_plant::{Ending, LoopResults, RunError};

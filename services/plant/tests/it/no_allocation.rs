@@ -4,7 +4,7 @@
 //! `Rc` freed on send); the plant sends two messages per tick (Measurement, Truth), so the
 //! count must be exactly two per tick — anything more is ours.
 
-mod common;
+use crate::common;
 
 use common::{bump_plant_loop, test_command};
 use skyloop_runtime::clock::now_ns;
@@ -12,10 +12,7 @@ use skyloop_runtime::ports::{remove_instance_leftovers, Ipc};
 use skyloop_runtime::stats::stats_feed;
 use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::{Command, Measurement, Topic};
-use skyloop_test_support::alloc_count::{allocations_in, CountingAllocator};
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+use skyloop_test_support::alloc_count::allocations_in;
 
 #[test]
 fn plant_tick_allocates_only_the_iceoryx2_loans() {
