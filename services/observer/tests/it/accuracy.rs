@@ -8,7 +8,7 @@
 //! 1.5×; a broken filter misses them by orders of magnitude (a wrong sign or a stiff
 //! covariance step diverges to metres per second).
 
-mod common;
+use crate::common;
 
 use common::{configs, run, run_believing};
 use skyloop_model::LawKind;

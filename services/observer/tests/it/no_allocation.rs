@@ -22,7 +22,7 @@ use skyloop_shared_types::config::{embedded, ObserverKind};
 use skyloop_shared_types::messages::{
     Estimate, EstimateStatus, KeyframeEstimator, Measurement, ObserverKeyframe, Topic,
 };
-use skyloop_test_support::alloc_count::{allocations_in, CountingAllocator};
+use skyloop_test_support::alloc_count::allocations_in;
 use std::time::Duration;
 
 /// A pacer of a 20 µs tick with a 1 s window: every input after the first is polled for.
@@ -32,9 +32,6 @@ fn pacer() -> Option<InputPacer> {
 
 /// Keyframes here: every 100 ticks, so that the counted ticks hold ten.
 const KEYFRAME_EVERY_TICKS: u64 = 100;
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
 
 fn serve_with(kind: ObserverKind, mut paced: Option<InputPacer>) {
     let instance = format!(
