@@ -12,7 +12,7 @@
 //! keyframe_capture [-- SNAPSHOTS]` (2000 by default). The FMU rows need a C compiler and
 //! FMPy's FMI headers (scripts/install-fmpy.sh); without them they are skipped, saying so.
 
-#[path = "../tests/common/mod.rs"]
+#[path = "../tests/it/common/mod.rs"]
 mod common;
 
 use common::{config_for, input, loader, PluginDir};

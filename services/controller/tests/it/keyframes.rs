@@ -8,7 +8,7 @@
 //! the middle of a slew-limited hand-over, the safe law after a fault, and an FMU law.
 //! And a restore is refused for each reason, naming it.
 
-mod common;
+use crate::common;
 
 use common::{config_for, input, PluginDir};
 use skyloop_controller::active_law::StepLimits;

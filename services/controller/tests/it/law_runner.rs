@@ -4,17 +4,14 @@
 //! within the same tick by the warm previous law (or by the safe law); and none of it
 //! allocates on the loop's thread.
 
-mod common;
+use crate::common;
 
 use common::{assert_fault_hand_over, input, name, reference, Rig};
 use skyloop_controller::swap_channels::{LawEvent, TakeOverCause};
 use skyloop_model::LawKind;
 use skyloop_shared_types::config::LawFallback;
 use skyloop_shared_types::messages::CommandStatus;
-use skyloop_test_support::alloc_count::{allocations_in, CountingAllocator};
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+use skyloop_test_support::alloc_count::allocations_in;
 
 #[test]
 fn a_swap_takes_over_at_the_next_tick_and_the_slew_limit_holds() {

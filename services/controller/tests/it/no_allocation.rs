@@ -6,7 +6,7 @@
 //! wake, serve) allocates nothing more. A keyframe's capture allocates nothing, and its
 //! publication only iceoryx2's loan.
 
-mod common;
+use crate::common;
 
 use common::{config_for, limits, loader, PluginDir};
 use skyloop_controller::swap_channels;
@@ -20,11 +20,8 @@ use skyloop_runtime::stats::stats_feed;
 use skyloop_shared_types::config::embedded;
 use skyloop_shared_types::messages::{Command, Estimate, EstimateStatus, MessageHeader, Topic};
 use skyloop_shared_types::VehicleState;
-use skyloop_test_support::alloc_count::{allocations_in, CountingAllocator};
+use skyloop_test_support::alloc_count::allocations_in;
 use std::time::Duration;
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn controller_serves_estimates_with_only_the_iceoryx2_loans() {

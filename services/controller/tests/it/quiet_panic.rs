@@ -6,7 +6,7 @@
 //! binary again, with `RUST_BACKTRACE=full` in its environment and its stderr captured —
 //! so that the variable is there before any plugin is loaded and stderr is the plugin's.
 
-mod common;
+use crate::common;
 
 use common::{assert_fault_hand_over, input, reference, Rig};
 use skyloop_controller::swap_channels::LawEvent;
@@ -25,7 +25,7 @@ fn a_panicking_law_under_rust_backtrace_full_is_taken_out_quietly_at_that_tick()
     let output = Command::new(std::env::current_exe().unwrap())
         .args([
             "--exact",
-            "child_panicking_law",
+            "quiet_panic::child_panicking_law",
             "--ignored",
             "--nocapture",
             "--test-threads=1",

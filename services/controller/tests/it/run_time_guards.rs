@@ -6,7 +6,7 @@
 //! instance of it runs — the manager creating, shadow-running and destroying instances
 //! of the very library the loop steps — never charges their allocations to the loop.
 
-mod common;
+use crate::common;
 
 use common::{assert_fault_hand_over, input, reference, Rig};
 use skyloop_controller::swap_channels::LawEvent;
