@@ -5,6 +5,7 @@
 //! by the process-wide count of the stepping thread's allocations, which this test binary
 //! installs as the controller does ([`skyloop_law_abi::count_thread_allocations!`]).
 
+#[path = "it/common/mod.rs"]
 mod common;
 
 use common::*;

@@ -13,8 +13,8 @@
 //!   counts too). Preemption and VM stalls are involuntary switches or none.
 //! - **Wall time** (`CLOCK_MONOTONIC`, vDSO) only describes a blocked step.
 //!
-//! Measured on the 2-core VM (`cargo test -p skyloop-law-abi --test step_probes --
-//! --ignored --nocapture`): the CPU clock and `getrusage` are system calls of ≈ 1.1 µs
+//! Measured on the 2-core VM (`cargo test -p skyloop-law-abi --test it --
+//! --ignored step_probes:: --nocapture`): the CPU clock and `getrusage` are system calls of ≈ 1.1 µs
 //! and ≈ 0.7–1.0 µs, the wall clock ≈ 40 ns; a probe (both ends) ≈ 3.4–4.6 µs. Each end is one
 //! `getrusage`, one CPU clock read and one wall clock read; nothing allocates.
 

@@ -3,7 +3,7 @@
 //! name origin, line and column, report their name and version, and several plugins can
 //! be loaded side by side (as during a hot swap).
 
-mod common;
+use crate::common;
 
 use common::*;
 use skyloop_law_abi::{LawInput, PluginError, PluginLibrary};

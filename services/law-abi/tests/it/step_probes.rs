@@ -1,13 +1,13 @@
 //! What the per-step probes cost on this machine, and why CPU time is not taken from
 //! `getrusage` (a benchmark: prints numbers, asserts nothing about time):
-//! `cargo test -p skyloop-law-abi --test step_probes -- --ignored --nocapture`.
+//! `cargo test -p skyloop-law-abi --test it -- --ignored step_probes:: --nocapture`.
 //!
 //! Prints the cost of one `CLOCK_THREAD_CPUTIME_ID` read, one `CLOCK_MONOTONIC` read, one
 //! `getrusage(RUSAGE_THREAD)`, a whole [`StepProbe`] (both ends), and a plugin step plain,
 //! between two CPU clock reads (the controller's guard before issue 12) and observed (its
 //! guard now); then how often `getrusage`'s own CPU time sees a 400 µs busy step at all.
 
-mod common;
+use crate::common;
 
 use common::*;
 use nix::sys::resource::{getrusage, UsageWho};

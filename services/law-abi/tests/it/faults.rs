@@ -6,7 +6,7 @@
 //! blocking step shows as a voluntary context switch, and another thread's calls into
 //! the same library are never charged to a loop step.
 
-mod common;
+use crate::common;
 
 use common::*;
 use skyloop_law_abi::{PluginError, PluginLibrary, StepFault, StepSide};

@@ -4,7 +4,7 @@
 //! error in a save is a fault with its message, a state that does not fit is "too large",
 //! and a restore the law refuses comes back with its reason.
 
-mod common;
+use crate::common;
 
 use common::*;
 use skyloop_law_abi::{PluginError, SavedState, StepFault};

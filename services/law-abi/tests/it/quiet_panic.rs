@@ -8,12 +8,12 @@
 //! - `a_panic_under_rust_backtrace_full_is_quiet_and_allocates_only_its_payload`: the
 //!   deterministic test — a few plugin allocations per panic, not a backtrace's
 //!   hundreds, and nothing on stderr.
-//! - `bench_panic_cost` (ignored; `cargo test -p skyloop-law-abi --test quiet_panic --
-//!   --ignored bench_panic_cost --nocapture`): prints the wall and CPU time of a
+//! - `bench_panic_cost` (ignored; `cargo test -p skyloop-law-abi --test it --
+//!   --ignored quiet_panic::bench_panic_cost --nocapture`): prints the wall and CPU time of a
 //!   panicking step, its plugin allocations and the bytes written to stderr, for
 //!   `RUST_BACKTRACE` unset, `1` and `full`. It asserts nothing about time.
 
-mod common;
+use crate::common;
 
 use common::*;
 use skyloop_law_abi::{LawInput, PluginLibrary, StepFault};
@@ -168,7 +168,7 @@ const PANIC_ALLOCATIONS_AT_MOST: u64 = 4;
 
 #[test]
 fn a_panic_under_rust_backtrace_full_is_quiet_and_allocates_only_its_payload() {
-    let r = run_child("child_three_panics", Some("full"));
+    let r = run_child("quiet_panic::child_three_panics", Some("full"));
     assert_eq!(r.stderr, "", "the plugin wrote to stderr");
     assert!(
         r.first_allocations <= PANIC_ALLOCATIONS_AT_MOST
@@ -200,7 +200,7 @@ fn bench_panic_cost() {
     );
     let mut messages = Vec::new();
     for setting in [None, Some("1"), Some("full")] {
-        let r = run_child("child_bench_panics", setting);
+        let r = run_child("quiet_panic::child_bench_panics", setting);
         messages.push(r.message.clone());
         println!(
             "{:<22} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>14} {:>14}",

@@ -3,7 +3,7 @@
 //! ownership or modes of the file or a directory, pins, unknown names, and a file that
 //! is not a shared library.
 
-mod common;
+use crate::common;
 
 use common::*;
 use skyloop_law_abi::{PluginError, PluginLibrary, PluginPolicy};

@@ -4,14 +4,11 @@
 //! including steps that fault (whose message is copied inline). The plugin's own
 //! allocations are counted by the plugin and must stay unchanged too.
 
-mod common;
+use crate::common;
 
 use common::*;
 use skyloop_law_abi::{LawInput, PluginLibrary, StepFault, StepSide};
-use skyloop_test_support::alloc_count::{allocations_in, CountingAllocator};
-
-#[global_allocator]
-static ALLOCATOR: CountingAllocator = CountingAllocator;
+use skyloop_test_support::alloc_count::allocations_in;
 
 #[test]
 fn the_step_path_allocates_nothing_in_the_host() {
