@@ -12,7 +12,7 @@
 //!
 //! `cargo bench -p skyloop-recording --bench encoding` (or scripts/bench-recording.sh).
 
-#[path = "../tests/common/mod.rs"]
+#[path = "../tests/it/common/mod.rs"]
 mod common;
 
 use skyloop_recording::{event_topic, MessageEncoding, Recordable, RecordingWriter, WriterOptions};

@@ -6,6 +6,7 @@
 // trait's defaults, through alloc and dealloc, so they are counted too).
 #![allow(unsafe_code)]
 
+#[path = "it/common/mod.rs"]
 mod common;
 
 use skyloop_recording::{export_csv, read_recording, tick_samples, RecordingStream, StreamItem};

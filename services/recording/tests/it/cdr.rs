@@ -2,7 +2,7 @@
 //! JSON a CDR record reads as, the traced ros2msg schemas, the byte layout, refusals of
 //! malformed bytes, and whole recordings written in each encoding.
 
-mod common;
+use crate::common;
 
 use common::Rng;
 use skyloop_recording::cdr::{from_cdr, to_cdr, CdrError};

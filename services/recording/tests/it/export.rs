@@ -1,6 +1,6 @@
 //! CSV export and tick samples from a recording.
 
-mod common;
+use crate::common;
 
 use common::{parse_csv, Rng};
 use skyloop_recording::{

@@ -1,7 +1,7 @@
 //! MCAP files: what RecordingWriter writes, read back by the mcap crate's own reader and
 //! by read_recording; truncated and corrupt files.
 
-mod common;
+use crate::common;
 
 use skyloop_recording::{
     event_topic, read_recording, Gap, Recordable, RecordingError, RecordingWriter, GAP_TOPIC,

@@ -3,7 +3,7 @@
 //! length, bad inner framing, a damaged first chunk (its channels), and that nothing
 //! after a damage is given out unless it checks.
 
-mod common;
+use crate::common;
 
 use common::{records_of, stream_all, temp_dir, write_sample};
 use skyloop_recording::{read_recording, RecordingError, RecordingStream, StreamItem};

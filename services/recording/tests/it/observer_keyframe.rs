@@ -2,7 +2,7 @@
 //! (NaN as NaN), the record validates against its schema, a triangle of the wrong length
 //! or a wrong type is refused.
 
-mod common;
+use crate::common;
 
 use common::Rng;
 use skyloop_recording::{json_schema, Recordable};

@@ -288,7 +288,7 @@ pub fn write_sample(path: &std::path::Path, ticks: u64) -> u64 {
     use skyloop_recording::{event_topic, MessageEncoding, RecordingWriter, WriterOptions};
     use skyloop_shared_types::messages::EventSource;
     // JSON, as the stream tests' chunk counts and encodings expect (CDR's smaller
-    // records fill fewer chunks; tests/cdr.rs streams CDR files).
+    // records fill fewer chunks; cdr.rs streams CDR files).
     let options = WriterOptions {
         encoding: MessageEncoding::Json,
         ..WriterOptions::default()

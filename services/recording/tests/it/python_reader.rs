@@ -6,7 +6,7 @@
 //! file's ros2msg schemas itself; every decoded field must equal the Rust value, f64 bit
 //! for bit. Without Python or PyPI the test says "skipped: …" and why.
 
-mod common;
+use crate::common;
 
 use common::Rng;
 use serde_json::Value;

@@ -1,6 +1,6 @@
 //! Records: bit-exact round trips through JSON text, and JSON Schema validation.
 
-mod common;
+use crate::common;
 
 use common::Rng;
 use serde_json::Value;
