@@ -1,4 +1,4 @@
-"""FMPy's view of a skyloop FMU, for services/fmu-export/tests/fmpy.rs.
+"""FMPy's view of a skyloop FMU, for services/fmu-export/tests/it/fmpy.rs.
 
 FMPy is the independent importer the FMUs are judged by. Each command prints one JSON
 object on stdout; numbers go to a file as little-endian float64 bytes, so that the Rust

@@ -10,10 +10,7 @@ use skyloop_fmu_export::layout::{LawVar, LAW};
 use skyloop_fmu_export::{CoSimulationSlave, FmiVersion};
 use skyloop_model::LawKind;
 use skyloop_shared_types::config::embedded;
-use skyloop_test_support::alloc_count::{allocations_in, CountingAllocator};
-
-#[global_allocator]
-static ALLOCATOR: CountingAllocator = CountingAllocator;
+use skyloop_test_support::alloc_count::allocations_in;
 
 #[test]
 fn set_step_get_allocates_nothing_for_every_law() {
