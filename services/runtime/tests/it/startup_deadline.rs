@@ -34,7 +34,7 @@ fn a_start_up_blocked_in_open_ends_with_an_error_naming_its_stage() {
     let out = Command::new(std::env::current_exe().unwrap())
         .args([
             "--exact",
-            "a_start_up_blocked_in_open_ends_with_an_error_naming_its_stage",
+            "startup_deadline::a_start_up_blocked_in_open_ends_with_an_error_naming_its_stage",
             "--nocapture",
         ])
         .env(CHILD_ENV, &fifo)

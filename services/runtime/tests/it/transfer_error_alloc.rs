@@ -10,10 +10,7 @@ use iceoryx2::port::notifier::NotifierNotifyError;
 use iceoryx2::port::{LoanError, ReceiveError, SendError};
 use skyloop_runtime::ports::{Cause, Operation, TransferError};
 use skyloop_shared_types::messages::Topic;
-use skyloop_test_support::alloc_count::{allocations_in, CountingAllocator};
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+use skyloop_test_support::alloc_count::allocations_in;
 
 #[test]
 fn making_a_transfer_error_allocates_nothing_and_showing_it_does() {
