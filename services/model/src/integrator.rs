@@ -15,7 +15,7 @@
 //! kink of the right-hand side that depends on the state. The Jacobian takes each wheel's
 //! contact slopes from the evaluation (k_t, c_t on the ground, 0 off it), so it is exact
 //! on either side; a step that straddles a lift-off or touch-down is not cut there but is
-//! held to the error control like any other (tests/unilateral_contact.rs measures it).
+//! held to the error control like any other (tests/it/unilateral_contact.rs measures it).
 //!
 //! One step, W = I − γhJ:
 //! `W k1 = f(t, y)`, `W k2 = f(t + h, y + h k1) − 2 k1`, `y' = y + h(3/2 k1 + 1/2 k2)`.

@@ -1,7 +1,7 @@
 //! The closed-form skyhook forces (Eq. 19, A1–A3 as corrected in docs/design.md §4) solve the
 //! paper's 4×4 system (18): checked against a numerical solve for asymmetric geometry.
 
-mod common;
+use crate::common;
 
 use nalgebra::{Matrix4, Vector4};
 use skyloop_model::laws::{skyhook_forces_n, LawParams, StiffnessSums};

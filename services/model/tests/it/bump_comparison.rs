@@ -1,7 +1,7 @@
 //! The paper's central claim on the bump (Tables 2–4): the nonlinear skyhook law lowers
 //! the RMS of the body's vertical acceleration below passive at every speed, 12–16 m/s.
 
-mod common;
+use crate::common;
 
 use skyloop_model::{simulate, LawKind};
 

@@ -4,7 +4,7 @@
 //! with a 256× finer solution of the same model; the static equilibrium is that of the
 //! bilateral model; and the bilateral default keeps its trajectory digests bit for bit.
 
-mod common;
+use crate::common;
 
 use skyloop_model::metrics::road_holding::WheelRoadHolding;
 use skyloop_model::{simulate, LawKind, RunOutput, VehicleModel};

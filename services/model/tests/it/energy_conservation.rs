@@ -3,7 +3,7 @@
 //! This checks the force assembly against the potential it derives from, bilateral and
 //! unilateral (the clipped ground force is still the gradient of a potential).
 
-mod common;
+use crate::common;
 
 use skyloop_model::sim::run_ticks;
 use skyloop_model::{LawKind, LawParams, Plant, Road};

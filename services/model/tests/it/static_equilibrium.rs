@@ -1,7 +1,7 @@
 //! Static equilibrium: the vehicle at rest on a flat road stays at rest, for the
 //! reference layout and for an asymmetric one (the equilibrium is solved, not assumed).
 
-mod common;
+use crate::common;
 
 use skyloop_model::{simulate, LawKind, VehicleModel};
 

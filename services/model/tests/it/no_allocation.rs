@@ -2,13 +2,10 @@
 //! allocator watches `Plant::advance`, `Plant::set_next_currents` and `ControlLaw::step`
 //! over a bump passage and an ISO 8608 road.
 
-mod common;
+use crate::common;
 
 use skyloop_model::{Evaluation, LawKind, LawParams, Plant, Road};
-use skyloop_test_support::alloc_count::{allocations_in, CountingAllocator};
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+use skyloop_test_support::alloc_count::allocations_in;
 
 #[test]
 fn plant_and_laws_do_not_allocate_per_tick() {

@@ -1,7 +1,7 @@
 //! Determinism: the same configuration and scenario give bit-identical trajectories, and
 //! the digest tells different runs apart.
 
-mod common;
+use crate::common;
 
 use skyloop_model::{simulate, LawKind};
 

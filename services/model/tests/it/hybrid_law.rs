@@ -3,7 +3,7 @@
 //! dissipate, at its default gains it lowers the wheel-hop peak below the nonlinear skyhook
 //! and keeps the bump heave RMS it was tuned to, and its gains are validated by name.
 
-mod common;
+use crate::common;
 
 use serde::Deserialize;
 use skyloop_model::laws::{

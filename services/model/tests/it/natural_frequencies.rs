@@ -2,7 +2,7 @@
 //! (1.45 Hz body heave, 10.9 Hz wheel hop), with pitch and roll where docs/design.md §5 puts
 //! them for the reference parameters.
 
-mod common;
+use crate::common;
 
 use skyloop_model::modes::{natural_modes, ModeShape};
 

@@ -2,7 +2,7 @@
 //! seven lifts the body by a seventh of its input (−16.9 dB), and near the body resonance
 //! the skyhook law cuts the passive peak.
 
-mod common;
+use crate::common;
 
 use skyloop_model::sweep::{transmissibility_point, Response, SineExcitation};
 use skyloop_model::LawKind;

@@ -2,7 +2,7 @@
 //! steps of 1/256 ms (the reference converges: halving it again changes the heave
 //! acceleration by ~2e-4 relative). The paper's indicators must agree closely.
 
-mod common;
+use crate::common;
 
 use skyloop_model::{simulate, LawKind, VehicleModel};
 

@@ -4,7 +4,7 @@
 //! the accelerations of the full one. Checked over random states spanning stick and slip
 //! of every friction element (|ż| from 0 to 100 ε), on the bump and the random road.
 
-mod common;
+use crate::common;
 
 use skyloop_model::integrator::RoadSource;
 use skyloop_model::random::SplitMix64;
