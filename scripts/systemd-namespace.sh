@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Boots a real systemd as PID 1 of a private set of namespaces, drives it, and tears it
-# down, without changing the host: the deployment test (services/cli/tests/systemd_deploy.rs)
+# down, without changing the host: the deployment test (services/cli/tests/it/systemd_deploy.rs)
 # runs the skyloop units there.
 #
 #   scripts/systemd-namespace.sh boot STATE_DIR [--owner PID]   boot; prints systemd's host PID
