@@ -5,7 +5,7 @@
 //! its children's lines on its stderr, each whole and prefixed with its service's name;
 //! `show-config` lists exactly the names it accepts.
 
-mod common;
+use crate::common;
 
 use common::{skyloop, stderr, stdout, Instance};
 use serde_json::Value;

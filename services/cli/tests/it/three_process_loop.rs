@@ -2,7 +2,7 @@
 //! simulator (lockstep, real time, real time with misses), fault handling (a killed and
 //! restarted controller), and the refusal of a mismatched message type.
 
-mod common;
+use crate::common;
 
 use common::{bin_dir, skyloop, spawn, stop, text, wait_for_commands, Instance, TickProbe};
 

@@ -3,7 +3,7 @@
 //! quietly with 0; a value out of range and an option the subcommand does not use are
 //! usage errors (exit 2) naming the option; `show-config` lists every name it knows.
 
-mod common;
+use crate::common;
 
 use common::{bin_dir, skyloop, skyloop_in, stderr, stdout, Instance};
 use std::path::Path;

@@ -5,7 +5,7 @@
 //! refusal and that the running loop is not disturbed (its lockstep digest equals the
 //! in-process simulator's, no foreign sample). No wall-clock bound is asserted.
 
-mod common;
+use crate::common;
 
 use common::{bin_dir, skyloop, stderr, stdout, Instance};
 use skyloop_runtime::guard::claim;

@@ -9,7 +9,7 @@
 //! it is still the faulty law's; `skyloop law status --json` names the fault kind; the
 //! plant ran every tick. The panic leaves no backtrace in the controller's stderr.
 
-mod common;
+use crate::common;
 
 use common::{bin_dir, skyloop, stop, text, Instance, Running};
 

@@ -3,7 +3,7 @@
 //! what `show-config` prints) exits 1 with file:line:field on stderr; a 50 MB token gives
 //! a short error; `skyloop run` refuses a bad miss limit before any process starts.
 
-mod common;
+use crate::common;
 
 use common::{skyloop, stderr, stdout, Instance};
 use std::path::{Path, PathBuf};

@@ -9,7 +9,7 @@
 //! Waits are on what the processes print, each bounded by a guard against a dead process
 //! (minutes), never a measurement of time.
 
-mod common;
+use crate::common;
 
 use common::{skyloop, stderr, stdout, Instance};
 use serde_json::Value;

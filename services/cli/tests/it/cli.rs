@@ -1,6 +1,6 @@
 //! The `skyloop` binary as a user runs it: outputs, digests, exit codes and error messages.
 
-mod common;
+use crate::common;
 
 use common::{skyloop, stderr, stdout};
 

@@ -4,7 +4,7 @@
 //! end, and the observer's, controller's and plant's own summaries, each with its
 //! `schema_version` (run.json's first field).
 
-mod common;
+use crate::common;
 
 use common::{skyloop, text, wait_for_commands, Instance};
 use serde_json::Value;

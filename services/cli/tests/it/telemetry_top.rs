@@ -10,7 +10,7 @@
 //! Nothing here is timed: every wait is on what the loop or the screen did, bounded by a
 //! minute only so that a broken build fails instead of hanging.
 
-mod common;
+use crate::common;
 
 use common::{bin_dir, stderr, stdout, wait_for_commands, Instance, Running};
 use serde_json::Value;

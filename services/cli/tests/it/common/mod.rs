@@ -174,6 +174,11 @@ impl Running {
         ))
     }
 
+    /// Its process id.
+    pub fn pid(&self) -> u32 {
+        self.0.as_ref().expect("running").id()
+    }
+
     /// SIGINT, then waits (a minute at most) for it to exit; its status.
     pub fn interrupt(&mut self) -> std::process::ExitStatus {
         let child = self.0.as_mut().expect("running");
@@ -210,6 +215,28 @@ impl Drop for Running {
             stop(child);
         }
     }
+}
+
+/// Starts `skyloop record --instance INSTANCE --out OUT` with `extra` arguments and waits
+/// (a minute at most) until it has subscribed to every topic (its `--ready-file`,
+/// `OUT.ready`, exists).
+pub fn record_subscribed(instance: &str, out: &Path, extra: &[&str]) -> Running {
+    let out_arg = out.display().to_string();
+    let ready = PathBuf::from(format!("{out_arg}.ready"));
+    let ready_arg = ready.display().to_string();
+    let mut args = vec!["record", "--instance", instance, "--out", &out_arg];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["--ready-file", &ready_arg]);
+    let recorder = Running::spawn_skyloop(&args);
+    let start = Instant::now();
+    while !ready.exists() {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the recorder did not subscribe"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    recorder
 }
 
 /// Waits (bounded: a minute) until the loop of `instance` has published a command for

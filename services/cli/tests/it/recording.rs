@@ -6,7 +6,7 @@
 //! cannot replay (a recorder that joined late, a damaged end of file), and finds a
 //! difference of one ULP.
 
-mod common;
+use crate::common;
 
 use common::{skyloop, stderr, stdout, text, wait_for_commands, Instance, Running};
 use serde_json::Value;
@@ -299,27 +299,12 @@ fn a_recorder_that_joins_late_writes_the_gap_and_a_replay_names_it() {
     for name in ["first.mcap", "second.mcap"] {
         let file = recording(&inst, name);
         let summary = recording(&inst, &format!("{name}.json"));
-        let ready = recording(&inst, &format!("{name}.ready"));
-        let mut rec = Running::spawn_skyloop(&[
-            "record",
-            "--instance",
-            &inst.name,
-            "--out",
-            &file.display().to_string(),
-            "--summary",
-            &summary.display().to_string(),
-            "--ready-file",
-            &ready.display().to_string(),
-        ]);
         // Subscribed to every topic, then 400 ticks more.
-        let start = Instant::now();
-        while !ready.exists() {
-            assert!(
-                start.elapsed() < Duration::from_secs(60),
-                "the recorder did not subscribe"
-            );
-            std::thread::sleep(Duration::from_millis(10));
-        }
+        let mut rec = common::record_subscribed(
+            &inst.name,
+            &file,
+            &["--summary", &summary.display().to_string()],
+        );
         let now = common::TickProbe::commands(&inst.name).wait_for(0, "a command");
         wait_for_commands(&inst.name, now + 400);
         rec.interrupt();

@@ -3,7 +3,7 @@
 //! [`LawControlServer`] in this process) or none. (Against a real controller: the
 //! controller's end-to-end tests.)
 
-mod common;
+use crate::common;
 
 use common::{skyloop, skyloop_in, stderr, stdout};
 

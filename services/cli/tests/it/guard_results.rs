@@ -5,7 +5,7 @@
 //! had; a run above its miss ratio writes its results and exits 1; a run of 0 ticks is
 //! refused. No wall-clock bound is asserted.
 
-mod common;
+use crate::common;
 
 use common::{skyloop, stderr, Instance};
 use skyloop_runtime::guard::claim;

@@ -5,7 +5,7 @@
 //! text, a refused swap — on `events/laws`. Every reader here joins after the events
 //! were published: the writers' periodic refresh hands it the topics' history.
 
-mod common;
+use crate::common;
 
 use common::{skyloop, text, wait_for_commands, Instance, Running};
 use skyloop_runtime::ports::{Ipc, Receiver};
