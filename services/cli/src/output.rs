@@ -109,14 +109,15 @@ pub fn write_json(path: &Path, value: &Value) -> Result<()> {
     write_atomically(path, document_text(value)?.as_bytes())
 }
 
-/// Writes an SVG figure atomically (drawn in memory, then written in one go).
+/// Writes an SVG figure atomically (drawn in memory, then written in one go; see
+/// [`skyloop_plots::write_svg`]).
 pub fn write_figure(
     path: &Path,
     title: &str,
-    panels: &[crate::plot::Panel],
+    panels: &[skyloop_plots::Panel],
     columns: usize,
 ) -> Result<()> {
-    crate::plot::write_svg(path, title, panels, columns)
+    Ok(skyloop_plots::write_svg(path, title, panels, columns)?)
 }
 
 #[cfg(test)]

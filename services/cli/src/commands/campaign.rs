@@ -3,10 +3,10 @@
 //! campaign.md and the figures (SVG).
 
 use crate::args::CampaignArgs;
-use crate::plot::{write_svg, Panel, Scale, Series};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use skyloop_campaign::{run_campaign, CampaignReport, CampaignSpec, Progress, RunOptions};
+use skyloop_plots::{write_svg, Panel, Scale, Series};
 use std::io::IsTerminal;
 use std::path::Path;
 use std::time::Instant;

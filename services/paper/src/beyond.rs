@@ -4,11 +4,11 @@
 //! the wheel-hop sweep of the damped road wheels — `beyond_the_paper` in `paper.json` and
 //! `beyond-the-paper.md`.
 
-use super::plan::{
+use crate::plan::{
     Runs, SweepPoints, WheelHopPoints, BEYOND_COMPARISON, BUMP_SPEEDS_M_S, WHEEL_HOP_CASE,
     WHEEL_HOP_DAMPERS, WHEEL_HOP_POINTS,
 };
-use super::tables::{bump_json, transmissibility_json};
+use crate::tables::{bump_json, transmissibility_json};
 use serde_json::{json, Value};
 use skyloop_model::laws::{groundhook_damping_n_s_m, HybridGains};
 use skyloop_model::metrics::{damped_wheel_loads, Axis};

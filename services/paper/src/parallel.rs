@@ -1,30 +1,20 @@
 //! The thread pool of `skyloop paper`: independent jobs on a number of worker threads,
-//! taken in order from a shared counter, with a progress bar; the results come back in
-//! job order, whatever order the workers finish in.
+//! taken in order from a shared counter, each finished job reported to a progress
+//! callback; the results come back in job order, whatever order the workers finish in.
 
-use anyhow::{Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
+use crate::error::PaperError;
+use crate::Progress;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 
 /// Runs `work` over `jobs` on `workers` threads; results come back in job order.
+/// `progress` hears of every finished job, on the calling thread.
 pub fn run_parallel<J: Sync, R: Send>(
     jobs: &[J],
     workers: usize,
-    quiet: bool,
+    progress: &dyn Fn(Progress),
     work: impl Fn(&J) -> R + Sync,
-) -> Result<Vec<R>> {
-    let bar = if quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(jobs.len() as u64)
-    };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} simulations (eta {eta})",
-        )
-        .context("progress bar template")?,
-    );
+) -> Result<Vec<R>, PaperError> {
     let next = AtomicUsize::new(0);
     let (tx, rx) = mpsc::channel();
     let mut results: Vec<Option<R>> = (0..jobs.len()).map(|_| None).collect();
@@ -43,18 +33,18 @@ pub fn run_parallel<J: Sync, R: Send>(
             });
         }
         drop(tx);
-        for (i, r) in rx {
+        for (done, (i, r)) in rx.into_iter().enumerate() {
             results[i] = Some(r);
-            bar.inc(1);
+            progress(Progress {
+                done: done + 1,
+                total: jobs.len(),
+            });
         }
     });
-    bar.finish_and_clear();
     results
         .into_iter()
         .enumerate()
-        .map(|(i, r)| {
-            r.with_context(|| format!("simulation {i} did not finish (a worker panicked)"))
-        })
+        .map(|(i, r)| r.ok_or(PaperError::WorkerPanicked { simulation: i }))
         .collect()
 }
 
@@ -66,7 +56,13 @@ mod tests {
     fn results_come_back_in_job_order_on_any_number_of_workers() {
         let jobs: Vec<u64> = (0..200).collect();
         for workers in [1, 3, 8] {
-            let out = run_parallel(&jobs, workers, true, |&j| {
+            let reported = std::cell::Cell::new(0);
+            let progress = |p: Progress| {
+                assert_eq!(p.total, jobs.len());
+                assert_eq!(p.done, reported.get() + 1, "one report per finished job");
+                reported.set(p.done);
+            };
+            let out = run_parallel(&jobs, workers, &progress, |&j| {
                 // Uneven work (the first jobs longest), so that they finish out of order.
                 let spin: u64 = (0..(200 - j) * 100).map(|b| b % 3).sum();
                 (j, spin)
@@ -74,6 +70,7 @@ mod tests {
             .unwrap();
             let order: Vec<u64> = out.iter().map(|r| r.0).collect();
             assert_eq!(order, jobs, "{workers} workers");
+            assert_eq!(reported.get(), jobs.len());
         }
     }
 }

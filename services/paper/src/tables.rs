@@ -2,7 +2,7 @@
 //! steps, transmissibility) and `tables.md` — Tables 2–4 in the paper's layout, ours
 //! beside the paper's numbers, and the model's natural frequencies.
 
-use super::plan::{Runs, SweepPoints, BUMP_SPEEDS_M_S};
+use crate::plan::{Runs, SweepPoints, BUMP_SPEEDS_M_S};
 use serde_json::{json, Value};
 use skyloop_model::metrics::{exposure_times_s, Axis};
 use skyloop_model::modes::Mode;

@@ -2,7 +2,7 @@
 //! and the beyond-the-paper laws and wheel-hop sweep), as a list of independent jobs,
 //! longest first, and the results gathered back by experiment.
 
-use anyhow::{bail, Result};
+use crate::error::PaperError;
 use skyloop_model::checks::check_scenario;
 use skyloop_model::metrics::transmissibility::log_spaced_hz;
 use skyloop_model::metrics::Axis;
@@ -107,8 +107,8 @@ pub struct Results {
 impl Plan {
     /// The paper's roads on `model` (none may lift a wheel off), with `frequencies` per
     /// sine sweep (default: the sine scenario's sweep count).
-    pub fn new(model: &VehicleModel, frequencies: Option<u32>) -> Result<Self> {
-        let checked = |name: &str| -> Result<ScenarioConfig> {
+    pub fn new(model: &VehicleModel, frequencies: Option<u32>) -> Result<Self, PaperError> {
+        let checked = |name: &str| -> Result<ScenarioConfig, PaperError> {
             let s = embedded::scenario_loaded(name)?;
             check_scenario(model, &s, None)?;
             Ok(s.into_inner())
@@ -116,20 +116,20 @@ impl Plan {
         let steps: Vec<ScenarioConfig> = STEP_SCENARIOS
             .iter()
             .map(|(name, _)| checked(name))
-            .collect::<Result<_>>()?;
+            .collect::<Result<_, PaperError>>()?;
         let bumps: Vec<ScenarioConfig> = BUMP_SPEEDS_M_S
             .iter()
             .map(|&v| {
                 let mut s = checked("bump")?;
-                s.set_speed_m_s(v).map_err(anyhow::Error::msg)?;
+                s.set_speed_m_s(v).map_err(PaperError::Speed)?;
                 Ok(s)
             })
-            .collect::<Result<_>>()?;
+            .collect::<Result<_, PaperError>>()?;
         let sine = match checked("sine")?.road {
             RoadConfig::Sine(s) => s,
-            _ => bail!("the embedded sine scenario is not a sine road"),
+            _ => return Err(PaperError::NotASineRoad),
         };
-        // Within [2, 1000]: `--frequencies` by clap, the sweep's count by the configuration.
+        // Within [2, 1000]: `--frequencies` by the CLI, the sweep's count by the configuration.
         let count = frequencies.unwrap_or(sine.sweep.count);
         let freqs = log_spaced_hz(sine.sweep.min_hz, sine.sweep.max_hz, count as usize);
         let wheel_hop_hz: Vec<f64> = (0..WHEEL_HOP_POINTS)
