@@ -203,3 +203,55 @@ impl EstimateScored {
         write_svg(path, title, &panels, 2)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use skyloop_model::sim::{simulate_observed, TrueState};
+    use skyloop_model::LawKind;
+    use skyloop_shared_types::config::embedded;
+
+    fn scored(keep_files: bool) -> (EstimateScored, usize) {
+        let model = VehicleModel::load(None).unwrap();
+        let mut scenario = embedded::scenario("bump").unwrap();
+        scenario.duration_s = 0.05;
+        let mut score = EstimateScore::new(&model, keep_files);
+        let out = simulate_observed(
+            &model,
+            &scenario,
+            LawKind::SkyhookNonlinear,
+            None,
+            &mut TrueState,
+            None,
+            |s, e| score.push(s, e),
+        );
+        (score.finish(), out.samples.len())
+    }
+
+    #[test]
+    fn the_csv_has_a_row_per_tick_only_when_the_files_are_kept() {
+        let (kept, ticks) = scored(true);
+        let mut lines = kept.csv.lines();
+        let columns = lines.next().unwrap().split(',').count();
+        assert_eq!(columns, 12);
+        let rows: Vec<&str> = lines.collect();
+        assert_eq!(rows.len(), ticks);
+        assert!(rows.iter().all(|r| r.split(',').count() == columns));
+        assert_eq!(kept.report.ticks as usize, ticks);
+        let (dropped, _) = scored(false);
+        assert_eq!(dropped.csv, CSV_HEADER);
+        assert_eq!(dropped.report, kept.report);
+    }
+
+    #[test]
+    fn the_true_state_is_estimated_without_error() {
+        let (scored, _) = scored(false);
+        assert_eq!(scored.report.rmse.heave_rate_m_s, 0.0);
+        assert_eq!(scored.report.rmse.damper_velocity_m_s, [0.0; 4]);
+        let text = scored.summary_text("bump", "skyhook-nonlinear", "truth");
+        assert!(
+            text.starts_with("bump, skyhook-nonlinear fed by truth, "),
+            "{text}"
+        );
+    }
+}

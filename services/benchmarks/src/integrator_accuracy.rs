@@ -208,3 +208,37 @@ fn model_with(
     c.integrator = integrator;
     VehicleModel::new(&c).map_err(BenchError::Model)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use skyloop_shared_types::config::embedded;
+
+    #[test]
+    fn the_setting_equal_to_the_reference_has_no_error() {
+        let config = embedded::vehicle_or_file(None).unwrap();
+        let mut options = AccuracyOptions {
+            scenario: "bump".to_string(),
+            speed_m_s: 12.0,
+            reference_substeps: 8,
+        };
+        let bench = AccuracyBench::new(&config, &options).unwrap();
+        let reference = bench.reference(LawKind::Passive);
+        let fixed_8 = 2;
+        assert_eq!(bench.settings[fixed_8].0, "fixed 8 steps/tick");
+        let row = bench
+            .measure(fixed_8, LawKind::Passive, &reference)
+            .unwrap();
+        assert_eq!(row.heave_rms_rel, 0.0);
+        assert_eq!(row.heave_trajectory_rel, 0.0);
+        assert_eq!(row.time_off_ground_diff_s, 0.0);
+        assert!(row.steps_per_tick >= 8.0, "{}", row.steps_per_tick);
+        let one_step = bench.measure(0, LawKind::Passive, &reference).unwrap();
+        assert!(one_step.heave_trajectory_rel > 0.0);
+        options.speed_m_s = -1.0;
+        assert!(matches!(
+            AccuracyBench::new(&config, &options),
+            Err(BenchError::Scenario(_))
+        ));
+    }
+}

@@ -173,3 +173,33 @@ impl ObserverCostRow {
         )
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(aim_us: f64) -> ObserverCostRow {
+        ObserverCostRow {
+            scenario: "bump".to_string(),
+            kind: ObserverKind::Ekf,
+            steps: 1000,
+            p50_us: 10.0,
+            p99_us: 30.0,
+            p999_us: 35.0,
+            max_us: 50.0,
+            aim_us,
+        }
+    }
+
+    #[test]
+    fn a_row_gives_the_ratio_to_its_aim_or_dashes_without_one() {
+        assert!(
+            row(40.0).text().ends_with("       40         0.75"),
+            "{}",
+            row(40.0).text()
+        );
+        let none = row(f64::NAN).text();
+        assert!(none.ends_with("        -            -"), "{none}");
+        assert!(none.starts_with("bump       ekf        1000"), "{none}");
+    }
+}

@@ -98,3 +98,27 @@ impl SimSpeedRow {
         )
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_row_measures_every_tick_of_the_run() {
+        let model = VehicleModel::load(None).unwrap();
+        let options = SimSpeedOptions {
+            law: LawKind::Passive,
+            seconds: 0.05,
+            repeats: 3,
+        };
+        let row = measure_sim_speed(&model, &options, "bump").unwrap();
+        assert!(row.steps_per_tick >= f64::from(model.config.integrator.min_substeps));
+        assert!(row.wall_s > 0.0 && row.sim_s_per_wall_s > 0.0);
+        assert!(row.text().starts_with("bump "), "{}", row.text());
+        assert!(sim_speed_header(&model, &options).contains("median of 3 runs"));
+        assert!(matches!(
+            measure_sim_speed(&model, &options, "no-such-scenario"),
+            Err(BenchError::Config(_))
+        ));
+    }
+}

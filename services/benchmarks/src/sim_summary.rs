@@ -153,7 +153,8 @@ fn csv_header() -> String {
     cols.join(",")
 }
 
-/// `timeseries.csv` of `skyloop sim`: one row per tick, the columns of [`csv_header`].
+/// `timeseries.csv` of `skyloop sim`: one row per tick, one column per signal (named by
+/// the shared signal names, as the FMU variables are).
 pub fn sim_timeseries_csv(out: &RunOutput) -> String {
     let mut csv = csv_header();
     csv.push('\n');
@@ -174,4 +175,53 @@ pub fn sim_timeseries_csv(out: &RunOutput) -> String {
         csv.push('\n');
     }
     csv
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use skyloop_model::{simulate, LawKind};
+    use skyloop_shared_types::config::embedded;
+
+    fn short_bump() -> (VehicleModel, ScenarioConfig, RunOutput) {
+        let model = VehicleModel::load(None).unwrap();
+        let mut scenario = embedded::scenario("bump").unwrap();
+        scenario.duration_s = 0.05;
+        let out = simulate(&model, &scenario, LawKind::Passive);
+        (model, scenario, out)
+    }
+
+    #[test]
+    fn every_row_of_the_time_series_has_a_value_per_column() {
+        let (_, _, out) = short_bump();
+        let csv = sim_timeseries_csv(&out);
+        let mut lines = csv.lines();
+        let columns = lines.next().unwrap().split(',').count();
+        assert_eq!(columns, 2 + 3 + 3 + 3 + 4 * 4 + NUM_STATIONS);
+        let rows: Vec<&str> = lines.collect();
+        assert_eq!(rows.len(), out.samples.len());
+        for row in rows {
+            assert_eq!(row.split(',').count(), columns, "{row}");
+        }
+    }
+
+    #[test]
+    fn the_summary_names_every_wheel_and_the_bump_speed() {
+        let (model, scenario, out) = short_bump();
+        let summary = sim_summary_json(&model, &scenario, "passive", &out);
+        let wheels = summary["metrics"]["wheels"].as_array().unwrap();
+        assert_eq!(wheels.len(), NUM_STATIONS);
+        for (j, w) in wheels.iter().enumerate() {
+            assert_eq!(w["station"], station_name(j));
+        }
+        assert_eq!(summary["speed_m_s"], scenario.speed_m_s().unwrap());
+        assert!(summary["exposure_time_s"].as_f64().unwrap() > 0.0);
+        assert_eq!(summary["ticks"], out.samples.len());
+        let text = sim_summary_text(&model, &scenario, "passive", &out);
+        assert!(
+            text.starts_with(&format!("bump ({})", scenario.description)),
+            "{text}"
+        );
+        assert!(text.contains(&format!("law passive, {} ticks", out.samples.len())));
+    }
 }
