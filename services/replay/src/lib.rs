@@ -20,6 +20,7 @@ pub mod engine;
 pub mod error;
 pub mod plan;
 pub mod report;
+mod report_text;
 pub mod setup;
 pub mod source;
 pub mod span_replayers;

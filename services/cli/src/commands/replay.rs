@@ -9,7 +9,7 @@ use crate::progress::RunProgress;
 use crate::recording_args::ReplayArgs;
 use anyhow::{anyhow, Context, Result};
 use skyloop_replay::whatif::{whatif, whatif_path, WhatIf};
-use skyloop_replay::{replay, LawSpec, ReplayPlan, ReplayReport, Series, SpanReplayers, TickRange};
+use skyloop_replay::{replay, LawSpec, ReplayPlan, Series, SpanReplayers, TickRange};
 use std::path::{Path, PathBuf};
 
 /// A replay that matched where it ran but did not cover every recorded tick asked for
@@ -56,7 +56,9 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     if args.json {
         print_document(&serde_json::to_value(&report)?)?;
     } else {
-        print_human(&report)?;
+        for line in report.human_lines() {
+            say!("{line}")?;
+        }
     }
     match (&report.divergence, report.outcome.as_str()) {
         (Some(d), _) => Err(anyhow!(
@@ -68,37 +70,17 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
             d.replayed
         )),
         (None, "nothing-replayable") => {
-            Err(anyhow!("nothing could be replayed: {}", reasons(&report)))
+            Err(anyhow!("nothing could be replayed: {}", report.reasons()))
         }
         (None, "incomplete") => Err(ReplayIncomplete(format!(
             "incomplete: replayed {} of {} recorded ticks (identical where replayed): {}",
             report.covered_ticks,
             report.recorded_ticks,
-            reasons(&report)
+            report.reasons()
         ))
         .into()),
         _ => Ok(()),
     }
-}
-
-fn reasons(r: &ReplayReport) -> String {
-    let mut out: Vec<String> = r
-        .uncovered
-        .iter()
-        .map(|u| format!("ticks {}..={}: {}", u.first_tick, u.last_tick, u.reason))
-        .collect();
-    out.extend(
-        r.damage
-            .iter()
-            .map(|d| format!("{d} (what it held is lost)")),
-    );
-    if out.is_empty() {
-        out = r.not_replayed.clone();
-    }
-    if out.is_empty() {
-        out.push("the recording has no measurement".into());
-    }
-    out.join("; ")
 }
 
 fn run_whatif(
@@ -158,106 +140,8 @@ fn run_whatif(
         },
     )?;
     drop(bar);
-    let span = match (r.first_tick, r.last_tick) {
-        (Some(a), Some(b)) => format!(" ({a}..={b})"),
-        _ => String::new(),
-    };
-    let fmt = |v: &[f64; 4]| {
-        let items: Vec<String> = v.iter().map(|x| format!("{x:.3}")).collect();
-        format!("[{}]", items.join(", "))
-    };
-    say!(
-        "what-if over {} ticks{span}: {} command(s) differ from the recorded ones; mean \
-         current recorded {} A, what-if {} A (right-1, right-7, left-1, left-7)",
-        r.ticks,
-        r.differing_commands,
-        fmt(&r.mean_recorded_current_a),
-        fmt(&r.mean_whatif_current_a)
-    )?;
-    say!(
-        "wrote {} ({:.1} MB): the recording with {} and {} beside it",
-        r.out.display(),
-        r.bytes as f64 / 1e6,
-        skyloop_replay::whatif::WHATIF_ESTIMATE,
-        skyloop_replay::whatif::WHATIF_COMMAND
-    )?;
-    for n in &r.not_replayed {
-        say!("not replayed: {n}")?;
-    }
-    Ok(())
-}
-
-fn print_human(r: &ReplayReport) -> Result<()> {
-    match (&r.divergence, r.first_tick, r.last_tick) {
-        (Some(d), _, _) => say!(
-            "diverged at tick {} on {}: field {} recorded {} replayed {} (after {} identical \
-             ticks)",
-            d.tick,
-            d.topic,
-            d.field,
-            d.recorded,
-            d.replayed,
-            r.covered_ticks.saturating_sub(1)
-        )?,
-        (None, Some(a), Some(b)) => {
-            let what = if r.outcome == "identical" {
-                "identical"
-            } else {
-                "identical where replayed"
-            };
-            say!(
-                "{what} over {} ticks ({a}..={b}) of {} recorded: {} estimates and {} commands \
-                 compared bit for bit, {} law swap(s) and {} timing fault(s) re-enacted",
-                r.covered_ticks,
-                r.recorded_ticks,
-                r.estimates_compared,
-                r.commands_compared,
-                r.swaps,
-                r.timing_faults
-            )?
-        }
-        _ => say!("nothing replayed")?,
-    }
-    let asked_from = r.requested_ticks.map(|(a, _)| a);
-    if r.spans.len() > 1
-        || r.spans
-            .first()
-            .is_some_and(|s| s.start != "tick 0" || Some(s.first_tick) != asked_from)
-    {
-        for s in &r.spans {
-            say!(
-                "  from {}: ticks {}..={} ({} replayed)",
-                s.start,
-                s.first_tick,
-                s.last_tick,
-                s.ticks
-            )?;
-        }
-    }
-    for d in &r.damage {
-        say!("damaged: {d}; what it held is lost")?;
-    }
-    if let Some(later) = &r.started_later {
-        say!("note: {later}")?;
-    }
-    for u in &r.uncovered {
-        say!(
-            "not replayed: ticks {}..={} ({} recorded): {}",
-            u.first_tick,
-            u.last_tick,
-            u.recorded_ticks,
-            u.reason
-        )?;
-    }
-    let counter = r
-        .plant_misses_counter
-        .map_or(String::new(), |c| format!(" (the plant's counter: {c})"));
-    say!("recorded misses: {}{counter}", r.recorded_misses)?;
-    for n in &r.not_replayed {
-        say!("note: {n}")?;
-    }
-    for b in &r.other_builds {
-        say!("note: law from another build: {b}")?;
+    for line in r.human_lines() {
+        say!("{line}")?;
     }
     Ok(())
 }
