@@ -7,7 +7,6 @@ mod bench_observer;
 mod bridge;
 mod bridge_listen;
 mod campaign;
-mod child_output;
 mod cleanup;
 mod demo;
 mod estimate;
@@ -15,7 +14,6 @@ mod export;
 mod figures;
 mod fmu;
 pub mod latency;
-pub mod latency_witness;
 pub mod law;
 mod list;
 mod off_the_loop;
@@ -25,7 +23,6 @@ pub mod replay;
 mod run;
 mod show_config;
 mod sim;
-mod swapper;
 mod top;
 
 use crate::args::{BenchCommand, Cli, Command, FmuCommand, LawCommand};
@@ -48,7 +45,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 if args.json {
                     crate::output::print_document(&result.json)?;
                 }
-                result.into_checked()
+                Ok(result.into_checked()?)
             })
             .map(|_| ()),
         Command::Demo(args) => demo::run(cli.config.as_deref(), args),

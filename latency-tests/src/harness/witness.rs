@@ -1,23 +1,23 @@
-//! The harness's stall witness (skyloop_latency::stall_witness): started before the loop,
+//! The harness's stall witness ([`crate::stall_witness`]): started before the loop,
 //! stopped after it, and its spikes set against the loop's missed ticks, so the report says
 //! how many misses fell in a stall the machine also showed — the machine's misses apart
 //! from the loop's own.
 
-use crate::output::say;
-use anyhow::Result;
+use crate::stall_witness::{self, Witness, WitnessResult, WitnessRun};
 use serde_json::{json, Value};
-use skyloop_latency::stall_witness::{self, Witness, WitnessResult, WitnessRun};
 use skyloop_shared_types::timing::StepTiming;
+use std::io::{self, Write};
 
 /// Starts the witness on the loop's CPUs (`None` when switched off or unavailable; the
-/// reason then goes into the report).
+/// reason then goes into the report); says what it does on `out`.
 pub fn start(
+    out: &mut dyn Write,
     enabled: bool,
     cpus: &[usize],
     fifo: Option<u8>,
     duration_s: f64,
     trigger_us: u64,
-) -> Result<(Option<Witness>, Value)> {
+) -> io::Result<(Option<Witness>, Value)> {
     if !enabled {
         return Ok((
             None,
@@ -25,7 +25,8 @@ pub fn start(
         ));
     }
     let run = WitnessRun::new(cpus, fifo, duration_s, trigger_us);
-    say!(
+    writeln!(
+        out,
         "latency: stall witness (cyclictest beside the loop) on CPU(s) {:?}, {}, wake-ups later than {} µs",
         run.cpus,
         run.priority
@@ -35,7 +36,7 @@ pub fn start(
     match Witness::start(run) {
         Ok(w) => Ok((Some(w), Value::Null)),
         Err(e) => {
-            say!("latency: stall witness unavailable: {e}")?;
+            writeln!(out, "latency: stall witness unavailable: {e}")?;
             Ok((None, json!({"available": false, "reason": e.to_string()})))
         }
     }
@@ -43,19 +44,20 @@ pub fn start(
 
 /// Stops the witness and attributes the misses; the report's `stall_witness` object.
 pub fn finish(
+    out: &mut dyn Write,
     witness: Option<Witness>,
     unavailable: Value,
     steps: &[StepTiming],
     ticks: u64,
     end_to_end_p50_us: f64,
-) -> Result<Value> {
+) -> io::Result<Value> {
     let Some(witness) = witness else {
         return Ok(unavailable);
     };
     let seen = match witness.finish() {
         Ok(seen) => seen,
         Err(e) => {
-            say!("latency: stall witness failed: {e}")?;
+            writeln!(out, "latency: stall witness failed: {e}")?;
             return Ok(json!({"available": false, "reason": e.to_string()}));
         }
     };
@@ -70,7 +72,8 @@ pub fn finish(
     let missed = stall_witness::missed_ticks(ticks, steps.iter().map(|s| s.tick));
     let slack_us = period_ns as f64 / 1000.0 - end_to_end_p50_us;
     let a = stall_witness::attribute(&missed, t0_ns, period_ns, &seen, slack_us);
-    say!(
+    writeln!(
+        out,
         "stall witness: {} of {} missed ticks fell in a stall it saw ({:.0} %); {} wake-ups later than the loop's slack of {:.0} µs, {} later than {} µs, longest {} µs{}",
         a.explained,
         a.misses,

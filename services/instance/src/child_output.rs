@@ -1,6 +1,7 @@
-//! The output of the processes `skyloop run` starts, on its own standard error, each line
-//! prefixed with the name of the process that wrote it (`plant     │ …`, `controller│ …`),
-//! so that the three services' (and the recorder's) logs can be told apart.
+//! The output of the processes a run of an instance starts (`skyloop run`), on the
+//! supervisor's standard error, each line prefixed with the name of the process that
+//! wrote it (`plant     │ …`, `controller│ …`), so that the three services' (and the
+//! recorder's) logs can be told apart.
 //!
 //! A child's standard output and standard error go to one pipe (neither carries data: the
 //! services write their summaries to files, `--summary`), read by a thread of its own
@@ -79,12 +80,12 @@ impl Forwarder {
         let start = Instant::now();
         while !self.thread.is_finished() {
             if start.elapsed() > DRAIN_GRACE {
-                crate::output::say_err!(
+                crate::warning::warn(format_args!(
                     "skyloop: the output of {} is still open {} s after it exited (a process \
                      it started holds it?); not waiting for it",
                     self.label,
                     DRAIN_GRACE.as_secs()
-                );
+                ));
                 return;
             }
             std::thread::sleep(Duration::from_millis(5));

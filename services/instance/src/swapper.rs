@@ -1,14 +1,14 @@
-//! The harness's swap driver (`skyloop bench latency --swap-every-ms N`): while the loop
+//! The law swapper of a run (`skyloop bench latency --swap-every-ms N`): while the loop
 //! runs, a thread of the harness asks the controller to swap its law every N ms on an
 //! absolute schedule, alternating through a list of laws, and keeps what happened —
 //! swaps accepted and refused (with the first reasons), and how long each reply took.
 //! It measures the cost of hot swap to the loop; the loop's own timing is measured by
 //! the harness as in any other run.
 
-use skyloop_latency::histograms::{new_histogram, StageSummary};
 use skyloop_runtime::clock::{now_ns, sleep_until_ns};
 use skyloop_runtime::law_control::{ControlError, LawControlClient};
 use skyloop_runtime::ports::Ipc;
+use skyloop_runtime::stats::histograms::{new_histogram, StageSummary};
 use skyloop_shared_types::messages::{FixedText, LawOutcome, LawRequest, LawRequestKind};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
