@@ -18,7 +18,6 @@ mod commands;
 mod exit;
 mod observing;
 mod output;
-mod plot;
 mod progress;
 mod ranges;
 mod reach;

@@ -109,17 +109,6 @@ pub fn write_json(path: &Path, value: &Value) -> Result<()> {
     write_atomically(path, document_text(value)?.as_bytes())
 }
 
-/// Writes an SVG figure atomically (drawn in memory, then written in one go; see
-/// [`skyloop_plots::write_svg`]).
-pub fn write_figure(
-    path: &Path,
-    title: &str,
-    panels: &[skyloop_plots::Panel],
-    columns: usize,
-) -> Result<()> {
-    Ok(skyloop_plots::write_svg(path, title, panels, columns)?)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

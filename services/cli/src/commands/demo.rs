@@ -4,7 +4,6 @@
 //! so the plot is the loop's trajectory, bit for bit), one SVG per drive
 //! ([`figures::time_response`]), and `report.md`, also printed.
 
-use super::figures;
 use super::run::{misses_of, run_instance};
 use crate::args::DemoArgs;
 use crate::observing::ObserverSetup;
@@ -15,6 +14,7 @@ use skyloop_instance::demo::{self, DemoOptions, DemoRun};
 use skyloop_model::command_policy::CommandPolicy;
 use skyloop_model::sim::Misses;
 use skyloop_model::{LawParams, RunOutput, VehicleModel};
+use skyloop_plots::figures;
 use std::path::Path;
 
 /// Runs `skyloop demo`.

@@ -64,7 +64,7 @@ pub fn run_plot(args: &PlotArgs) -> Result<()> {
         samples[samples.len() - 1].tick
     );
     let path = args.out.join("recording.svg");
-    crate::commands::figures::recording(&path, &title, samples)?;
+    skyloop_plots::figures::recording(&path, &title, samples)?;
     say!("wrote {}", path.display())?;
     report_error(&args.file, &read.report, "plotted")
 }

@@ -1,16 +1,16 @@
 //! `skyloop bench latency` (also the `skyloop-latency` binary): the command line mapped
 //! into [`HarnessOptions`], the harness run ([`skyloop_latency::harness::measure`], which
 //! says what it does on standard output), then latency.json, latency.svg (drawn here with
-//! [`crate::plot`]) and the summary table. `bench hog` and `bench ipc-pong` are its helper
+//! [`skyloop_plots`]) and the summary table. `bench hog` and `bench ipc-pong` are its helper
 //! processes.
 //!
 //! Exit status: 0 every budget passed; 1 a budget failed; 2 the run itself failed.
 
 use crate::args::LatencyArgs;
-use crate::output::{say, write_figure, write_json};
-use crate::plot::{Panel, Scale, Series};
+use crate::output::{say, write_json};
 use anyhow::{Context, Result};
 use skyloop_latency::harness::{self, figure, HarnessOptions, PercentilePanel};
+use skyloop_plots::{write_svg, Panel, Scale, Series};
 use std::path::Path;
 
 /// How the harness ended, for the exit status.
@@ -114,5 +114,5 @@ fn plot(path: &Path, panels: &[PercentilePanel]) -> Result<()> {
                 .collect(),
         })
         .collect();
-    write_figure(path, figure::FIGURE_TITLE, &panels, 1)
+    Ok(write_svg(path, figure::FIGURE_TITLE, &panels, 1)?)
 }

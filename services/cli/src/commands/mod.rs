@@ -11,7 +11,6 @@ mod cleanup;
 mod demo;
 mod estimate;
 mod export;
-mod figures;
 mod fmu;
 pub mod latency;
 pub mod law;
