@@ -9,6 +9,11 @@
 //!
 //! Requests are not fire-and-forget: a request whose client gave up (timed out, exited)
 //! before the server took it is skipped by the server, never executed late.
+//!
+//! [`operator`]: what `skyloop law swap|status` asks with the client, and how it reads the
+//! answers.
+
+pub mod operator;
 
 use crate::ports::{Ipc, PortError};
 use iceoryx2::port::client::Client;

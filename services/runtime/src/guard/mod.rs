@@ -11,12 +11,15 @@
 //!   refused with its path, before iceoryx2 opens it (opening a FIFO blocks for ever).
 //! - [`claim`]: one process per role and instance, by an `flock` on a lock file in the root
 //!   that dies with its holder; a second copy is refused at once, naming the holder's PID.
+//! - [`reach`]: how a tool beside a running loop finds its root and becomes able to open
+//!   it (the root's owner, when it runs as root).
 //! - [`startup`]: a deadline for the whole start-up, so that whatever still blocks inside
 //!   iceoryx2 ends the process with an error naming what it was doing.
 
 pub mod claim;
 pub mod file_audit;
 pub mod ipc_root;
+pub mod reach;
 pub mod startup;
 
 use std::path::PathBuf;
