@@ -9,7 +9,9 @@
 //! - [`RemoteStats`]: the reading side on another host: every bridge's stats, by host
 //!   (what `skyloop top --zenoh` shows).
 //! - [`RemoteListener`]: any key expression's samples and a query's replies, for scripts
-//!   and tests (`skyloop bridge-listen`).
+//!   and tests; [`listen()`] prints them (`skyloop bridge-listen`).
+//! - [`service::run_until_signal`]: the bridge as a process beside the loop (`skyloop
+//!   bridge`): kept off the plant's CPU ([`off_the_loop`]), supervised by systemd.
 //!
 //! A slow or absent network never blocks a reader: every publication uses zenoh's
 //! congestion control `Drop`, and the loop never waits for the bridge.
@@ -22,8 +24,11 @@ pub mod error;
 pub mod forward;
 pub mod keys;
 pub mod law_status;
+pub mod listen;
+pub mod off_the_loop;
 pub mod payload;
 pub mod remote;
+pub mod service;
 pub mod session;
 
 pub use bridge::{Bridge, BridgeConfig};
@@ -32,5 +37,7 @@ pub use decimate::Decimation;
 pub use endpoint::{Endpoint, SUPPORTED_PROTOCOLS};
 pub use error::BridgeError;
 pub use keys::{HostName, InstanceKeys};
+pub use listen::{listen, Listen, ListenError, ListenOptions};
 pub use remote::{RemoteListener, RemoteReply, RemoteSample, RemoteStats};
+pub use service::{run_until_signal, ServiceError};
 pub use session::Network;

@@ -18,7 +18,6 @@ pub mod latency;
 pub mod latency_witness;
 pub mod law;
 mod list;
-mod off_the_loop;
 mod paper;
 pub mod record;
 pub mod replay;

@@ -3,12 +3,14 @@
 //! main thread, so that every thread made later — the tool's own and a library's (zenoh's
 //! runtime) — inherits both.
 
+use std::io::Write;
+
 /// Puts the calling thread (and so the threads it starts) under SCHED_OTHER at nice 19,
-/// off `plant_cpu` when another CPU is allowed. Failures are warnings: the tool still
-/// works, only less politely.
-pub fn keep_off(plant_cpu: Option<usize>) {
+/// off `plant_cpu` when another CPU is allowed. Failures are warnings, on `diagnostics`:
+/// the tool still works, only less politely.
+pub fn keep_off(plant_cpu: Option<usize>, diagnostics: &mut dyn Write) {
     if let Err(e) = skyloop_runtime::realtime::demote_to_default_scheduler() {
-        crate::output::say_err!("skyloop: warning: {e}");
+        warn(diagnostics, format_args!("{e}"));
     }
     let Some(cpu) = plant_cpu else {
         return;
@@ -24,7 +26,16 @@ pub fn keep_off(plant_cpu: Option<usize>) {
     }
     if set.unset(cpu).is_ok() {
         if let Err(e) = sched_setaffinity(Pid::from_raw(0), &set) {
-            crate::output::say_err!("skyloop: warning: cannot keep off the plant's CPU {cpu}: {e}");
+            warn(
+                diagnostics,
+                format_args!("cannot keep off the plant's CPU {cpu}: {e}"),
+            );
         }
     }
+}
+
+/// `skyloop: warning: …` on `diagnostics` (a failure to write it is ignored).
+fn warn(diagnostics: &mut dyn Write, what: std::fmt::Arguments<'_>) {
+    let _ = writeln!(diagnostics, "skyloop: warning: {what}");
+    let _ = diagnostics.flush();
 }
