@@ -21,7 +21,6 @@ mod output;
 mod plot;
 mod progress;
 mod ranges;
-mod reach;
 mod recording_args;
 mod telemetry_args;
 mod usage;

@@ -5,9 +5,9 @@
 //! there is no claim to scan: an instance is known by its stats, and one whose bridge
 //! stops is shown stale, as a local service that goes silent.
 
-use super::model::Known;
-use super::source::ReportSource;
-use anyhow::Result;
+use crate::model::Known;
+use crate::source::ReportSource;
+use crate::TelemetryError;
 use skyloop_bridge::{Endpoint, RemoteStats};
 use skyloop_shared_types::telemetry::StatsReport;
 
@@ -21,9 +21,11 @@ pub struct ZenohSource {
 impl ZenohSource {
     /// Connects to `endpoints` (retried in the background until a bridge is there) and
     /// follows every instance they show (only `instance` when given).
-    pub fn connect(endpoints: &[Endpoint], instance: Option<String>) -> Result<Self> {
-        let stats =
-            RemoteStats::connect(endpoints).map_err(super::super::bridge_listen::usage_or)?;
+    pub fn connect(
+        endpoints: &[Endpoint],
+        instance: Option<String>,
+    ) -> Result<Self, TelemetryError> {
+        let stats = RemoteStats::connect(endpoints)?;
         Ok(Self {
             stats,
             only: instance,
@@ -52,7 +54,7 @@ impl ZenohSource {
 }
 
 impl ReportSource for ZenohSource {
-    fn poll(&mut self) -> Result<Vec<(Option<String>, StatsReport)>> {
+    fn poll(&mut self) -> Result<Vec<(Option<String>, StatsReport)>, TelemetryError> {
         Ok(self
             .stats
             .poll()

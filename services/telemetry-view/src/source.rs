@@ -6,13 +6,14 @@
 //! [`RESCAN_EVERY`] — with one listener-less [`StatsReader`] each, polled on the caller's
 //! clock: the services' stats threads are never asked to notify it.
 
-use super::model::Known;
-use anyhow::Result;
+use crate::model::Known;
+use crate::TelemetryError;
 use skyloop_runtime::guard::claim::{running_instances, RunningInstance};
 use skyloop_runtime::stats::StatsReader;
 use skyloop_shared_types::messages::StatsSource;
 use skyloop_shared_types::telemetry::StatsReport;
 use std::collections::BTreeMap;
+use std::io::Write;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -26,7 +27,7 @@ pub trait ReportSource {
     /// Every report that arrived since the last call, oldest first per service, with the
     /// host it came from (`None`: this machine). A source yields a service's reports in
     /// the order they were published and never one twice.
-    fn poll(&mut self) -> Result<Vec<(Option<String>, StatsReport)>>;
+    fn poll(&mut self) -> Result<Vec<(Option<String>, StatsReport)>, TelemetryError>;
 
     /// The instances the source knows run now, with why one cannot be read (shown until
     /// its stats come). Default: none beyond those that report.
@@ -68,7 +69,7 @@ impl LocalSource {
     /// Looks at the claims now: opens a reader for each instance that started, and closes
     /// those of instances whose claims are all gone (after taking what they still hold).
     /// Returns those final reports.
-    pub fn rescan(&mut self) -> Result<Vec<(Option<String>, StatsReport)>> {
+    pub fn rescan(&mut self) -> Result<Vec<(Option<String>, StatsReport)>, TelemetryError> {
         self.last_scan = Some(Instant::now());
         let running: Vec<RunningInstance> = running_instances(&self.root)?
             .into_iter()
@@ -134,7 +135,7 @@ impl LocalSource {
         &mut self,
         within: Duration,
         every: Duration,
-    ) -> Result<Vec<(String, StatsSource)>> {
+    ) -> Result<Vec<(String, StatsSource)>, TelemetryError> {
         let start = Instant::now();
         loop {
             self.poll()?;
@@ -162,6 +163,16 @@ impl LocalSource {
             .filter_map(|(name, f)| Some((name.as_str(), f.problem.as_deref()?)))
     }
 
+    /// Says on `diagnostics` why an instance's stats cannot be read (`--once`, `list`).
+    pub fn say_problems(&self, diagnostics: &mut dyn Write) {
+        for (instance, problem) in self.problems() {
+            crate::say_diagnostic(
+                diagnostics,
+                format_args!("skyloop: cannot read the stats of instance `{instance}`: {problem}"),
+            );
+        }
+    }
+
     /// The latest stats of `source` in `instance` received so far.
     pub fn latest(&self, instance: &str, source: StatsSource) -> Option<StatsReport> {
         let reader = self.followed.get(instance)?.reader.as_ref()?;
@@ -181,7 +192,7 @@ fn poll_reader(name: &str, f: &mut Followed, out: &mut Vec<(Option<String>, Stat
 }
 
 impl ReportSource for LocalSource {
-    fn poll(&mut self) -> Result<Vec<(Option<String>, StatsReport)>> {
+    fn poll(&mut self) -> Result<Vec<(Option<String>, StatsReport)>, TelemetryError> {
         let mut out = if self.last_scan.is_none_or(|t| t.elapsed() >= RESCAN_EVERY) {
             self.rescan()?
         } else {

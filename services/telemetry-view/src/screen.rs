@@ -1,71 +1,19 @@
-//! `skyloop top`: live telemetry of the running loops. The screen's event loop is here:
-//! it polls a [`ReportSource`] on its own clock (`--interval-ms`, never a listener), feeds
-//! the [`model::Model`], draws it with [`view`] and reads the keys — `q`, `Esc` and
-//! Ctrl-C quit, ←/→ (Tab) choose the instance, `s` the service whose stages are shown.
-//! The terminal is restored however it ends: on return, on error, on SIGTERM/SIGINT
-//! (checked every turn) and on a panic (ratatui's hook). `--json` and `--once --json`
-//! print instead ([`json`]). `--zenoh ENDPOINT` shows other hosts' loops through their
-//! bridges ([`remote`]) on the same screen.
+//! The screen of `skyloop top`: its event loop polls a [`ReportSource`] on its own clock
+//! (the interval, never a listener), feeds the [`Model`], draws it with [`view`] and reads
+//! the keys — `q`, `Esc` and Ctrl-C quit, ←/→ (Tab) choose the instance, `s` the service
+//! whose stages are shown. The terminal is restored however it ends: on return, on error,
+//! on SIGTERM/SIGINT (checked every turn) and on a panic (ratatui's hook).
 
-mod json;
-pub mod model;
-pub mod remote;
-pub mod source;
-pub mod view;
-
-use crate::reach::reach;
-use crate::telemetry_args::TopArgs;
-use anyhow::{bail, Context, Result};
-use model::Model;
+use crate::model::Model;
+use crate::source::ReportSource;
+use crate::top::TopOptions;
+use crate::view::{self, Ui};
+use crate::TelemetryError;
 use ratatui::crossterm::event::{self, Event, KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 use skyloop_runtime::shutdown::Shutdown;
 use skyloop_shared_types::messages::StatsSource;
-use source::{LocalSource, ReportSource};
 use std::io::IsTerminal;
-use std::time::{Duration, Instant};
-use view::Ui;
-
-/// `skyloop top`.
-pub fn run(args: &TopArgs) -> Result<()> {
-    if !args.zenoh.is_empty() {
-        return run_remote(args);
-    }
-    let reached = reach(args.instance.as_deref())?;
-    let source = LocalSource::new(reached.root.clone(), args.instance.clone());
-    if args.once {
-        return json::once(source, &reached, args.instance.as_deref());
-    }
-    let shutdown = Shutdown::install().context("cannot install the SIGINT/SIGTERM handlers")?;
-    if args.json {
-        json::stream(source, &reached, args, &shutdown)
-    } else {
-        screen(source, reached.root.display().to_string(), args, &shutdown)
-    }
-}
-
-/// `skyloop top --zenoh ENDPOINT…`: the same, from other hosts' bridges.
-fn run_remote(args: &TopArgs) -> Result<()> {
-    let source = remote::ZenohSource::connect(&args.zenoh, args.instance.clone())?;
-    if args.once {
-        return json::once_remote(source);
-    }
-    let shutdown = Shutdown::install().context("cannot install the SIGINT/SIGTERM handlers")?;
-    if args.json {
-        json::stream_remote(source, args, &shutdown)
-    } else {
-        let label = source.label();
-        screen(source, label, args, &shutdown)
-    }
-}
-
-/// Says on stderr why an instance's stats cannot be read (`--once`, `list`).
-pub fn report_problems(source: &LocalSource) {
-    for (instance, problem) in source.problems() {
-        crate::output::say_err!(
-            "skyloop: cannot read the stats of instance `{instance}`: {problem}"
-        );
-    }
-}
+use std::time::Instant;
 
 /// Leaves raw mode and the alternate screen when dropped.
 struct Restore;
@@ -108,20 +56,18 @@ fn next_source(s: StatsSource) -> StatsSource {
     }
 }
 
-/// The screen, until a quit key or a signal.
-fn screen(
+/// The screen of `source` (`watched`: the root or the endpoints, for the footer), until
+/// a quit key or a signal.
+pub(crate) fn screen(
     mut source: impl ReportSource,
     watched: String,
-    args: &TopArgs,
+    options: &TopOptions,
     shutdown: &Shutdown,
-) -> Result<()> {
+) -> Result<(), TelemetryError> {
     if !std::io::stdout().is_terminal() {
-        bail!(
-            "skyloop top draws on a terminal and standard output is not one: use `skyloop top \
-             --json` (a stream of JSON lines) or `skyloop top --once --json`"
-        );
+        return Err(TelemetryError::NotATerminal);
     }
-    let interval = Duration::from_millis(args.interval_ms);
+    let interval = options.interval;
     let mut ui = Ui {
         selected: 0,
         stages_of: StatsSource::Plant,
@@ -129,7 +75,7 @@ fn screen(
         interval,
     };
     let mut model = Model::new();
-    let mut terminal = ratatui::try_init().context("cannot set up the terminal")?;
+    let mut terminal = ratatui::try_init().map_err(terminal_error("set up"))?;
     let _restore = Restore;
     let mut next_poll = Instant::now();
     let mut redraw = true;
@@ -146,14 +92,14 @@ fn screen(
         if redraw {
             terminal
                 .draw(|frame| view::draw(frame, &model, &ui, now))
-                .context("cannot draw on the terminal")?;
+                .map_err(terminal_error("draw on"))?;
             redraw = false;
         }
         let wait = next_poll.saturating_duration_since(Instant::now());
-        if !event::poll(wait).context("cannot read the terminal")? {
+        if !event::poll(wait).map_err(terminal_error("read"))? {
             continue;
         }
-        match event::read().context("cannot read the terminal")? {
+        match event::read().map_err(terminal_error("read"))? {
             Event::Key(key) => match action(key) {
                 Action::Quit => break,
                 Action::Next => ui.selected = ui.selected.wrapping_add(1),
@@ -169,6 +115,11 @@ fn screen(
         redraw = true;
     }
     Ok(())
+}
+
+/// A terminal error of `what` (`cannot {what} the terminal`).
+fn terminal_error(what: &'static str) -> impl Fn(std::io::Error) -> TelemetryError {
+    move |source| TelemetryError::Terminal { what, source }
 }
 
 #[cfg(test)]

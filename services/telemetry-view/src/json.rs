@@ -5,18 +5,17 @@
 //! waits at most [`ONCE_WAIT`] for the latest stats of every running service and prints
 //! one `skyloop.top.v1` document; the services that sent nothing are named on stderr.
 
-use super::remote::ZenohSource;
-use super::source::{LocalSource, ReportSource};
-use crate::output::say_err;
-use crate::reach::Reached;
-use crate::telemetry_args::TopArgs;
-use anyhow::{bail, Context, Result};
+use crate::remote::ZenohSource;
+use crate::source::{LocalSource, ReportSource};
+use crate::top::TopOptions;
+use crate::{say_diagnostic, write_out, TelemetryError};
 use serde::Serialize;
-use skyloop_latency::console::stdout_fmt;
+use skyloop_runtime::guard::reach::Reached;
 use skyloop_runtime::shutdown::Shutdown;
 use skyloop_shared_types::messages::StatsSource;
 use skyloop_shared_types::telemetry::StatsReport;
 use std::collections::BTreeMap;
+use std::io::Write;
 use std::time::{Duration, Instant};
 
 /// `schema` of the `--once --json` document.
@@ -59,11 +58,18 @@ struct Services {
     controller: Option<StatsReport>,
 }
 
-/// `--once --json`.
-pub fn once(mut source: LocalSource, reached: &Reached, instance: Option<&str>) -> Result<()> {
+/// `--once --json`: the document on `out`, the services that sent nothing on
+/// `diagnostics`.
+pub fn once(
+    mut source: LocalSource,
+    reached: &Reached,
+    instance: Option<&str>,
+    out: &mut dyn Write,
+    diagnostics: &mut dyn Write,
+) -> Result<(), TelemetryError> {
     source.rescan()?;
     if source.followed().next().is_none() {
-        bail!("{}", reached.nothing_runs(instance));
+        return Err(TelemetryError::NothingRuns(reached.nothing_runs(instance)));
     }
     let silent = source.gather(ONCE_WAIT, ONCE_POLL)?;
     let instances = source
@@ -82,36 +88,49 @@ pub fn once(mut source: LocalSource, reached: &Reached, instance: Option<&str>) 
         schema: TOP_SCHEMA,
         instances,
     };
-    let text = serde_json::to_string_pretty(&doc).context("cannot format the stats")?;
-    stdout_fmt(format_args!("{text}\n"))?;
-    super::report_problems(&source);
+    write_document(&doc, out)?;
+    source.say_problems(diagnostics);
     for (instance, service) in silent {
-        say_err!(
-            "skyloop: top: no stats from the {} of instance `{instance}` within {} s",
-            service.name(),
-            ONCE_WAIT.as_secs()
+        say_diagnostic(
+            diagnostics,
+            format_args!(
+                "skyloop: top: no stats from the {} of instance `{instance}` within {} s",
+                service.name(),
+                ONCE_WAIT.as_secs()
+            ),
         );
     }
     Ok(())
 }
 
-/// `--json`: one line per stats message until the instances stop or a signal.
+/// The pretty document and a newline on `out`.
+fn write_document(doc: &TopDocument, out: &mut dyn Write) -> Result<(), TelemetryError> {
+    let text = serde_json::to_string_pretty(doc).map_err(|source| TelemetryError::Format {
+        what: "stats",
+        source,
+    })?;
+    write_out(out, format_args!("{text}\n"))
+}
+
+/// `--json`: one line per stats message on `out` until the instances stop or a signal.
 pub fn stream(
     mut source: LocalSource,
     reached: &Reached,
-    args: &TopArgs,
+    options: &TopOptions,
     shutdown: &Shutdown,
-) -> Result<()> {
-    use super::source::ReportSource;
+    out: &mut dyn Write,
+) -> Result<(), TelemetryError> {
     let pending = source.rescan()?;
     if source.all_stopped() {
-        bail!("{}", reached.nothing_runs(args.instance.as_deref()));
+        return Err(TelemetryError::NothingRuns(
+            reached.nothing_runs(options.instance.as_deref()),
+        ));
     }
-    let interval = Duration::from_millis(args.interval_ms);
+    let interval = options.interval;
     let mut reports = pending;
     loop {
         reports.extend(source.poll()?);
-        print_lines(reports.drain(..))?;
+        print_lines(reports.drain(..), out)?;
         if source.all_stopped() || shutdown.requested() {
             return Ok(());
         }
@@ -120,7 +139,10 @@ pub fn stream(
 }
 
 /// One JSON line per report; a remote one with its `host` first.
-fn print_lines(reports: impl Iterator<Item = (Option<String>, StatsReport)>) -> Result<()> {
+fn print_lines(
+    reports: impl Iterator<Item = (Option<String>, StatsReport)>,
+    out: &mut dyn Write,
+) -> Result<(), TelemetryError> {
     for (host, report) in reports {
         let line = match host {
             None => serde_json::to_string(&report),
@@ -134,24 +156,37 @@ fn print_lines(reports: impl Iterator<Item = (Option<String>, StatsReport)>) -> 
                 serde_json::to_string(&v)
             }),
         }
-        .context("cannot format the stats")?;
-        stdout_fmt(format_args!("{line}\n"))?;
+        .map_err(|source| TelemetryError::Format {
+            what: "stats",
+            source,
+        })?;
+        write_out(out, format_args!("{line}\n"))?;
     }
     Ok(())
 }
 
-/// `--zenoh … --json`: one line per report, with its host, until a signal.
-pub fn stream_remote(mut source: ZenohSource, args: &TopArgs, shutdown: &Shutdown) -> Result<()> {
-    let interval = Duration::from_millis(args.interval_ms);
+/// `--zenoh … --json`: one line per report on `out`, with its host, until a signal.
+pub fn stream_remote(
+    mut source: ZenohSource,
+    options: &TopOptions,
+    shutdown: &Shutdown,
+    out: &mut dyn Write,
+) -> Result<(), TelemetryError> {
+    let interval = options.interval;
     while !shutdown.requested() {
-        print_lines(source.poll()?.into_iter())?;
+        print_lines(source.poll()?.into_iter(), out)?;
         std::thread::sleep(interval);
     }
     Ok(())
 }
 
-/// `--zenoh … --once --json`: the latest report of every service the endpoints show.
-pub fn once_remote(mut source: ZenohSource) -> Result<()> {
+/// `--zenoh … --once --json`: the latest report of every service the endpoints show, on
+/// `out`; samples that were no stats report are counted on `diagnostics`.
+pub fn once_remote(
+    mut source: ZenohSource,
+    out: &mut dyn Write,
+    diagnostics: &mut dyn Write,
+) -> Result<(), TelemetryError> {
     let start = Instant::now();
     let mut first: Option<Instant> = None;
     let mut latest: BTreeMap<(String, String), Services> = BTreeMap::new();
@@ -179,13 +214,11 @@ pub fn once_remote(mut source: ZenohSource) -> Result<()> {
         std::thread::sleep(ONCE_POLL);
     }
     if latest.is_empty() {
-        bail!(
-            "no stats from any skyloop bridge at {} within {} s ({} zenoh peer(s) reached): is \
-             `skyloop bridge` running there, with --listen on that endpoint?",
-            source.label(),
-            REMOTE_ONCE_WAIT.as_secs(),
-            source.peers()
-        );
+        return Err(TelemetryError::NoBridge {
+            label: source.label(),
+            wait_s: REMOTE_ONCE_WAIT.as_secs(),
+            peers: source.peers(),
+        });
     }
     let doc = TopDocument {
         schema: TOP_SCHEMA,
@@ -198,12 +231,14 @@ pub fn once_remote(mut source: ZenohSource) -> Result<()> {
             })
             .collect(),
     };
-    let text = serde_json::to_string_pretty(&doc).context("cannot format the stats")?;
-    stdout_fmt(format_args!("{text}\n"))?;
+    write_document(&doc, out)?;
     if source.malformed() > 0 {
-        say_err!(
-            "skyloop: top: {} sample(s) under the stats keys were no stats report",
-            source.malformed()
+        say_diagnostic(
+            diagnostics,
+            format_args!(
+                "skyloop: top: {} sample(s) under the stats keys were no stats report",
+                source.malformed()
+            ),
         );
     }
     Ok(())

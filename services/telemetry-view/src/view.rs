@@ -6,7 +6,7 @@
 //! 80×24 terminal; a stale service is drawn grey with how long it has been silent.
 //! Pure drawing: tested against ratatui's `TestBackend`.
 
-use super::model::{InstanceKey, InstanceView, Liveness, Model, ServiceView};
+use crate::model::{InstanceKey, InstanceView, Liveness, Model, ServiceView};
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
 use ratatui::text::{Line, Span};
@@ -352,8 +352,8 @@ pub fn duration_text(seconds: f64) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::super::model::tests::report;
     use super::*;
+    use crate::model::tests::report;
     use ratatui::backend::TestBackend;
     use ratatui::Terminal;
 
