@@ -16,9 +16,10 @@ use std::sync::{Arc, Mutex};
 /// Why the bridge process stopped with an error.
 #[derive(Debug, thiserror::Error)]
 pub enum ServiceError {
-    /// An error of the command line found at run time ([`BridgeError::is_usage`]).
+    /// An error of the command line found at run time ([`BridgeError::is_usage`]; boxed,
+    /// as in every variant: a bridge error is large).
     #[error(transparent)]
-    Usage(BridgeError),
+    Usage(Box<BridgeError>),
     /// The bridge failed.
     #[error("bridging instance `{instance}` to {prefix}")]
     Failed {
@@ -28,7 +29,7 @@ pub enum ServiceError {
         prefix: String,
         /// What failed.
         #[source]
-        source: BridgeError,
+        source: Box<BridgeError>,
     },
     /// The signal handlers cannot be installed.
     #[error("cannot install the signal handlers")]
@@ -90,11 +91,11 @@ pub fn run_until_signal(
 /// one.
 fn failed(config: &BridgeConfig, e: BridgeError) -> ServiceError {
     if e.is_usage() {
-        return ServiceError::Usage(e);
+        return ServiceError::Usage(Box::new(e));
     }
     ServiceError::Failed {
         instance: config.keys.instance().to_string(),
         prefix: config.keys.prefix(),
-        source: e,
+        source: Box::new(e),
     }
 }

@@ -38,7 +38,7 @@ pub fn run(vehicle_config: Option<&Path>, args: &BridgeArgs) -> Result<()> {
     };
     skyloop_bridge::run_until_signal(config, loop_config.plant.cpu, &mut std::io::stderr()).map_err(
         |e| match e {
-            ServiceError::Usage(e) => usage(e),
+            ServiceError::Usage(e) => usage(*e),
             e => e.into(),
         },
     )

@@ -38,9 +38,9 @@ pub enum ReachError {
     List {
         /// The root.
         root: PathBuf,
-        /// Why not.
+        /// Why not (boxed: a guard error is large).
         #[source]
-        source: GuardError,
+        source: Box<GuardError>,
     },
     /// The root cannot be looked at.
     #[error("cannot look at {}", .root.display())]
@@ -120,7 +120,7 @@ impl Reached {
     pub fn running(&self) -> Result<Vec<RunningInstance>, ReachError> {
         running_instances(&self.root).map_err(|source| ReachError::List {
             root: self.root.clone(),
-            source,
+            source: Box::new(source),
         })
     }
 

@@ -77,14 +77,15 @@ pub enum AskError {
     /// No controller serves the instance (with where else to look, when known).
     #[error("{error}{}", .hint.as_ref().map(|h| format!("; {h}")).unwrap_or_default())]
     NoController {
-        /// The client's error (naming the instance).
-        error: ControlError,
+        /// The client's error (naming the instance; boxed, as in every variant: a
+        /// control error is large).
+        error: Box<ControlError>,
         /// [`crate::guard::reach::Reached::hint`].
         hint: Option<String>,
     },
     /// The controller did not answer in time, or every client slot stayed taken.
     #[error(transparent)]
-    Unanswered(ControlError),
+    Unanswered(Box<ControlError>),
     /// Anything else the client met.
     #[error("asking the controller of instance `{instance}`")]
     Client {
@@ -92,7 +93,7 @@ pub enum AskError {
         instance: String,
         /// What went wrong.
         #[source]
-        source: ControlError,
+        source: Box<ControlError>,
     },
 }
 
@@ -237,14 +238,16 @@ pub fn ask(
     }
     answer.map_err(|e| match e {
         ControlError::NoController { .. } => AskError::NoController {
-            error: e,
+            error: Box::new(e),
             hint: reached.hint,
         },
         // They name the instance already.
-        ControlError::Timeout { .. } | ControlError::Busy { .. } => AskError::Unanswered(e),
+        ControlError::Timeout { .. } | ControlError::Busy { .. } => {
+            AskError::Unanswered(Box::new(e))
+        }
         source => AskError::Client {
             instance: instance.to_string(),
-            source,
+            source: Box::new(source),
         },
     })
 }
