@@ -20,7 +20,6 @@ mod observing;
 mod output;
 mod progress;
 mod ranges;
-mod reach;
 mod recording_args;
 mod telemetry_args;
 mod usage;

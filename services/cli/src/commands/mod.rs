@@ -15,7 +15,6 @@ mod fmu;
 pub mod latency;
 pub mod law;
 mod list;
-mod off_the_loop;
 mod paper;
 pub mod record;
 pub mod replay;

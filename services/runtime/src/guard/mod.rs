@@ -13,6 +13,8 @@
 //!   that dies with its holder; a second copy is refused at once, naming the holder's PID.
 //! - [`live_nodes`]: who keeps an instance in use without a claim — its live iceoryx2
 //!   nodes, named by process (PID, command line), for `skyloop cleanup`'s refusal.
+//! - [`reach`]: how a tool beside a running loop finds its root and becomes able to open
+//!   it (the root's owner, when it runs as root).
 //! - [`startup`]: a deadline for the whole start-up, so that whatever still blocks inside
 //!   iceoryx2 ends the process with an error naming what it was doing.
 
@@ -20,6 +22,7 @@ pub mod claim;
 pub mod file_audit;
 pub mod ipc_root;
 pub mod live_nodes;
+pub mod reach;
 pub mod startup;
 
 use std::path::PathBuf;
