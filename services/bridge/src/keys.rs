@@ -1,4 +1,4 @@
-//! The key expressions of the bridge, in one place (README "Live telemetry over zenoh"
+//! The key expressions of the bridge, in one place (docs/telemetry.md, "Over zenoh",
 //! lists them):
 //!
 //! | key | payload | when |

@@ -3,8 +3,8 @@
 //! [`CommandSample`], the [`BridgeInfo`] message, and the error reply of the law-status
 //! query ([`QueryError`]). Units are in the field names (`_m`, `_rad`, `_m_s`, `_rad_s`,
 //! `_a`, `_s`, `_ns`); CLOCK_MONOTONIC stamps (`*_mono_ns`) are the vehicle computer's
-//! clock, comparable with each other but not with the subscriber's. README "Live telemetry
-//! over zenoh" documents every field.
+//! clock, comparable with each other but not with the subscriber's. docs/telemetry.md ("Over
+//! zenoh") documents every field.
 
 use crate::counters::CountersSnapshot;
 use serde::{Deserialize, Serialize};

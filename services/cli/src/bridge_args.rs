@@ -27,8 +27,8 @@ Key expressions (<host>: --host, default the hostname; <instance>: the loop):
                                              or an error reply (skyloop.query_error.v1)
   skyloop/<host>/<instance>/bridge           bridge info JSON (skyloop.bridge.v1) once a second,
                                              and a liveliness token while it runs
-Subscribe to every host's stats with skyloop/*/*/stats/*; README \"Live telemetry over
-zenoh\" documents every field. Congestion control is Drop: a slow network loses
+Subscribe to every host's stats with skyloop/*/*/stats/*; docs/telemetry.md (\"Over
+zenoh\") documents every field. Congestion control is Drop: a slow network loses
 telemetry, never slows the loop. No multicast scouting: give the endpoints.";
 
 /// clap's parser of a zenoh endpoint (the reason alone: clap names the argument).

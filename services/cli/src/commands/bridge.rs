@@ -1,7 +1,7 @@
 //! `skyloop bridge`: a running loop's telemetry on zenoh. The command line onto a
 //! [`BridgeConfig`] (the instance and the plant's CPU from the loop configuration, the
 //! tick period from the vehicle's), run by [`skyloop_bridge::run_until_signal`] (the keys
-//! are in `skyloop bridge --help` and README "Live telemetry over zenoh").
+//! are in `skyloop bridge --help` and docs/telemetry.md, "Over zenoh").
 
 use crate::bridge_args::{BridgeArgs, DEFAULT_LISTEN};
 use crate::exit::UsageError;

@@ -37,7 +37,7 @@ impl HybridGains {
     /// Default α. With [`Self::DEFAULT_GROUNDHOOK_ZETA`] the blend carries an effective
     /// groundhook of `(1 − α)·ζ_g = 0.04` of the wheel's critical damping: chosen by a sweep
     /// of α and ζ_g over the bump at 12–16 m/s and the sine excitation near both resonances
-    /// (README, "A law beyond the paper").
+    /// (docs/results.md, "The hybrid law").
     pub const DEFAULT_SKYHOOK_SHARE: f64 = 0.9;
     /// Default ζ_g; see [`Self::DEFAULT_SKYHOOK_SHARE`]. The 0 A damper already gives
     /// c_3 ≈ 0.047 of the wheel's critical damping, and `(1 − α)·ζ_g` above that makes the
