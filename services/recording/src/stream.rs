@@ -143,8 +143,8 @@ pub struct RecordingStream {
     progress_reported_bytes: u64,
     scratch: Vec<u8>,
     /// A chunk record's body and its decompressed data: kept from chunk to chunk (a fresh
-    /// buffer of megabytes per chunk cost a page fault per 4 KiB, a fifth of an export's
-    /// time on an hour's recording).
+    /// buffer of megabytes per chunk cost a page fault per 4 KiB: 64,000 faults per minute
+    /// of recording, about a fifth of a one-minute file's export).
     chunk_body: Vec<u8>,
     chunk_data: Vec<u8>,
 }
@@ -376,6 +376,15 @@ impl RecordingStream {
         Ok(())
     }
 
+    /// The chunk buffer, taken out to be filled, `len_bytes` long (zeroed; its capacity
+    /// kept from the chunks before). Give it back to `chunk_body` when done.
+    fn chunk_buffer(&mut self, len_bytes: usize) -> Vec<u8> {
+        let mut body = std::mem::take(&mut self.chunk_body);
+        body.clear();
+        body.resize(len_bytes, 0);
+        body
+    }
+
     fn in_summary(&self) -> bool {
         matches!(self.section, Section::Summary { .. })
     }
@@ -484,9 +493,7 @@ impl RecordingStream {
             }
             // Its header first: a length field that disagrees with it is refused before
             // the body is held (a corrupt length must not cost memory).
-            let mut body = std::mem::take(&mut self.chunk_body);
-            body.clear();
-            body.resize(len.min(CANDIDATE_BYTES as u64) as usize, 0);
+            let mut body = self.chunk_buffer(len.min(CANDIDATE_BYTES as u64) as usize);
             self.read_exact(&mut body)?;
             self.hash(&body);
             if let Some((header_len, compressed, uncompressed)) = claimed_sizes(&body) {
@@ -1038,9 +1045,7 @@ impl RecordingStream {
             return Ok(());
         };
         self.seek(candidate + FRAME_BYTES as u64)?;
-        let mut body = std::mem::take(&mut self.chunk_body);
-        body.clear();
-        body.resize(len as usize, 0);
+        let mut body = self.chunk_buffer(len as usize);
         self.read_exact(&mut body)?;
         let checked = check_chunk(&body, &mut self.chunk_data);
         self.chunk_body = body;

@@ -3,8 +3,8 @@
 //! An hour's recording exports to 14 GB of CSV, more than the free memory of a vehicle
 //! computer (or of the 2-core reference VM). Left to the kernel, every written page stays
 //! cached until memory runs out; from then on each write pays for reclaiming pages
-//! (direct reclaim, counted as the writer's system time: a quarter of the hour's export)
-//! and the export evicts everything else the machine had cached. So every
+//! (direct reclaim, counted as the writer's system time: about half of the hour's 20 s of
+//! it) and the export evicts everything else the machine had cached. So every
 //! [`WINDOW_BYTES`] the writer tells the kernel that what it wrote will not be read again
 //! (`POSIX_FADV_DONTNEED` over the last [`ADVISED_WINDOWS`] windows): for pages still
 //! dirty that starts their write-back without waiting for it, and pages already written
