@@ -4,13 +4,14 @@
 //! so the plot is the loop's trajectory, bit for bit), one SVG per drive
 //! ([`figures::time_response`]), and `report.md`, also printed.
 
-use super::run::{misses_of, run_instance};
+use super::run::run_instance;
 use crate::args::DemoArgs;
 use crate::observing::ObserverSetup;
 use crate::output::{ensure_dir, say, say_raw, write_atomically};
 use anyhow::{bail, Result};
 use serde_json::Value;
 use skyloop_instance::demo::{self, DemoOptions, DemoRun};
+use skyloop_instance::misses_of;
 use skyloop_model::command_policy::CommandPolicy;
 use skyloop_model::sim::Misses;
 use skyloop_model::{LawParams, RunOutput, VehicleModel};

@@ -1,15 +1,12 @@
 //! `skyloop run`: the command line mapped into [`skyloop_instance::RunOptions`], the run
 //! ([`skyloop_instance::run`], which starts the three services, supervises them and
 //! writes run.json), its two summary lines, and its errors mapped (a refused `--record`
-//! path is a usage error, exit 2). Also the helpers `sim` uses to replay a run.json:
-//! [`misses_of`] and [`observer_of`] (callers may import them from
-//! `skyloop_instance::run_json` directly).
+//! path is a usage error, exit 2).
 
 use crate::args::RunArgs;
 use crate::exit::UsageError;
 use crate::output::say;
 use anyhow::Result;
-use serde_json::Value;
 use skyloop_instance::{InstanceError, ObserverOptions, RecordOptions, RunOptions, RunResult};
 use std::path::Path;
 
@@ -68,14 +65,4 @@ fn cli_error(e: InstanceError) -> anyhow::Error {
         InstanceError::Record(r) if r.is_usage() => UsageError(format!("--record: {r}")).into(),
         e => e.into(),
     }
-}
-
-/// The observer a run.json records (runs before the observer existed: none).
-pub fn observer_of(run: &Value) -> Result<Option<skyloop_shared_types::config::ObserverKind>> {
-    Ok(skyloop_instance::observer_of(run)?)
-}
-
-/// The missed ticks, miss limit and safe current recorded in a run.json.
-pub fn misses_of(run: &Value, source: &Path) -> Result<(Vec<u64>, u32, f64)> {
-    Ok(skyloop_instance::misses_of(run, source)?)
 }

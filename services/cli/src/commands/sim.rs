@@ -25,7 +25,7 @@ pub fn run(model: &VehicleModel, args: &SimArgs) -> Result<()> {
     let mut observer_args = args.run.observer.clone();
     if let (Some(path), None) = (&args.misses_from, observer_args.observer) {
         // Replay with the observer the run had.
-        observer_args.observer = super::run::observer_of(&read_run_json(path)?)?;
+        observer_args.observer = skyloop_instance::observer_of(&read_run_json(path)?)?;
     }
     let setup = ObserverSetup::from_args(&observer_args)?;
     let out = match &args.misses_from {
@@ -78,7 +78,7 @@ fn read_run_json(path: &std::path::Path) -> Result<serde_json::Value> {
 
 /// The missed ticks, miss limit and safe current recorded in a loop run's run.json.
 fn read_misses(path: &std::path::Path) -> Result<(Vec<u64>, u32, f64)> {
-    super::run::misses_of(&read_run_json(path)?, path)
+    Ok(skyloop_instance::misses_of(&read_run_json(path)?, path)?)
 }
 
 /// The scenario with the command line's overrides applied and checked on its own. The
