@@ -91,12 +91,17 @@ pub enum Command {
     /// other end of `skyloop bridge`, for scripts and tests.
     BridgeListen(crate::bridge_args::BridgeListenArgs),
     /// Print an embedded configuration (vehicle, loop, sensors, observer, controller,
-    /// budgets, or a scenario by name).
+    /// budgets, or a scenario by name), or `iceoryx2`: an instance's iceoryx2.toml, with
+    /// which the stock `iox2` CLI sees that instance (put it in config/iceoryx2.toml below
+    /// iox2's working directory).
     ShowConfig {
-        /// `vehicle`, `loop`, `sensors`, `observer`, `controller`, `budgets` or a built-in
-        /// scenario name.
+        /// `vehicle`, `loop`, `sensors`, `observer`, `controller`, `budgets`, a built-in
+        /// scenario name, or `iceoryx2`.
         #[arg(default_value = "vehicle")]
         name: String,
+        /// With `iceoryx2`: the instance (default: the embedded loop configuration's).
+        #[arg(long)]
+        instance: Option<String>,
     },
 }
 

@@ -46,6 +46,14 @@ pub fn check(cli: &Cli) -> Result<(), clap::Error> {
         Command::Sim(a) => scenario_options(&["sim"], &a.run, a.frequency, a.seed),
         Command::Estimate(a) => scenario_options(&["estimate"], &a.run, None, None),
         Command::Run(a) => scenario_options(&["run"], &a.run, None, None),
+        Command::ShowConfig {
+            name,
+            instance: Some(_),
+        } if name != crate::commands::show_config::IOX2_NAME => Err(unused(
+            &["show-config"],
+            "--instance <INSTANCE>",
+            "only `show-config iceoryx2` is of an instance",
+        )),
         Command::Bench(BenchCommand::Observer(a)) if a.observer.observer.is_some() => Err(unused(
             &["bench", "observer"],
             "--observer <KIND>",

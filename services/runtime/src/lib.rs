@@ -5,12 +5,14 @@
 //! ([`events`]), the producers' keyframe services ([`keyframes`]), the guards that keep
 //! an instance to itself ([`guard`]: the IPC root's StrictModes check, the audit of the
 //! instance's files, one process per role, a start-up deadline) and result files written
-//! atomically ([`results`]).
+//! atomically ([`results`]); the instance's configuration as a file for the stock `iox2`
+//! CLI ([`iox2_config`]).
 
 pub mod clock;
 pub mod controller_keyframes;
 pub mod events;
 pub mod guard;
+pub mod iox2_config;
 pub mod keyframes;
 pub mod law_control;
 pub mod live;

@@ -19,7 +19,7 @@ mod paper;
 pub mod record;
 pub mod replay;
 mod run;
-mod show_config;
+pub mod show_config;
 mod sim;
 mod top;
 
@@ -82,7 +82,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Plot(args) => export::run_plot(args),
         Command::Bridge(args) => bridge::run(cli.config.as_deref(), args),
         Command::BridgeListen(args) => bridge_listen::run(args),
-        Command::ShowConfig { name } => show_config::run(name),
+        Command::ShowConfig { name, instance } => show_config::run(name, instance.as_deref()),
     }
 }
 

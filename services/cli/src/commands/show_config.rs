@@ -1,10 +1,15 @@
 //! `skyloop show-config NAME`: prints an embedded configuration, the start of a file of
 //! one's own. One table holds every name it knows, so that an unknown name is answered
-//! with all of them.
+//! with all of them. `show-config iceoryx2 [--instance I]` prints the instance's
+//! iceoryx2.toml instead, for the stock `iox2` CLI.
 
 use crate::output::say_raw;
-use anyhow::Result;
+use anyhow::{Context, Result};
+use skyloop_runtime::iox2_config::instance_config_toml;
 use skyloop_shared_types::config::embedded;
+
+/// The name that asks for an instance's iceoryx2 configuration file.
+pub const IOX2_NAME: &str = "iceoryx2";
 
 /// Every embedded configuration by name: the service configurations, then the built-in
 /// scenarios.
@@ -26,7 +31,7 @@ fn lookup(name: &str) -> Result<&'static str> {
     match embedded_configs().find(|(n, _)| *n == name) {
         Some((_, text)) => Ok(text),
         None => anyhow::bail!(
-            "no embedded configuration `{name}`; choose one of: {}",
+            "no embedded configuration `{name}`; choose one of: {}, or `{IOX2_NAME}`",
             embedded_configs()
                 .map(|(n, _)| n)
                 .collect::<Vec<_>>()
@@ -35,8 +40,19 @@ fn lookup(name: &str) -> Result<&'static str> {
     }
 }
 
-/// Runs `skyloop show-config NAME`.
-pub fn run(name: &str) -> Result<()> {
+/// Runs `skyloop show-config NAME [--instance I]` (`--instance` only with
+/// [`IOX2_NAME`]: the usage check refuses it otherwise).
+pub fn run(name: &str, instance: Option<&str>) -> Result<()> {
+    if name == IOX2_NAME {
+        let instance = match instance {
+            Some(instance) => instance.to_string(),
+            None => embedded::loop_or_file(None)?.instance,
+        };
+        let text = instance_config_toml(&instance)
+            .with_context(|| format!("cannot write the iceoryx2 configuration of `{instance}`"))?;
+        say_raw!("{text}")?;
+        return Ok(());
+    }
     say_raw!("{}", lookup(name)?)?;
     Ok(())
 }

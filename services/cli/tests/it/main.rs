@@ -16,6 +16,7 @@ mod guard_instance;
 mod guard_laws;
 mod guard_limits;
 mod guard_results;
+mod iox2_cli;
 mod latency_harness;
 mod law_cli;
 mod laws;
