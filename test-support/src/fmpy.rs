@@ -3,32 +3,14 @@
 //! fresh clone needs nothing installed by hand. A test whose FMPy cannot be had gets the
 //! reason and says that it skipped, rather than passing silently.
 
-use std::path::{Path, PathBuf};
+use crate::installer::installed_by;
+pub use crate::installer::repo_root;
+use std::path::PathBuf;
 use std::process::Command;
-
-/// The repository's root (this crate sits one level below it).
-pub fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("test-support lies inside the repository")
-        .to_path_buf()
-}
 
 /// The python of the FMPy environment (installing it if needed), or why there is none.
 pub fn python() -> Result<PathBuf, String> {
-    let script = repo_root().join("scripts/install-fmpy.sh");
-    let out = Command::new(&script)
-        .output()
-        .map_err(|e| format!("cannot run {}: {e}", script.display()))?;
-    if !out.status.success() {
-        return Err(format!(
-            "{} failed: {}",
-            script.display(),
-            String::from_utf8_lossy(&out.stderr).trim()
-        ));
-    }
-    let path = String::from_utf8_lossy(&out.stdout).trim().to_string();
-    Ok(PathBuf::from(path))
+    installed_by("install-fmpy.sh")
 }
 
 /// The directory of the FMI C headers FMPy ships (`fmi2Functions.h`, `fmi3Functions.h`

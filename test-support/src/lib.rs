@@ -5,3 +5,4 @@
 pub mod alloc_count;
 pub mod fmpy;
 pub mod fmu_fixture;
+pub mod installer;

@@ -8,24 +8,9 @@
 use crate::common::{skyloop, stderr, stdout, wait_for_commands, Instance, Running};
 use serde_json::Value;
 use skyloop_shared_types::messages::Measurement;
-use std::path::{Path, PathBuf};
+use skyloop_test_support::installer::installed_by;
+use std::path::Path;
 use std::process::Command;
-
-/// The directory of the stock iox2 binaries (installed if needed), or why there is none.
-fn iox2_bin_dir() -> Result<PathBuf, String> {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/install-iox2-cli.sh");
-    let out = Command::new(&script)
-        .output()
-        .map_err(|e| format!("cannot run {}: {e}", script.display()))?;
-    if !out.status.success() {
-        return Err(format!(
-            "{} failed: {}",
-            script.display(),
-            String::from_utf8_lossy(&out.stderr).trim()
-        ));
-    }
-    Ok(PathBuf::from(String::from_utf8_lossy(&out.stdout).trim()))
-}
 
 /// Runs `iox2 ARGS -f JSON` in `dir` (iox2 finds its subcommands' binaries on PATH) and
 /// parses what it printed: one JSON document, or the last of several (`hz` prints one a
@@ -71,7 +56,7 @@ fn service_names(list: &Value, pattern: &str) -> Vec<String> {
 
 #[test]
 fn the_stock_iox2_cli_lists_describes_measures_and_subscribes_to_a_running_instance() {
-    let bin = match iox2_bin_dir() {
+    let bin = match installed_by("install-iox2-cli.sh") {
         Ok(bin) => bin,
         Err(why) => {
             eprintln!("SKIPPED: the stock iox2 CLI is not available: {why}");
