@@ -7,10 +7,13 @@
 //! cost without the time it was preempted, the steadier of the two on a shared machine).
 //! Asserts nothing: these machines are shared and noisy.
 //!
-//! `cargo bench -p skyloop-observer --bench ekf_step [-- SECONDS [CPU]]`: SECONDS of
-//! simulated measurements per scenario (20 by default), pinned to CPU if given.
+//! `cargo bench -p skyloop-observer --bench ekf_step [-- SECONDS [CPU [WIDTH]]]`: SECONDS
+//! of simulated measurements per scenario (20 by default), pinned to CPU if given, the
+//! filter's arithmetic at WIDTH (`baseline` or `avx2`; by default the widest the CPU
+//! has, as the filter chooses).
 
 use skyloop_model::VehicleModel;
+use skyloop_observer::filter::Width;
 use skyloop_observer::recorded::{closed_loop_measurements, percentile_us};
 use skyloop_observer::Estimator;
 use skyloop_runtime::clock::{now_ns, thread_cpu_ns};
@@ -54,11 +57,20 @@ fn main() {
             None => println!("warning: {}; running unpinned", outcome.warnings.join("; ")),
         }
     }
+    let width = match args.get(2).map(String::as_str) {
+        None => Width::detected(),
+        Some("baseline") => Width::BASELINE,
+        Some("avx2") => Width::avx2().expect("this CPU has no AVX2"),
+        Some(other) => panic!("WIDTH is baseline or avx2, not {other}"),
+    };
     let model = VehicleModel::new(&embedded::vehicle()).expect("vehicle");
     let sensor_config = embedded::sensors_or_file(None).expect("sensors");
     let mut config = embedded::observer_or_file(None).expect("observer");
     config.kind = ObserverKind::Ekf;
-    println!("EKF step cost on recorded closed-loop measurements ({seconds} s per scenario)");
+    println!(
+        "EKF step cost on recorded closed-loop measurements ({seconds} s per scenario, {} arithmetic)",
+        width.name()
+    );
     println!(
         "{:<10} {:<5} {:>8} {:>9} {:>9} {:>10} {:>9} {:>8} {:>10}",
         "scenario",
@@ -74,6 +86,9 @@ fn main() {
     for scenario in ["iso8608", "bump"] {
         let stream = record(&model, &sensor_config, &config, scenario, seconds);
         let mut estimator = Estimator::new(&model, &sensor_config, &config).expect("estimator");
+        if let Estimator::Ekf(ekf) = &mut estimator {
+            ekf.set_width(width);
+        }
         let mut wall_ns = Vec::with_capacity(stream.len());
         let mut cpu_ns = Vec::with_capacity(stream.len());
         let mut sink = 0.0;

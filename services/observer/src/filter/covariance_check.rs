@@ -47,6 +47,7 @@ impl Default for CovarianceCheck {
 
 /// Every diagonal entry of `p` finite and positive (necessary for positive
 /// definiteness; O(N)).
+#[inline(always)]
 pub fn diagonal_positive(p: &Covariance) -> bool {
     (0..N).all(|i| {
         let d = p[(i, i)];
@@ -75,6 +76,7 @@ const TOTAL_WORK: usize = {
 /// triangle of `a` (columns `0..j` already hold L): `L[j.., j] = (A[j.., j] − Σ_k
 /// L[j.., k]·L[j, k]) / L[j, j]`. False if the pivot is not finite and positive, i.e. `a`
 /// is not (numerically) positive definite.
+#[inline(always)]
 fn factor_column(a: &mut Covariance, j: usize) -> bool {
     let m = a.as_mut_slice();
     let (done, rest) = m.split_at_mut(j * N);
@@ -156,6 +158,7 @@ impl CovarianceCheck {
     /// P and the copy is not positive definite. On every
     /// [`CHOLESKY_EVERY_UPDATES`]th update a new copy is taken; the
     /// [`CHOLESKY_SLICES`] updates after it each factor a slice of it.
+    #[inline(always)]
     pub fn fails(&mut self, p: &Covariance) -> bool {
         if !diagonal_positive(p) {
             self.updates_since_copy = 0;

@@ -14,6 +14,7 @@ use super::kalman::KalmanCore;
 use super::layout::{vehicle_variance, wheel_block, Covariance, StateVector, M, N};
 use super::linearisation::{Discretisation, SparseRow, Tangents};
 use super::update::{mirror_upper, ChannelUpdates, Stored};
+use super::width::Width;
 use super::{catch_up, FilterOutput, ObserverError, Predicting};
 use skyloop_model::VehicleModel;
 use skyloop_shared_types::config::{ObserverConfig, SensorConfig};
@@ -32,6 +33,9 @@ pub struct Ekf {
     /// Whether channel updates are fused in pairs (always, but for the test that they
     /// equal the sequential ones).
     fuse: bool,
+    /// The instructions the propagation and the update run with ([`Width::detected`]
+    /// unless set; every width gives the same bits).
+    width: Width,
 }
 
 /// What a measurement update did.
@@ -62,7 +66,19 @@ impl Ekf {
             road_event_gate_sq: config.road_event_gate_sigma.powi(2),
             check: CovarianceCheck::default(),
             fuse: true,
+            width: Width::detected(),
         }))
+    }
+
+    /// The instructions its propagation and update run with.
+    pub fn width(&self) -> Width {
+        self.width
+    }
+
+    /// Runs the propagation and the update with `width`'s instructions (the results
+    /// are the same to the bit; for the benchmark and the tests).
+    pub fn set_width(&mut self, width: Width) {
+        self.width = width;
     }
 
     fn reset(&mut self) {
@@ -74,6 +90,7 @@ impl Ekf {
     /// Widens the variance of the wheel's position, velocity, road height and road rate
     /// by the surprise (ν², ν/T squared), so that this and the next updates move the
     /// wheel and its road to the sensor rather than the body. Returns whether it fired.
+    #[inline(always)]
     fn road_event(
         &mut self,
         j: usize,
@@ -112,7 +129,8 @@ impl Ekf {
         self.core.predict_mean(currents);
         match Discretisation::new(&self.core.process.structure, &Tangents::of(&self.core.eval)) {
             Ok(d) => {
-                d.propagate(&mut self.p);
+                let p = &mut self.p;
+                self.width.run(|| d.propagate(p));
                 self.core.process.add_process_noise(&mut self.p);
                 true
             }
@@ -127,6 +145,13 @@ impl Ekf {
     /// positive definite (its diagonal at every update, Cholesky on a cadence) goes back
     /// to its initial value.
     pub fn update(&mut self, m: &Measurement, verdict: &Verdict) -> MeasurementUpdate {
+        let width = self.width;
+        width.run(|| self.update_at_width(m, verdict))
+    }
+
+    /// [`Ekf::update`]'s work, inlined into [`Width::run`]'s code for the width.
+    #[inline(always)]
+    fn update_at_width(&mut self, m: &Measurement, verdict: &Verdict) -> MeasurementUpdate {
         let mut flags = 0;
         self.core.evaluate(m);
         let core = &mut self.core;
@@ -245,11 +270,9 @@ mod tests {
     use crate::Estimator;
     use skyloop_shared_types::config::{embedded, ObserverKind};
 
-    /// On the bump run's measurements (road events included), the channel updates fused
-    /// in pairs give the estimate, the covariance and the NIS of the sequential ones to
-    /// the bit, at every step.
-    #[test]
-    fn fused_channel_updates_equal_the_sequential_ones_bit_for_bit() {
+    /// The first 3 s of the bump run's measurements (road events included), and the
+    /// filter's configuration.
+    fn bump_stream() -> (VehicleModel, SensorConfig, ObserverConfig, Vec<Measurement>) {
         let model = VehicleModel::new(&embedded::vehicle()).unwrap();
         let sensors = embedded::sensors_or_file(None).unwrap();
         let mut config = embedded::observer_or_file(None).unwrap();
@@ -259,27 +282,68 @@ mod tests {
         let mut plant_sensors = skyloop_model::sensors::Sensors::new(&sensors, &model).unwrap();
         let estimator = Estimator::new(&model, &sensors, &config).unwrap();
         let stream = closed_loop_measurements(&model, &scenario, &mut plant_sensors, estimator);
+        assert!(stream.len() > 100);
+        (model, sensors, config, stream)
+    }
+
+    /// Steps `a` and `b` through `stream` and asserts the same estimate, covariance,
+    /// NIS and status to the bit at every step; returns the steps with a road event.
+    fn assert_same_bits(a: &mut Ekf, b: &mut Ekf, stream: &[Measurement]) -> usize {
+        let mut road_events = 0;
+        for m in stream {
+            let out_a = a.step(m);
+            let out_b = b.step(m);
+            assert_eq!(
+                out_a.nis.to_bits(),
+                out_b.nis.to_bits(),
+                "tick {}",
+                m.header.tick
+            );
+            assert_eq!(out_a.status, out_b.status, "tick {}", m.header.tick);
+            for (u, v) in a.core.x.iter().zip(b.core.x.iter()) {
+                assert_eq!(u.to_bits(), v.to_bits(), "tick {}", m.header.tick);
+            }
+            for (u, v) in a.p.iter().zip(b.p.iter()) {
+                assert_eq!(u.to_bits(), v.to_bits(), "tick {}", m.header.tick);
+            }
+            road_events += usize::from(out_a.status.flags & EstimateStatus::ROAD_EVENT != 0);
+        }
+        road_events
+    }
+
+    /// On the bump run's measurements (road events included), the channel updates fused
+    /// in pairs give the estimate, the covariance and the NIS of the sequential ones to
+    /// the bit, at every step.
+    #[test]
+    fn fused_channel_updates_equal_the_sequential_ones_bit_for_bit() {
+        let (model, sensors, config, stream) = bump_stream();
         let mut fused = Ekf::new(&model, &sensors, &config).unwrap();
         let mut sequential = Ekf::new(&model, &sensors, &config).unwrap();
         sequential.fuse = false;
-        let mut road_events = 0;
-        for m in &stream {
-            let a = fused.step(m);
-            let b = sequential.step(m);
-            assert_eq!(a.nis.to_bits(), b.nis.to_bits(), "tick {}", m.header.tick);
-            assert_eq!(a.status, b.status, "tick {}", m.header.tick);
-            for (u, v) in fused.core.x.iter().zip(sequential.core.x.iter()) {
-                assert_eq!(u.to_bits(), v.to_bits(), "tick {}", m.header.tick);
-            }
-            for (u, v) in fused.p.iter().zip(sequential.p.iter()) {
-                assert_eq!(u.to_bits(), v.to_bits(), "tick {}", m.header.tick);
-            }
-            road_events += usize::from(a.status.flags & EstimateStatus::ROAD_EVENT != 0);
-        }
-        assert!(stream.len() > 100);
+        let road_events = assert_same_bits(&mut fused, &mut sequential, &stream);
         assert!(
             road_events > 0,
             "the run should exercise the road-event flush"
         );
+    }
+
+    /// On this CPU, the AVX2 build of the propagation and the update gives the
+    /// baseline's (SSE2) estimate, covariance and NIS to the bit at every step of the
+    /// bump run (with its road events and a Cholesky check on the cadence).
+    #[test]
+    fn the_avx2_arithmetic_equals_the_baseline_bit_for_bit() {
+        let Some(avx2) = Width::avx2() else {
+            eprintln!("this CPU has no AVX2: only the baseline arithmetic runs here");
+            return;
+        };
+        let (model, sensors, config, stream) = bump_stream();
+        let mut wide = Ekf::new(&model, &sensors, &config).unwrap();
+        wide.set_width(avx2);
+        let mut baseline = Ekf::new(&model, &sensors, &config).unwrap();
+        baseline.set_width(Width::BASELINE);
+        assert_eq!((wide.width(), baseline.width()), (avx2, Width::BASELINE));
+        let road_events = assert_same_bits(&mut wide, &mut baseline, &stream);
+        assert!(road_events > 0, "the run should exercise the road events");
+        assert!(stream.len() > 2 * super::super::covariance_check::CHOLESKY_EVERY_UPDATES as usize);
     }
 }

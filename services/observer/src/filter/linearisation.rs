@@ -163,6 +163,7 @@ impl SparseRow {
             .zip(self.value[..self.len].iter().copied())
     }
     /// `row · x`.
+    #[inline(always)]
     pub fn dot(&self, x: &StateVector) -> f64 {
         self.entries().map(|(i, v)| v * x[i]).sum()
     }
@@ -309,6 +310,7 @@ impl Discretisation {
     /// [`Self::solve_in_place`] on `LANES` vectors of `m` at once: vector `l`'s state `i`
     /// is `m[base + i·STATE + l·LANE]` (`STATE = 1, LANE = N`: columns of a column-major
     /// matrix; `STATE = N, LANE = 1`: its rows).
+    #[inline(always)]
     fn solve_lanes<const STATE: usize, const LANE: usize>(&self, m: &mut [f64], base: usize) {
         let cols = &mut m[base..base + (N - 1) * STATE + (LANES - 1) * LANE + 1];
         let at = |i: usize, l: usize| i * STATE + l * LANE;
@@ -370,6 +372,7 @@ impl Discretisation {
     }
 
     /// `P ← A⁻¹ P`, column by column, `LANES` columns at a time.
+    #[inline(always)]
     fn solve_columns(&self, p: &mut Covariance) {
         let slice = p.as_mut_slice();
         let mut c = 0;
@@ -385,6 +388,7 @@ impl Discretisation {
 
     /// `P ← P A⁻ᵀ`, row by row (`A⁻¹` times each row), `LANES` rows at a time (the
     /// lanes contiguous in memory).
+    #[inline(always)]
     fn solve_rows(&self, p: &mut Covariance) {
         const _: () = assert!(N.is_multiple_of(LANES), "solve_rows has no remainder loop");
         let slice = p.as_mut_slice();
@@ -395,6 +399,7 @@ impl Discretisation {
 
     /// `P ← A⁻¹ P A⁻ᵀ`: the columns solved, then the rows (no transpose), then the upper
     /// triangle mirrored into the lower one, so that P is symmetric to the last bit.
+    #[inline(always)]
     pub fn propagate(&self, p: &mut Covariance) {
         self.solve_columns(p);
         self.solve_rows(p);

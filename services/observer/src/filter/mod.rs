@@ -25,12 +25,15 @@ pub mod linearisation;
 mod measurement;
 mod process;
 pub mod update;
+#[allow(unsafe_code)]
+mod width;
 
 pub use ekf::{Ekf, MeasurementUpdate};
 pub use fixed_gain::{FixedGain, GainNotConverged};
 pub use health::{ChannelHealth, Verdict};
 pub use keyframe::KeyframeError;
 pub use measurement::SensorModel;
+pub use width::Width;
 
 use kalman::KalmanCore;
 use skyloop_model::VehicleModel;

@@ -60,6 +60,7 @@ impl ChannelUpdates {
     }
 
     /// Entry `(r, c)` (`r ≤ c`) of P's upper triangle with the pending update applied.
+    #[inline(always)]
     pub fn upper(&self, p: &Covariance, r: usize, c: usize) -> f64 {
         if self.pending {
             p[(r, c)] - self.a[r] * self.k[c]
@@ -75,6 +76,7 @@ impl ChannelUpdates {
     /// ([`mirror_upper`] after [`ChannelUpdates::flush`] makes P whole again). Returns
     /// `ν²/s`, or `None` (and leaves `x`, `P` and what is pending alone) if `s` is not
     /// positive.
+    #[inline(always)]
     pub fn update(
         &mut self,
         x: &mut StateVector,
@@ -107,6 +109,7 @@ impl ChannelUpdates {
     }
 
     /// Stores the pending update, if any, in P's upper triangle.
+    #[inline(always)]
     pub fn flush(&mut self, p: &mut Covariance) {
         if self.pending {
             subtract_outer_upper(p, &self.a, &self.k);
@@ -119,6 +122,7 @@ impl ChannelUpdates {
 /// (whole), or its prefix `0..=i` and then row `i` of the columns after it (upper).
 /// Each entry of the result adds the row's terms in the row's order, so both give the
 /// same sums to the bit.
+#[inline(always)]
 fn times_row(p: &Covariance, stored: Stored, h: &SparseRow) -> StateVector {
     let mut a = StateVector::zeros();
     let ps = p.as_slice();
@@ -140,6 +144,7 @@ fn times_row(p: &Covariance, stored: Stored, h: &SparseRow) -> StateVector {
 
 /// [`times_row`] on the upper triangle of `P − a₁ k₁ᵀ`, each entry of which is formed
 /// as [`subtract_outer_upper`] would store it.
+#[inline(always)]
 fn times_row_pending(
     p: &Covariance,
     h: &SparseRow,
@@ -164,6 +169,7 @@ fn times_row_pending(
 }
 
 /// [`subtract_outer_upper`] with `a₁, k₁` and then with `a₂, k₂`, in one pass.
+#[inline(always)]
 fn subtract_two_outer_upper(
     p: &mut Covariance,
     a1: &StateVector,
@@ -183,6 +189,7 @@ fn subtract_two_outer_upper(
 
 /// `P ← P − a kᵀ` on the upper triangle, over contiguous column prefixes (`k` parallel
 /// to `a`, so the product is symmetric and the lower triangle is its mirror).
+#[inline(always)]
 fn subtract_outer_upper(p: &mut Covariance, a: &StateVector, k: &StateVector) {
     let (as_, ks) = (a.as_slice(), k.as_slice());
     let pm = p.as_mut_slice();
@@ -196,6 +203,7 @@ fn subtract_outer_upper(p: &mut Covariance, a: &StateVector, k: &StateVector) {
 
 /// Copies P's upper triangle into its lower one (after the last channel's update and
 /// [`ChannelUpdates::flush`]), so that P is symmetric to the last bit.
+#[inline(always)]
 pub fn mirror_upper(p: &mut Covariance) {
     let pm = p.as_mut_slice();
     for c in 1..N {
