@@ -4,6 +4,7 @@
 //! `fmi2ValueReference` is `unsigned int`; `fmi2Real` is `double`.
 #![allow(unsafe_code)]
 
+use super::states::{BoundStates, StateApi, StateNames, StateVersion};
 use super::{resolve, resolve_if, Instantiation, Missing, StepOutcome, Wants};
 use crate::messages::Environment;
 use crate::params::SetValue;
@@ -15,7 +16,6 @@ type Component = *mut c_void;
 type Status = c_int;
 type ValueReference = c_uint;
 type Boolean = c_int;
-type FmuState = *mut c_void;
 
 const FMI2_TRUE: Boolean = 1;
 const FMI2_FALSE: Boolean = 0;
@@ -111,23 +111,24 @@ type DoStepFn = unsafe extern "C" fn(
     communication_step_size: f64,
     no_set_fmu_state_prior_to_current_point: Boolean,
 ) -> Status;
-type GetFmuStateFn = unsafe extern "C" fn(c: Component, state: *mut FmuState) -> Status;
-type SetFmuStateFn = unsafe extern "C" fn(c: Component, state: FmuState) -> Status;
-type FreeFmuStateFn = unsafe extern "C" fn(c: Component, state: *mut FmuState) -> Status;
-type SerializedSizeFn =
-    unsafe extern "C" fn(c: Component, state: FmuState, size: *mut usize) -> Status;
-type SerializeFn = unsafe extern "C" fn(
-    c: Component,
-    state: FmuState,
-    serialized: *mut c_char,
-    size: usize,
-) -> Status;
-type DeSerializeFn = unsafe extern "C" fn(
-    c: Component,
-    serialized: *const c_char,
-    size: usize,
-    state: *mut FmuState,
-) -> Status;
+/// The FMI 2.0 spelling of the state functions; `fmi2Byte` is `char`.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Fmi2States;
+
+impl StateVersion for Fmi2States {
+    type Byte = c_char;
+    const NAMES: StateNames = StateNames {
+        get: c"fmi2GetFMUstate",
+        set: c"fmi2SetFMUstate",
+        free: c"fmi2FreeFMUstate",
+        serialized_size: c"fmi2SerializedFMUstateSize",
+        serialize: c"fmi2SerializeFMUstate",
+        deserialize: c"fmi2DeSerializeFMUstate",
+    };
+    fn status(code: Status) -> FmiStatus {
+        FmiStatus::from_fmi2(code)
+    }
+}
 
 /// The FMI 2.0 functions skyloop calls.
 #[derive(Debug, Clone, Copy)]
@@ -144,12 +145,7 @@ pub(crate) struct Api {
     set_integer: Option<SetIntegerFn>,
     set_boolean: Option<SetBooleanFn>,
     set_string: Option<SetStringFn>,
-    get_fmu_state: Option<GetFmuStateFn>,
-    set_fmu_state: Option<SetFmuStateFn>,
-    free_fmu_state: Option<FreeFmuStateFn>,
-    serialized_size: Option<SerializedSizeFn>,
-    serialize: Option<SerializeFn>,
-    deserialize: Option<DeSerializeFn>,
+    states: StateApi<Fmi2States>,
 }
 
 impl Api {
@@ -173,12 +169,7 @@ impl Api {
                 set_integer: resolve_if(kind(V::I32(0)), lib, b"fmi2SetInteger\0")?,
                 set_boolean: resolve_if(kind(V::Bool(false)), lib, b"fmi2SetBoolean\0")?,
                 set_string: resolve_if(kind(V::Text(Default::default())), lib, b"fmi2SetString\0")?,
-                get_fmu_state: resolve_if(wants.state, lib, b"fmi2GetFMUstate\0")?,
-                set_fmu_state: resolve_if(wants.state, lib, b"fmi2SetFMUstate\0")?,
-                free_fmu_state: resolve_if(wants.state, lib, b"fmi2FreeFMUstate\0")?,
-                serialized_size: resolve_if(wants.serialize, lib, b"fmi2SerializedFMUstateSize\0")?,
-                serialize: resolve_if(wants.serialize, lib, b"fmi2SerializeFMUstate\0")?,
-                deserialize: resolve_if(wants.serialize, lib, b"fmi2DeSerializeFMUstate\0")?,
+                states: StateApi::resolve(lib, wants.state, wants.serialize)?,
             })
         }
     }
@@ -342,78 +333,9 @@ impl Instance {
         status(unsafe { (self.api.terminate)(self.c) })
     }
 
-    pub(crate) fn get_state(&mut self) -> (&'static str, FmiStatus, *mut c_void) {
-        let Some(f) = self.api.get_fmu_state else {
-            return ("fmi2GetFMUstate", FmiStatus::Error, std::ptr::null_mut());
-        };
-        let mut state: FmuState = std::ptr::null_mut();
-        // SAFETY: a live component; a null state asks the FMU for a new one.
-        let s = status(unsafe { f(self.c, &mut state) });
-        ("fmi2GetFMUstate", s, state)
-    }
-
-    pub(crate) fn set_state(
-        &mut self,
-        state: *mut c_void,
-        ours: bool,
-    ) -> (&'static str, FmiStatus) {
-        match self.api.set_fmu_state {
-            // SAFETY: a live component and a state it made (`ours`, checked by the caller).
-            Some(f) if ours => ("fmi2SetFMUstate", status(unsafe { f(self.c, state) })),
-            _ => ("fmi2SetFMUstate", FmiStatus::Error),
-        }
-    }
-
-    pub(crate) fn free_state(
-        &mut self,
-        state: *mut c_void,
-        ours: bool,
-    ) -> (&'static str, FmiStatus) {
-        let mut state = state;
-        match self.api.free_fmu_state {
-            // SAFETY: a live component and a state it made, freed once (consumed).
-            Some(f) if ours => ("fmi2FreeFMUstate", status(unsafe { f(self.c, &mut state) })),
-            _ => ("fmi2FreeFMUstate", FmiStatus::Error),
-        }
-    }
-
-    pub(crate) fn serialize_state(
-        &mut self,
-        state: *mut c_void,
-        ours: bool,
-    ) -> Result<Vec<u8>, (&'static str, FmiStatus)> {
-        let (Some(size_fn), Some(serialize), true) =
-            (self.api.serialized_size, self.api.serialize, ours)
-        else {
-            return Err(("fmi2SerializeFMUstate", FmiStatus::Error));
-        };
-        let mut size = 0usize;
-        // SAFETY: a live component, a state it made, a place for the size.
-        let s = status(unsafe { size_fn(self.c, state, &mut size) });
-        super::ok_or("fmi2SerializedFMUstateSize", s)?;
-        let mut bytes = vec![0u8; size];
-        // SAFETY: a buffer of exactly the size the FMU asked for.
-        let s = status(unsafe { serialize(self.c, state, bytes.as_mut_ptr().cast(), size) });
-        super::ok_or("fmi2SerializeFMUstate", s)?;
-        Ok(bytes)
-    }
-
-    pub(crate) fn deserialize_state(
-        &mut self,
-        bytes: &[u8],
-    ) -> (&'static str, FmiStatus, *mut c_void) {
-        let Some(f) = self.api.deserialize else {
-            return (
-                "fmi2DeSerializeFMUstate",
-                FmiStatus::Error,
-                std::ptr::null_mut(),
-            );
-        };
-        let mut state: FmuState = std::ptr::null_mut();
-        // SAFETY: a live component; `bytes` readable for the call; a null state asks for
-        // a new one.
-        let s = status(unsafe { f(self.c, bytes.as_ptr().cast(), bytes.len(), &mut state) });
-        ("fmi2DeSerializeFMUstate", s, state)
+    pub(super) fn states(&mut self) -> BoundStates<'_, Fmi2States> {
+        // SAFETY: a live component, called into only through this borrow of `self`.
+        unsafe { self.api.states.bind(self.c) }
     }
 
     pub(crate) fn free(self) {

@@ -5,6 +5,7 @@
 //! ([`crate::messages::fmi3_log_message`]).
 #![allow(unsafe_code)]
 
+use super::states::{BoundStates, StateApi, StateNames, StateVersion};
 use super::{resolve, resolve_if, Instantiation, Missing, StepOutcome, Wants};
 use crate::messages::{fmi3_log_message, Environment};
 use crate::params::SetValue;
@@ -14,7 +15,6 @@ use std::ffi::{c_char, c_int, c_void};
 
 type Instance3 = *mut c_void;
 type Status = c_int;
-type FmuState = *mut c_void;
 
 type LogMessageFn = unsafe extern "C" fn(
     env: *mut c_void,
@@ -81,23 +81,24 @@ type DoStepFn = unsafe extern "C" fn(
     early_return: *mut bool,
     last_successful_time: *mut f64,
 ) -> Status;
-type GetFmuStateFn = unsafe extern "C" fn(instance: Instance3, state: *mut FmuState) -> Status;
-type SetFmuStateFn = unsafe extern "C" fn(instance: Instance3, state: FmuState) -> Status;
-type FreeFmuStateFn = unsafe extern "C" fn(instance: Instance3, state: *mut FmuState) -> Status;
-type SerializedSizeFn =
-    unsafe extern "C" fn(instance: Instance3, state: FmuState, size: *mut usize) -> Status;
-type SerializeFn = unsafe extern "C" fn(
-    instance: Instance3,
-    state: FmuState,
-    serialized: *mut u8,
-    size: usize,
-) -> Status;
-type DeserializeFn = unsafe extern "C" fn(
-    instance: Instance3,
-    serialized: *const u8,
-    size: usize,
-    state: *mut FmuState,
-) -> Status;
+/// The FMI 3.0 spelling of the state functions; `fmi3Byte` is `uint8_t`.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Fmi3States;
+
+impl StateVersion for Fmi3States {
+    type Byte = u8;
+    const NAMES: StateNames = StateNames {
+        get: c"fmi3GetFMUState",
+        set: c"fmi3SetFMUState",
+        free: c"fmi3FreeFMUState",
+        serialized_size: c"fmi3SerializedFMUStateSize",
+        serialize: c"fmi3SerializeFMUState",
+        deserialize: c"fmi3DeserializeFMUState",
+    };
+    fn status(code: Status) -> FmiStatus {
+        FmiStatus::from_fmi3(code)
+    }
+}
 
 /// The optional scalar setters, resolved for the parameter types the params file sets.
 #[derive(Debug, Clone, Copy, Default)]
@@ -127,12 +128,7 @@ pub(crate) struct Api {
     set_float64: SetFn<f64>,
     do_step: DoStepFn,
     setters: Setters,
-    get_fmu_state: Option<GetFmuStateFn>,
-    set_fmu_state: Option<SetFmuStateFn>,
-    free_fmu_state: Option<FreeFmuStateFn>,
-    serialized_size: Option<SerializedSizeFn>,
-    serialize: Option<SerializeFn>,
-    deserialize: Option<DeserializeFn>,
+    states: StateApi<Fmi3States>,
 }
 
 impl Api {
@@ -165,12 +161,7 @@ impl Api {
                     boolean: resolve_if(kind(V::Bool(false)), lib, b"fmi3SetBoolean\0")?,
                     string: resolve_if(kind(V::Text(Default::default())), lib, b"fmi3SetString\0")?,
                 },
-                get_fmu_state: resolve_if(wants.state, lib, b"fmi3GetFMUState\0")?,
-                set_fmu_state: resolve_if(wants.state, lib, b"fmi3SetFMUState\0")?,
-                free_fmu_state: resolve_if(wants.state, lib, b"fmi3FreeFMUState\0")?,
-                serialized_size: resolve_if(wants.serialize, lib, b"fmi3SerializedFMUStateSize\0")?,
-                serialize: resolve_if(wants.serialize, lib, b"fmi3SerializeFMUState\0")?,
-                deserialize: resolve_if(wants.serialize, lib, b"fmi3DeserializeFMUState\0")?,
+                states: StateApi::resolve(lib, wants.state, wants.serialize)?,
             })
         }
     }
@@ -326,78 +317,9 @@ impl Instance {
         status(unsafe { (self.api.terminate)(self.i) })
     }
 
-    pub(crate) fn get_state(&mut self) -> (&'static str, FmiStatus, *mut c_void) {
-        let Some(f) = self.api.get_fmu_state else {
-            return ("fmi3GetFMUState", FmiStatus::Error, std::ptr::null_mut());
-        };
-        let mut state: FmuState = std::ptr::null_mut();
-        // SAFETY: a live instance; a null state asks the FMU for a new one.
-        let s = status(unsafe { f(self.i, &mut state) });
-        ("fmi3GetFMUState", s, state)
-    }
-
-    pub(crate) fn set_state(
-        &mut self,
-        state: *mut c_void,
-        ours: bool,
-    ) -> (&'static str, FmiStatus) {
-        match self.api.set_fmu_state {
-            // SAFETY: a live instance and a state it made (`ours`, checked by the caller).
-            Some(f) if ours => ("fmi3SetFMUState", status(unsafe { f(self.i, state) })),
-            _ => ("fmi3SetFMUState", FmiStatus::Error),
-        }
-    }
-
-    pub(crate) fn free_state(
-        &mut self,
-        state: *mut c_void,
-        ours: bool,
-    ) -> (&'static str, FmiStatus) {
-        let mut state = state;
-        match self.api.free_fmu_state {
-            // SAFETY: a live instance and a state it made, freed once (consumed).
-            Some(f) if ours => ("fmi3FreeFMUState", status(unsafe { f(self.i, &mut state) })),
-            _ => ("fmi3FreeFMUState", FmiStatus::Error),
-        }
-    }
-
-    pub(crate) fn serialize_state(
-        &mut self,
-        state: *mut c_void,
-        ours: bool,
-    ) -> Result<Vec<u8>, (&'static str, FmiStatus)> {
-        let (Some(size_fn), Some(serialize), true) =
-            (self.api.serialized_size, self.api.serialize, ours)
-        else {
-            return Err(("fmi3SerializeFMUState", FmiStatus::Error));
-        };
-        let mut size = 0usize;
-        // SAFETY: a live instance, a state it made, a place for the size.
-        let s = status(unsafe { size_fn(self.i, state, &mut size) });
-        super::ok_or("fmi3SerializedFMUStateSize", s)?;
-        let mut bytes = vec![0u8; size];
-        // SAFETY: a buffer of exactly the size the FMU asked for.
-        let s = status(unsafe { serialize(self.i, state, bytes.as_mut_ptr(), size) });
-        super::ok_or("fmi3SerializeFMUState", s)?;
-        Ok(bytes)
-    }
-
-    pub(crate) fn deserialize_state(
-        &mut self,
-        bytes: &[u8],
-    ) -> (&'static str, FmiStatus, *mut c_void) {
-        let Some(f) = self.api.deserialize else {
-            return (
-                "fmi3DeserializeFMUState",
-                FmiStatus::Error,
-                std::ptr::null_mut(),
-            );
-        };
-        let mut state: FmuState = std::ptr::null_mut();
-        // SAFETY: a live instance; `bytes` readable for the call; a null state asks for a
-        // new one.
-        let s = status(unsafe { f(self.i, bytes.as_ptr(), bytes.len(), &mut state) });
-        ("fmi3DeserializeFMUState", s, state)
+    pub(super) fn states(&mut self) -> BoundStates<'_, Fmi3States> {
+        // SAFETY: a live instance, called into only through this borrow of `self`.
+        unsafe { self.api.states.bind(self.i) }
     }
 
     pub(crate) fn free(self) {

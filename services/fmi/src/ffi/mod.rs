@@ -15,6 +15,7 @@
 
 pub(crate) mod fmi2;
 pub(crate) mod fmi3;
+mod states;
 
 use crate::messages::Environment;
 use crate::params::SetValue;
@@ -270,43 +271,29 @@ impl Instance {
 
     /// GetFMUstate: a new saved state.
     pub(crate) fn get_state(&mut self) -> Result<StatePtr, (&'static str, FmiStatus)> {
-        let (name, status, ptr) = match self {
-            Instance::V2(i) => i.get_state(),
-            Instance::V3(i) => i.get_state(),
+        let made = match self {
+            Instance::V2(i) => i.states().get(),
+            Instance::V3(i) => i.states().get(),
         };
-        if status.is_ok() && !ptr.is_null() {
-            Ok(StatePtr {
-                owner: self.id(),
-                ptr,
-            })
-        } else {
-            Err((
-                name,
-                if status.is_ok() {
-                    FmiStatus::Error
-                } else {
-                    status
-                },
-            ))
-        }
+        self.new_state(made)
     }
 
     /// SetFMUstate from a state this instance saved.
     pub(crate) fn set_state(&mut self, state: &StatePtr) -> Result<(), (&'static str, FmiStatus)> {
-        let id = self.id();
+        let ours = state.owner == self.id();
         let (name, status) = match self {
-            Instance::V2(i) => i.set_state(state.ptr, state.owner == id),
-            Instance::V3(i) => i.set_state(state.ptr, state.owner == id),
+            Instance::V2(i) => i.states().set(state.ptr, ours),
+            Instance::V3(i) => i.states().set(state.ptr, ours),
         };
         ok_or(name, status)
     }
 
     /// FreeFMUstate of a state this instance saved.
     pub(crate) fn free_state(&mut self, state: StatePtr) -> Result<(), (&'static str, FmiStatus)> {
-        let id = self.id();
+        let ours = state.owner == self.id();
         let (name, status) = match self {
-            Instance::V2(i) => i.free_state(state.ptr, state.owner == id),
-            Instance::V3(i) => i.free_state(state.ptr, state.owner == id),
+            Instance::V2(i) => i.states().free(state.ptr, ours),
+            Instance::V3(i) => i.states().free(state.ptr, ours),
         };
         ok_or(name, status)
     }
@@ -316,10 +303,10 @@ impl Instance {
         &mut self,
         state: &StatePtr,
     ) -> Result<Vec<u8>, (&'static str, FmiStatus)> {
-        let id = self.id();
+        let ours = state.owner == self.id();
         match self {
-            Instance::V2(i) => i.serialize_state(state.ptr, state.owner == id),
-            Instance::V3(i) => i.serialize_state(state.ptr, state.owner == id),
+            Instance::V2(i) => i.states().serialize(state.ptr, ours),
+            Instance::V3(i) => i.states().serialize(state.ptr, ours),
         }
     }
 
@@ -328,10 +315,19 @@ impl Instance {
         &mut self,
         bytes: &[u8],
     ) -> Result<StatePtr, (&'static str, FmiStatus)> {
-        let (name, status, ptr) = match self {
-            Instance::V2(i) => i.deserialize_state(bytes),
-            Instance::V3(i) => i.deserialize_state(bytes),
+        let made = match self {
+            Instance::V2(i) => i.states().deserialize(bytes),
+            Instance::V3(i) => i.states().deserialize(bytes),
         };
+        self.new_state(made)
+    }
+
+    /// The state a Get or DeSerialize call `made` (its name, status and pointer), owned by
+    /// this instance; a null pointer with an OK status is an Error.
+    fn new_state(
+        &self,
+        (name, status, ptr): (&'static str, FmiStatus, *mut c_void),
+    ) -> Result<StatePtr, (&'static str, FmiStatus)> {
         if status.is_ok() && !ptr.is_null() {
             Ok(StatePtr {
                 owner: self.id(),

@@ -1,0 +1,192 @@
+//! The six FMU-state functions (Get/Set/FreeFMUstate, SerializedFMUstateSize,
+//! SerializeFMUstate, DeSerializeFMUstate), once for both versions. Their C types are the
+//! same in `fmi2FunctionTypes.h` and `fmi3FunctionTypes.h` but for the serialised bytes'
+//! pointer (`fmi2Byte` is `char`, `fmi3Byte` `uint8_t`); what else differs — the names'
+//! spelling (`fmi2…FMUstate`, `fmi3…FMUState`) and the status codes — is a
+//! [`StateVersion`], implemented by each version's module.
+#![allow(unsafe_code)]
+
+use super::{resolve_if, symbol_name, Missing};
+use crate::FmiStatus;
+use libloading::os::unix::Library;
+use std::ffi::{c_int, c_void, CStr};
+use std::fmt::Debug;
+
+/// `fmi2Component` / `fmi3Instance`.
+type Handle = *mut c_void;
+/// `fmi2FMUstate` / `fmi3FMUState`.
+type FmuState = *mut c_void;
+/// `fmi2Status` / `fmi3Status`: a C `int`.
+type Status = c_int;
+
+type GetFmuStateFn = unsafe extern "C" fn(instance: Handle, state: *mut FmuState) -> Status;
+type SetFmuStateFn = unsafe extern "C" fn(instance: Handle, state: FmuState) -> Status;
+type FreeFmuStateFn = unsafe extern "C" fn(instance: Handle, state: *mut FmuState) -> Status;
+type SerializedSizeFn =
+    unsafe extern "C" fn(instance: Handle, state: FmuState, size: *mut usize) -> Status;
+type SerializeFn<Byte> = unsafe extern "C" fn(
+    instance: Handle,
+    state: FmuState,
+    serialized: *mut Byte,
+    size: usize,
+) -> Status;
+type DeserializeFn<Byte> = unsafe extern "C" fn(
+    instance: Handle,
+    serialized: *const Byte,
+    size: usize,
+    state: *mut FmuState,
+) -> Status;
+
+/// The names of one version's state functions, as exported.
+#[derive(Debug)]
+pub(super) struct StateNames {
+    pub get: &'static CStr,
+    pub set: &'static CStr,
+    pub free: &'static CStr,
+    pub serialized_size: &'static CStr,
+    pub serialize: &'static CStr,
+    pub deserialize: &'static CStr,
+}
+
+/// What the state functions of FMI 2.0 and FMI 3.0 differ in.
+pub(super) trait StateVersion: Debug + Clone + Copy + 'static {
+    /// `fmi2Byte` / `fmi3Byte`.
+    type Byte;
+    /// The functions' names.
+    const NAMES: StateNames;
+    /// The status a function returned.
+    fn status(code: Status) -> FmiStatus;
+}
+
+/// The state functions of one loaded FMU, each resolved only when wanted.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct StateApi<V: StateVersion> {
+    get: Option<GetFmuStateFn>,
+    set: Option<SetFmuStateFn>,
+    free: Option<FreeFmuStateFn>,
+    serialized_size: Option<SerializedSizeFn>,
+    serialize: Option<SerializeFn<V::Byte>>,
+    deserialize: Option<DeserializeFn<V::Byte>>,
+}
+
+fn name(symbol: &'static CStr) -> &'static str {
+    symbol_name(symbol.to_bytes_with_nul())
+}
+
+impl<V: StateVersion> StateApi<V> {
+    /// Resolves Get/Set/Free if `state` (`canGetAndSetFMUstate`), the serialisation
+    /// functions if `serialize` (`canSerializeFMUstate`).
+    pub(super) fn resolve(lib: &Library, state: bool, serialize: bool) -> Result<Self, Missing> {
+        let n = &V::NAMES;
+        // SAFETY (every call): each symbol is resolved as the type both headers declare
+        // for it (the aliases above, with the version's byte type).
+        unsafe {
+            Ok(Self {
+                get: resolve_if(state, lib, n.get.to_bytes_with_nul())?,
+                set: resolve_if(state, lib, n.set.to_bytes_with_nul())?,
+                free: resolve_if(state, lib, n.free.to_bytes_with_nul())?,
+                serialized_size: resolve_if(serialize, lib, n.serialized_size.to_bytes_with_nul())?,
+                serialize: resolve_if(serialize, lib, n.serialize.to_bytes_with_nul())?,
+                deserialize: resolve_if(serialize, lib, n.deserialize.to_bytes_with_nul())?,
+            })
+        }
+    }
+
+    /// The functions bound to `instance`, for as long as `self` is borrowed.
+    ///
+    /// # Safety
+    /// `instance` must be a live instance of the FMU these functions were resolved from,
+    /// for the whole borrow, and not be called into from elsewhere meanwhile.
+    pub(super) unsafe fn bind(&self, instance: Handle) -> BoundStates<'_, V> {
+        BoundStates {
+            api: self,
+            instance,
+        }
+    }
+}
+
+/// The state functions of one live instance ([`StateApi::bind`]).
+pub(super) struct BoundStates<'a, V: StateVersion> {
+    api: &'a StateApi<V>,
+    instance: Handle,
+}
+
+impl<V: StateVersion> BoundStates<'_, V> {
+    /// GetFMUstate: a new saved state (null when the call failed).
+    pub(super) fn get(&self) -> (&'static str, FmiStatus, FmuState) {
+        let call = name(V::NAMES.get);
+        let Some(f) = self.api.get else {
+            return (call, FmiStatus::Error, std::ptr::null_mut());
+        };
+        let mut state: FmuState = std::ptr::null_mut();
+        // SAFETY: a live instance (`bind`'s contract); a null state asks the FMU for a new one.
+        let s = V::status(unsafe { f(self.instance, &mut state) });
+        (call, s, state)
+    }
+
+    /// SetFMUstate, if the state is `ours` (the instance made it and has not freed it).
+    pub(super) fn set(&self, state: FmuState, ours: bool) -> (&'static str, FmiStatus) {
+        let call = name(V::NAMES.set);
+        match self.api.set {
+            // SAFETY: a live instance and a state it made (`ours`, checked by the caller).
+            Some(f) if ours => (call, V::status(unsafe { f(self.instance, state) })),
+            _ => (call, FmiStatus::Error),
+        }
+    }
+
+    /// FreeFMUstate, if the state is `ours` (it is not used again).
+    pub(super) fn free(&self, state: FmuState, ours: bool) -> (&'static str, FmiStatus) {
+        let call = name(V::NAMES.free);
+        let mut state = state;
+        match self.api.free {
+            // SAFETY: a live instance and a state it made, freed once (the caller's).
+            Some(f) if ours => (call, V::status(unsafe { f(self.instance, &mut state) })),
+            _ => (call, FmiStatus::Error),
+        }
+    }
+
+    /// SerializedFMUstateSize, then SerializeFMUstate into a buffer of that size, if the
+    /// state is `ours`.
+    pub(super) fn serialize(
+        &self,
+        state: FmuState,
+        ours: bool,
+    ) -> Result<Vec<u8>, (&'static str, FmiStatus)> {
+        let n = &V::NAMES;
+        let (Some(size_fn), Some(serialize), true) =
+            (self.api.serialized_size, self.api.serialize, ours)
+        else {
+            return Err((name(n.serialize), FmiStatus::Error));
+        };
+        let mut size = 0usize;
+        // SAFETY: a live instance, a state it made, a place for the size.
+        let s = V::status(unsafe { size_fn(self.instance, state, &mut size) });
+        super::ok_or(name(n.serialized_size), s)?;
+        let mut bytes = vec![0u8; size];
+        // SAFETY: a buffer of exactly the size the FMU asked for.
+        let s =
+            V::status(unsafe { serialize(self.instance, state, bytes.as_mut_ptr().cast(), size) });
+        super::ok_or(name(n.serialize), s)?;
+        Ok(bytes)
+    }
+
+    /// DeSerializeFMUstate: a new saved state from `bytes` (null when the call failed).
+    pub(super) fn deserialize(&self, bytes: &[u8]) -> (&'static str, FmiStatus, FmuState) {
+        let call = name(V::NAMES.deserialize);
+        let Some(f) = self.api.deserialize else {
+            return (call, FmiStatus::Error, std::ptr::null_mut());
+        };
+        let mut state: FmuState = std::ptr::null_mut();
+        // SAFETY: a live instance; `bytes` readable for the call; a null state asks for
+        // a new one.
+        let s = V::status(unsafe {
+            f(
+                self.instance,
+                bytes.as_ptr().cast(),
+                bytes.len(),
+                &mut state,
+            )
+        });
+        (call, s, state)
+    }
+}
