@@ -12,9 +12,10 @@
 use crate::xml_prepass::{prepass, Prepassed};
 use crate::FmuError;
 use fmi_schema::fmi3::{
-    AbstractVariableTrait, ArrayableVariableTrait, InitializableVariableTrait, TypeDefinition,
-    TypedVariableTrait, Variable,
+    AbstractVariableTrait, ArrayableVariableTrait, FmiClock, InitializableVariableTrait,
+    TypeDefinition, TypedVariableTrait, Variable,
 };
+use fmi_schema::traits::FmiInterfaceType;
 use std::fmt;
 use std::path::Path;
 
@@ -269,17 +270,62 @@ fn catch<T>(parse: impl FnOnce() -> Result<T, fmi_schema::Error>) -> Result<T, S
     }
 }
 
+/// The causality an attribute `causality="name"` declares (either version's spelling);
+/// `local`, the standard's default, for any other. fmi-schema's enums are read through
+/// their XML names (`Display`), so that one mapping serves both versions and the
+/// variables only the pre-pass reads.
+fn causality_named(name: &str) -> Causality {
+    match name {
+        "parameter" => Causality::Parameter,
+        "calculatedParameter" => Causality::CalculatedParameter,
+        "input" => Causality::Input,
+        "output" => Causality::Output,
+        "independent" => Causality::Independent,
+        "dependent" => Causality::Dependent,
+        "structuralParameter" => Causality::StructuralParameter,
+        _ => Causality::Local,
+    }
+}
+
+/// The variability an attribute `variability="name"` declares; `discrete` for any other
+/// (as [`causality_named`]).
+fn variability_named(name: &str) -> Variability {
+    match name {
+        "constant" => Variability::Constant,
+        "fixed" => Variability::Fixed,
+        "tunable" => Variability::Tunable,
+        "continuous" => Variability::Continuous,
+        _ => Variability::Discrete,
+    }
+}
+
+/// The CoSimulation element, read through the interface both versions' schemas share;
+/// `fixedInternalStepSize` is FMI 3.0's only.
+fn co_simulation(
+    cs: &impl FmiInterfaceType,
+    fixed_internal_step_size_s: Option<f64>,
+) -> CoSimulation {
+    CoSimulation {
+        model_identifier: cs.model_identifier().to_string(),
+        capabilities: Capabilities {
+            needs_execution_tool: cs.needs_execution_tool().unwrap_or(false),
+            can_be_instantiated_only_once_per_process: cs
+                .can_be_instantiated_only_once_per_process()
+                .unwrap_or(false),
+            can_get_and_set_fmu_state: cs.can_get_and_set_fmu_state().unwrap_or(false),
+            can_serialize_fmu_state: cs.can_serialize_fmu_state().unwrap_or(false),
+            fixed_internal_step_size_s,
+        },
+    }
+}
+
 fn from_fmi2(md: fmi_schema::fmi2::Fmi2ModelDescription, pre: &Prepassed) -> FmuDescription {
-    use fmi_schema::fmi2::{
-        Causality as C, ScalarVariableElement as E, SimpleTypeElement, Variability as V,
-    };
-    let type_unit = |declared: &Option<String>| -> Option<String> {
-        let name = declared.as_deref()?;
-        md.type_definitions
-            .as_ref()?
-            .types
+    use fmi_schema::fmi2::{ScalarVariableElement as E, SimpleTypeElement};
+    let type_unit = |type_name: &str| {
+        let types = &md.type_definitions.as_ref()?.types;
+        types
             .iter()
-            .find(|t| t.name == name)
+            .find(|t| t.name == type_name)
             .and_then(|t| match &t.elem {
                 SimpleTypeElement::Real(r) => r.unit.clone(),
                 _ => None,
@@ -308,29 +354,14 @@ fn from_fmi2(md: fmi_schema::fmi2::Fmi2ModelDescription, pre: &Prepassed) -> Fmu
                 E::String => (VariableType::String, None, None),
                 E::Enumeration => (VariableType::Other("Enumeration".to_string()), None, None),
             };
-            let causality = match sv.causality {
-                C::Parameter => Causality::Parameter,
-                C::CalculatedParameter => Causality::CalculatedParameter,
-                C::Input => Causality::Input,
-                C::Output => Causality::Output,
-                C::Local => Causality::Local,
-                C::Independent => Causality::Independent,
-            };
+            let causality = causality_named(&sv.causality.to_string());
             let variability = match sv.variability {
-                Some(V::Constant) => Variability::Constant,
-                Some(V::Fixed) => Variability::Fixed,
-                Some(V::Tunable) => Variability::Tunable,
-                Some(V::Discrete) => Variability::Discrete,
-                Some(V::Continuous) => Variability::Continuous,
+                Some(v) => variability_named(&v.to_string()),
                 // The standard's default is continuous, which only a Real can be.
                 None if var_type == VariableType::Float64 => Variability::Continuous,
                 None => Variability::Discrete,
             };
-            let unit = pre
-                .units
-                .get(&sv.name)
-                .cloned()
-                .or_else(|| type_unit(&declared));
+            let unit = pre.unit(&sv.name, declared.as_deref(), type_unit);
             FmuVariable {
                 name: sv.name.clone(),
                 value_reference: sv.value_reference,
@@ -349,77 +380,73 @@ fn from_fmi2(md: fmi_schema::fmi2::Fmi2ModelDescription, pre: &Prepassed) -> Fmu
         model_name: md.model_name.clone(),
         instantiation_token: md.guid.clone(),
         generation_tool: md.generation_tool.clone(),
-        co_simulation: md.co_simulation.as_ref().map(|cs| CoSimulation {
-            model_identifier: cs.model_identifier.clone(),
-            capabilities: Capabilities {
-                needs_execution_tool: cs.needs_execution_tool.unwrap_or(false),
-                can_be_instantiated_only_once_per_process: cs
-                    .can_be_instantiated_only_once_per_process
-                    .unwrap_or(false),
-                can_get_and_set_fmu_state: cs.can_get_and_set_fmu_state.unwrap_or(false),
-                can_serialize_fmu_state: cs.can_serialize_fmu_state.unwrap_or(false),
-                fixed_internal_step_size_s: None,
-            },
-        }),
+        co_simulation: md.co_simulation.as_ref().map(|cs| co_simulation(cs, None)),
         has_model_exchange: md.model_exchange.is_some(),
         default_step_size_s: md.default_experiment.as_ref().and_then(|d| d.step_size),
         variables,
     }
 }
 
-/// Type, start value and declared type of one FMI 3.0 variable.
-fn fmi3_type(v: &Variable) -> (VariableType, Option<StartValue>, Option<String>) {
-    fn first<T: Copy>(s: Option<&[T]>) -> Option<T> {
-        s.and_then(|s| s.first().copied())
-    }
-    let int = |bits, signed| VariableType::Int { bits, signed };
+/// Type, first start value and declared type of one FMI 3.0 variable.
+type Fmi3Type = (VariableType, Option<StartValue>, Option<String>);
+
+/// The first of `x`'s start values, as `to` maps it.
+fn first_start<S: Copy>(
+    x: &impl InitializableVariableTrait<StartType = S>,
+    to: impl FnOnce(S) -> StartValue,
+) -> Option<StartValue> {
+    x.start().and_then(|s| s.first().copied()).map(to)
+}
+
+/// A signed integer variable of `bits` bits (its declared type is not needed).
+fn signed<S: Copy + Into<i64>>(
+    x: &impl InitializableVariableTrait<StartType = S>,
+    bits: u8,
+) -> Fmi3Type {
+    let start = first_start(x, |s| StartValue::Int(s.into()));
+    (VariableType::Int { bits, signed: true }, start, None)
+}
+
+/// An unsigned integer variable of `bits` bits.
+fn unsigned<S: Copy + Into<u64>>(
+    x: &impl InitializableVariableTrait<StartType = S>,
+    bits: u8,
+) -> Fmi3Type {
+    let start = first_start(x, |s| StartValue::UInt(s.into()));
+    (
+        VariableType::Int {
+            bits,
+            signed: false,
+        },
+        start,
+        None,
+    )
+}
+
+/// Type, start value and declared type of one FMI 3.0 variable; an array is `Other`.
+fn fmi3_type(v: &Variable) -> Fmi3Type {
     let declared = |t: &dyn TypedVariableTrait| t.declared_type().map(str::to_string);
     let (ty, start, decl) = match v {
         Variable::Float64(x) => (
             VariableType::Float64,
-            first(x.start()).map(StartValue::Float),
+            first_start(x, StartValue::Float),
             declared(x),
         ),
-        Variable::Float32(x) => (
-            VariableType::Float32,
-            first(x.start()).map(|s| StartValue::Float(f64::from(s))),
-            declared(x),
-        ),
-        Variable::Int8(x) => (
-            int(8, true),
-            first(x.start()).map(|s| StartValue::Int(s.into())),
-            None,
-        ),
-        Variable::UInt8(x) => (
-            int(8, false),
-            first(x.start()).map(|s| StartValue::UInt(s.into())),
-            None,
-        ),
-        Variable::Int16(x) => (
-            int(16, true),
-            first(x.start()).map(|s| StartValue::Int(s.into())),
-            None,
-        ),
-        Variable::UInt16(x) => (
-            int(16, false),
-            first(x.start()).map(|s| StartValue::UInt(s.into())),
-            None,
-        ),
-        Variable::Int32(x) => (
-            int(32, true),
-            first(x.start()).map(|s| StartValue::Int(s.into())),
-            None,
-        ),
-        Variable::UInt32(x) => (
-            int(32, false),
-            first(x.start()).map(|s| StartValue::UInt(s.into())),
-            None,
-        ),
-        Variable::Int64(x) => (int(64, true), first(x.start()).map(StartValue::Int), None),
-        Variable::UInt64(x) => (int(64, false), first(x.start()).map(StartValue::UInt), None),
+        Variable::Float32(x) => {
+            let start = first_start(x, |s| StartValue::Float(f64::from(s)));
+            (VariableType::Float32, start, declared(x))
+        }
+        Variable::Int8(x) => signed(x, 8),
+        Variable::UInt8(x) => unsigned(x, 8),
+        Variable::Int16(x) => signed(x, 16),
+        Variable::UInt16(x) => unsigned(x, 16),
+        Variable::Int32(x) => signed(x, 32),
+        Variable::UInt32(x) => unsigned(x, 32),
+        Variable::Int64(x) => signed(x, 64),
+        Variable::UInt64(x) => unsigned(x, 64),
         Variable::Boolean(x) => (
             VariableType::Boolean,
-            first(x.start()).map(StartValue::Bool),
+            first_start(x, StartValue::Bool),
             None,
         ),
         Variable::String(x) => (
@@ -430,22 +457,7 @@ fn fmi3_type(v: &Variable) -> (VariableType, Option<StartValue>, Option<String>)
         Variable::Binary(_) => (VariableType::Other("Binary".to_string()), None, None),
         Variable::Clock(_) => (VariableType::Other("Clock".to_string()), None, None),
     };
-    let dims = match v {
-        Variable::Float64(x) => x.dimensions().len(),
-        Variable::Float32(x) => x.dimensions().len(),
-        Variable::Int8(x) => x.dimensions().len(),
-        Variable::UInt8(x) => x.dimensions().len(),
-        Variable::Int16(x) => x.dimensions().len(),
-        Variable::UInt16(x) => x.dimensions().len(),
-        Variable::Int32(x) => x.dimensions().len(),
-        Variable::UInt32(x) => x.dimensions().len(),
-        Variable::Int64(x) => x.dimensions().len(),
-        Variable::UInt64(x) => x.dimensions().len(),
-        Variable::Boolean(x) => x.dimensions().len(),
-        Variable::String(x) => x.dimensions().len(),
-        Variable::Binary(x) => x.dimensions().len(),
-        Variable::Clock(_) => 0,
-    };
+    let dims = as_arrayable(v).map_or(0, |a| a.dimensions().len());
     if dims > 0 {
         let name = ty.name(FmiVersion::Fmi3);
         return (VariableType::Other(format!("{name} array")), start, decl);
@@ -453,38 +465,41 @@ fn fmi3_type(v: &Variable) -> (VariableType, Option<StartValue>, Option<String>)
     (ty, start, decl)
 }
 
-fn as_abstract(v: &Variable) -> &dyn AbstractVariableTrait {
+/// The variable as an arrayable one (every type but Clock), or the Clock.
+fn as_arrayable(v: &Variable) -> Result<&dyn ArrayableVariableTrait, &FmiClock> {
     match v {
-        Variable::Int8(x) => x,
-        Variable::UInt8(x) => x,
-        Variable::Int16(x) => x,
-        Variable::UInt16(x) => x,
-        Variable::Int32(x) => x,
-        Variable::UInt32(x) => x,
-        Variable::Int64(x) => x,
-        Variable::UInt64(x) => x,
-        Variable::Float32(x) => x,
-        Variable::Float64(x) => x,
-        Variable::Boolean(x) => x,
-        Variable::String(x) => x,
-        Variable::Binary(x) => x,
-        Variable::Clock(x) => x,
+        Variable::Int8(x) => Ok(x),
+        Variable::UInt8(x) => Ok(x),
+        Variable::Int16(x) => Ok(x),
+        Variable::UInt16(x) => Ok(x),
+        Variable::Int32(x) => Ok(x),
+        Variable::UInt32(x) => Ok(x),
+        Variable::Int64(x) => Ok(x),
+        Variable::UInt64(x) => Ok(x),
+        Variable::Float32(x) => Ok(x),
+        Variable::Float64(x) => Ok(x),
+        Variable::Boolean(x) => Ok(x),
+        Variable::String(x) => Ok(x),
+        Variable::Binary(x) => Ok(x),
+        Variable::Clock(x) => Err(x),
+    }
+}
+
+fn as_abstract(v: &Variable) -> &dyn AbstractVariableTrait {
+    match as_arrayable(v) {
+        Ok(a) => a,
+        Err(clock) => clock,
     }
 }
 
 fn from_fmi3(md: fmi_schema::fmi3::Fmi3ModelDescription, pre: &Prepassed) -> FmuDescription {
-    use fmi_schema::fmi3::{Causality as C, Variability as V};
-    let type_unit = |declared: &Option<String>| -> Option<String> {
-        let name = declared.as_deref()?;
-        md.type_definitions
-            .as_ref()?
-            .type_definitions
-            .iter()
-            .find_map(|t| match t {
-                TypeDefinition::Float64(f) if f.name == name => f.unit.clone(),
-                TypeDefinition::Float32(f) if f.name == name => f.unit.clone(),
-                _ => None,
-            })
+    let type_unit = |type_name: &str| {
+        let types = &md.type_definitions.as_ref()?.type_definitions;
+        types.iter().find_map(|t| match t {
+            TypeDefinition::Float64(f) if f.name == type_name => f.unit.clone(),
+            TypeDefinition::Float32(f) if f.name == type_name => f.unit.clone(),
+            _ => None,
+        })
     };
     let mut variables: Vec<FmuVariable> = md
         .model_variables
@@ -493,31 +508,12 @@ fn from_fmi3(md: fmi_schema::fmi3::Fmi3ModelDescription, pre: &Prepassed) -> Fmu
         .map(|v| {
             let a = as_abstract(v);
             let (var_type, start, declared) = fmi3_type(v);
-            let causality = match a.causality() {
-                C::Parameter => Causality::Parameter,
-                C::CalculatedParameter => Causality::CalculatedParameter,
-                C::Input => Causality::Input,
-                C::Output => Causality::Output,
-                C::Local => Causality::Local,
-                C::Independent => Causality::Independent,
-                C::Dependent => Causality::Dependent,
-                C::StructuralParameter => Causality::StructuralParameter,
-            };
-            let variability = match a.variability() {
-                V::Constant => Variability::Constant,
-                V::Fixed => Variability::Fixed,
-                V::Tunable => Variability::Tunable,
-                V::Discrete => Variability::Discrete,
-                V::Continuous => Variability::Continuous,
-            };
+            let causality = causality_named(&a.causality().to_string());
+            let variability = variability_named(&a.variability().to_string());
             FmuVariable {
                 name: a.name().to_string(),
                 value_reference: a.value_reference(),
-                unit: pre
-                    .units
-                    .get(a.name())
-                    .cloned()
-                    .or_else(|| type_unit(&declared)),
+                unit: pre.unit(a.name(), declared.as_deref(), type_unit),
                 var_type,
                 causality,
                 variability,
@@ -530,23 +526,8 @@ fn from_fmi3(md: fmi_schema::fmi3::Fmi3ModelDescription, pre: &Prepassed) -> Fmu
         name: u.name.clone(),
         value_reference: u.value_reference,
         var_type: VariableType::Other(u.element.clone()),
-        causality: match u.causality.as_str() {
-            "parameter" => Causality::Parameter,
-            "calculatedParameter" => Causality::CalculatedParameter,
-            "input" => Causality::Input,
-            "output" => Causality::Output,
-            "independent" => Causality::Independent,
-            "dependent" => Causality::Dependent,
-            "structuralParameter" => Causality::StructuralParameter,
-            _ => Causality::Local,
-        },
-        variability: match u.variability.as_str() {
-            "constant" => Variability::Constant,
-            "fixed" => Variability::Fixed,
-            "tunable" => Variability::Tunable,
-            "continuous" => Variability::Continuous,
-            _ => Variability::Discrete,
-        },
+        causality: causality_named(&u.causality),
+        variability: variability_named(&u.variability),
         start: None,
         unit: None,
         description: u.description.clone(),
@@ -557,18 +538,8 @@ fn from_fmi3(md: fmi_schema::fmi3::Fmi3ModelDescription, pre: &Prepassed) -> Fmu
         model_name: md.model_name.clone(),
         instantiation_token: md.instantiation_token.clone(),
         generation_tool: md.generation_tool.clone(),
-        co_simulation: md.co_simulation.as_ref().map(|cs| CoSimulation {
-            model_identifier: cs.model_identifier.clone(),
-            capabilities: Capabilities {
-                needs_execution_tool: cs.needs_execution_tool.unwrap_or(false),
-                can_be_instantiated_only_once_per_process: cs
-                    .can_be_instantiated_only_once_per_process
-                    .unwrap_or(false),
-                can_get_and_set_fmu_state: cs.can_get_and_set_fmu_state.unwrap_or(false),
-                can_serialize_fmu_state: cs.can_serialize_fmu_state.unwrap_or(false),
-                fixed_internal_step_size_s: cs.fixed_internal_step_size,
-            },
-        }),
+        co_simulation: (md.co_simulation.as_ref())
+            .map(|cs| co_simulation(cs, cs.fixed_internal_step_size)),
         has_model_exchange: md.model_exchange.is_some(),
         default_step_size_s: md.default_experiment.as_ref().and_then(|d| d.step_size),
         variables,

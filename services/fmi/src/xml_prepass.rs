@@ -38,6 +38,22 @@ pub(crate) struct Prepassed {
     pub unread_variables: Vec<UnreadVariable>,
 }
 
+impl Prepassed {
+    /// The unit of the variable called `name`: its own `unit` attribute, else that of its
+    /// declared type (`declared_type`), as `type_unit` finds it in the type definitions.
+    pub(crate) fn unit(
+        &self,
+        name: &str,
+        declared_type: Option<&str>,
+        type_unit: impl FnOnce(&str) -> Option<String>,
+    ) -> Option<String> {
+        self.units
+            .get(name)
+            .cloned()
+            .or_else(|| declared_type.and_then(type_unit))
+    }
+}
+
 /// An FMI 3.0 variable fmi-schema 0.8 skips (an `Enumeration`), as its attributes say.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub(crate) struct UnreadVariable {
