@@ -176,16 +176,19 @@ impl CoSimulationSlave for LawSlave {
         self.state.fmi_state
     }
 
+    fn fmi_state_mut(&mut self) -> &mut FmiState {
+        &mut self.state.fmi_state
+    }
+
     fn time_s(&self) -> f64 {
         self.state.start_time_s + self.state.tick as f64 * self.tick_s
     }
 
-    fn setup_experiment(
+    fn take_experiment(
         &mut self,
         start_time_s: f64,
         _stop_time_s: Option<f64>,
     ) -> Result<(), SlaveError> {
-        check(Call::SetupExperiment, self.state.fmi_state)?;
         if !start_time_s.is_finite() {
             return Err(SlaveError::Experiment {
                 what: "startTime",
@@ -194,24 +197,6 @@ impl CoSimulationSlave for LawSlave {
             });
         }
         self.state.start_time_s = start_time_s;
-        Ok(())
-    }
-
-    fn enter_initialization_mode(&mut self) -> Result<(), SlaveError> {
-        check(Call::EnterInitializationMode, self.state.fmi_state)?;
-        self.state.fmi_state = FmiState::InitializationMode;
-        Ok(())
-    }
-
-    fn exit_initialization_mode(&mut self) -> Result<(), SlaveError> {
-        check(Call::ExitInitializationMode, self.state.fmi_state)?;
-        self.state.fmi_state = FmiState::StepMode;
-        Ok(())
-    }
-
-    fn terminate(&mut self) -> Result<(), SlaveError> {
-        check(Call::Terminate, self.state.fmi_state)?;
-        self.state.fmi_state = FmiState::Terminated;
         Ok(())
     }
 

@@ -338,16 +338,19 @@ impl CoSimulationSlave for PlantSlave {
         self.state.fmi_state
     }
 
+    fn fmi_state_mut(&mut self) -> &mut FmiState {
+        &mut self.state.fmi_state
+    }
+
     fn time_s(&self) -> f64 {
         self.state.run.as_ref().map_or(0.0, |r| r.plant.time_s())
     }
 
-    fn setup_experiment(
+    fn take_experiment(
         &mut self,
         start_time_s: f64,
         stop_time_s: Option<f64>,
     ) -> Result<(), SlaveError> {
-        check(Call::SetupExperiment, self.state.fmi_state)?;
         if !(start_time_s.is_finite() && start_time_s.abs() <= 1e-9) {
             return Err(SlaveError::Experiment {
                 what: "startTime",
@@ -368,22 +371,8 @@ impl CoSimulationSlave for PlantSlave {
         Ok(())
     }
 
-    fn enter_initialization_mode(&mut self) -> Result<(), SlaveError> {
-        check(Call::EnterInitializationMode, self.state.fmi_state)?;
-        self.state.fmi_state = FmiState::InitializationMode;
-        Ok(())
-    }
-
-    fn exit_initialization_mode(&mut self) -> Result<(), SlaveError> {
-        check(Call::ExitInitializationMode, self.state.fmi_state)?;
+    fn prepare_step_mode(&mut self) -> Result<(), SlaveError> {
         self.run()?;
-        self.state.fmi_state = FmiState::StepMode;
-        Ok(())
-    }
-
-    fn terminate(&mut self) -> Result<(), SlaveError> {
-        check(Call::Terminate, self.state.fmi_state)?;
-        self.state.fmi_state = FmiState::Terminated;
         Ok(())
     }
 

@@ -12,7 +12,7 @@ use crate::fmi_version::FmiVersion;
 use crate::kind::ExportKind;
 use crate::law_slave::{LawSlave, LawState};
 use crate::plant_slave::{PlantSlave, PlantState};
-use crate::state_machine::FmiState;
+use crate::state_machine::{advance, check, Call, FmiState};
 
 /// A saved FMU state (`fmi2GetFMUstate` / `fmi3GetFMUState`): everything the slave's
 /// future depends on.
@@ -30,21 +30,48 @@ pub trait CoSimulationSlave: Send {
     fn kind(&self) -> ExportKind;
     /// Where it is in its life.
     fn fmi_state(&self) -> FmiState;
+    /// The same, for the life-cycle calls below to move it on.
+    fn fmi_state_mut(&mut self) -> &mut FmiState;
     /// Its present time, s.
     fn time_s(&self) -> f64;
     /// Sets the start and (if defined) stop time (FMI 2.0 `fmi2SetupExperiment`, FMI 3.0's
-    /// `fmi3EnterInitializationMode` arguments); the tolerance is not used.
+    /// `fmi3EnterInitializationMode` arguments); the tolerance is not used. Allowed in the
+    /// instantiated state only; then [`CoSimulationSlave::take_experiment`].
     fn setup_experiment(
+        &mut self,
+        start_time_s: f64,
+        stop_time_s: Option<f64>,
+    ) -> Result<(), SlaveError> {
+        check(Call::SetupExperiment, self.fmi_state())?;
+        self.take_experiment(start_time_s, stop_time_s)
+    }
+    /// What [`CoSimulationSlave::setup_experiment`] does once allowed: checks the times
+    /// and keeps them.
+    fn take_experiment(
         &mut self,
         start_time_s: f64,
         stop_time_s: Option<f64>,
     ) -> Result<(), SlaveError>;
     /// Enters initialization mode.
-    fn enter_initialization_mode(&mut self) -> Result<(), SlaveError>;
-    /// Checks the parameters and enters step mode.
-    fn exit_initialization_mode(&mut self) -> Result<(), SlaveError>;
+    fn enter_initialization_mode(&mut self) -> Result<(), SlaveError> {
+        advance(Call::EnterInitializationMode, self.fmi_state_mut())
+    }
+    /// Checks the parameters ([`CoSimulationSlave::prepare_step_mode`]) and enters step
+    /// mode; a refusal leaves it in initialization mode.
+    fn exit_initialization_mode(&mut self) -> Result<(), SlaveError> {
+        check(Call::ExitInitializationMode, self.fmi_state())?;
+        self.prepare_step_mode()?;
+        advance(Call::ExitInitializationMode, self.fmi_state_mut())
+    }
+    /// What leaving initialization mode needs first (the plant builds its run from the
+    /// parameters); nothing unless a slave says so.
+    fn prepare_step_mode(&mut self) -> Result<(), SlaveError> {
+        Ok(())
+    }
     /// Terminates.
-    fn terminate(&mut self) -> Result<(), SlaveError>;
+    fn terminate(&mut self) -> Result<(), SlaveError> {
+        advance(Call::Terminate, self.fmi_state_mut())
+    }
     /// Back to the instantiated state with every start value.
     fn reset(&mut self);
     /// Sets Real variables.

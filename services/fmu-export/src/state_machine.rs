@@ -92,6 +92,20 @@ impl Call {
         }
     }
 
+    /// The state the call leaves the instance in, for the calls that move it on.
+    fn leads_to(self) -> Option<FmiState> {
+        match self {
+            Call::EnterInitializationMode => Some(FmiState::InitializationMode),
+            Call::ExitInitializationMode => Some(FmiState::StepMode),
+            Call::Terminate => Some(FmiState::Terminated),
+            Call::SetupExperiment
+            | Call::SetInput
+            | Call::SetParameter
+            | Call::Get
+            | Call::DoStep => None,
+        }
+    }
+
     fn allowed_in(self, s: FmiState) -> bool {
         use FmiState::*;
         match self {
@@ -117,6 +131,17 @@ pub fn check(call: Call, s: FmiState) -> Result<(), SlaveError> {
     }
 }
 
+/// Makes `call` in `*state`: refused (the state unchanged) unless [`check`] allows it,
+/// else `*state` is moved on to where the call leads (enter and exit initialization mode,
+/// terminate).
+pub fn advance(call: Call, state: &mut FmiState) -> Result<(), SlaveError> {
+    check(call, *state)?;
+    if let Some(next) = call.leads_to() {
+        *state = next;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -134,6 +159,22 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert_eq!(e, "terminate is not allowed in the instantiated state");
+    }
+
+    #[test]
+    fn advance_moves_on_only_when_allowed() {
+        use FmiState::*;
+        let mut s = Instantiated;
+        advance(Call::EnterInitializationMode, &mut s).unwrap();
+        assert_eq!(s, InitializationMode);
+        assert!(advance(Call::Terminate, &mut s).is_err());
+        assert_eq!(s, InitializationMode);
+        advance(Call::ExitInitializationMode, &mut s).unwrap();
+        assert_eq!(s, StepMode);
+        advance(Call::SetInput, &mut s).unwrap();
+        assert_eq!(s, StepMode);
+        advance(Call::Terminate, &mut s).unwrap();
+        assert_eq!(s, Terminated);
     }
 
     #[test]
