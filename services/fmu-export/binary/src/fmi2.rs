@@ -183,21 +183,17 @@ extern "C" fn fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status {
 /// `fmi2ExitInitializationMode`: checks the parameters (a refused one is named).
 #[no_mangle]
 extern "C" fn fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status {
-    guarded(c, "fmi2ExitInitializationMode", |inst| {
-        inst.slave.exit_initialization_mode()?;
-        inst.event("initialized");
-        Ok(())
-    })
+    guarded(
+        c,
+        "fmi2ExitInitializationMode",
+        Instance::exit_initialization_mode,
+    )
 }
 
 /// `fmi2Terminate`.
 #[no_mangle]
 extern "C" fn fmi2Terminate(c: Fmi2Component) -> Fmi2Status {
-    guarded(c, "fmi2Terminate", |inst| {
-        inst.slave.terminate()?;
-        inst.event("terminated");
-        Ok(())
-    })
+    guarded(c, "fmi2Terminate", Instance::terminate)
 }
 
 /// `fmi2Reset`.

@@ -11,10 +11,11 @@
 #![allow(unsafe_code)]
 
 use crate::callbacks::{Fmi3LogMessage, Logger};
-use crate::ffi::{catching, guarded, slice, slice_mut, string, string_or_empty, write_out, ERROR};
+use crate::ffi::{catching, guarded, slice, string, string_or_empty, write_out, ERROR};
 use crate::instance::{create, CallError, Instance, Instantiation};
 use crate::resources::ResourceError;
 use crate::states;
+use crate::values::{refuse_type, with_values};
 use skyloop_fmu_export::{FmiVersion, SlaveError};
 use std::ffi::{c_char, c_int, c_void};
 use std::path::PathBuf;
@@ -50,13 +51,24 @@ fn unsupported(instance: Fmi3Instance, call: &'static str, what: &'static str) -
     })
 }
 
-/// Checks that `nValues` equals `nValueReferences` (every variable is a scalar).
-fn scalars(vrs: usize, values: usize) -> Result<(), CallError> {
-    if vrs == values {
-        Ok(())
-    } else {
-        Err(CallError::ValueCount { vrs, values })
-    }
+/// Defines functions this FMU does not provide: `fn $name(<the arguments listed>) =>
+/// what;` is the `#[no_mangle] extern "C" fn $name(instance: fmi3Instance, <the
+/// arguments>) -> fmi3Status` of exactly that C signature, which refuses the call
+/// ([`unsupported`]: `fmi3Error`, "not supported by this FMU: what" logged). The
+/// arguments are never read.
+macro_rules! unsupported_functions {
+    ($(
+        $(#[$attr:meta])*
+        fn $name:ident($($arg:ident: $t:ty),* $(,)?) => $what:expr;
+    )*) => {
+        $(
+            $(#[$attr])*
+            #[no_mangle]
+            extern "C" fn $name(instance: Fmi3Instance, $($arg: $t),*) -> Fmi3Status {
+                unsupported(instance, stringify!($name), $what)
+            }
+        )*
+    };
 }
 
 // ---------------------------------------------------------------- common functions
@@ -245,27 +257,22 @@ extern "C" fn fmi3EnterInitializationMode(
 /// enters step mode.
 #[no_mangle]
 extern "C" fn fmi3ExitInitializationMode(instance: Fmi3Instance) -> Fmi3Status {
-    guarded(instance, "fmi3ExitInitializationMode", |inst| {
-        inst.slave.exit_initialization_mode()?;
-        inst.event("initialized");
-        Ok(())
-    })
+    guarded(
+        instance,
+        "fmi3ExitInitializationMode",
+        Instance::exit_initialization_mode,
+    )
 }
 
-/// `fmi3EnterEventMode`: no event mode.
-#[no_mangle]
-extern "C" fn fmi3EnterEventMode(instance: Fmi3Instance) -> Fmi3Status {
-    unsupported(instance, "fmi3EnterEventMode", NO_EVENT_MODE)
+unsupported_functions! {
+    /// `fmi3EnterEventMode`: no event mode.
+    fn fmi3EnterEventMode() => NO_EVENT_MODE;
 }
 
 /// `fmi3Terminate`.
 #[no_mangle]
 extern "C" fn fmi3Terminate(instance: Fmi3Instance) -> Fmi3Status {
-    guarded(instance, "fmi3Terminate", |inst| {
-        inst.slave.terminate()?;
-        inst.event("terminated");
-        Ok(())
-    })
+    guarded(instance, "fmi3Terminate", Instance::terminate)
 }
 
 /// `fmi3Reset`.
@@ -279,260 +286,152 @@ extern "C" fn fmi3Reset(instance: Fmi3Instance) -> Fmi3Status {
 
 // ---------------------------------------------------------------- getters and setters
 
-/// `$get` and `$set` of a scalar type this FMU has variables of: the value references and
-/// values as slices (one value per reference), handed to the slave's `$slave_get` and
-/// `$slave_set`.
-macro_rules! scalar_type {
-    ($get:ident, $set:ident, $t:ty, $slave_get:ident, $slave_set:ident) => {
-        #[doc = concat!("`", stringify!($get), "`.")]
-        #[no_mangle]
-        extern "C" fn $get(
-            instance: Fmi3Instance,
-            value_references: *const Fmi3ValueReference,
-            n_value_references: usize,
-            values: *mut $t,
-            n_values: usize,
-        ) -> Fmi3Status {
-            guarded(instance, stringify!($get), |inst| {
-                scalars(n_value_references, n_values)?;
-                // SAFETY: FMI: `valueReferences` holds nValueReferences, `values` nValues.
-                let (vrs, out) = unsafe {
-                    (
-                        slice(value_references, n_value_references, "valueReferences")?,
-                        slice_mut(values, n_values, "values")?,
+/// Defines exports of the shape of FMI 3.0's getters and setters: `fn $name(instance,
+/// valueReferences, nValueReferences, <the arguments listed>) -> fmi3Status`, each a
+/// `#[no_mangle] extern "C"` function with exactly that C signature, whose body is the
+/// call after `=>` given the instance, the function's name and the value references
+/// first, then the arguments written ([`with_values`] or [`refuse_type`]).
+macro_rules! value_functions {
+    ($(
+        $(#[$attr:meta])*
+        fn $name:ident($($arg:ident: $t:ty),* $(,)?) => $handler:ident($($extra:expr),* $(,)?);
+    )*) => {
+        $(
+            $(#[$attr])*
+            #[no_mangle]
+            extern "C" fn $name(
+                instance: Fmi3Instance,
+                value_references: *const Fmi3ValueReference,
+                n_value_references: usize,
+                $($arg: $t),*
+            ) -> Fmi3Status {
+                // SAFETY: FMI: `valueReferences` holds nValueReferences elements, and the
+                // other arguments are the arrays the standard declares for this function.
+                unsafe {
+                    $handler(
+                        instance,
+                        stringify!($name),
+                        value_references,
+                        n_value_references,
+                        $($extra),*
                     )
-                };
-                Ok(inst.slave.$slave_get(vrs, out)?)
-            })
-        }
-
-        #[doc = concat!("`", stringify!($set), "`.")]
-        #[no_mangle]
-        extern "C" fn $set(
-            instance: Fmi3Instance,
-            value_references: *const Fmi3ValueReference,
-            n_value_references: usize,
-            values: *const $t,
-            n_values: usize,
-        ) -> Fmi3Status {
-            guarded(instance, stringify!($set), |inst| {
-                scalars(n_value_references, n_values)?;
-                // SAFETY: FMI: `valueReferences` holds nValueReferences, `values` nValues.
-                let (vrs, vals) = unsafe {
-                    (
-                        slice(value_references, n_value_references, "valueReferences")?,
-                        slice(values, n_values, "values")?,
-                    )
-                };
-                Ok(inst.slave.$slave_set(vrs, vals)?)
-            })
-        }
+                }
+            }
+        )*
     };
 }
 
-scalar_type!(fmi3GetFloat64, fmi3SetFloat64, f64, get_real, set_real);
-scalar_type!(fmi3GetInt32, fmi3SetInt32, i32, get_integer, set_integer);
+value_functions! {
+    /// `fmi3GetFloat64`.
+    fn fmi3GetFloat64(values: *mut f64, n_values: usize)
+        => with_values(values, n_values, |inst, vrs, out| Ok(inst.slave.get_real(vrs, out)?));
+    /// `fmi3SetFloat64`.
+    fn fmi3SetFloat64(values: *const f64, n_values: usize)
+        => with_values(values, n_values, |inst, vrs, vals| Ok(inst.slave.set_real(vrs, vals)?));
+    /// `fmi3GetInt32`.
+    fn fmi3GetInt32(values: *mut i32, n_values: usize)
+        => with_values(values, n_values, |inst, vrs, out| Ok(inst.slave.get_integer(vrs, out)?));
+    /// `fmi3SetInt32`.
+    fn fmi3SetInt32(values: *const i32, n_values: usize)
+        => with_values(values, n_values, |inst, vrs, vals| Ok(inst.slave.set_integer(vrs, vals)?));
+    /// `fmi3GetString`: the pointers stay valid until the next `fmi3GetString`.
+    fn fmi3GetString(values: *mut *const c_char, n_values: usize)
+        => with_values(values, n_values, get_strings);
+    /// `fmi3SetString`.
+    fn fmi3SetString(values: *const *const c_char, n_values: usize)
+        => with_values(values, n_values, set_strings);
 
-/// `fmi3GetString`: the pointers stay valid until the next `fmi3GetString`.
-#[no_mangle]
-extern "C" fn fmi3GetString(
-    instance: Fmi3Instance,
-    value_references: *const Fmi3ValueReference,
-    n_value_references: usize,
-    values: *mut *const c_char,
-    n_values: usize,
-) -> Fmi3Status {
-    guarded(instance, "fmi3GetString", |inst| {
-        scalars(n_value_references, n_values)?;
-        // SAFETY: FMI: `valueReferences` holds nValueReferences, `values` nValues.
-        let (vrs, out) = unsafe {
-            (
-                slice(value_references, n_value_references, "valueReferences")?,
-                slice_mut(values, n_values, "values")?,
-            )
-        };
-        for (o, s) in out.iter_mut().zip(inst.get_strings(vrs)?) {
-            *o = s.as_ptr();
-        }
-        Ok(())
-    })
+    // The types this FMU has no variable of: any value reference is refused (unknown, or
+    // of another type), an empty list is fine.
+    /// `fmi3GetFloat32`: this FMU has no Float32 variables.
+    fn fmi3GetFloat32(_values: *mut f32, _n_values: usize) => refuse_type("Float32");
+    /// `fmi3SetFloat32`: this FMU has no Float32 variables.
+    fn fmi3SetFloat32(_values: *const f32, _n_values: usize) => refuse_type("Float32");
+    /// `fmi3GetInt8`: this FMU has no Int8 variables.
+    fn fmi3GetInt8(_values: *mut i8, _n_values: usize) => refuse_type("Int8");
+    /// `fmi3SetInt8`: this FMU has no Int8 variables.
+    fn fmi3SetInt8(_values: *const i8, _n_values: usize) => refuse_type("Int8");
+    /// `fmi3GetUInt8`: this FMU has no UInt8 variables.
+    fn fmi3GetUInt8(_values: *mut u8, _n_values: usize) => refuse_type("UInt8");
+    /// `fmi3SetUInt8`: this FMU has no UInt8 variables.
+    fn fmi3SetUInt8(_values: *const u8, _n_values: usize) => refuse_type("UInt8");
+    /// `fmi3GetInt16`: this FMU has no Int16 variables.
+    fn fmi3GetInt16(_values: *mut i16, _n_values: usize) => refuse_type("Int16");
+    /// `fmi3SetInt16`: this FMU has no Int16 variables.
+    fn fmi3SetInt16(_values: *const i16, _n_values: usize) => refuse_type("Int16");
+    /// `fmi3GetUInt16`: this FMU has no UInt16 variables.
+    fn fmi3GetUInt16(_values: *mut u16, _n_values: usize) => refuse_type("UInt16");
+    /// `fmi3SetUInt16`: this FMU has no UInt16 variables.
+    fn fmi3SetUInt16(_values: *const u16, _n_values: usize) => refuse_type("UInt16");
+    /// `fmi3GetUInt32`: this FMU has no UInt32 variables.
+    fn fmi3GetUInt32(_values: *mut u32, _n_values: usize) => refuse_type("UInt32");
+    /// `fmi3SetUInt32`: this FMU has no UInt32 variables.
+    fn fmi3SetUInt32(_values: *const u32, _n_values: usize) => refuse_type("UInt32");
+    /// `fmi3GetInt64`: this FMU has no Int64 variables.
+    fn fmi3GetInt64(_values: *mut i64, _n_values: usize) => refuse_type("Int64");
+    /// `fmi3SetInt64`: this FMU has no Int64 variables.
+    fn fmi3SetInt64(_values: *const i64, _n_values: usize) => refuse_type("Int64");
+    /// `fmi3GetUInt64`: this FMU has no UInt64 variables.
+    fn fmi3GetUInt64(_values: *mut u64, _n_values: usize) => refuse_type("UInt64");
+    /// `fmi3SetUInt64`: this FMU has no UInt64 variables.
+    fn fmi3SetUInt64(_values: *const u64, _n_values: usize) => refuse_type("UInt64");
+    /// `fmi3GetBoolean`: this FMU has no Boolean variables.
+    fn fmi3GetBoolean(_values: *mut bool, _n_values: usize) => refuse_type("Boolean");
+    /// `fmi3SetBoolean`: this FMU has no Boolean variables.
+    fn fmi3SetBoolean(_values: *const bool, _n_values: usize) => refuse_type("Boolean");
+    /// `fmi3GetBinary`: this FMU has no Binary variables.
+    fn fmi3GetBinary(_value_sizes: *mut usize, _values: *mut *const u8, _n_values: usize)
+        => refuse_type("Binary");
+    /// `fmi3SetBinary`: this FMU has no Binary variables.
+    fn fmi3SetBinary(_value_sizes: *const usize, _values: *const *const u8, _n_values: usize)
+        => refuse_type("Binary");
+    /// `fmi3GetClock`: this FMU has no clocks.
+    fn fmi3GetClock(_values: *mut bool) => refuse_type("Clock");
+    /// `fmi3SetClock`: this FMU has no clocks.
+    fn fmi3SetClock(_values: *const bool) => refuse_type("Clock");
 }
 
-/// `fmi3SetString`.
-#[no_mangle]
-extern "C" fn fmi3SetString(
-    instance: Fmi3Instance,
-    value_references: *const Fmi3ValueReference,
-    n_value_references: usize,
-    values: *const *const c_char,
-    n_values: usize,
-) -> Fmi3Status {
-    guarded(instance, "fmi3SetString", |inst| {
-        scalars(n_value_references, n_values)?;
-        // SAFETY: FMI: `valueReferences` holds nValueReferences, `values` nValues
-        // NUL-terminated strings.
-        let (vrs, ptrs) = unsafe {
-            (
-                slice(value_references, n_value_references, "valueReferences")?,
-                slice(values, n_values, "values")?,
-            )
-        };
-        let vals = ptrs
-            .iter()
-            // SAFETY: as above.
-            .map(|&p| unsafe { string(p, "values") })
-            .collect::<Result<Vec<_>, CallError>>()?;
-        Ok(inst.slave.set_string(vrs, &vals)?)
-    })
+/// `fmi3GetString`'s part: the strings, kept by the instance until its next call.
+fn get_strings(
+    inst: &mut Instance,
+    vrs: &[u32],
+    out: &mut [*const c_char],
+) -> Result<(), CallError> {
+    for (o, s) in out.iter_mut().zip(inst.get_strings(vrs)?) {
+        *o = s.as_ptr();
+    }
+    Ok(())
 }
 
-/// The getter and setter of a type this FMU has no variable of: any value reference is
-/// refused (unknown, or of another type), an empty list is fine.
-macro_rules! absent_type {
-    ($get:ident, $set:ident, $t:ty, $name:literal) => {
-        #[doc = concat!("`", stringify!($get), "`: this FMU has no ", $name, " variables.")]
-        #[no_mangle]
-        extern "C" fn $get(
-            instance: Fmi3Instance,
-            value_references: *const Fmi3ValueReference,
-            n_value_references: usize,
-            _values: *mut $t,
-            _n_values: usize,
-        ) -> Fmi3Status {
-            guarded(instance, stringify!($get), |inst| {
-                // SAFETY: FMI: `valueReferences` holds nValueReferences elements.
-                let vrs =
-                    unsafe { slice(value_references, n_value_references, "valueReferences") }?;
-                Ok(inst.slave.refuse_type(vrs, $name)?)
-            })
-        }
-
-        #[doc = concat!("`", stringify!($set), "`: this FMU has no ", $name, " variables.")]
-        #[no_mangle]
-        extern "C" fn $set(
-            instance: Fmi3Instance,
-            value_references: *const Fmi3ValueReference,
-            n_value_references: usize,
-            _values: *const $t,
-            _n_values: usize,
-        ) -> Fmi3Status {
-            guarded(instance, stringify!($set), |inst| {
-                // SAFETY: FMI: `valueReferences` holds nValueReferences elements.
-                let vrs =
-                    unsafe { slice(value_references, n_value_references, "valueReferences") }?;
-                Ok(inst.slave.refuse_type(vrs, $name)?)
-            })
-        }
-    };
-}
-
-absent_type!(fmi3GetFloat32, fmi3SetFloat32, f32, "Float32");
-absent_type!(fmi3GetInt8, fmi3SetInt8, i8, "Int8");
-absent_type!(fmi3GetUInt8, fmi3SetUInt8, u8, "UInt8");
-absent_type!(fmi3GetInt16, fmi3SetInt16, i16, "Int16");
-absent_type!(fmi3GetUInt16, fmi3SetUInt16, u16, "UInt16");
-absent_type!(fmi3GetUInt32, fmi3SetUInt32, u32, "UInt32");
-absent_type!(fmi3GetInt64, fmi3SetInt64, i64, "Int64");
-absent_type!(fmi3GetUInt64, fmi3SetUInt64, u64, "UInt64");
-absent_type!(fmi3GetBoolean, fmi3SetBoolean, bool, "Boolean");
-
-/// `fmi3GetBinary`: this FMU has no Binary variables.
-#[no_mangle]
-extern "C" fn fmi3GetBinary(
-    instance: Fmi3Instance,
-    value_references: *const Fmi3ValueReference,
-    n_value_references: usize,
-    _value_sizes: *mut usize,
-    _values: *mut *const u8,
-    _n_values: usize,
-) -> Fmi3Status {
-    guarded(instance, "fmi3GetBinary", |inst| {
-        // SAFETY: FMI: `valueReferences` holds nValueReferences elements.
-        let vrs = unsafe { slice(value_references, n_value_references, "valueReferences") }?;
-        Ok(inst.slave.refuse_type(vrs, "Binary")?)
-    })
-}
-
-/// `fmi3SetBinary`: this FMU has no Binary variables.
-#[no_mangle]
-extern "C" fn fmi3SetBinary(
-    instance: Fmi3Instance,
-    value_references: *const Fmi3ValueReference,
-    n_value_references: usize,
-    _value_sizes: *const usize,
-    _values: *const *const u8,
-    _n_values: usize,
-) -> Fmi3Status {
-    guarded(instance, "fmi3SetBinary", |inst| {
-        // SAFETY: FMI: `valueReferences` holds nValueReferences elements.
-        let vrs = unsafe { slice(value_references, n_value_references, "valueReferences") }?;
-        Ok(inst.slave.refuse_type(vrs, "Binary")?)
-    })
-}
-
-/// `fmi3GetClock`: this FMU has no clocks.
-#[no_mangle]
-extern "C" fn fmi3GetClock(
-    instance: Fmi3Instance,
-    value_references: *const Fmi3ValueReference,
-    n_value_references: usize,
-    _values: *mut bool,
-) -> Fmi3Status {
-    guarded(instance, "fmi3GetClock", |inst| {
-        // SAFETY: FMI: `valueReferences` holds nValueReferences elements.
-        let vrs = unsafe { slice(value_references, n_value_references, "valueReferences") }?;
-        Ok(inst.slave.refuse_type(vrs, "Clock")?)
-    })
-}
-
-/// `fmi3SetClock`: this FMU has no clocks.
-#[no_mangle]
-extern "C" fn fmi3SetClock(
-    instance: Fmi3Instance,
-    value_references: *const Fmi3ValueReference,
-    n_value_references: usize,
-    _values: *const bool,
-) -> Fmi3Status {
-    guarded(instance, "fmi3SetClock", |inst| {
-        // SAFETY: FMI: `valueReferences` holds nValueReferences elements.
-        let vrs = unsafe { slice(value_references, n_value_references, "valueReferences") }?;
-        Ok(inst.slave.refuse_type(vrs, "Clock")?)
-    })
+/// `fmi3SetString`'s part: each value a NUL-terminated UTF-8 string.
+fn set_strings(inst: &mut Instance, vrs: &[u32], ptrs: &[*const c_char]) -> Result<(), CallError> {
+    let vals = ptrs
+        .iter()
+        // SAFETY: FMI: each of `values` is a NUL-terminated string valid during the call.
+        .map(|&p| unsafe { string(p, "values") })
+        .collect::<Result<Vec<_>, CallError>>()?;
+    Ok(inst.slave.set_string(vrs, &vals)?)
 }
 
 // ---------------------------------------------------------------- dependencies
 
-/// `fmi3GetNumberOfVariableDependencies`: not provided
-/// (`providesPerElementDependencies="false"`; the modelDescription lists them).
-#[no_mangle]
-extern "C" fn fmi3GetNumberOfVariableDependencies(
-    instance: Fmi3Instance,
-    _value_reference: Fmi3ValueReference,
-    _n_dependencies: *mut usize,
-) -> Fmi3Status {
-    unsupported(
-        instance,
-        "fmi3GetNumberOfVariableDependencies",
-        "per-element dependencies (providesPerElementDependencies is false; see ModelStructure)",
-    )
-}
+unsupported_functions! {
+    /// `fmi3GetNumberOfVariableDependencies`: not provided
+    /// (`providesPerElementDependencies="false"`; the modelDescription lists them).
+    fn fmi3GetNumberOfVariableDependencies(
+        _value_reference: Fmi3ValueReference,
+        _n_dependencies: *mut usize,
+    ) => "per-element dependencies (providesPerElementDependencies is false; see ModelStructure)";
 
-/// `fmi3GetVariableDependencies`: not provided.
-#[no_mangle]
-extern "C" fn fmi3GetVariableDependencies(
-    instance: Fmi3Instance,
-    _dependent: Fmi3ValueReference,
-    _element_indices_of_dependent: *mut usize,
-    _independents: *mut Fmi3ValueReference,
-    _element_indices_of_independents: *mut usize,
-    _dependency_kinds: *mut c_int,
-    _n_dependencies: usize,
-) -> Fmi3Status {
-    unsupported(
-        instance,
-        "fmi3GetVariableDependencies",
-        "per-element dependencies (providesPerElementDependencies is false; see ModelStructure)",
-    )
+    /// `fmi3GetVariableDependencies`: not provided.
+    fn fmi3GetVariableDependencies(
+        _dependent: Fmi3ValueReference,
+        _element_indices_of_dependent: *mut usize,
+        _independents: *mut Fmi3ValueReference,
+        _element_indices_of_independents: *mut usize,
+        _dependency_kinds: *mut c_int,
+        _n_dependencies: usize,
+    ) => "per-element dependencies (providesPerElementDependencies is false; see ModelStructure)";
 }
 
 // ---------------------------------------------------------------- FMU states
@@ -607,305 +506,176 @@ extern "C" fn fmi3DeserializeFMUState(
 
 // ---------------------------------------------------------------- derivatives
 
-/// `fmi3GetDirectionalDerivative`: not provided.
-#[no_mangle]
-#[allow(clippy::too_many_arguments)]
-extern "C" fn fmi3GetDirectionalDerivative(
-    instance: Fmi3Instance,
-    _unknowns: *const Fmi3ValueReference,
-    _n_unknowns: usize,
-    _knowns: *const Fmi3ValueReference,
-    _n_knowns: usize,
-    _seed: *const f64,
-    _n_seed: usize,
-    _sensitivity: *mut f64,
-    _n_sensitivity: usize,
-) -> Fmi3Status {
-    unsupported(
-        instance,
-        "fmi3GetDirectionalDerivative",
-        "directional derivatives (providesDirectionalDerivatives is false)",
-    )
-}
+unsupported_functions! {
+    /// `fmi3GetDirectionalDerivative`: not provided.
+    fn fmi3GetDirectionalDerivative(
+        _unknowns: *const Fmi3ValueReference,
+        _n_unknowns: usize,
+        _knowns: *const Fmi3ValueReference,
+        _n_knowns: usize,
+        _seed: *const f64,
+        _n_seed: usize,
+        _sensitivity: *mut f64,
+        _n_sensitivity: usize,
+    ) => "directional derivatives (providesDirectionalDerivatives is false)";
 
-/// `fmi3GetAdjointDerivative`: not provided.
-#[no_mangle]
-#[allow(clippy::too_many_arguments)]
-extern "C" fn fmi3GetAdjointDerivative(
-    instance: Fmi3Instance,
-    _unknowns: *const Fmi3ValueReference,
-    _n_unknowns: usize,
-    _knowns: *const Fmi3ValueReference,
-    _n_knowns: usize,
-    _seed: *const f64,
-    _n_seed: usize,
-    _sensitivity: *mut f64,
-    _n_sensitivity: usize,
-) -> Fmi3Status {
-    unsupported(
-        instance,
-        "fmi3GetAdjointDerivative",
-        "adjoint derivatives (providesAdjointDerivatives is false)",
-    )
+    /// `fmi3GetAdjointDerivative`: not provided.
+    fn fmi3GetAdjointDerivative(
+        _unknowns: *const Fmi3ValueReference,
+        _n_unknowns: usize,
+        _knowns: *const Fmi3ValueReference,
+        _n_knowns: usize,
+        _seed: *const f64,
+        _n_seed: usize,
+        _sensitivity: *mut f64,
+        _n_sensitivity: usize,
+    ) => "adjoint derivatives (providesAdjointDerivatives is false)";
 }
 
 // ---------------------------------------------------------------- configuration, clocks
 
-/// `fmi3EnterConfigurationMode`: no structural parameters.
-#[no_mangle]
-extern "C" fn fmi3EnterConfigurationMode(instance: Fmi3Instance) -> Fmi3Status {
-    unsupported(instance, "fmi3EnterConfigurationMode", NO_CONFIGURATION)
-}
+unsupported_functions! {
+    /// `fmi3EnterConfigurationMode`: no structural parameters.
+    fn fmi3EnterConfigurationMode() => NO_CONFIGURATION;
 
-/// `fmi3ExitConfigurationMode`: no structural parameters.
-#[no_mangle]
-extern "C" fn fmi3ExitConfigurationMode(instance: Fmi3Instance) -> Fmi3Status {
-    unsupported(instance, "fmi3ExitConfigurationMode", NO_CONFIGURATION)
-}
+    /// `fmi3ExitConfigurationMode`: no structural parameters.
+    fn fmi3ExitConfigurationMode() => NO_CONFIGURATION;
 
-/// `fmi3GetIntervalDecimal`: no clocks.
-#[no_mangle]
-extern "C" fn fmi3GetIntervalDecimal(
-    instance: Fmi3Instance,
-    _value_references: *const Fmi3ValueReference,
-    _n_value_references: usize,
-    _intervals: *mut f64,
-    _qualifiers: *mut c_int,
-) -> Fmi3Status {
-    unsupported(instance, "fmi3GetIntervalDecimal", NO_CLOCKS)
-}
+    /// `fmi3GetIntervalDecimal`: no clocks.
+    fn fmi3GetIntervalDecimal(
+        _value_references: *const Fmi3ValueReference,
+        _n_value_references: usize,
+        _intervals: *mut f64,
+        _qualifiers: *mut c_int,
+    ) => NO_CLOCKS;
 
-/// `fmi3GetIntervalFraction`: no clocks.
-#[no_mangle]
-extern "C" fn fmi3GetIntervalFraction(
-    instance: Fmi3Instance,
-    _value_references: *const Fmi3ValueReference,
-    _n_value_references: usize,
-    _counters: *mut u64,
-    _resolutions: *mut u64,
-    _qualifiers: *mut c_int,
-) -> Fmi3Status {
-    unsupported(instance, "fmi3GetIntervalFraction", NO_CLOCKS)
-}
+    /// `fmi3GetIntervalFraction`: no clocks.
+    fn fmi3GetIntervalFraction(
+        _value_references: *const Fmi3ValueReference,
+        _n_value_references: usize,
+        _counters: *mut u64,
+        _resolutions: *mut u64,
+        _qualifiers: *mut c_int,
+    ) => NO_CLOCKS;
 
-/// `fmi3GetShiftDecimal`: no clocks.
-#[no_mangle]
-extern "C" fn fmi3GetShiftDecimal(
-    instance: Fmi3Instance,
-    _value_references: *const Fmi3ValueReference,
-    _n_value_references: usize,
-    _shifts: *mut f64,
-) -> Fmi3Status {
-    unsupported(instance, "fmi3GetShiftDecimal", NO_CLOCKS)
-}
+    /// `fmi3GetShiftDecimal`: no clocks.
+    fn fmi3GetShiftDecimal(
+        _value_references: *const Fmi3ValueReference,
+        _n_value_references: usize,
+        _shifts: *mut f64,
+    ) => NO_CLOCKS;
 
-/// `fmi3GetShiftFraction`: no clocks.
-#[no_mangle]
-extern "C" fn fmi3GetShiftFraction(
-    instance: Fmi3Instance,
-    _value_references: *const Fmi3ValueReference,
-    _n_value_references: usize,
-    _counters: *mut u64,
-    _resolutions: *mut u64,
-) -> Fmi3Status {
-    unsupported(instance, "fmi3GetShiftFraction", NO_CLOCKS)
-}
+    /// `fmi3GetShiftFraction`: no clocks.
+    fn fmi3GetShiftFraction(
+        _value_references: *const Fmi3ValueReference,
+        _n_value_references: usize,
+        _counters: *mut u64,
+        _resolutions: *mut u64,
+    ) => NO_CLOCKS;
 
-/// `fmi3SetIntervalDecimal`: no clocks.
-#[no_mangle]
-extern "C" fn fmi3SetIntervalDecimal(
-    instance: Fmi3Instance,
-    _value_references: *const Fmi3ValueReference,
-    _n_value_references: usize,
-    _intervals: *const f64,
-) -> Fmi3Status {
-    unsupported(instance, "fmi3SetIntervalDecimal", NO_CLOCKS)
-}
+    /// `fmi3SetIntervalDecimal`: no clocks.
+    fn fmi3SetIntervalDecimal(
+        _value_references: *const Fmi3ValueReference,
+        _n_value_references: usize,
+        _intervals: *const f64,
+    ) => NO_CLOCKS;
 
-/// `fmi3SetIntervalFraction`: no clocks.
-#[no_mangle]
-extern "C" fn fmi3SetIntervalFraction(
-    instance: Fmi3Instance,
-    _value_references: *const Fmi3ValueReference,
-    _n_value_references: usize,
-    _counters: *const u64,
-    _resolutions: *const u64,
-) -> Fmi3Status {
-    unsupported(instance, "fmi3SetIntervalFraction", NO_CLOCKS)
-}
+    /// `fmi3SetIntervalFraction`: no clocks.
+    fn fmi3SetIntervalFraction(
+        _value_references: *const Fmi3ValueReference,
+        _n_value_references: usize,
+        _counters: *const u64,
+        _resolutions: *const u64,
+    ) => NO_CLOCKS;
 
-/// `fmi3SetShiftDecimal`: no clocks.
-#[no_mangle]
-extern "C" fn fmi3SetShiftDecimal(
-    instance: Fmi3Instance,
-    _value_references: *const Fmi3ValueReference,
-    _n_value_references: usize,
-    _shifts: *const f64,
-) -> Fmi3Status {
-    unsupported(instance, "fmi3SetShiftDecimal", NO_CLOCKS)
-}
+    /// `fmi3SetShiftDecimal`: no clocks.
+    fn fmi3SetShiftDecimal(
+        _value_references: *const Fmi3ValueReference,
+        _n_value_references: usize,
+        _shifts: *const f64,
+    ) => NO_CLOCKS;
 
-/// `fmi3SetShiftFraction`: no clocks.
-#[no_mangle]
-extern "C" fn fmi3SetShiftFraction(
-    instance: Fmi3Instance,
-    _value_references: *const Fmi3ValueReference,
-    _n_value_references: usize,
-    _counters: *const u64,
-    _resolutions: *const u64,
-) -> Fmi3Status {
-    unsupported(instance, "fmi3SetShiftFraction", NO_CLOCKS)
-}
+    /// `fmi3SetShiftFraction`: no clocks.
+    fn fmi3SetShiftFraction(
+        _value_references: *const Fmi3ValueReference,
+        _n_value_references: usize,
+        _counters: *const u64,
+        _resolutions: *const u64,
+    ) => NO_CLOCKS;
 
-/// `fmi3EvaluateDiscreteStates`: not provided (`providesEvaluateDiscreteStates="false"`).
-#[no_mangle]
-extern "C" fn fmi3EvaluateDiscreteStates(instance: Fmi3Instance) -> Fmi3Status {
-    unsupported(
-        instance,
-        "fmi3EvaluateDiscreteStates",
-        "fmi3EvaluateDiscreteStates (providesEvaluateDiscreteStates is false)",
-    )
-}
+    /// `fmi3EvaluateDiscreteStates`: not provided (`providesEvaluateDiscreteStates="false"`).
+    fn fmi3EvaluateDiscreteStates()
+        => "fmi3EvaluateDiscreteStates (providesEvaluateDiscreteStates is false)";
 
-/// `fmi3UpdateDiscreteStates`: event mode only.
-#[no_mangle]
-extern "C" fn fmi3UpdateDiscreteStates(
-    instance: Fmi3Instance,
-    _discrete_states_need_update: *mut bool,
-    _terminate_simulation: *mut bool,
-    _nominals_of_continuous_states_changed: *mut bool,
-    _values_of_continuous_states_changed: *mut bool,
-    _next_event_time_defined: *mut bool,
-    _next_event_time: *mut f64,
-) -> Fmi3Status {
-    unsupported(instance, "fmi3UpdateDiscreteStates", NO_EVENT_MODE)
+    /// `fmi3UpdateDiscreteStates`: event mode only.
+    fn fmi3UpdateDiscreteStates(
+        _discrete_states_need_update: *mut bool,
+        _terminate_simulation: *mut bool,
+        _nominals_of_continuous_states_changed: *mut bool,
+        _values_of_continuous_states_changed: *mut bool,
+        _next_event_time_defined: *mut bool,
+        _next_event_time: *mut f64,
+    ) => NO_EVENT_MODE;
 }
 
 // ---------------------------------------------------------------- model exchange
 
-/// `fmi3EnterContinuousTimeMode`: model exchange only.
-#[no_mangle]
-extern "C" fn fmi3EnterContinuousTimeMode(instance: Fmi3Instance) -> Fmi3Status {
-    unsupported(instance, "fmi3EnterContinuousTimeMode", MODEL_EXCHANGE)
-}
+unsupported_functions! {
+    /// `fmi3EnterContinuousTimeMode`: model exchange only.
+    fn fmi3EnterContinuousTimeMode() => MODEL_EXCHANGE;
 
-/// `fmi3CompletedIntegratorStep`: model exchange only.
-#[no_mangle]
-extern "C" fn fmi3CompletedIntegratorStep(
-    instance: Fmi3Instance,
-    _no_set_fmu_state_prior_to_current_point: bool,
-    _enter_event_mode: *mut bool,
-    _terminate_simulation: *mut bool,
-) -> Fmi3Status {
-    unsupported(instance, "fmi3CompletedIntegratorStep", MODEL_EXCHANGE)
-}
+    /// `fmi3CompletedIntegratorStep`: model exchange only.
+    fn fmi3CompletedIntegratorStep(
+        _no_set_fmu_state_prior_to_current_point: bool,
+        _enter_event_mode: *mut bool,
+        _terminate_simulation: *mut bool,
+    ) => MODEL_EXCHANGE;
 
-/// `fmi3SetTime`: model exchange only.
-#[no_mangle]
-extern "C" fn fmi3SetTime(instance: Fmi3Instance, _time: f64) -> Fmi3Status {
-    unsupported(instance, "fmi3SetTime", MODEL_EXCHANGE)
-}
+    /// `fmi3SetTime`: model exchange only.
+    fn fmi3SetTime(_time: f64) => MODEL_EXCHANGE;
 
-/// `fmi3SetContinuousStates`: model exchange only.
-#[no_mangle]
-extern "C" fn fmi3SetContinuousStates(
-    instance: Fmi3Instance,
-    _continuous_states: *const f64,
-    _n_continuous_states: usize,
-) -> Fmi3Status {
-    unsupported(instance, "fmi3SetContinuousStates", MODEL_EXCHANGE)
-}
+    /// `fmi3SetContinuousStates`: model exchange only.
+    fn fmi3SetContinuousStates(_continuous_states: *const f64, _n_continuous_states: usize)
+        => MODEL_EXCHANGE;
 
-/// `fmi3GetContinuousStateDerivatives`: model exchange only.
-#[no_mangle]
-extern "C" fn fmi3GetContinuousStateDerivatives(
-    instance: Fmi3Instance,
-    _derivatives: *mut f64,
-    _n_continuous_states: usize,
-) -> Fmi3Status {
-    unsupported(
-        instance,
-        "fmi3GetContinuousStateDerivatives",
-        MODEL_EXCHANGE,
-    )
-}
+    /// `fmi3GetContinuousStateDerivatives`: model exchange only.
+    fn fmi3GetContinuousStateDerivatives(_derivatives: *mut f64, _n_continuous_states: usize)
+        => MODEL_EXCHANGE;
 
-/// `fmi3GetEventIndicators`: model exchange only.
-#[no_mangle]
-extern "C" fn fmi3GetEventIndicators(
-    instance: Fmi3Instance,
-    _event_indicators: *mut f64,
-    _n_event_indicators: usize,
-) -> Fmi3Status {
-    unsupported(instance, "fmi3GetEventIndicators", MODEL_EXCHANGE)
-}
+    /// `fmi3GetEventIndicators`: model exchange only.
+    fn fmi3GetEventIndicators(_event_indicators: *mut f64, _n_event_indicators: usize)
+        => MODEL_EXCHANGE;
 
-/// `fmi3GetContinuousStates`: model exchange only.
-#[no_mangle]
-extern "C" fn fmi3GetContinuousStates(
-    instance: Fmi3Instance,
-    _continuous_states: *mut f64,
-    _n_continuous_states: usize,
-) -> Fmi3Status {
-    unsupported(instance, "fmi3GetContinuousStates", MODEL_EXCHANGE)
-}
+    /// `fmi3GetContinuousStates`: model exchange only.
+    fn fmi3GetContinuousStates(_continuous_states: *mut f64, _n_continuous_states: usize)
+        => MODEL_EXCHANGE;
 
-/// `fmi3GetNominalsOfContinuousStates`: model exchange only.
-#[no_mangle]
-extern "C" fn fmi3GetNominalsOfContinuousStates(
-    instance: Fmi3Instance,
-    _nominals: *mut f64,
-    _n_continuous_states: usize,
-) -> Fmi3Status {
-    unsupported(
-        instance,
-        "fmi3GetNominalsOfContinuousStates",
-        MODEL_EXCHANGE,
-    )
-}
+    /// `fmi3GetNominalsOfContinuousStates`: model exchange only.
+    fn fmi3GetNominalsOfContinuousStates(_nominals: *mut f64, _n_continuous_states: usize)
+        => MODEL_EXCHANGE;
 
-/// `fmi3GetNumberOfEventIndicators`: model exchange only.
-#[no_mangle]
-extern "C" fn fmi3GetNumberOfEventIndicators(
-    instance: Fmi3Instance,
-    _n_event_indicators: *mut usize,
-) -> Fmi3Status {
-    unsupported(instance, "fmi3GetNumberOfEventIndicators", MODEL_EXCHANGE)
-}
+    /// `fmi3GetNumberOfEventIndicators`: model exchange only.
+    fn fmi3GetNumberOfEventIndicators(_n_event_indicators: *mut usize) => MODEL_EXCHANGE;
 
-/// `fmi3GetNumberOfContinuousStates`: model exchange only.
-#[no_mangle]
-extern "C" fn fmi3GetNumberOfContinuousStates(
-    instance: Fmi3Instance,
-    _n_continuous_states: *mut usize,
-) -> Fmi3Status {
-    unsupported(instance, "fmi3GetNumberOfContinuousStates", MODEL_EXCHANGE)
+    /// `fmi3GetNumberOfContinuousStates`: model exchange only.
+    fn fmi3GetNumberOfContinuousStates(_n_continuous_states: *mut usize) => MODEL_EXCHANGE;
 }
 
 // ---------------------------------------------------------------- co-simulation
 
-/// `fmi3EnterStepMode`: event mode only (without it the FMU is in step mode after
-/// initialization).
-#[no_mangle]
-extern "C" fn fmi3EnterStepMode(instance: Fmi3Instance) -> Fmi3Status {
-    unsupported(instance, "fmi3EnterStepMode", NO_EVENT_MODE)
-}
+unsupported_functions! {
+    /// `fmi3EnterStepMode`: event mode only (without it the FMU is in step mode after
+    /// initialization).
+    fn fmi3EnterStepMode() => NO_EVENT_MODE;
 
-/// `fmi3GetOutputDerivatives`: not provided (`maxOutputDerivativeOrder="0"`).
-#[no_mangle]
-extern "C" fn fmi3GetOutputDerivatives(
-    instance: Fmi3Instance,
-    _value_references: *const Fmi3ValueReference,
-    _n_value_references: usize,
-    _orders: *const i32,
-    _values: *mut f64,
-    _n_values: usize,
-) -> Fmi3Status {
-    unsupported(
-        instance,
-        "fmi3GetOutputDerivatives",
-        "output derivatives (maxOutputDerivativeOrder is 0)",
-    )
+    /// `fmi3GetOutputDerivatives`: not provided (`maxOutputDerivativeOrder="0"`).
+    fn fmi3GetOutputDerivatives(
+        _value_references: *const Fmi3ValueReference,
+        _n_value_references: usize,
+        _orders: *const i32,
+        _values: *mut f64,
+        _n_values: usize,
+    ) => "output derivatives (maxOutputDerivativeOrder is 0)";
 }
 
 /// `fmi3DoStep`: n ticks for a step of n ticks from the present time; any other step is
@@ -938,18 +708,10 @@ extern "C" fn fmi3DoStep(
     })
 }
 
-/// `fmi3ActivateModelPartition`: scheduled execution only.
-#[no_mangle]
-extern "C" fn fmi3ActivateModelPartition(
-    instance: Fmi3Instance,
-    _clock_reference: Fmi3ValueReference,
-    _activation_time: f64,
-) -> Fmi3Status {
-    unsupported(
-        instance,
-        "fmi3ActivateModelPartition",
-        "scheduled execution (this is a co-simulation FMU)",
-    )
+unsupported_functions! {
+    /// `fmi3ActivateModelPartition`: scheduled execution only.
+    fn fmi3ActivateModelPartition(_clock_reference: Fmi3ValueReference, _activation_time: f64)
+        => "scheduled execution (this is a co-simulation FMU)";
 }
 
 #[cfg(test)]

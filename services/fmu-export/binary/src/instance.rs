@@ -199,6 +199,21 @@ impl Instance {
         self.event("reset");
     }
 
+    /// Exit initialization mode (both versions): the slave checks its parameters and
+    /// enters step mode, and the event is logged.
+    pub fn exit_initialization_mode(&mut self) -> Result<(), CallError> {
+        self.slave.exit_initialization_mode()?;
+        self.event("initialized");
+        Ok(())
+    }
+
+    /// Terminate (both versions), the event logged.
+    pub fn terminate(&mut self) -> Result<(), CallError> {
+        self.slave.terminate()?;
+        self.event("terminated");
+        Ok(())
+    }
+
     /// Logs a refused call.
     pub fn error(&self, call: &'static str, e: &CallError) {
         self.logger.log(ERROR, ERRORS, &format!("{call}: {e}"));

@@ -10,7 +10,7 @@
 //! refused call is logged through the importer's logger ([`callbacks`]) and returns
 //! `fmi2Error` / `fmi3Error`, and a panic is caught and logged (never unwinding into C;
 //! [`panics`]). `unsafe` is allowed in the modules that touch the importer's pointers
-//! only (`ffi`, `callbacks`, `states`, `fmi2`, `fmi3`), each block with its SAFETY
+//! only (`ffi`, `callbacks`, `states`, `values`, `fmi2`, `fmi3`), each block with its SAFETY
 //! reason; the rest is safe Rust.
 
 pub mod callbacks;
@@ -21,3 +21,4 @@ pub mod instance;
 pub mod panics;
 pub mod resources;
 pub mod states;
+pub mod values;
