@@ -1,15 +1,18 @@
 //! FMI 3.0 for co-simulation: the types of `fmi3PlatformTypes.h` and
-//! `fmi3FunctionTypes.h` that skyloop uses, the resolved functions ([`Api`]) and one
-//! instance ([`Instance`]). `fmi3Status` is a C enum (`int`), `fmi3Boolean` C `bool`,
+//! `fmi3FunctionTypes.h` that skyloop uses, the version's types ([`Fmi3`]), and the
+//! calls of an instance that differ from FMI 2.0's (instantiation, initialization, the
+//! setters of every scalar type, DoStep's out-arguments); the rest is
+//! [`super::instance`]'s. `fmi3Status` is a C enum (`int`), `fmi3Boolean` C `bool`,
 //! `fmi3ValueReference` `uint32_t`; the logger is not variadic
 //! ([`crate::messages::fmi3_log_message`]).
 #![allow(unsafe_code)]
 
-use super::states::{BoundStates, StateApi, StateNames, StateVersion};
+use super::instance;
+use super::version::Version;
 use super::{resolve, resolve_if, Instantiation, Missing, StepOutcome, Wants};
 use crate::messages::{fmi3_log_message, Environment};
 use crate::params::SetValue;
-use crate::FmiStatus;
+use crate::{FmiStatus, FmiVersion};
 use libloading::os::unix::Library;
 use std::ffi::{c_char, c_int, c_void};
 
@@ -46,7 +49,6 @@ type InstantiateCoSimulationFn = unsafe extern "C" fn(
     log_message: Option<LogMessageFn>,
     intermediate_update: Option<IntermediateUpdateFn>,
 ) -> Instance3;
-type FreeInstanceFn = unsafe extern "C" fn(instance: Instance3);
 type EnterInitializationModeFn = unsafe extern "C" fn(
     instance: Instance3,
     tolerance_defined: bool,
@@ -55,7 +57,6 @@ type EnterInitializationModeFn = unsafe extern "C" fn(
     stop_time_defined: bool,
     stop_time: f64,
 ) -> Status;
-type ModeFn = unsafe extern "C" fn(instance: Instance3) -> Status;
 type GetFloat64Fn = unsafe extern "C" fn(
     instance: Instance3,
     vrs: *const u32,
@@ -81,28 +82,13 @@ type DoStepFn = unsafe extern "C" fn(
     early_return: *mut bool,
     last_successful_time: *mut f64,
 ) -> Status;
-/// The FMI 3.0 spelling of the state functions; `fmi3Byte` is `uint8_t`.
+/// FMI 3.0, for [`super::instance`] and [`super::states`].
 #[derive(Debug, Clone, Copy)]
-pub(super) struct Fmi3States;
-
-impl StateVersion for Fmi3States {
-    type Byte = u8;
-    const NAMES: StateNames = StateNames {
-        get: c"fmi3GetFMUState",
-        set: c"fmi3SetFMUState",
-        free: c"fmi3FreeFMUState",
-        serialized_size: c"fmi3SerializedFMUStateSize",
-        serialize: c"fmi3SerializeFMUState",
-        deserialize: c"fmi3DeserializeFMUState",
-    };
-    fn status(code: Status) -> FmiStatus {
-        FmiStatus::from_fmi3(code)
-    }
-}
+pub(crate) struct Fmi3;
 
 /// The optional scalar setters, resolved for the parameter types the params file sets.
 #[derive(Debug, Clone, Copy, Default)]
-struct Setters {
+pub(crate) struct Setters {
     float32: Option<SetFn<f32>>,
     int8: Option<SetFn<i8>>,
     uint8: Option<SetFn<u8>>,
@@ -116,80 +102,63 @@ struct Setters {
     string: Option<SetFn<*const c_char>>,
 }
 
-/// The FMI 3.0 functions skyloop calls.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Api {
-    instantiate: InstantiateCoSimulationFn,
-    free_instance: FreeInstanceFn,
-    enter_initialization_mode: EnterInitializationModeFn,
-    exit_initialization_mode: ModeFn,
-    terminate: ModeFn,
-    get_float64: GetFloat64Fn,
-    set_float64: SetFn<f64>,
-    do_step: DoStepFn,
-    setters: Setters,
-    states: StateApi<Fmi3States>,
-}
+// SAFETY: the types are fmi3FunctionTypes.h's for the names (the aliases above,
+// transcribed from the header), and each symbol below is resolved as its alias.
+unsafe impl Version for Fmi3 {
+    const FMI: FmiVersion = FmiVersion::Fmi3;
+    type Byte = u8;
+    type Instantiate = InstantiateCoSimulationFn;
+    type Initialization = EnterInitializationModeFn;
+    type GetF64 = GetFloat64Fn;
+    type SetF64 = SetFn<f64>;
+    type DoStep = DoStepFn;
+    type Setters = Setters;
+    /// Nothing but the environment.
+    type Kept = ();
+    fn status(code: Status) -> FmiStatus {
+        FmiStatus::from_fmi3(code)
+    }
 
-impl Api {
-    /// Resolves the core functions, and the optional ones `wants` asks for.
-    pub(crate) fn resolve(lib: &Library, wants: Wants) -> Result<Self, Missing> {
+    fn resolve_initialization(lib: &Library) -> Result<EnterInitializationModeFn, Missing> {
+        // SAFETY: as the impl's.
+        unsafe { resolve(lib, b"fmi3EnterInitializationMode\0") }
+    }
+
+    fn resolve_setters(lib: &Library, wants: Wants) -> Result<Setters, Missing> {
         use crate::params::SetValue as V;
         let kind = |v: SetValue| wants.value_kinds & super::kind_bit(&v) != 0;
-        // SAFETY (every call): each symbol is resolved as the type fmi3FunctionTypes.h
-        // declares for it (the aliases above, transcribed from the header).
+        // SAFETY: as the impl's.
         unsafe {
-            Ok(Self {
-                instantiate: resolve(lib, b"fmi3InstantiateCoSimulation\0")?,
-                free_instance: resolve(lib, b"fmi3FreeInstance\0")?,
-                enter_initialization_mode: resolve(lib, b"fmi3EnterInitializationMode\0")?,
-                exit_initialization_mode: resolve(lib, b"fmi3ExitInitializationMode\0")?,
-                terminate: resolve(lib, b"fmi3Terminate\0")?,
-                get_float64: resolve(lib, b"fmi3GetFloat64\0")?,
-                set_float64: resolve(lib, b"fmi3SetFloat64\0")?,
-                do_step: resolve(lib, b"fmi3DoStep\0")?,
-                setters: Setters {
-                    float32: resolve_if(kind(V::F32(0.0)), lib, b"fmi3SetFloat32\0")?,
-                    int8: resolve_if(kind(V::I8(0)), lib, b"fmi3SetInt8\0")?,
-                    uint8: resolve_if(kind(V::U8(0)), lib, b"fmi3SetUInt8\0")?,
-                    int16: resolve_if(kind(V::I16(0)), lib, b"fmi3SetInt16\0")?,
-                    uint16: resolve_if(kind(V::U16(0)), lib, b"fmi3SetUInt16\0")?,
-                    int32: resolve_if(kind(V::I32(0)), lib, b"fmi3SetInt32\0")?,
-                    uint32: resolve_if(kind(V::U32(0)), lib, b"fmi3SetUInt32\0")?,
-                    int64: resolve_if(kind(V::I64(0)), lib, b"fmi3SetInt64\0")?,
-                    uint64: resolve_if(kind(V::U64(0)), lib, b"fmi3SetUInt64\0")?,
-                    boolean: resolve_if(kind(V::Bool(false)), lib, b"fmi3SetBoolean\0")?,
-                    string: resolve_if(kind(V::Text(Default::default())), lib, b"fmi3SetString\0")?,
-                },
-                states: StateApi::resolve(lib, wants.state, wants.serialize)?,
+            Ok(Setters {
+                float32: resolve_if(kind(V::F32(0.0)), lib, b"fmi3SetFloat32\0")?,
+                int8: resolve_if(kind(V::I8(0)), lib, b"fmi3SetInt8\0")?,
+                uint8: resolve_if(kind(V::U8(0)), lib, b"fmi3SetUInt8\0")?,
+                int16: resolve_if(kind(V::I16(0)), lib, b"fmi3SetInt16\0")?,
+                uint16: resolve_if(kind(V::U16(0)), lib, b"fmi3SetUInt16\0")?,
+                int32: resolve_if(kind(V::I32(0)), lib, b"fmi3SetInt32\0")?,
+                uint32: resolve_if(kind(V::U32(0)), lib, b"fmi3SetUInt32\0")?,
+                int64: resolve_if(kind(V::I64(0)), lib, b"fmi3SetInt64\0")?,
+                uint64: resolve_if(kind(V::U64(0)), lib, b"fmi3SetUInt64\0")?,
+                boolean: resolve_if(kind(V::Bool(false)), lib, b"fmi3SetBoolean\0")?,
+                string: resolve_if(kind(V::Text(Default::default())), lib, b"fmi3SetString\0")?,
             })
         }
     }
 }
 
+/// The FMI 3.0 functions skyloop calls.
+pub(crate) type Api = instance::Api<Fmi3>;
+
 /// One FMI 3.0 co-simulation instance (a non-null `fmi3Instance`), with the environment
 /// it was given, which lives exactly as long as it.
-pub(crate) struct Instance {
-    api: Api,
-    i: Instance3,
-    env: Box<Environment>,
-}
-
-// SAFETY: FMI 3.0 lets an instance be called from any thread as long as calls do not
-// overlap; every call goes through `&mut self` (or consumes it), `Instance` is not
-// `Sync`, and the environment's ring is itself thread-safe.
-unsafe impl Send for Instance {}
-
-fn status(code: Status) -> FmiStatus {
-    FmiStatus::from_fmi3(code)
-}
+pub(crate) type Instance = instance::Instance<Fmi3>;
 
 /// Calls a scalar setter `f` (if resolved) for one value reference.
 fn set_one<T>(f: Option<SetFn<T>>, i: Instance3, vr: u32, value: &T) -> FmiStatus {
     match f {
         // SAFETY: a live instance, one value reference and one value valid for the call;
         // `f` was resolved as the setter of exactly this type.
-        Some(f) => status(unsafe { f(i, &vr, 1, value, 1) }),
+        Some(f) => Fmi3::status(unsafe { f(i, &vr, 1, value, 1) }),
         None => FmiStatus::Error,
     }
 }
@@ -219,42 +188,23 @@ impl Instance {
                 None,
             )
         };
-        if i.is_null() {
-            return Err(env);
-        }
-        Ok(Self { api, i, env })
-    }
-
-    pub(crate) fn env(&self) -> &Environment {
-        &self.env
-    }
-
-    pub(crate) fn id(&self) -> usize {
-        self.i as usize
+        // SAFETY: `i` is what InstantiateCoSimulation returned, given `env`.
+        unsafe { Self::made(api, i, (), env) }
     }
 
     pub(crate) fn enter_initialization(&mut self) -> Result<(), (&'static str, FmiStatus)> {
         // SAFETY: a live instance; no tolerance, start time 0, no stop time.
-        let s = status(unsafe {
-            (self.api.enter_initialization_mode)(self.i, false, 0.0, 0.0, false, 0.0)
+        let s = Fmi3::status(unsafe {
+            (self.api.initialization)(self.handle, false, 0.0, 0.0, false, 0.0)
         });
         super::ok_or("fmi3EnterInitializationMode", s)
     }
 
-    pub(crate) fn exit_initialization(&mut self) -> Result<(), (&'static str, FmiStatus)> {
-        // SAFETY: a live instance.
-        let s = status(unsafe { (self.api.exit_initialization_mode)(self.i) });
-        super::ok_or("fmi3ExitInitializationMode", s)
-    }
-
     pub(crate) fn set_value(&mut self, vr: u32, value: &SetValue) -> (&'static str, FmiStatus) {
         let s = &self.api.setters;
-        let i = self.i;
+        let i = self.handle;
         match value {
-            SetValue::F64(x) => (
-                "fmi3SetFloat64",
-                set_one(Some(self.api.set_float64), i, vr, x),
-            ),
+            SetValue::F64(x) => ("fmi3SetFloat64", set_one(Some(self.api.set_f64), i, vr, x)),
             SetValue::F32(x) => ("fmi3SetFloat32", set_one(s.float32, i, vr, x)),
             SetValue::I8(x) => ("fmi3SetInt8", set_one(s.int8, i, vr, x)),
             SetValue::U8(x) => ("fmi3SetUInt8", set_one(s.uint8, i, vr, x)),
@@ -273,14 +223,18 @@ impl Instance {
     pub(crate) fn set_f64(&mut self, vrs: &[u32], values: &[f64]) -> FmiStatus {
         let n = vrs.len().min(values.len());
         // SAFETY: a live instance; `n` scalar value references and `n` values.
-        status(unsafe { (self.api.set_float64)(self.i, vrs.as_ptr(), n, values.as_ptr(), n) })
+        Fmi3::status(unsafe {
+            (self.api.set_f64)(self.handle, vrs.as_ptr(), n, values.as_ptr(), n)
+        })
     }
 
     #[inline]
     pub(crate) fn get_f64(&mut self, vrs: &[u32], values: &mut [f64]) -> FmiStatus {
         let n = vrs.len().min(values.len());
         // SAFETY: a live instance; `n` scalar value references and room for `n` values.
-        status(unsafe { (self.api.get_float64)(self.i, vrs.as_ptr(), n, values.as_mut_ptr(), n) })
+        Fmi3::status(unsafe {
+            (self.api.get_f64)(self.handle, vrs.as_ptr(), n, values.as_mut_ptr(), n)
+        })
     }
 
     #[inline]
@@ -292,9 +246,9 @@ impl Instance {
         let mut last_successful_time_s = t_s + h_s;
         // SAFETY: a live instance; the four out-pointers are to locals valid for the call.
         // `noSetFMUStatePriorToCurrentPoint` is false: skyloop may restore a saved state.
-        let s = status(unsafe {
+        let s = Fmi3::status(unsafe {
             (self.api.do_step)(
-                self.i,
+                self.handle,
                 t_s,
                 h_s,
                 false,
@@ -310,22 +264,5 @@ impl Instance {
             early_return,
             last_successful_time_s,
         }
-    }
-
-    pub(crate) fn terminate(&mut self) -> FmiStatus {
-        // SAFETY: a live instance.
-        status(unsafe { (self.api.terminate)(self.i) })
-    }
-
-    pub(super) fn states(&mut self) -> BoundStates<'_, Fmi3States> {
-        // SAFETY: a live instance, called into only through this borrow of `self`.
-        unsafe { self.api.states.bind(self.i) }
-    }
-
-    pub(crate) fn free(self) {
-        // SAFETY: a live instance, freed once (consumed); the environment is dropped only
-        // after the call.
-        unsafe { (self.api.free_instance)(self.i) };
-        drop(self.env);
     }
 }

@@ -15,7 +15,9 @@
 
 pub(crate) mod fmi2;
 pub(crate) mod fmi3;
+mod instance;
 mod states;
+mod version;
 
 use crate::messages::Environment;
 use crate::params::SetValue;

@@ -1,19 +1,17 @@
 //! The six FMU-state functions (Get/Set/FreeFMUstate, SerializedFMUstateSize,
 //! SerializeFMUstate, DeSerializeFMUstate), once for both versions. Their C types are the
 //! same in `fmi2FunctionTypes.h` and `fmi3FunctionTypes.h` but for the serialised bytes'
-//! pointer (`fmi2Byte` is `char`, `fmi3Byte` `uint8_t`); what else differs — the names'
-//! spelling (`fmi2…FMUstate`, `fmi3…FMUState`) and the status codes — is a
-//! [`StateVersion`], implemented by each version's module.
+//! pointer (`fmi2Byte` is `char`, `fmi3Byte` `uint8_t`); that, the names' spelling
+//! (`fmi2…FMUstate`, `fmi3…FMUState`) and the status codes are the [`Version`]'s.
 #![allow(unsafe_code)]
 
-use super::{resolve_if, symbol_name, Missing};
+use super::instance::Handle;
+use super::version::{Version, NAMES};
+use super::{resolve_if, Missing};
 use crate::FmiStatus;
 use libloading::os::unix::Library;
-use std::ffi::{c_int, c_void, CStr};
-use std::fmt::Debug;
+use std::ffi::{c_int, c_void};
 
-/// `fmi2Component` / `fmi3Instance`.
-type Handle = *mut c_void;
 /// `fmi2FMUstate` / `fmi3FMUState`.
 type FmuState = *mut c_void;
 /// `fmi2Status` / `fmi3Status`: a C `int`.
@@ -37,30 +35,9 @@ type DeserializeFn<Byte> = unsafe extern "C" fn(
     state: *mut FmuState,
 ) -> Status;
 
-/// The names of one version's state functions, as exported.
-#[derive(Debug)]
-pub(super) struct StateNames {
-    pub get: &'static CStr,
-    pub set: &'static CStr,
-    pub free: &'static CStr,
-    pub serialized_size: &'static CStr,
-    pub serialize: &'static CStr,
-    pub deserialize: &'static CStr,
-}
-
-/// What the state functions of FMI 2.0 and FMI 3.0 differ in.
-pub(super) trait StateVersion: Debug + Clone + Copy + 'static {
-    /// `fmi2Byte` / `fmi3Byte`.
-    type Byte;
-    /// The functions' names.
-    const NAMES: StateNames;
-    /// The status a function returned.
-    fn status(code: Status) -> FmiStatus;
-}
-
 /// The state functions of one loaded FMU, each resolved only when wanted.
 #[derive(Debug, Clone, Copy)]
-pub(super) struct StateApi<V: StateVersion> {
+pub(super) struct StateApi<V: Version> {
     get: Option<GetFmuStateFn>,
     set: Option<SetFmuStateFn>,
     free: Option<FreeFmuStateFn>,
@@ -69,25 +46,21 @@ pub(super) struct StateApi<V: StateVersion> {
     deserialize: Option<DeserializeFn<V::Byte>>,
 }
 
-fn name(symbol: &'static CStr) -> &'static str {
-    symbol_name(symbol.to_bytes_with_nul())
-}
-
-impl<V: StateVersion> StateApi<V> {
+impl<V: Version> StateApi<V> {
     /// Resolves Get/Set/Free if `state` (`canGetAndSetFMUstate`), the serialisation
     /// functions if `serialize` (`canSerializeFMUstate`).
     pub(super) fn resolve(lib: &Library, state: bool, serialize: bool) -> Result<Self, Missing> {
-        let n = &V::NAMES;
+        let n = &NAMES;
         // SAFETY (every call): each symbol is resolved as the type both headers declare
         // for it (the aliases above, with the version's byte type).
         unsafe {
             Ok(Self {
-                get: resolve_if(state, lib, n.get.to_bytes_with_nul())?,
-                set: resolve_if(state, lib, n.set.to_bytes_with_nul())?,
-                free: resolve_if(state, lib, n.free.to_bytes_with_nul())?,
-                serialized_size: resolve_if(serialize, lib, n.serialized_size.to_bytes_with_nul())?,
-                serialize: resolve_if(serialize, lib, n.serialize.to_bytes_with_nul())?,
-                deserialize: resolve_if(serialize, lib, n.deserialize.to_bytes_with_nul())?,
+                get: resolve_if(state, lib, n.get_state.symbol::<V>())?,
+                set: resolve_if(state, lib, n.set_state.symbol::<V>())?,
+                free: resolve_if(state, lib, n.free_state.symbol::<V>())?,
+                serialized_size: resolve_if(serialize, lib, n.serialized_state_size.symbol::<V>())?,
+                serialize: resolve_if(serialize, lib, n.serialize_state.symbol::<V>())?,
+                deserialize: resolve_if(serialize, lib, n.deserialize_state.symbol::<V>())?,
             })
         }
     }
@@ -106,15 +79,15 @@ impl<V: StateVersion> StateApi<V> {
 }
 
 /// The state functions of one live instance ([`StateApi::bind`]).
-pub(super) struct BoundStates<'a, V: StateVersion> {
+pub(super) struct BoundStates<'a, V: Version> {
     api: &'a StateApi<V>,
     instance: Handle,
 }
 
-impl<V: StateVersion> BoundStates<'_, V> {
+impl<V: Version> BoundStates<'_, V> {
     /// GetFMUstate: a new saved state (null when the call failed).
     pub(super) fn get(&self) -> (&'static str, FmiStatus, FmuState) {
-        let call = name(V::NAMES.get);
+        let call = NAMES.get_state.text::<V>();
         let Some(f) = self.api.get else {
             return (call, FmiStatus::Error, std::ptr::null_mut());
         };
@@ -126,7 +99,7 @@ impl<V: StateVersion> BoundStates<'_, V> {
 
     /// SetFMUstate, if the state is `ours` (the instance made it and has not freed it).
     pub(super) fn set(&self, state: FmuState, ours: bool) -> (&'static str, FmiStatus) {
-        let call = name(V::NAMES.set);
+        let call = NAMES.set_state.text::<V>();
         match self.api.set {
             // SAFETY: a live instance and a state it made (`ours`, checked by the caller).
             Some(f) if ours => (call, V::status(unsafe { f(self.instance, state) })),
@@ -136,7 +109,7 @@ impl<V: StateVersion> BoundStates<'_, V> {
 
     /// FreeFMUstate, if the state is `ours` (it is not used again).
     pub(super) fn free(&self, state: FmuState, ours: bool) -> (&'static str, FmiStatus) {
-        let call = name(V::NAMES.free);
+        let call = NAMES.free_state.text::<V>();
         let mut state = state;
         match self.api.free {
             // SAFETY: a live instance and a state it made, freed once (the caller's).
@@ -152,27 +125,27 @@ impl<V: StateVersion> BoundStates<'_, V> {
         state: FmuState,
         ours: bool,
     ) -> Result<Vec<u8>, (&'static str, FmiStatus)> {
-        let n = &V::NAMES;
+        let n = &NAMES;
         let (Some(size_fn), Some(serialize), true) =
             (self.api.serialized_size, self.api.serialize, ours)
         else {
-            return Err((name(n.serialize), FmiStatus::Error));
+            return Err((n.serialize_state.text::<V>(), FmiStatus::Error));
         };
         let mut size = 0usize;
         // SAFETY: a live instance, a state it made, a place for the size.
         let s = V::status(unsafe { size_fn(self.instance, state, &mut size) });
-        super::ok_or(name(n.serialized_size), s)?;
+        super::ok_or(n.serialized_state_size.text::<V>(), s)?;
         let mut bytes = vec![0u8; size];
         // SAFETY: a buffer of exactly the size the FMU asked for.
         let s =
             V::status(unsafe { serialize(self.instance, state, bytes.as_mut_ptr().cast(), size) });
-        super::ok_or(name(n.serialize), s)?;
+        super::ok_or(n.serialize_state.text::<V>(), s)?;
         Ok(bytes)
     }
 
     /// DeSerializeFMUstate: a new saved state from `bytes` (null when the call failed).
     pub(super) fn deserialize(&self, bytes: &[u8]) -> (&'static str, FmiStatus, FmuState) {
-        let call = name(V::NAMES.deserialize);
+        let call = NAMES.deserialize_state.text::<V>();
         let Some(f) = self.api.deserialize else {
             return (call, FmiStatus::Error, std::ptr::null_mut());
         };
