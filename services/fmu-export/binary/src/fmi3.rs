@@ -118,24 +118,6 @@ fn refuse_instantiation(
     std::ptr::null_mut()
 }
 
-/// `fmi3InstantiateModelExchange`: NULL (this is a co-simulation FMU).
-#[no_mangle]
-extern "C" fn fmi3InstantiateModelExchange(
-    instance_name: *const c_char,
-    _instantiation_token: *const c_char,
-    _resource_path: *const c_char,
-    _visible: bool,
-    _logging_on: bool,
-    instance_environment: Fmi3InstanceEnvironment,
-    log_message: Option<Fmi3LogMessage>,
-) -> Fmi3Instance {
-    catching(std::ptr::null_mut(), || {
-        // SAFETY: FMI: the name is a NUL-terminated string or null.
-        let name = unsafe { string_or_empty(instance_name) };
-        refuse_instantiation(log_message, instance_environment, name, MODEL_EXCHANGE)
-    })
-}
-
 /// `fmi3InstantiateCoSimulation`: an instance of this FMU, or NULL (with the reason
 /// logged) for event mode, intermediate variables, a missing or foreign resources
 /// directory, or an instantiation token that is not this FMU's.
@@ -195,31 +177,45 @@ extern "C" fn fmi3InstantiateCoSimulation(
     })
 }
 
-/// `fmi3InstantiateScheduledExecution`: NULL (this is a co-simulation FMU).
-#[no_mangle]
-#[allow(clippy::too_many_arguments)]
-extern "C" fn fmi3InstantiateScheduledExecution(
-    instance_name: *const c_char,
-    _instantiation_token: *const c_char,
-    _resource_path: *const c_char,
-    _visible: bool,
-    _logging_on: bool,
-    instance_environment: Fmi3InstanceEnvironment,
-    log_message: Option<Fmi3LogMessage>,
-    _clock_update: Fmi3ClockUpdateCallback,
-    _lock_preemption: Fmi3PreemptionCallback,
-    _unlock_preemption: Fmi3PreemptionCallback,
-) -> Fmi3Instance {
-    catching(std::ptr::null_mut(), || {
-        // SAFETY: FMI: the name is a NUL-terminated string or null.
-        let name = unsafe { string_or_empty(instance_name) };
-        refuse_instantiation(
-            log_message,
-            instance_environment,
-            name,
-            "scheduled execution (this is a co-simulation FMU)",
-        )
-    })
+/// Defines the instantiation functions of the interfaces this FMU does not implement:
+/// `$name(<the arguments after logMessage>) => what;` is the `#[no_mangle] extern "C" fn
+/// $name(instanceName, instantiationToken, resourcePath, visible, loggingOn,
+/// instanceEnvironment, logMessage, <the arguments>) -> fmi3Instance` of exactly that C
+/// signature, which logs through `logMessage` that the FMU cannot be instantiated as
+/// `what` ([`refuse_instantiation`]) and returns NULL.
+macro_rules! refused_instantiations {
+    ($($name:ident($($arg:ident: $t:ty),* $(,)?) => $what:expr;)*) => {
+        $(
+            #[doc = concat!("`", stringify!($name), "`: NULL (this is a co-simulation FMU).")]
+            #[no_mangle]
+            #[allow(clippy::too_many_arguments)]
+            extern "C" fn $name(
+                instance_name: *const c_char,
+                _instantiation_token: *const c_char,
+                _resource_path: *const c_char,
+                _visible: bool,
+                _logging_on: bool,
+                instance_environment: Fmi3InstanceEnvironment,
+                log_message: Option<Fmi3LogMessage>,
+                $($arg: $t),*
+            ) -> Fmi3Instance {
+                catching(std::ptr::null_mut(), || {
+                    // SAFETY: FMI: the name is a NUL-terminated string or null.
+                    let name = unsafe { string_or_empty(instance_name) };
+                    refuse_instantiation(log_message, instance_environment, name, $what)
+                })
+            }
+        )*
+    };
+}
+
+refused_instantiations! {
+    fmi3InstantiateModelExchange() => MODEL_EXCHANGE;
+    fmi3InstantiateScheduledExecution(
+        _clock_update: Fmi3ClockUpdateCallback,
+        _lock_preemption: Fmi3PreemptionCallback,
+        _unlock_preemption: Fmi3PreemptionCallback,
+    ) => "scheduled execution (this is a co-simulation FMU)";
 }
 
 /// `fmi3FreeInstance`.
@@ -506,30 +502,35 @@ extern "C" fn fmi3DeserializeFMUState(
 
 // ---------------------------------------------------------------- derivatives
 
-unsupported_functions! {
-    /// `fmi3GetDirectionalDerivative`: not provided.
-    fn fmi3GetDirectionalDerivative(
-        _unknowns: *const Fmi3ValueReference,
-        _n_unknowns: usize,
-        _knowns: *const Fmi3ValueReference,
-        _n_knowns: usize,
-        _seed: *const f64,
-        _n_seed: usize,
-        _sensitivity: *mut f64,
-        _n_sensitivity: usize,
-    ) => "directional derivatives (providesDirectionalDerivatives is false)";
+/// `fmi3GetDirectionalDerivative` and `fmi3GetAdjointDerivative`, which share one C
+/// signature (the unknowns, the knowns, the seed and the sensitivity, each with its
+/// length): [`unsupported_functions!`] with that parameter list for each name given.
+macro_rules! derivative_functions {
+    ($($(#[$attr:meta])* fn $name:ident => $what:expr;)*) => {
+        unsupported_functions! {
+            $(
+                $(#[$attr])*
+                fn $name(
+                    _unknowns: *const Fmi3ValueReference,
+                    _n_unknowns: usize,
+                    _knowns: *const Fmi3ValueReference,
+                    _n_knowns: usize,
+                    _seed: *const f64,
+                    _n_seed: usize,
+                    _sensitivity: *mut f64,
+                    _n_sensitivity: usize,
+                ) => $what;
+            )*
+        }
+    };
+}
 
+derivative_functions! {
+    /// `fmi3GetDirectionalDerivative`: not provided.
+    fn fmi3GetDirectionalDerivative
+        => "directional derivatives (providesDirectionalDerivatives is false)";
     /// `fmi3GetAdjointDerivative`: not provided.
-    fn fmi3GetAdjointDerivative(
-        _unknowns: *const Fmi3ValueReference,
-        _n_unknowns: usize,
-        _knowns: *const Fmi3ValueReference,
-        _n_knowns: usize,
-        _seed: *const f64,
-        _n_seed: usize,
-        _sensitivity: *mut f64,
-        _n_sensitivity: usize,
-    ) => "adjoint derivatives (providesAdjointDerivatives is false)";
+    fn fmi3GetAdjointDerivative => "adjoint derivatives (providesAdjointDerivatives is false)";
 }
 
 // ---------------------------------------------------------------- configuration, clocks
