@@ -192,14 +192,14 @@ impl FmuLawLibrary {
         }
         let n = self.instances_made.fetch_add(1, Ordering::Relaxed) + 1;
         let name = CString::new(format!("{}#{n}", self.model_identifier)).unwrap_or_default();
-        let env = Environment::new(self.description.fmi_version);
         let what = Instantiation {
+            env: Environment::new(self.description.fmi_version),
             name: &name,
             token: &self.token,
             resources: &self.resource_location,
         };
         let mut instance =
-            Instance::instantiate(&self.api, &what, env).map_err(|env| FmuError::Instantiate {
+            Instance::instantiate(&self.api, what).map_err(|env| FmuError::Instantiate {
                 fmu: self.path.clone(),
                 function: self.api.instantiate_name(),
                 messages: env.ring.drain_to_suffix(),

@@ -136,7 +136,6 @@ pub(crate) struct Setters {
 // transcribed from the header), and each symbol below is resolved as its alias.
 unsafe impl Version for Fmi2 {
     const FMI: FmiVersion = FmiVersion::Fmi2;
-    type Byte = c_char;
     type Instantiate = InstantiateFn;
     type Initialization = Initialization;
     type GetF64 = GetRealFn;
@@ -181,11 +180,8 @@ pub(crate) type Api = instance::Api<Fmi2>;
 pub(crate) type Instance = instance::Instance<Fmi2>;
 
 impl Instance {
-    pub(crate) fn instantiate(
-        api: Api,
-        what: &Instantiation<'_>,
-        env: Box<Environment>,
-    ) -> Result<Self, Box<Environment>> {
+    pub(crate) fn instantiate(api: Api, what: Instantiation<'_>) -> Result<Self, Box<Environment>> {
+        let env = what.env;
         let callbacks = Box::new(CallbackFunctions {
             logger: skyloop_fmi2_logger,
             allocate_memory: calloc,

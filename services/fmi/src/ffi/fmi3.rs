@@ -106,7 +106,6 @@ pub(crate) struct Setters {
 // transcribed from the header), and each symbol below is resolved as its alias.
 unsafe impl Version for Fmi3 {
     const FMI: FmiVersion = FmiVersion::Fmi3;
-    type Byte = u8;
     type Instantiate = InstantiateCoSimulationFn;
     type Initialization = EnterInitializationModeFn;
     type GetF64 = GetFloat64Fn;
@@ -164,11 +163,8 @@ fn set_one<T>(f: Option<SetFn<T>>, i: Instance3, vr: u32, value: &T) -> FmiStatu
 }
 
 impl Instance {
-    pub(crate) fn instantiate(
-        api: Api,
-        what: &Instantiation<'_>,
-        env: Box<Environment>,
-    ) -> Result<Self, Box<Environment>> {
+    pub(crate) fn instantiate(api: Api, what: Instantiation<'_>) -> Result<Self, Box<Environment>> {
+        let env = what.env;
         // SAFETY: the strings are NUL-terminated and outlive the call; `env` is
         // heap-allocated and outlives the instance (freed after FreeInstance, or never);
         // no intermediate variables, no intermediate-update callback.

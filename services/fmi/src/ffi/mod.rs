@@ -172,6 +172,8 @@ pub(crate) enum Instance {
 
 /// What instantiation needs besides the API.
 pub(crate) struct Instantiation<'a> {
+    /// The instance's environment, given back (with what the FMU logged) on NULL.
+    pub env: Box<Environment>,
     /// The instance's name.
     pub name: &'a CStr,
     /// GUID / instantiationToken.
@@ -181,16 +183,15 @@ pub(crate) struct Instantiation<'a> {
 }
 
 impl Instance {
-    /// Instantiates a co-simulation instance with `env` as its environment; on NULL, the
-    /// environment back (with what the FMU logged).
+    /// Instantiates a co-simulation instance with `what.env` as its environment; on NULL,
+    /// the environment back (with what the FMU logged).
     pub(crate) fn instantiate(
         api: &Api,
-        what: &Instantiation<'_>,
-        env: Box<Environment>,
+        what: Instantiation<'_>,
     ) -> Result<Self, Box<Environment>> {
         match api {
-            Api::V2(api) => fmi2::Instance::instantiate(*api, what, env).map(Instance::V2),
-            Api::V3(api) => fmi3::Instance::instantiate(*api, what, env).map(Instance::V3),
+            Api::V2(api) => fmi2::Instance::instantiate(*api, what).map(Instance::V2),
+            Api::V3(api) => fmi3::Instance::instantiate(*api, what).map(Instance::V3),
         }
     }
 

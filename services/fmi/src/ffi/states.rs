@@ -1,8 +1,9 @@
 //! The six FMU-state functions (Get/Set/FreeFMUstate, SerializedFMUstateSize,
 //! SerializeFMUstate, DeSerializeFMUstate), once for both versions. Their C types are the
 //! same in `fmi2FunctionTypes.h` and `fmi3FunctionTypes.h` but for the serialised bytes'
-//! pointer (`fmi2Byte` is `char`, `fmi3Byte` `uint8_t`); that, the names' spelling
-//! (`fmi2…FMUstate`, `fmi3…FMUState`) and the status codes are the [`Version`]'s.
+//! pointer, `fmi2Byte*` (`char*`) and `fmi3Byte*` (`uint8_t*`), which have the same ABI
+//! and are declared here as `u8`; the names' spelling (`fmi2…FMUstate`, `fmi3…FMUState`)
+//! and the status codes are the [`Version`]'s.
 #![allow(unsafe_code)]
 
 use super::instance::Handle;
@@ -11,6 +12,7 @@ use super::{resolve_if, Missing};
 use crate::FmiStatus;
 use libloading::os::unix::Library;
 use std::ffi::{c_int, c_void};
+use std::marker::PhantomData;
 
 /// `fmi2FMUstate` / `fmi3FMUState`.
 type FmuState = *mut c_void;
@@ -22,15 +24,15 @@ type SetFmuStateFn = unsafe extern "C" fn(instance: Handle, state: FmuState) -> 
 type FreeFmuStateFn = unsafe extern "C" fn(instance: Handle, state: *mut FmuState) -> Status;
 type SerializedSizeFn =
     unsafe extern "C" fn(instance: Handle, state: FmuState, size: *mut usize) -> Status;
-type SerializeFn<Byte> = unsafe extern "C" fn(
+type SerializeFn = unsafe extern "C" fn(
     instance: Handle,
     state: FmuState,
-    serialized: *mut Byte,
+    serialized: *mut u8,
     size: usize,
 ) -> Status;
-type DeserializeFn<Byte> = unsafe extern "C" fn(
+type DeserializeFn = unsafe extern "C" fn(
     instance: Handle,
-    serialized: *const Byte,
+    serialized: *const u8,
     size: usize,
     state: *mut FmuState,
 ) -> Status;
@@ -42,8 +44,10 @@ pub(super) struct StateApi<V: Version> {
     set: Option<SetFmuStateFn>,
     free: Option<FreeFmuStateFn>,
     serialized_size: Option<SerializedSizeFn>,
-    serialize: Option<SerializeFn<V::Byte>>,
-    deserialize: Option<DeserializeFn<V::Byte>>,
+    serialize: Option<SerializeFn>,
+    deserialize: Option<DeserializeFn>,
+    /// Whose names the functions were resolved by, and whose status codes they return.
+    version: PhantomData<V>,
 }
 
 impl<V: Version> StateApi<V> {
@@ -61,6 +65,7 @@ impl<V: Version> StateApi<V> {
                 serialized_size: resolve_if(serialize, lib, n.serialized_state_size.symbol::<V>())?,
                 serialize: resolve_if(serialize, lib, n.serialize_state.symbol::<V>())?,
                 deserialize: resolve_if(serialize, lib, n.deserialize_state.symbol::<V>())?,
+                version: PhantomData,
             })
         }
     }
@@ -137,8 +142,7 @@ impl<V: Version> BoundStates<'_, V> {
         super::ok_or(n.serialized_state_size.text::<V>(), s)?;
         let mut bytes = vec![0u8; size];
         // SAFETY: a buffer of exactly the size the FMU asked for.
-        let s =
-            V::status(unsafe { serialize(self.instance, state, bytes.as_mut_ptr().cast(), size) });
+        let s = V::status(unsafe { serialize(self.instance, state, bytes.as_mut_ptr(), size) });
         super::ok_or(n.serialize_state.text::<V>(), s)?;
         Ok(bytes)
     }
@@ -152,14 +156,7 @@ impl<V: Version> BoundStates<'_, V> {
         let mut state: FmuState = std::ptr::null_mut();
         // SAFETY: a live instance; `bytes` readable for the call; a null state asks for
         // a new one.
-        let s = V::status(unsafe {
-            f(
-                self.instance,
-                bytes.as_ptr().cast(),
-                bytes.len(),
-                &mut state,
-            )
-        });
+        let s = V::status(unsafe { f(self.instance, bytes.as_ptr(), bytes.len(), &mut state) });
         (call, s, state)
     }
 }

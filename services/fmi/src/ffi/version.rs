@@ -72,14 +72,11 @@ pub(crate) const NAMES: Names = Names {
 ///
 /// # Safety
 /// Each associated function-pointer type must be the type the version's header declares
-/// for the function of that name in [`NAMES`], `Byte` the header's `fmiXByte`, and
-/// `resolve_initialization` and `resolve_setters` must resolve each symbol as its header
-/// type.
+/// for the function of that name in [`NAMES`], and `resolve_initialization` and
+/// `resolve_setters` must resolve each symbol as its header type.
 pub(crate) unsafe trait Version: Debug + Clone + Copy + 'static {
     /// Which it is.
     const FMI: FmiVersion;
-    /// `fmi2Byte` / `fmi3Byte`, of a serialised state.
-    type Byte: Copy + Debug;
     /// `fmi2Instantiate` / `fmi3InstantiateCoSimulation`.
     type Instantiate: Copy + Debug;
     /// What entering initialization mode calls.
