@@ -27,9 +27,9 @@ use skyloop_model::checks::{check_loop_setup, LoopSetup};
 use skyloop_model::{LawParams, VehicleModel};
 use skyloop_runtime::controller_keyframes::ControllerKeyframePublisher;
 use skyloop_runtime::events::StartedBuilder;
-use skyloop_runtime::pacing::pacer_for;
+use skyloop_runtime::input_loop::serve_supervised;
 use skyloop_runtime::service::{Role, ServiceContext};
-use skyloop_runtime::skeleton::{self, serve_until_shutdown, write_summary};
+use skyloop_runtime::skeleton::{self, write_summary};
 use skyloop_runtime::skeleton::{SummaryHeader, Supervised};
 use skyloop_shared_types::config::{embedded, ControllerConfig, LoopConfig, VehicleConfig};
 use skyloop_shared_types::messages::StartedInfo;
@@ -133,10 +133,7 @@ fn run(args: &ControllerArgs) -> Result<()> {
     let (supervised, stats_feed) =
         Supervised::start(&ctx, &COUNTERS, WATCHED, fill_stats, started)?;
     let mut lp = lp.with_stats_feed(stats_feed);
-    supervised.ready();
-    let pacer = pacer_for(&ctx.loop_config, vehicle.tick_period_s);
-    let result = serve_until_shutdown(&mut lp, &ctx.shutdown, &supervised, pacer);
-    supervised.finish(result.is_ok());
+    let result = serve_supervised(&mut lp, &ctx, supervised, vehicle.tick_period_s);
     // Whatever ended the loop, the manager stops with it, and reads the loop's last events.
     ctx.shutdown.request();
     let manager = manager_thread

@@ -18,10 +18,10 @@ use skyloop_observer::keyframes::{KeyframeOutput, OBSERVER_KEYFRAMES};
 use skyloop_observer::service::{fill_stats, ObserverSummary, COUNTERS, WATCHED};
 use skyloop_observer::{Estimator, ObserverLoop};
 use skyloop_runtime::events::StartedBuilder;
+use skyloop_runtime::input_loop::serve_supervised;
 use skyloop_runtime::keyframes::open_keyframe_publisher;
-use skyloop_runtime::pacing::pacer_for;
 use skyloop_runtime::service::{Role, ServiceArgs, ServiceContext};
-use skyloop_runtime::skeleton::{self, serve_until_shutdown, write_summary};
+use skyloop_runtime::skeleton::{self, write_summary};
 use skyloop_runtime::skeleton::{SummaryHeader, Supervised};
 use skyloop_shared_types::config::{check_keyframe_period, embedded};
 use skyloop_shared_types::messages::Topic;
@@ -87,10 +87,7 @@ fn run(args: &ServiceArgs) -> Result<()> {
     let (supervised, stats_feed) =
         Supervised::start(&ctx, &COUNTERS, WATCHED, fill_stats, started)?;
     let mut lp = lp.with_stats_feed(stats_feed);
-    supervised.ready();
-    let pacer = pacer_for(&ctx.loop_config, vehicle.tick_period_s);
-    let result = serve_until_shutdown(&mut lp, &ctx.shutdown, &supervised, pacer);
-    supervised.finish(result.is_ok());
+    let result = serve_supervised(&mut lp, &ctx, supervised, vehicle.tick_period_s);
     let outcome = if result.is_ok() { "stopped" } else { "failed" };
     let summary = ObserverSummary::of(
         SummaryHeader::new(Role::Observer, &ctx, outcome),

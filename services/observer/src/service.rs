@@ -1,13 +1,12 @@
 //! The observer as a service: its loop body served until shutdown
-//! ([`skyloop_runtime::skeleton::EventDriven`]), the live counters its stats (and `STATUS=`) are made of
+//! ([`skyloop_runtime::input_loop!`]), the live counters its stats (and `STATUS=`) are made of
 //! and the summary it writes when it stops (its keyframes among the counts).
 
 use crate::ObserverLoop;
+use skyloop_runtime::input_loop::{fill_input_stats, watching};
 use skyloop_runtime::live::LiveCounters;
-use skyloop_runtime::ports::{TransferError, Wake};
-use skyloop_runtime::skeleton::{EventDriven, InputStamps, SummaryHeader, Watched};
-use skyloop_shared_types::messages::{Stats, Topic, NO_TICK};
-use std::time::Duration;
+use skyloop_runtime::skeleton::{SummaryHeader, Watched};
+use skyloop_shared_types::messages::{Stats, Topic};
 
 /// The live counters, in order.
 pub const COUNTERS: [&str; 5] = [
@@ -19,51 +18,16 @@ pub const COUNTERS: [&str; 5] = [
 ];
 
 /// The topic whose foreign samples the supervision thread reports: measurements.
-pub const WATCHED: Watched = Watched {
-    topic: Topic::Measurement,
-    counter: 3,
-};
+pub const WATCHED: Watched = watching(Topic::Measurement);
 
 /// Copies the observer's live counters into its stats.
 pub fn fill_stats(live: &LiveCounters, stats: &mut Stats) {
-    stats.counters.handled = live.load(0);
+    fill_input_stats(live, stats);
     stats.observer.bad_measurements = live.load(1);
     stats.observer.covariance_resets = live.load(2);
-    stats.counters.foreign_samples = live.load(3);
-    stats.counters.tick = live.load(4).checked_sub(1).unwrap_or(NO_TICK);
 }
 
-impl EventDriven for ObserverLoop {
-    fn wait(&self, timeout: Duration) -> Result<Wake, TransferError> {
-        self.input().wait(timeout)
-    }
-
-    fn serve_pending(&mut self) -> Result<usize, TransferError> {
-        ObserverLoop::serve_pending(self)
-    }
-
-    fn input_pending(&self) -> Result<bool, TransferError> {
-        self.input().has_pending()
-    }
-
-    fn discard_wakes(&self) -> Result<(), TransferError> {
-        self.input().discard_wakes()
-    }
-
-    fn last_input(&self) -> Option<InputStamps> {
-        self.last_input
-    }
-
-    fn store_counters(&self, live: &LiveCounters) {
-        live.store_all(&[
-            self.handled,
-            self.bad_inputs,
-            self.resets,
-            self.input().foreign(),
-            self.last_tick.map_or(0, |k| k + 1),
-        ]);
-    }
-}
+skyloop_runtime::input_loop!(ObserverLoop, |lp| [lp.bad_inputs, lp.resets]);
 
 /// The observer's summary document.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
