@@ -95,6 +95,39 @@ pub struct Contrast {
     pub cases: Vec<ContrastCase>,
 }
 
+/// A metric of a [`Change`] as the findings name it, and how to read it.
+type FindingMetric = (&'static str, fn(&Change) -> f64);
+
+/// Comfort: the Wk-weighted heave RMS.
+const WK: FindingMetric = ("Wk", |c| c.heave_wk_rms_pct);
+/// Road holding: the largest dynamic load coefficient.
+const DLC: FindingMetric = ("DLC", |c| c.dlc_max_pct);
+
+impl Contrast {
+    /// The finding's line when the two laws were not both in the campaign.
+    fn write_not_compared(&self, md: &mut String) {
+        let _ = writeln!(
+            md,
+            "- {} against {}: not both in the campaign.",
+            self.first, self.second
+        );
+    }
+
+    /// One line per notable case: its change in the two `metrics`, in that order.
+    fn write_cases(&self, md: &mut String, metrics: [FindingMetric; 2]) {
+        let [(first, first_pct), (second, second_pct)] = metrics;
+        for case in &self.cases {
+            let _ = writeln!(
+                md,
+                "  - {}: {first} {:+.2} %, {second} {:+.2} %",
+                case.case,
+                first_pct(&case.change),
+                second_pct(&case.change)
+            );
+        }
+    }
+}
+
 /// One case of a [`Contrast`].
 #[derive(Debug, Clone, Serialize)]
 pub struct ContrastCase {
@@ -304,11 +337,7 @@ impl CampaignReport {
         let mut md = String::from("## Findings\n\n");
         let c = &self.nonlinear_vs_linear;
         if !c.compared {
-            let _ = writeln!(
-                md,
-                "- {} against {}: not both in the campaign.",
-                c.first, c.second
-            );
+            c.write_not_compared(&mut md);
         } else if c.cases.is_empty() {
             let _ = writeln!(
                 md,
@@ -328,21 +357,11 @@ impl CampaignReport {
                 c.largest_comfort_pct,
                 c.largest_road_holding_pct
             );
-            for case in &c.cases {
-                let _ = writeln!(
-                    md,
-                    "  - {}: Wk {:+.2} %, DLC {:+.2} %",
-                    case.case, case.change.heave_wk_rms_pct, case.change.dlc_max_pct
-                );
-            }
+            c.write_cases(&mut md, [WK, DLC]);
         }
         let h = &self.hybrid_vs_skyhook;
         if !h.compared {
-            let _ = writeln!(
-                md,
-                "- {} against {}: not both in the campaign.",
-                h.first, h.second
-            );
+            h.write_not_compared(&mut md);
         } else {
             let _ = writeln!(
                 md,
@@ -355,13 +374,7 @@ impl CampaignReport {
                 range_pct(h.cases.iter().map(|c| c.change.heave_wk_rms_pct)),
                 h.second
             );
-            for case in &h.cases {
-                let _ = writeln!(
-                    md,
-                    "  - {}: DLC {:+.2} %, Wk {:+.2} %",
-                    case.case, case.change.dlc_max_pct, case.change.heave_wk_rms_pct
-                );
-            }
+            h.write_cases(&mut md, [DLC, WK]);
         }
         md
     }
@@ -555,4 +568,89 @@ pub struct FigureSeries {
     pub x: Vec<f64>,
     /// Y coordinates, as many.
     pub y: Vec<f64>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn change(heave_wk_rms_pct: f64, dlc_max_pct: f64) -> Change {
+        Change {
+            heave_wk_rms_pct,
+            heave_vdv_pct: 0.0,
+            dlc_max_pct,
+            dlc_mean_pct: 0.0,
+            off_ground_max_points: 0.0,
+            suspension_travel_pct: 0.0,
+        }
+    }
+
+    fn contrast(first: &str, second: &str, compared: bool, cases: usize) -> Contrast {
+        Contrast {
+            first: first.into(),
+            second: second.into(),
+            compared,
+            largest_comfort_pct: 3.25,
+            largest_road_holding_pct: -1.5,
+            cases: (0..cases)
+                .map(|i| ContrastCase {
+                    case: format!("case {i}"),
+                    change: change(1.0 + i as f64, -2.3 - i as f64),
+                })
+                .collect(),
+        }
+    }
+
+    fn report(nonlinear_vs_linear: Contrast, hybrid_vs_skyhook: Contrast) -> CampaignReport {
+        CampaignReport {
+            spec: CampaignSpec::embedded(),
+            cases: Vec::new(),
+            nonlinear_vs_linear,
+            hybrid_vs_skyhook,
+            cells: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn findings_name_each_case_with_its_two_metrics_in_the_contrast_s_order() {
+        let r = report(
+            contrast("skyhook-nonlinear", "skyhook-linear", true, 2),
+            contrast("hybrid", "skyhook-nonlinear", true, 2),
+        );
+        assert_eq!(
+            r.findings(),
+            "## Findings\n\n\
+             - skyhook-nonlinear against skyhook-linear differ by more than 2 % in 2 of 0 cases \
+             (at most 3.25 % in Wk, -1.50 % in DLC):\n\
+             \x20 - case 0: Wk +1.00 %, DLC -2.30 %\n\
+             \x20 - case 1: Wk +2.00 %, DLC -3.30 %\n\
+             - hybrid holds the road better than skyhook-nonlinear (smaller largest DLC) in 2 \
+             of 0 cases; there its comfort (Wk) changes by +1.0 % to +2.0 % against \
+             skyhook-nonlinear.\n\
+             \x20 - case 0: DLC -2.30 %, Wk +1.00 %\n\
+             \x20 - case 1: DLC -3.30 %, Wk +2.00 %\n"
+        );
+    }
+
+    #[test]
+    fn findings_say_when_a_contrast_was_not_run_or_found_nothing() {
+        let r = report(
+            contrast("skyhook-nonlinear", "skyhook-linear", true, 0),
+            contrast("hybrid", "skyhook-nonlinear", false, 0),
+        );
+        assert_eq!(
+            r.findings(),
+            "## Findings\n\n\
+             - skyhook-nonlinear and skyhook-linear never differ by more than 2 % here: at \
+             most 3.25 % in comfort (Wk) and -1.50 % in road holding (DLC).\n\
+             - hybrid against skyhook-nonlinear: not both in the campaign.\n"
+        );
+        let r = report(
+            contrast("skyhook-nonlinear", "skyhook-linear", false, 0),
+            contrast("hybrid", "skyhook-nonlinear", false, 0),
+        );
+        assert!(r
+            .findings()
+            .starts_with("## Findings\n\n- skyhook-nonlinear against skyhook-linear: not both"));
+    }
 }
