@@ -86,13 +86,24 @@ struct TickData {
     command: Option<Command>,
 }
 
+/// What [`drive`] replays, how, and where its ticks go.
+pub struct Drive<'a> {
+    /// The plan the spans belong to (its files, swaps and timing faults).
+    pub plan: &'a ReplayPlan,
+    /// The spans to replay, in order.
+    pub spans: &'a [Span],
+    /// Whether the recorded swaps and timing faults are re-enacted.
+    pub enact: bool,
+    /// Builds each span's replayer.
+    pub make: &'a mut MakeReplayer<'a>,
+    /// Gets every replayed tick.
+    pub visitor: &'a mut dyn TickVisitor,
+    /// Gets the ticks replayed so far.
+    pub progress: &'a mut dyn FnMut(u64),
+}
+
 struct Driver<'a> {
-    plan: &'a ReplayPlan,
-    spans: &'a [Span],
-    enact: bool,
-    make: &'a mut MakeReplayer<'a>,
-    visitor: &'a mut dyn TickVisitor,
-    progress: &'a mut dyn FnMut(u64),
+    run: Drive<'a>,
     /// The span being replayed, and the next tick to replay.
     span: usize,
     next: u64,
@@ -106,25 +117,14 @@ struct Driver<'a> {
     error: Option<ReplayError>,
 }
 
-/// Replays `spans` of `plan` over `series`: `make` builds each span's replayer, the
-/// recorded swaps and timing faults are re-enacted when `enact`, and every replayed tick
-/// goes to `visitor`; `progress` gets the ticks replayed so far.
-pub fn drive<'a>(
-    series: &Series,
-    plan: &'a ReplayPlan,
-    spans: &'a [Span],
-    enact: bool,
-    make: &'a mut MakeReplayer<'a>,
-    visitor: &'a mut dyn TickVisitor,
-    progress: &'a mut dyn FnMut(u64),
-) -> Result<DriveStats, ReplayError> {
+/// Replays `run`'s spans of its plan over `series`: its `make` builds each span's
+/// replayer, the recorded swaps and timing faults are re-enacted when its `enact`, and
+/// every replayed tick goes to its `visitor`; its `progress` gets the ticks replayed so
+/// far.
+pub fn drive(series: &Series, run: Drive<'_>) -> Result<DriveStats, ReplayError> {
+    let (plan, spans) = (run.plan, run.spans);
     let mut d = Driver {
-        plan,
-        spans,
-        enact,
-        make,
-        visitor,
-        progress,
+        run,
         span: 0,
         next: spans.first().map_or(0, |s| s.first),
         replayer: None,
@@ -167,23 +167,23 @@ impl Driver<'_> {
     /// Whether `tick` is in a span still to come (or the one running).
     fn wanted(&self, tick: u64) -> bool {
         tick >= self.next
-            && self.spans[self.span..]
+            && self.run.spans[self.span..]
                 .iter()
                 .any(|s| s.first <= tick && tick <= s.last)
     }
 
     /// Whether the keyframes of `tick` start a span still to come.
     fn keyframe_wanted(&self, tick: u64) -> bool {
-        self.spans[self.span..]
+        self.run.spans[self.span..]
             .iter()
             .any(|s| s.start == SpanStart::Keyframe(tick))
     }
 
     fn item(&mut self, item: Item) -> Flow {
-        if self.stats.stopped || self.error.is_some() || self.span >= self.spans.len() {
+        if self.stats.stopped || self.error.is_some() || self.span >= self.run.spans.len() {
             // Nothing left to replay; the what-if still copies the rest.
             if let Item::Message(m) = &item {
-                if let Err(e) = self.visitor.message(m) {
+                if let Err(e) = self.run.visitor.message(m) {
                     self.error = Some(e);
                     return Flow::Stop;
                 }
@@ -198,7 +198,7 @@ impl Driver<'_> {
         let Item::Message(m) = item else {
             return Flow::More;
         };
-        if let Err(e) = self.visitor.message(&m) {
+        if let Err(e) = self.run.visitor.message(&m) {
             self.error = Some(e);
             return Flow::Stop;
         }
@@ -258,12 +258,12 @@ impl Driver<'_> {
     /// Replays every tick whose messages are all in (the window has moved past it, or
     /// the stream has ended: `at_end`).
     fn advance(&mut self, at_end: bool) {
-        while self.span < self.spans.len() && self.error.is_none() && !self.stats.stopped {
-            let span = self.spans[self.span].clone();
+        while self.span < self.run.spans.len() && self.error.is_none() && !self.stats.stopped {
+            let span = self.run.spans[self.span].clone();
             if self.next > span.last {
                 self.span += 1;
                 self.retire_replayer();
-                if let Some(s) = self.spans.get(self.span) {
+                if let Some(s) = self.run.spans.get(self.span) {
                     self.next = s.first;
                 }
                 continue;
@@ -280,7 +280,7 @@ impl Driver<'_> {
                     SpanStart::Keyframe(k) => self.keyframes.remove(&k).unwrap_or_default(),
                     SpanStart::Fresh => KeyframeMessages::default(),
                 };
-                match (self.make)(&span, &keyframes) {
+                match (self.run.make)(&span, &keyframes) {
                     Ok(r) => self.replayer = Some(r),
                     Err(e) => {
                         self.stats.unstarted.push((self.span, e.to_string()));
@@ -306,13 +306,13 @@ impl Driver<'_> {
             }
             self.next += 1;
             self.done_ticks += 1;
-            (self.progress)(self.done_ticks);
+            (self.run.progress)(self.done_ticks);
         }
     }
 
     /// Gives up the rest of the current span.
     fn drop_span(&mut self) {
-        let span = &self.spans[self.span];
+        let span = &self.run.spans[self.span];
         self.pending.retain(|&t, _| t > span.last);
         self.next = span.last + 1;
         self.retire_replayer();
@@ -333,12 +333,13 @@ impl Driver<'_> {
     fn step(&mut self, tick: u64, m: &Measurement, data: &TickData) -> Result<(), ReplayError> {
         let replayer = self.replayer.as_mut().expect("made above");
         let mut forced = None;
-        if self.enact {
-            for swap in self.plan.swaps.iter().filter(|s| s.tick == tick) {
+        if self.run.enact {
+            for swap in self.run.plan.swaps.iter().filter(|s| s.tick == tick) {
                 replayer.offer_swap(&swap.law, swap.generation)?;
                 self.stats.swaps += 1;
             }
             forced = self
+                .run
                 .plan
                 .faults
                 .iter()
@@ -348,7 +349,7 @@ impl Driver<'_> {
         }
         let (estimate, command) = replayer.step(m, forced);
         self.stats.ticks_per_span[self.span] += 1;
-        let flow = self.visitor.tick(Ticked {
+        let flow = self.run.visitor.tick(Ticked {
             tick,
             measurement: m,
             estimate: &estimate,

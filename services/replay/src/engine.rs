@@ -8,8 +8,8 @@
 //! for the same reason: a slower machine must not fault a law the recording did not.
 
 use crate::ReplayError;
-use skyloop_controller::active_law::{LawFault, StepLimits};
-use skyloop_controller::law_loader::LawLoader;
+use skyloop_controller::active_law::{ActiveLaw, LawFault, StepLimits};
+use skyloop_controller::law_loader::{LawLoader, PreparedLaw};
 use skyloop_controller::swap_channels::{self, ManagerEnd};
 use skyloop_controller::{command_for, ForcedFault, LawRunner};
 use skyloop_law_abi::LawInput;
@@ -109,7 +109,11 @@ impl Replayer {
         let (manager, realtime) = swap_channels::open(recent_capacity);
         let mut other_builds = Vec::new();
         let initial = law.unwrap_or(&setup.initial_law);
-        let prepared = prepare_initial(&loader, initial, &mut other_builds)?;
+        // Made as the controller made it (`LawLoader::prepare_initial`: a fresh instance
+        // takes tick 0).
+        let prepared =
+            loader.prepare_initial(&initial.name, &initial.params_ron, &initial.params_origin);
+        let prepared = law_instance(initial, prepared, &mut other_builds)?;
         let runner = LawRunner::new(
             realtime,
             prepared,
@@ -153,13 +157,14 @@ impl Replayer {
     pub fn offer_swap(&mut self, law: &LawSpec, generation: u64) -> Result<(), ReplayError> {
         self.pump();
         let recent: Vec<LawInput> = self.recent.iter().copied().collect();
-        let prepared = prepare(
-            &self.loader,
-            law,
+        let prepared = self.loader.prepare(
+            &law.name,
+            &law.params_ron,
+            &law.params_origin,
             generation,
             &recent,
-            &mut self.other_builds,
-        )?;
+        );
+        let prepared = law_instance(law, prepared, &mut self.other_builds)?;
         drop(self.manager.offer(prepared));
         Ok(())
     }
@@ -208,52 +213,17 @@ pub fn timing_fault(kind: &str, generation: u64) -> Option<ForcedFault> {
     Some(ForcedFault { generation, fault })
 }
 
-/// The law the controller started with, made as the controller made it
-/// (`LawLoader::prepare_initial`: a fresh instance takes tick 0).
-fn prepare_initial(
-    loader: &LawLoader,
+/// The instance `prepared` holds of `law` (a refusal names the law); a law whose file
+/// differs from the one recorded (another build) is noted in `other_builds`.
+fn law_instance(
     law: &LawSpec,
+    prepared: Result<PreparedLaw, String>,
     other_builds: &mut Vec<(String, String, String)>,
-) -> Result<Box<skyloop_controller::active_law::ActiveLaw>, ReplayError> {
-    let prepared = loader
-        .prepare_initial(&law.name, &law.params_ron, &law.params_origin)
-        .map_err(|reason| ReplayError::Law {
-            name: law.name.clone(),
-            reason: reason.to_string(),
-        })?;
-    check_build(law, &prepared, other_builds);
-    Ok(prepared.law)
-}
-
-fn prepare(
-    loader: &LawLoader,
-    law: &LawSpec,
-    generation: u64,
-    recent: &[LawInput],
-    other_builds: &mut Vec<(String, String, String)>,
-) -> Result<Box<skyloop_controller::active_law::ActiveLaw>, ReplayError> {
-    let prepared = loader
-        .prepare(
-            &law.name,
-            &law.params_ron,
-            &law.params_origin,
-            generation,
-            recent,
-        )
-        .map_err(|reason| ReplayError::Law {
-            name: law.name.clone(),
-            reason: reason.to_string(),
-        })?;
-    check_build(law, &prepared, other_builds);
-    Ok(prepared.law)
-}
-
-/// Notes a law whose file differs from the one recorded (another build).
-fn check_build(
-    law: &LawSpec,
-    prepared: &skyloop_controller::law_loader::PreparedLaw,
-    other_builds: &mut Vec<(String, String, String)>,
-) {
+) -> Result<Box<ActiveLaw>, ReplayError> {
+    let prepared = prepared.map_err(|reason| ReplayError::Law {
+        name: law.name.clone(),
+        reason,
+    })?;
     if let Some(recorded) = &law.sha256 {
         if *recorded != prepared.description.sha256 {
             other_builds.push((
@@ -263,4 +233,5 @@ fn check_build(
             ));
         }
     }
+    Ok(prepared.law)
 }

@@ -5,7 +5,7 @@
 //! one that did.
 
 use crate::compare::{differ, FieldDifference};
-use crate::drive::{drive, KeyframeMessages, TickVisitor, Ticked};
+use crate::drive::{drive, Drive, KeyframeMessages, TickVisitor, Ticked};
 use crate::engine::Replayer;
 use crate::plan::{ReplayPlan, Span, SpanStart, Uncovered};
 use crate::source::Flow;
@@ -211,15 +211,15 @@ pub fn replay(
             Ok(r)
         };
         let mut on_progress = |done: u64| progress(done, planned);
-        drive(
-            series,
+        let run = Drive {
             plan,
-            &spans,
-            true,
-            &mut build,
-            &mut comparison,
-            &mut on_progress,
-        )?
+            spans: &spans,
+            enact: true,
+            make: &mut build,
+            visitor: &mut comparison,
+            progress: &mut on_progress,
+        };
+        drive(series, run)?
     };
     let recorded_ticks = requested.map_or(0, |(a, b)| plan.measurements.count_within(a, b));
     let covered = comparison.covered;

@@ -4,7 +4,7 @@
 //! open loop: the plant in the recording reacted to the recorded commands, not to these.
 //! The recording is copied and the what-if channels written in one streaming pass.
 
-use crate::drive::{drive, KeyframeMessages, TickVisitor, Ticked};
+use crate::drive::{drive, Drive, KeyframeMessages, TickVisitor, Ticked};
 use crate::engine::{LawSpec, Replayer};
 use crate::plan::{ReplayPlan, Span};
 use crate::source::Flow;
@@ -152,15 +152,15 @@ pub fn whatif(
         let mut on_progress = |done: u64| progress(done, planned);
         // With the recorded law, its swaps and timing faults happen as recorded; another
         // law runs alone.
-        drive(
-            series,
+        let run = Drive {
             plan,
-            &spans,
-            what.law.is_none(),
+            spans: &spans,
+            enact: what.law.is_none(),
             make,
-            &mut w,
-            &mut on_progress,
-        )?
+            visitor: &mut w,
+            progress: &mut on_progress,
+        };
+        drive(series, run)?
     };
     let mut meta = BTreeMap::new();
     meta.insert(
