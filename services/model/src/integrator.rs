@@ -45,6 +45,51 @@ pub trait RoadSource {
     fn next_breakpoint_s(&self, t_s: f64, before_s: f64) -> Option<f64>;
 }
 
+/// The road an integration runs on, with its input at the integration's start: a
+/// [`RoadSource`] (by reference) is evaluated there; [`RoadStartKnown`] already holds it.
+pub trait RoadFromStart {
+    /// The road.
+    type Road: RoadSource + ?Sized;
+    /// The road.
+    fn road(&self) -> &Self::Road;
+    /// Writes the road input at `t0_s`, the start, into `out`.
+    fn road_at_start(&self, t0_s: f64, out: &mut RoadInput);
+}
+
+impl<R: RoadSource + ?Sized> RoadFromStart for &R {
+    type Road = R;
+
+    fn road(&self) -> &R {
+        self
+    }
+
+    fn road_at_start(&self, t0_s: f64, out: &mut RoadInput) {
+        self.road_at(t0_s, out);
+    }
+}
+
+/// A road whose input at the integration's start is already known: the plant samples it
+/// for the tick anyway, so it is not evaluated twice.
+#[derive(Debug, Clone, Copy)]
+pub struct RoadStartKnown<'a, R: ?Sized> {
+    /// The road.
+    pub road: &'a R,
+    /// Its input at the start (`road.road_at(t0_s)`).
+    pub at_start: &'a RoadInput,
+}
+
+impl<R: RoadSource + ?Sized> RoadFromStart for RoadStartKnown<'_, R> {
+    type Road = R;
+
+    fn road(&self) -> &R {
+        self.road
+    }
+
+    fn road_at_start(&self, _t0_s: f64, out: &mut RoadInput) {
+        *out = *self.at_start;
+    }
+}
+
 /// Step-size settings of the integrator (validated from the configuration).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepControl {
@@ -97,44 +142,16 @@ impl Rosenbrock2 {
     }
 
     /// Advances `state` from `t0_s` over `duration_s` with `currents` held constant
-    /// (zero-order hold of the command, docs/design.md §2). `first` receives the evaluation at
-    /// the initial state, from which the tick's accelerations are sampled. Returns the
-    /// number of accepted steps. Bounded: at most `max_substeps` accepted steps plus
-    /// [`MAX_BREAKPOINT_SPLITS`] and a bounded number of rejections.
+    /// (zero-order hold of the command, docs/design.md §2) on `road`, whose input at
+    /// `t0_s` is evaluated there or already known ([`RoadFromStart`]). `first` receives
+    /// the evaluation at the initial state, from which the tick's accelerations are
+    /// sampled. Returns the number of accepted steps. Bounded: at most `max_substeps`
+    /// accepted steps plus [`MAX_BREAKPOINT_SPLITS`] and a bounded number of rejections.
     #[allow(clippy::too_many_arguments)]
     pub fn advance(
         &self,
         model: &VehicleModel,
-        road: &impl RoadSource,
-        currents: &DamperCurrents,
-        t0_s: f64,
-        duration_s: f64,
-        state: &mut VehicleState,
-        first: &mut Evaluation,
-    ) -> u32 {
-        let mut road_start = RoadInput::default();
-        road.road_at(t0_s, &mut road_start);
-        self.advance_from(
-            model,
-            road,
-            &road_start,
-            currents,
-            t0_s,
-            duration_s,
-            state,
-            first,
-        )
-    }
-
-    /// [`Rosenbrock2::advance`] with the road at `t0_s` already known (`road_at_start`,
-    /// which must be `road.road_at(t0_s)`): the plant samples it for the tick anyway, so
-    /// it is not evaluated twice.
-    #[allow(clippy::too_many_arguments)]
-    pub fn advance_from(
-        &self,
-        model: &VehicleModel,
-        road: &impl RoadSource,
-        road_at_start: &RoadInput,
+        road: impl RoadFromStart,
         currents: &DamperCurrents,
         t0_s: f64,
         duration_s: f64,
@@ -154,7 +171,9 @@ impl Rosenbrock2 {
         // its first stage is kept and only W is factored anew.
         let mut start_evaluated = false;
         // The road at the start of the next step is the road at the end of the last.
-        let mut road_start = *road_at_start;
+        let mut road_start = RoadInput::default();
+        road.road_at_start(t0_s, &mut road_start);
+        let road = road.road();
         let mut road_end = RoadInput::default();
         let mut attempts = 0;
         let mut accepted = 0;

@@ -4,7 +4,7 @@
 //!
 //! [`Plant::advance`] does not allocate: it is the real-time body of the plant.
 
-use crate::integrator::{RoadSource, Rosenbrock2, StepControl};
+use crate::integrator::{RoadSource, RoadStartKnown, Rosenbrock2, StepControl};
 use crate::road::Road;
 use crate::vehicle::{Evaluation, RoadInput, VehicleModel};
 use skyloop_shared_types::state::{DamperCurrents, VehicleState};
@@ -108,10 +108,13 @@ impl Plant {
     /// the number of integrator steps the tick took.
     pub fn advance(&mut self, at_sample: &mut Evaluation) -> u32 {
         let t0 = self.time_s();
-        let steps = self.integrator.advance_from(
+        let road = RoadStartKnown {
+            road: &self.road,
+            at_start: &self.road_now,
+        };
+        let steps = self.integrator.advance(
             &self.model,
-            &self.road,
-            &self.road_now,
+            road,
             &self.applied,
             t0,
             self.tick_s,

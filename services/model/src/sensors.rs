@@ -280,29 +280,24 @@ mod tests {
         assert_ne!(run(5), run(6));
     }
 
+    /// A fault of `kind` on `channel` over `[from_s, until_s)`.
+    fn fault(channel: ChannelId, kind: FaultKind, from_s: f64, until_s: f64) -> FaultConfig {
+        FaultConfig {
+            channel,
+            kind,
+            from_s,
+            until_s,
+        }
+    }
+
     #[test]
     fn injected_faults_read_nan_frozen_and_saturated_only_in_their_window() {
         let m = model();
         let mut c = config();
         c.faults = vec![
-            FaultConfig {
-                channel: ChannelId::PitchRate,
-                kind: FaultKind::NotANumber,
-                from_s: 0.010,
-                until_s: 0.020,
-            },
-            FaultConfig {
-                channel: ChannelId::Deflection(4),
-                kind: FaultKind::Frozen,
-                from_s: 0.010,
-                until_s: 0.020,
-            },
-            FaultConfig {
-                channel: ChannelId::RollRate,
-                kind: FaultKind::Saturated,
-                from_s: 0.010,
-                until_s: 0.020,
-            },
+            fault(ChannelId::PitchRate, FaultKind::NotANumber, 0.010, 0.020),
+            fault(ChannelId::Deflection(4), FaultKind::Frozen, 0.010, 0.020),
+            fault(ChannelId::RollRate, FaultKind::Saturated, 0.010, 0.020),
         ];
         let mut s = Sensors::new(&c, &m).unwrap();
         let mut state = VehicleState::AT_REST;
@@ -335,15 +330,7 @@ mod tests {
     #[test]
     fn too_many_faults_are_refused() {
         let mut c = config();
-        c.faults = vec![
-            FaultConfig {
-                channel: ChannelId::PitchRate,
-                kind: FaultKind::Frozen,
-                from_s: 0.0,
-                until_s: 1.0
-            };
-            MAX_FAULTS + 1
-        ];
+        c.faults = vec![fault(ChannelId::PitchRate, FaultKind::Frozen, 0.0, 1.0); MAX_FAULTS + 1];
         assert!(Sensors::new(&c, &model()).is_err());
     }
 }
