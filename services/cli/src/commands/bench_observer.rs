@@ -16,24 +16,13 @@ use skyloop_model::VehicleModel;
 pub fn run(model: &VehicleModel, args: &BenchObserverArgs) -> Result<()> {
     super::bench::pin_benchmark(args.cpu)?;
     let setup = ObserverSetup::from_args(&args.observer)?;
+    // Every scenario's recording and every estimator's cost on it: the same configurations.
+    let (sensors, observer) = (&setup.sensors, &setup.observer);
     say!("{}", observer_cost_header(args.seconds))?;
     for scenario in OBSERVER_COST_SCENARIOS {
-        let stream = record_measurements(
-            model,
-            &setup.sensors,
-            &setup.observer,
-            scenario,
-            args.seconds,
-        )?;
+        let stream = record_measurements(model, sensors, observer, scenario, args.seconds)?;
         for kind in OBSERVER_COST_KINDS {
-            let row = measure_observer_cost(
-                model,
-                &setup.sensors,
-                &setup.observer,
-                kind,
-                scenario,
-                &stream,
-            )?;
+            let row = measure_observer_cost(model, sensors, observer, kind, scenario, &stream)?;
             say!("{}", row.text())?;
         }
     }
