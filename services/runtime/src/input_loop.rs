@@ -105,3 +105,31 @@ macro_rules! input_loop {
         }
     };
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use skyloop_shared_types::messages::StatsSource;
+
+    static NAMES: [&str; 5] = ["served", "own a", "own b", "foreign", "ticks up to"];
+
+    #[test]
+    fn the_common_counters_reach_the_stats_and_no_tick_before_the_first() {
+        let live = LiveCounters::new(&NAMES);
+        let mut stats = Stats::new(StatsSource::Observer);
+        live.store_all(&[0, 1, 2, 0, 0]);
+        fill_input_stats(&live, &mut stats);
+        assert_eq!(stats.counters.tick, NO_TICK);
+        live.store_all(&[41, 1, 2, 3, 41]);
+        fill_input_stats(&live, &mut stats);
+        assert_eq!(
+            (
+                stats.counters.handled,
+                stats.counters.foreign_samples,
+                stats.counters.tick
+            ),
+            (41, 3, 40)
+        );
+        assert_eq!(watching(Topic::Estimate).counter, FOREIGN_COUNTER);
+    }
+}
