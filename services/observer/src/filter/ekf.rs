@@ -15,9 +15,8 @@ use super::layout::{vehicle_variance, wheel_block, Covariance, StateVector, M, N
 use super::linearisation::{Discretisation, SparseRow, Tangents};
 use super::update::{mirror_upper, ChannelUpdates, Stored};
 use super::width::Width;
-use super::{catch_up, FilterOutput, ObserverError, Predicting};
-use skyloop_model::VehicleModel;
-use skyloop_shared_types::config::{ObserverConfig, SensorConfig};
+use super::{catch_up, FilterOutput, Predicting};
+use skyloop_shared_types::config::ObserverConfig;
 use skyloop_shared_types::messages::{
     CovarianceKeyframe, EstimateStatus, KalmanKeyframe, Measurement, ObserverKeyframe, DEFLECTION0,
 };
@@ -50,16 +49,11 @@ pub struct MeasurementUpdate {
 }
 
 impl Ekf {
-    /// A filter for `model` with the sensors of `sensors`, starting at the static
-    /// equilibrium with the configured initial uncertainty.
-    pub fn new(
-        model: &VehicleModel,
-        sensors: &SensorConfig,
-        config: &ObserverConfig,
-    ) -> Result<Box<Self>, ObserverError> {
-        let core = KalmanCore::new(model, sensors, config)?;
+    /// A filter over `core` (the plant's model and the sensors, [`KalmanCore::new`]),
+    /// starting at the static equilibrium with the configured initial uncertainty.
+    pub(crate) fn new(core: KalmanCore, config: &ObserverConfig) -> Box<Self> {
         let p = core.process.initial_covariance();
-        Ok(Box::new(Self {
+        Box::new(Self {
             core,
             p,
             rows: [SparseRow::default(); M],
@@ -67,7 +61,7 @@ impl Ekf {
             check: CovarianceCheck::default(),
             fuse: true,
             width: Width::detected(),
-        }))
+        })
     }
 
     /// The instructions its propagation and update run with.
@@ -268,7 +262,8 @@ mod tests {
     use super::*;
     use crate::recorded::closed_loop_measurements;
     use crate::Estimator;
-    use skyloop_shared_types::config::{embedded, ObserverKind};
+    use skyloop_model::VehicleModel;
+    use skyloop_shared_types::config::{embedded, ObserverKind, SensorConfig};
 
     /// The first 3 s of the bump run's measurements (road events included), and the
     /// filter's configuration.
@@ -317,8 +312,8 @@ mod tests {
     #[test]
     fn fused_channel_updates_equal_the_sequential_ones_bit_for_bit() {
         let (model, sensors, config, stream) = bump_stream();
-        let mut fused = Ekf::new(&model, &sensors, &config).unwrap();
-        let mut sequential = Ekf::new(&model, &sensors, &config).unwrap();
+        let mut fused = Ekf::new(KalmanCore::new(&model, &sensors, &config).unwrap(), &config);
+        let mut sequential = Ekf::new(KalmanCore::new(&model, &sensors, &config).unwrap(), &config);
         sequential.fuse = false;
         let road_events = assert_same_bits(&mut fused, &mut sequential, &stream);
         assert!(
@@ -337,9 +332,9 @@ mod tests {
             return;
         };
         let (model, sensors, config, stream) = bump_stream();
-        let mut wide = Ekf::new(&model, &sensors, &config).unwrap();
+        let mut wide = Ekf::new(KalmanCore::new(&model, &sensors, &config).unwrap(), &config);
         wide.set_width(avx2);
-        let mut baseline = Ekf::new(&model, &sensors, &config).unwrap();
+        let mut baseline = Ekf::new(KalmanCore::new(&model, &sensors, &config).unwrap(), &config);
         baseline.set_width(Width::BASELINE);
         assert_eq!((wide.width(), baseline.width()), (avx2, Width::BASELINE));
         let road_events = assert_same_bits(&mut wide, &mut baseline, &stream);

@@ -11,8 +11,8 @@ use super::linearisation::{Discretisation, SparseRow, Tangents};
 use super::update::{mirror_upper, ChannelUpdates, Stored};
 use super::{catch_up, FilterOutput, ObserverError, Predicting};
 use nalgebra::{SMatrix, SVector};
-use skyloop_model::{Evaluation, VehicleModel};
-use skyloop_shared_types::config::{ObserverConfig, SensorConfig};
+use skyloop_model::Evaluation;
+use skyloop_shared_types::config::ObserverConfig;
 use skyloop_shared_types::messages::{EstimateStatus, KalmanKeyframe, Measurement};
 use skyloop_shared_types::state::DamperCurrents;
 use skyloop_shared_types::stations::NUM_STATIONS;
@@ -69,12 +69,10 @@ fn batch_gain(
 impl FixedGain {
     /// The filter for `model` with the sensors of `sensors`; computes the gain (about
     /// 0.1–1 s on this machine).
-    pub fn new(
-        model: &VehicleModel,
-        sensors: &SensorConfig,
+    pub(crate) fn new(
+        core: KalmanCore,
         config: &ObserverConfig,
     ) -> Result<Box<Self>, ObserverError> {
-        let core = KalmanCore::new(model, sensors, config)?;
         let (process, sensors) = (&core.process, &core.sensors);
 
         // Linearisation point: rest, every wheel moving up at v so that every spring and

@@ -14,6 +14,7 @@
 //! O(n²) instead of the O(n³) of dense products.
 
 use super::layout::{wheel_block, Covariance, StateVector, BIAS0, BODY, DISTURBANCE0, N, NB, NW};
+use super::update::mirror_upper;
 use nalgebra::{Matrix4, SMatrix, SVector, Vector4, LU, U9};
 use skyloop_model::{Evaluation, VehicleModel};
 use skyloop_shared_types::stations::NUM_STATIONS;
@@ -403,12 +404,7 @@ impl Discretisation {
     pub fn propagate(&self, p: &mut Covariance) {
         self.solve_columns(p);
         self.solve_rows(p);
-        let pm = p.as_mut_slice();
-        for c in 1..N {
-            for r in 0..c {
-                pm[r * N + c] = pm[c * N + r];
-            }
-        }
+        mirror_upper(p);
     }
 }
 

@@ -182,10 +182,11 @@ impl Estimator {
         sensors: &SensorConfig,
         config: &ObserverConfig,
     ) -> Result<Self, ObserverError> {
+        let core = || KalmanCore::new(model, sensors, config);
         Ok(match config.kind {
             ObserverKind::Truth => Estimator::Truth(PassThrough::default()),
-            ObserverKind::Ekf => Estimator::Ekf(Ekf::new(model, sensors, config)?),
-            ObserverKind::Fixed => Estimator::Fixed(FixedGain::new(model, sensors, config)?),
+            ObserverKind::Ekf => Estimator::Ekf(Ekf::new(core()?, config)),
+            ObserverKind::Fixed => Estimator::Fixed(FixedGain::new(core()?, config)?),
         })
     }
 
