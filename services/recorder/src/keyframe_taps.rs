@@ -7,15 +7,13 @@
 //! come every `keyframe_every_ticks` ticks, not every tick, so the writer does not follow
 //! their ticks for gaps.
 
-use crate::taps::{Behind, DataMessage, Tap, Tapped, TappedMessage};
+use crate::taps::{DataMessage, Outlet, Tap, TappedMessage};
 use skyloop_recording::{Recordable, RecordingError, RecordingWriter};
-use skyloop_runtime::clock::now_ns;
 use skyloop_runtime::controller_keyframes::ControllerKeyframeSubscriber;
 use skyloop_runtime::keyframes::{open_keyframe_subscriber, KeyframeSubscriber};
 use skyloop_runtime::ports::{Ipc, PortError};
 use skyloop_runtime::transfer::{Operation, TransferError};
 use skyloop_shared_types::messages::{ControllerKeyframe, ObserverKeyframe, Topic};
-use std::sync::mpsc::{SyncSender, TrySendError};
 
 /// A keyframe as the writer sees it (boxed: 38 kB and 150 kB).
 struct KeyframeMessage<M>(Box<M>);
@@ -46,21 +44,11 @@ impl<M: Recordable + Send> DataMessage for KeyframeMessage<M> {
     }
 }
 
-fn hand_over(
-    slot: usize,
-    queue: &SyncSender<Tapped>,
-    behind: &Behind,
-    message: Box<dyn DataMessage>,
-) {
-    let tapped = Tapped {
-        slot,
-        log_time_ns: now_ns(),
-        message: TappedMessage::Data(message),
-    };
-    match queue.try_send(tapped) {
-        Ok(()) | Err(TrySendError::Disconnected(_)) => {}
-        Err(TrySendError::Full(_)) => behind.note_dropped(slot),
-    }
+/// Hands keyframe `k` to the writer (a writer that has gone takes nothing: the drain goes
+/// on emptying the subscriber).
+fn hand_over<M: Recordable + Send + 'static>(outlet: &Outlet<'_>, k: Box<M>) {
+    let message: Box<dyn DataMessage> = Box::new(KeyframeMessage(k));
+    outlet.hand_over(TappedMessage::Data(message));
 }
 
 struct ObserverKeyframeTap {
@@ -75,19 +63,14 @@ pub fn observer_keyframe_tap(ipc: &Ipc) -> Result<Box<dyn Tap>, PortError> {
 }
 
 impl Tap for ObserverKeyframeTap {
-    fn drain(
-        &self,
-        slot: usize,
-        queue: &SyncSender<Tapped>,
-        behind: &Behind,
-    ) -> Result<(), TransferError> {
+    fn drain(&self, outlet: &Outlet<'_>) -> Result<(), TransferError> {
         loop {
             let taken = self
                 .rx
                 .take_with(|k| Box::new(*k))
                 .map_err(|e| TransferError::new(Operation::Receive, Topic::Estimate, e.cause))?;
             match taken {
-                Some(k) => hand_over(slot, queue, behind, Box::new(KeyframeMessage(k))),
+                Some(k) => hand_over(outlet, k),
                 None => return Ok(()),
             }
         }
@@ -106,19 +89,14 @@ pub fn controller_keyframe_tap(ipc: &Ipc) -> Result<Box<dyn Tap>, PortError> {
 }
 
 impl Tap for ControllerKeyframeTap {
-    fn drain(
-        &self,
-        slot: usize,
-        queue: &SyncSender<Tapped>,
-        behind: &Behind,
-    ) -> Result<(), TransferError> {
+    fn drain(&self, outlet: &Outlet<'_>) -> Result<(), TransferError> {
         loop {
             // Received straight into the heap: 150 kB does not go on the stack.
             let mut k: Box<ControllerKeyframe> = Box::new(ControllerKeyframe::EMPTY);
             if !self.rx.try_receive_into(&mut k)? {
                 return Ok(());
             }
-            hand_over(slot, queue, behind, Box::new(KeyframeMessage(k)));
+            hand_over(outlet, k);
         }
     }
 }

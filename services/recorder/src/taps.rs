@@ -52,61 +52,60 @@ pub struct TapEntry {
     pub open: fn(&Ipc) -> Result<Box<dyn Tap>, PortError>,
 }
 
+impl TapEntry {
+    /// The tap of `mcap_topic`, selected by `group`, opened by `open`.
+    const fn new(
+        group: &'static str,
+        mcap_topic: &'static str,
+        open: fn(&Ipc) -> Result<Box<dyn Tap>, PortError>,
+    ) -> Self {
+        Self {
+            group,
+            mcap_topic,
+            open,
+        }
+    }
+}
+
 /// Every topic the recorder can record, in the order their subscribers are opened and
 /// drained. The measurement is last: the plant waits for its readers on that topic, so
 /// once it sees the recorder there every other subscriber is up. Events come first, so
 /// that a start or a take-over is written before the ticks it explains.
 pub const TAPS: &[TapEntry] = &[
-    TapEntry {
-        group: "events",
-        mcap_topic: "/events/plant",
-        open: |ipc| event_tap(ipc, EventSource::Plant),
-    },
-    TapEntry {
-        group: "events",
-        mcap_topic: "/events/observer",
-        open: |ipc| event_tap(ipc, EventSource::Observer),
-    },
-    TapEntry {
-        group: "events",
-        mcap_topic: "/events/controller",
-        open: |ipc| event_tap(ipc, EventSource::Controller),
-    },
-    TapEntry {
-        group: "events",
-        mcap_topic: "/events/laws",
-        open: |ipc| event_tap(ipc, EventSource::Laws),
-    },
-    TapEntry {
-        group: "truth",
-        mcap_topic: "/truth",
-        open: |ipc| data_tap::<Truth>(ipc, Topic::Truth),
-    },
-    TapEntry {
-        group: "estimate",
-        mcap_topic: "/estimate",
-        open: |ipc| data_tap::<Estimate>(ipc, Topic::Estimate),
-    },
-    TapEntry {
-        group: "command",
-        mcap_topic: "/command",
-        open: |ipc| data_tap::<Command>(ipc, Topic::Command),
-    },
-    TapEntry {
-        group: "keyframes",
-        mcap_topic: "/keyframe/observer",
-        open: crate::keyframe_taps::observer_keyframe_tap,
-    },
-    TapEntry {
-        group: "keyframes",
-        mcap_topic: "/keyframe/controller",
-        open: crate::keyframe_taps::controller_keyframe_tap,
-    },
-    TapEntry {
-        group: "measurement",
-        mcap_topic: "/measurement",
-        open: |ipc| data_tap::<Measurement>(ipc, Topic::Measurement),
-    },
+    TapEntry::new("events", "/events/plant", |ipc| {
+        event_tap(ipc, EventSource::Plant)
+    }),
+    TapEntry::new("events", "/events/observer", |ipc| {
+        event_tap(ipc, EventSource::Observer)
+    }),
+    TapEntry::new("events", "/events/controller", |ipc| {
+        event_tap(ipc, EventSource::Controller)
+    }),
+    TapEntry::new("events", "/events/laws", |ipc| {
+        event_tap(ipc, EventSource::Laws)
+    }),
+    TapEntry::new("truth", "/truth", |ipc| {
+        data_tap::<Truth>(ipc, Topic::Truth)
+    }),
+    TapEntry::new("estimate", "/estimate", |ipc| {
+        data_tap::<Estimate>(ipc, Topic::Estimate)
+    }),
+    TapEntry::new("command", "/command", |ipc| {
+        data_tap::<Command>(ipc, Topic::Command)
+    }),
+    TapEntry::new(
+        "keyframes",
+        "/keyframe/observer",
+        crate::keyframe_taps::observer_keyframe_tap,
+    ),
+    TapEntry::new(
+        "keyframes",
+        "/keyframe/controller",
+        crate::keyframe_taps::controller_keyframe_tap,
+    ),
+    TapEntry::new("measurement", "/measurement", |ipc| {
+        data_tap::<Measurement>(ipc, Topic::Measurement)
+    }),
 ];
 
 /// A message of the loop as the writer sees it, whatever its type.
@@ -203,7 +202,7 @@ impl Default for Behind {
 
 impl Behind {
     /// A message of tap `slot` could not be handed to the writer (its queue was full).
-    pub(crate) fn note_dropped(&self, slot: usize) {
+    fn note_dropped(&self, slot: usize) {
         self.dropped[slot].fetch_add(1, Ordering::Relaxed);
         self.mark(slot);
     }
@@ -223,15 +222,39 @@ impl Behind {
     }
 }
 
+/// Where a tap's messages go: the queue to the writer, as [`Tapped`] of its slot, and the
+/// tap's entry in [`Behind`] when the queue refuses one.
+pub struct Outlet<'q> {
+    /// Index of the tap in [`TAPS`].
+    pub slot: usize,
+    queue: &'q SyncSender<Tapped>,
+    behind: &'q Behind,
+}
+
+impl Outlet<'_> {
+    /// Hands `message`, received now, to the writer; false when the writer has gone (it
+    /// failed: nothing more to record). A full queue drops it and marks the tap behind.
+    pub(crate) fn hand_over(&self, message: TappedMessage) -> bool {
+        let tapped = Tapped {
+            slot: self.slot,
+            log_time_ns: now_ns(),
+            message,
+        };
+        match self.queue.try_send(tapped) {
+            Ok(()) => true,
+            Err(TrySendError::Full(_)) => {
+                self.behind.note_dropped(self.slot);
+                true
+            }
+            Err(TrySendError::Disconnected(_)) => false,
+        }
+    }
+}
+
 /// An open subscriber, drained by the reader thread.
 pub trait Tap {
-    /// Takes everything waiting, as [`Tapped`] of `slot`, into `queue`.
-    fn drain(
-        &self,
-        slot: usize,
-        queue: &SyncSender<Tapped>,
-        behind: &Behind,
-    ) -> Result<(), TransferError>;
+    /// Takes everything waiting into `outlet`.
+    fn drain(&self, outlet: &Outlet<'_>) -> Result<(), TransferError>;
 }
 
 struct DataTap<M: Message> {
@@ -249,13 +272,8 @@ pub fn data_tap<M: Message + Recordable + Send>(
 }
 
 impl<M: Message + Recordable + Send> Tap for DataTap<M> {
-    fn drain(
-        &self,
-        slot: usize,
-        queue: &SyncSender<Tapped>,
-        behind: &Behind,
-    ) -> Result<(), TransferError> {
-        drain(&self.rx, slot, SUBSCRIBER_BUFFER, queue, behind, |m| {
+    fn drain(&self, outlet: &Outlet<'_>) -> Result<(), TransferError> {
+        drain(&self.rx, SUBSCRIBER_BUFFER, outlet, |m| {
             TappedMessage::Data(Box::new(m))
         })
     }
@@ -274,13 +292,8 @@ fn event_tap(ipc: &Ipc, source: EventSource) -> Result<Box<dyn Tap>, PortError> 
 }
 
 impl Tap for EventTap {
-    fn drain(
-        &self,
-        slot: usize,
-        queue: &SyncSender<Tapped>,
-        behind: &Behind,
-    ) -> Result<(), TransferError> {
-        drain(&self.rx, slot, EVENT_BUFFER, queue, behind, |e| {
+    fn drain(&self, outlet: &Outlet<'_>) -> Result<(), TransferError> {
+        drain(&self.rx, EVENT_BUFFER, outlet, |e| {
             TappedMessage::Event(self.source, Box::new(e))
         })
     }
@@ -290,32 +303,19 @@ impl Tap for EventTap {
 /// met a buffer that overflowed: the tap is marked as behind.
 fn drain<T: Message>(
     rx: &Receiver<T>,
-    slot: usize,
     buffer: usize,
-    queue: &SyncSender<Tapped>,
-    behind: &Behind,
+    outlet: &Outlet<'_>,
     wrap: impl Fn(T) -> TappedMessage,
 ) -> Result<(), TransferError> {
     let mut taken = 0usize;
     while let Some(message) = rx.try_receive()? {
         taken += 1;
-        let tapped = Tapped {
-            slot,
-            log_time_ns: now_ns(),
-            message: wrap(message),
-        };
-        match queue.try_send(tapped) {
-            Ok(()) => {}
-            Err(TrySendError::Full(_)) => {
-                behind.dropped[slot].fetch_add(1, Ordering::Relaxed);
-                behind.mark(slot);
-            }
-            // The writer has gone (it failed): nothing more to record.
-            Err(TrySendError::Disconnected(_)) => return Ok(()),
+        if !outlet.hand_over(wrap(message)) {
+            return Ok(());
         }
     }
     if taken >= buffer {
-        behind.mark(slot);
+        outlet.behind.mark(outlet.slot);
     }
     Ok(())
 }
@@ -369,7 +369,12 @@ pub fn run(
             last_pass = true;
         }
         for (slot, tap) in &taps.taps {
-            tap.drain(*slot, &queue, &behind)
+            let outlet = Outlet {
+                slot: *slot,
+                queue: &queue,
+                behind: &behind,
+            };
+            tap.drain(&outlet)
                 .map_err(|e| format!("{}: {e}", TAPS[*slot].mcap_topic))?;
         }
         if last_pass {
