@@ -17,6 +17,10 @@
 //! skips when serializing (`skip_serializing_if = "Option::is_none"`, the only use in the
 //! records) is written as none.
 
+use crate::serde_forwarding::{
+    deserialize_like_cdr, refuse_variants_with_data, serialize_elements,
+    serialize_names_and_newtypes, ElementReader, Elements, UnitVariant,
+};
 use serde::de::{self, DeserializeSeed, Visitor};
 use serde::ser::{self, Serialize};
 
@@ -249,32 +253,8 @@ impl ser::Serializer for &mut CdrSerializer<'_> {
         Err(CdrError::Unsupported("a unit struct"))
     }
 
-    fn serialize_unit_variant(
-        self,
-        _: &'static str,
-        _: u32,
-        variant: &'static str,
-    ) -> Result<(), CdrError> {
-        self.serialize_str(variant)
-    }
-
-    fn serialize_newtype_struct<T: Serialize + ?Sized>(
-        self,
-        _: &'static str,
-        value: &T,
-    ) -> Result<(), CdrError> {
-        value.serialize(self)
-    }
-
-    fn serialize_newtype_variant<T: Serialize + ?Sized>(
-        self,
-        _: &'static str,
-        _: u32,
-        _: &'static str,
-        _: &T,
-    ) -> Result<(), CdrError> {
-        Err(CdrError::Unsupported("an enum variant with data"))
-    }
+    serialize_names_and_newtypes!();
+    refuse_variants_with_data!(CdrError::Unsupported("an enum variant with data"));
 
     fn serialize_seq(self, len: Option<usize>) -> Result<Self, CdrError> {
         self.count(len)?;
@@ -291,16 +271,6 @@ impl ser::Serializer for &mut CdrSerializer<'_> {
         Ok(self)
     }
 
-    fn serialize_tuple_variant(
-        self,
-        _: &'static str,
-        _: u32,
-        _: &'static str,
-        _: usize,
-    ) -> Result<Self::SerializeTupleVariant, CdrError> {
-        Err(CdrError::Unsupported("an enum variant with data"))
-    }
-
     fn serialize_map(self, _: Option<usize>) -> Result<Self::SerializeMap, CdrError> {
         Err(CdrError::Unsupported("a map"))
     }
@@ -309,50 +279,25 @@ impl ser::Serializer for &mut CdrSerializer<'_> {
         self.single();
         Ok(self)
     }
-
-    fn serialize_struct_variant(
-        self,
-        _: &'static str,
-        _: u32,
-        _: &'static str,
-        _: usize,
-    ) -> Result<Self::SerializeStructVariant, CdrError> {
-        Err(CdrError::Unsupported("an enum variant with data"))
-    }
 }
 
-impl ser::SerializeSeq for &mut CdrSerializer<'_> {
-    type Ok = ();
-    type Error = CdrError;
-    fn serialize_element<T: Serialize + ?Sized>(&mut self, value: &T) -> Result<(), CdrError> {
-        value.serialize(&mut **self)
+impl CdrSerializer<'_> {
+    /// An element of a sequence, a tuple or a tuple struct: written in place.
+    fn element<T: Serialize + ?Sized>(&mut self, value: &T) -> Result<(), CdrError> {
+        value.serialize(self)
     }
-    fn end(self) -> Result<(), CdrError> {
+
+    /// The end of a compound: nothing to write.
+    fn finish(&mut self) -> Result<(), CdrError> {
         Ok(())
     }
 }
 
-impl ser::SerializeTuple for &mut CdrSerializer<'_> {
-    type Ok = ();
-    type Error = CdrError;
-    fn serialize_element<T: Serialize + ?Sized>(&mut self, value: &T) -> Result<(), CdrError> {
-        value.serialize(&mut **self)
-    }
-    fn end(self) -> Result<(), CdrError> {
-        Ok(())
-    }
-}
-
-impl ser::SerializeTupleStruct for &mut CdrSerializer<'_> {
-    type Ok = ();
-    type Error = CdrError;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, value: &T) -> Result<(), CdrError> {
-        value.serialize(&mut **self)
-    }
-    fn end(self) -> Result<(), CdrError> {
-        Ok(())
-    }
-}
+serialize_elements!(&mut CdrSerializer<'_>, CdrError:
+    SerializeSeq::serialize_element,
+    SerializeTuple::serialize_element,
+    SerializeTupleStruct::serialize_field
+);
 
 impl ser::SerializeStruct for &mut CdrSerializer<'_> {
     type Ok = ();
@@ -507,25 +452,15 @@ impl<'de> de::Deserializer<'de> for &mut CdrDeserializer<'de> {
     get_scalar!(deserialize_f32, f32, visit_f32);
     get_scalar!(deserialize_f64, f64, visit_f64);
 
-    fn deserialize_char<V: Visitor<'de>>(self, _: V) -> Result<V::Value, CdrError> {
-        Err(CdrError::Unsupported("a char"))
-    }
+    deserialize_like_cdr!();
 
     fn deserialize_str<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, CdrError> {
         visitor.visit_borrowed_str(self.read_str()?)
     }
 
-    fn deserialize_string<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, CdrError> {
-        self.deserialize_str(visitor)
-    }
-
     fn deserialize_bytes<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, CdrError> {
         let n = self.count()?;
         visitor.visit_borrowed_bytes(self.take(n, 1)?)
-    }
-
-    fn deserialize_byte_buf<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, CdrError> {
-        self.deserialize_bytes(visitor)
     }
 
     fn deserialize_option<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, CdrError> {
@@ -541,29 +476,9 @@ impl<'de> de::Deserializer<'de> for &mut CdrDeserializer<'de> {
         }
     }
 
-    fn deserialize_unit<V: Visitor<'de>>(self, _: V) -> Result<V::Value, CdrError> {
-        Err(CdrError::Unsupported("a unit value"))
-    }
-
-    fn deserialize_unit_struct<V: Visitor<'de>>(
-        self,
-        _: &'static str,
-        _: V,
-    ) -> Result<V::Value, CdrError> {
-        Err(CdrError::Unsupported("a unit struct"))
-    }
-
-    fn deserialize_newtype_struct<V: Visitor<'de>>(
-        self,
-        _: &'static str,
-        visitor: V,
-    ) -> Result<V::Value, CdrError> {
-        visitor.visit_newtype_struct(self)
-    }
-
     fn deserialize_seq<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, CdrError> {
         let left = self.count()?;
-        visitor.visit_seq(Elements { d: self, left })
+        visitor.visit_seq(Elements { reader: self, left })
     }
 
     fn deserialize_tuple<V: Visitor<'de>>(
@@ -572,20 +487,10 @@ impl<'de> de::Deserializer<'de> for &mut CdrDeserializer<'de> {
         visitor: V,
     ) -> Result<V::Value, CdrError> {
         self.single()?;
-        visitor.visit_seq(Elements { d: self, left: len })
-    }
-
-    fn deserialize_tuple_struct<V: Visitor<'de>>(
-        self,
-        _: &'static str,
-        len: usize,
-        visitor: V,
-    ) -> Result<V::Value, CdrError> {
-        self.deserialize_tuple(len, visitor)
-    }
-
-    fn deserialize_map<V: Visitor<'de>>(self, _: V) -> Result<V::Value, CdrError> {
-        Err(CdrError::Unsupported("a map"))
+        visitor.visit_seq(Elements {
+            reader: self,
+            left: len,
+        })
     }
 
     fn deserialize_struct<V: Visitor<'de>>(
@@ -607,10 +512,6 @@ impl<'de> de::Deserializer<'de> for &mut CdrDeserializer<'de> {
         visitor.visit_enum(UnitVariant(name))
     }
 
-    fn deserialize_identifier<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, CdrError> {
-        self.deserialize_str(visitor)
-    }
-
     fn deserialize_ignored_any<V: Visitor<'de>>(self, _: V) -> Result<V::Value, CdrError> {
         Err(CdrError::Unsupported(
             "skipping a value (CDR is not self-describing)",
@@ -618,62 +519,8 @@ impl<'de> de::Deserializer<'de> for &mut CdrDeserializer<'de> {
     }
 }
 
-struct Elements<'a, 'de> {
-    d: &'a mut CdrDeserializer<'de>,
-    left: usize,
-}
-
-impl<'de> de::SeqAccess<'de> for Elements<'_, 'de> {
-    type Error = CdrError;
-
-    fn next_element_seed<T: DeserializeSeed<'de>>(
-        &mut self,
-        seed: T,
-    ) -> Result<Option<T::Value>, CdrError> {
-        if self.left == 0 {
-            return Ok(None);
-        }
-        self.left -= 1;
-        seed.deserialize(&mut *self.d).map(Some)
-    }
-
-    fn size_hint(&self) -> Option<usize> {
-        Some(self.left)
-    }
-}
-
-struct UnitVariant<'de>(&'de str);
-
-impl<'de> de::EnumAccess<'de> for UnitVariant<'de> {
-    type Error = CdrError;
-    type Variant = Self;
-
-    fn variant_seed<V: DeserializeSeed<'de>>(self, seed: V) -> Result<(V::Value, Self), CdrError> {
-        let name = de::value::BorrowedStrDeserializer::<CdrError>::new(self.0);
-        Ok((seed.deserialize(name)?, self))
-    }
-}
-
-impl<'de> de::VariantAccess<'de> for UnitVariant<'de> {
-    type Error = CdrError;
-
-    fn unit_variant(self) -> Result<(), CdrError> {
-        Ok(())
-    }
-
-    fn newtype_variant_seed<T: DeserializeSeed<'de>>(self, _: T) -> Result<T::Value, CdrError> {
-        Err(CdrError::Unsupported("an enum variant with data"))
-    }
-
-    fn tuple_variant<V: Visitor<'de>>(self, _: usize, _: V) -> Result<V::Value, CdrError> {
-        Err(CdrError::Unsupported("an enum variant with data"))
-    }
-
-    fn struct_variant<V: Visitor<'de>>(
-        self,
-        _: &'static [&'static str],
-        _: V,
-    ) -> Result<V::Value, CdrError> {
-        Err(CdrError::Unsupported("an enum variant with data"))
+impl<'de> ElementReader<'de> for &mut CdrDeserializer<'de> {
+    fn read<T: DeserializeSeed<'de>>(&mut self, seed: T) -> Result<T::Value, CdrError> {
+        seed.deserialize(&mut **self)
     }
 }

@@ -7,7 +7,7 @@
 //! publishes them).
 
 use crate::real::Real;
-use crate::records::{RecordError, Recordable};
+use crate::records::{RecordError, Recordable, Stamp};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use skyloop_shared_types::messages::{
@@ -155,12 +155,8 @@ impl Recordable for ControllerKeyframe {
         Ok(*k)
     }
 
-    fn tick(&self) -> u64 {
-        self.tick
-    }
-
-    fn publish_ns(&self) -> u64 {
-        0
+    fn stamp(&self) -> Stamp {
+        Stamp::new(self.tick, 0)
     }
 }
 

@@ -36,6 +36,7 @@ pub mod report;
 pub mod ros2msg;
 mod row_cells;
 pub mod samples;
+mod serde_forwarding;
 pub mod stream;
 mod summary;
 pub mod tick_window;
@@ -49,7 +50,7 @@ pub use observer_keyframe::ObserverKeyframeRecord;
 pub use reader::{read_recording, ChannelInfo, Damage, RecordedMessage, Recording};
 pub use real::Real;
 pub use records::{
-    event_topic, json_schema, schema_of, Gap, RecordError, Recordable, GAP_SCHEMA, GAP_TOPIC,
+    event_topic, json_schema, schema_of, Gap, RecordError, Recordable, Stamp, GAP_SCHEMA, GAP_TOPIC,
 };
 pub use report::{ReadReport, SkippedMessage};
 pub use samples::{started_info, tick_samples, TickSamples};

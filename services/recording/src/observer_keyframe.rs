@@ -10,7 +10,7 @@
 //! lost; a triangle of another length is refused when the record is read.
 
 use crate::real::Real;
-use crate::records::{RecordError, Recordable, SensorsRecord, StateRecord};
+use crate::records::{RecordError, Recordable, SensorsRecord, Stamp, StateRecord};
 use schemars::{json_schema, JsonSchema, Schema, SchemaGenerator};
 use serde::{Deserialize, Deserializer, Serialize};
 use skyloop_shared_types::messages::{
@@ -359,11 +359,7 @@ impl Recordable for ObserverKeyframe {
         Ok(k)
     }
 
-    fn tick(&self) -> u64 {
-        self.tick
-    }
-
-    fn publish_ns(&self) -> u64 {
-        self.publish_ns
+    fn stamp(&self) -> Stamp {
+        Stamp::new(self.tick, self.publish_ns)
     }
 }

@@ -54,15 +54,44 @@ pub trait Recordable: Copy + Sized {
     fn to_record(&self) -> Self::Record;
     /// The message of a record.
     fn from_record(record: Self::Record) -> Result<Self, RecordError>;
+    /// The message's tick and publish stamp.
+    fn stamp(&self) -> Stamp;
     /// Tick of the message (NO_TICK for an event without one); MCAP `sequence` = tick as
     /// u32 (wrapping; the JSON keeps the full u64).
-    fn tick(&self) -> u64;
+    fn tick(&self) -> u64 {
+        self.stamp().tick
+    }
     /// CLOCK_MONOTONIC publish stamp, ns (0 when not stamped, e.g. lockstep).
-    fn publish_ns(&self) -> u64;
+    fn publish_ns(&self) -> u64 {
+        self.stamp().publish_ns
+    }
     /// Written as JSON whatever the recording's encoding: the keyframes, which come once
     /// every few seconds (their encoding costs nothing that matters) and whose records
     /// check the lengths of their matrices, which the ros2msg schema trace cannot meet.
     const JSON_ONLY: bool = false;
+}
+
+/// What the recording writes of a message besides its record: its tick (the MCAP
+/// `sequence`) and its publish stamp (the MCAP `publish_time`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Stamp {
+    /// Tick of the message (NO_TICK for an event without one).
+    pub tick: u64,
+    /// CLOCK_MONOTONIC publish stamp, ns (0 when not stamped).
+    pub publish_ns: u64,
+}
+
+impl Stamp {
+    /// The stamp of tick `tick` published at `publish_ns`.
+    pub const fn new(tick: u64, publish_ns: u64) -> Self {
+        Self { tick, publish_ns }
+    }
+}
+
+impl From<&MessageHeader> for Stamp {
+    fn from(h: &MessageHeader) -> Self {
+        Self::new(h.tick, h.publish_ns)
+    }
 }
 
 /// The MCAP topic of the events of `source`: `/events/<source.name()>`.
@@ -93,91 +122,70 @@ pub fn schema_of<R: JsonSchema>(title: &str) -> serde_json::Value {
 // ---------------------------------------------------------------------------------------
 // Shared parts.
 
-/// Tick, simulated time and CLOCK_MONOTONIC stamps of a message.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct HeaderRecord {
-    /// Tick number k.
-    pub tick: u64,
-    /// Simulated time t_k = k·T, ns.
-    pub sim_time_ns: u64,
-    /// Scheduled release of tick k on CLOCK_MONOTONIC, ns (0 in lockstep).
-    pub release_ns: u64,
-    /// CLOCK_MONOTONIC when the producer's input arrived, ns.
-    pub input_arrival_ns: u64,
-    /// CLOCK_MONOTONIC just before publication, ns.
-    pub publish_ns: u64,
+/// A record of plain u64 fields with the names of its message's fields: the record
+/// struct (each field documented, for its schema) and its conversions from and to the
+/// message, from the one list of fields.
+macro_rules! u64_record {
+    (
+        $(#[$meta:meta])*
+        $record:ident of $message:ident {
+            $($(#[$field_meta:meta])* $field:ident,)+
+        }
+    ) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+        #[serde(deny_unknown_fields)]
+        pub struct $record {
+            $($(#[$field_meta])* pub $field: u64,)+
+        }
+
+        impl From<&$message> for $record {
+            fn from(m: &$message) -> Self {
+                Self { $($field: m.$field),+ }
+            }
+        }
+
+        impl From<$record> for $message {
+            fn from(r: $record) -> Self {
+                Self { $($field: r.$field),+ }
+            }
+        }
+    };
 }
 
-impl From<&MessageHeader> for HeaderRecord {
-    fn from(h: &MessageHeader) -> Self {
-        Self {
-            tick: h.tick,
-            sim_time_ns: h.sim_time_ns,
-            release_ns: h.release_ns,
-            input_arrival_ns: h.input_arrival_ns,
-            publish_ns: h.publish_ns,
-        }
+u64_record! {
+    /// Tick, simulated time and CLOCK_MONOTONIC stamps of a message.
+    HeaderRecord of MessageHeader {
+        /// Tick number k.
+        tick,
+        /// Simulated time t_k = k·T, ns.
+        sim_time_ns,
+        /// Scheduled release of tick k on CLOCK_MONOTONIC, ns (0 in lockstep).
+        release_ns,
+        /// CLOCK_MONOTONIC when the producer's input arrived, ns.
+        input_arrival_ns,
+        /// CLOCK_MONOTONIC just before publication, ns.
+        publish_ns,
     }
 }
 
-impl From<HeaderRecord> for MessageHeader {
-    fn from(h: HeaderRecord) -> Self {
-        Self {
-            tick: h.tick,
-            sim_time_ns: h.sim_time_ns,
-            release_ns: h.release_ns,
-            input_arrival_ns: h.input_arrival_ns,
-            publish_ns: h.publish_ns,
-        }
-    }
-}
-
-/// The CLOCK_MONOTONIC stamps of one control step, ns (0: not stamped).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct StampsRecord {
-    /// Scheduled release t_k, ns.
-    pub release_ns: u64,
-    /// The plant's actual wake for tick k, ns.
-    pub plant_wake_ns: u64,
-    /// Measurement{k} published, ns.
-    pub measurement_publish_ns: u64,
-    /// The observer took Measurement{k}, ns.
-    pub observer_input_ns: u64,
-    /// Estimate{k} published, ns.
-    pub estimate_publish_ns: u64,
-    /// The controller took Estimate{k}, ns.
-    pub controller_input_ns: u64,
-    /// Command{k} published, ns.
-    pub command_publish_ns: u64,
-}
-
-impl From<&StepStamps> for StampsRecord {
-    fn from(s: &StepStamps) -> Self {
-        Self {
-            release_ns: s.release_ns,
-            plant_wake_ns: s.plant_wake_ns,
-            measurement_publish_ns: s.measurement_publish_ns,
-            observer_input_ns: s.observer_input_ns,
-            estimate_publish_ns: s.estimate_publish_ns,
-            controller_input_ns: s.controller_input_ns,
-            command_publish_ns: s.command_publish_ns,
-        }
-    }
-}
-
-impl From<StampsRecord> for StepStamps {
-    fn from(s: StampsRecord) -> Self {
-        Self {
-            release_ns: s.release_ns,
-            plant_wake_ns: s.plant_wake_ns,
-            measurement_publish_ns: s.measurement_publish_ns,
-            observer_input_ns: s.observer_input_ns,
-            estimate_publish_ns: s.estimate_publish_ns,
-            controller_input_ns: s.controller_input_ns,
-            command_publish_ns: s.command_publish_ns,
-        }
+u64_record! {
+    /// The CLOCK_MONOTONIC stamps of one control step, ns (0: not stamped).
+    StampsRecord of StepStamps {
+        /// Scheduled release t_k, ns.
+        release_ns,
+        /// The plant's actual wake for tick k, ns.
+        plant_wake_ns,
+        /// Measurement{k} published, ns.
+        measurement_publish_ns,
+        /// The observer took Measurement{k}, ns.
+        observer_input_ns,
+        /// Estimate{k} published, ns.
+        estimate_publish_ns,
+        /// The controller took Estimate{k}, ns.
+        controller_input_ns,
+        /// Command{k} published, ns.
+        command_publish_ns,
     }
 }
 
@@ -324,15 +332,24 @@ impl From<&DampersRecord> for [f64; 4] {
     }
 }
 
-/// The names of the set bits of `flags`, `|`-separated, from `names` (bit, name); an
-/// unnamed bit reads `bit<i>`.
+/// The (bit, constant name) of the named flags of a status type: `flag_table!(Type:
+/// NAME, …)` gives `[(Type::NAME, "NAME"), …]`.
+macro_rules! flag_table {
+    ($status:ident: $($flag:ident),+) => {
+        [$(($status::$flag, stringify!($flag))),+]
+    };
+}
+
+/// The names of the set bits of `flags`, `|`-separated, from `names` (bit, constant
+/// name), each in kebab case (`PASS_THROUGH` reads `pass-through`); an unnamed bit reads
+/// `bit<i>`.
 fn flag_names(flags: u32, names: &[(u32, &str)]) -> String {
     let mut out = Vec::new();
     for i in 0..32 {
         let bit = 1u32 << i;
         if flags & bit != 0 {
             match names.iter().find(|(b, _)| *b == bit) {
-                Some((_, name)) => out.push((*name).to_string()),
+                Some((_, name)) => out.push(name.to_ascii_lowercase().replace('_', "-")),
                 None => out.push(format!("bit{i}")),
             }
         }
@@ -412,12 +429,8 @@ impl Recordable for Measurement {
         })
     }
 
-    fn tick(&self) -> u64 {
-        self.header.tick
-    }
-
-    fn publish_ns(&self) -> u64 {
-        self.header.publish_ns
+    fn stamp(&self) -> Stamp {
+        (&self.header).into()
     }
 }
 
@@ -436,10 +449,7 @@ pub struct BodyAccelerationRecord {
     pub roll_rad_s2: Real,
 }
 
-const TICK_FLAGS: [(u32, &str); 2] = [
-    (TickStatus::MISSED, "missed"),
-    (TickStatus::SAFE_STATE, "safe-state"),
-];
+const TICK_FLAGS: [(u32, &str); 2] = flag_table!(TickStatus: MISSED, SAFE_STATE);
 
 /// What the plant did with the command due at a tick, and its counters so far.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
@@ -517,30 +527,17 @@ impl Recordable for Truth {
         })
     }
 
-    fn tick(&self) -> u64 {
-        self.header.tick
-    }
-
-    fn publish_ns(&self) -> u64 {
-        self.header.publish_ns
+    fn stamp(&self) -> Stamp {
+        (&self.header).into()
     }
 }
 
 // ---------------------------------------------------------------------------------------
 // Estimate.
 
-const ESTIMATE_FLAGS: [(u32, &str); 10] = [
-    (EstimateStatus::PASS_THROUGH, "pass-through"),
-    (EstimateStatus::BAD_INPUT, "bad-input"),
-    (EstimateStatus::EKF, "ekf"),
-    (EstimateStatus::FIXED_GAIN, "fixed-gain"),
-    (EstimateStatus::REJECTED_NON_FINITE, "rejected-non-finite"),
-    (EstimateStatus::REJECTED_SATURATED, "rejected-saturated"),
-    (EstimateStatus::REJECTED_FROZEN, "rejected-frozen"),
-    (EstimateStatus::COVARIANCE_RESET, "covariance-reset"),
-    (EstimateStatus::PREDICTION_ONLY, "prediction-only"),
-    (EstimateStatus::ROAD_EVENT, "road-event"),
-];
+const ESTIMATE_FLAGS: [(u32, &str); 10] = flag_table!(EstimateStatus:
+    PASS_THROUGH, BAD_INPUT, EKF, FIXED_GAIN, REJECTED_NON_FINITE, REJECTED_SATURATED,
+    REJECTED_FROZEN, COVARIANCE_RESET, PREDICTION_ONLY, ROAD_EVENT);
 
 /// Flags of an estimate.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
@@ -612,25 +609,16 @@ impl Recordable for Estimate {
         })
     }
 
-    fn tick(&self) -> u64 {
-        self.header.tick
-    }
-
-    fn publish_ns(&self) -> u64 {
-        self.header.publish_ns
+    fn stamp(&self) -> Stamp {
+        (&self.header).into()
     }
 }
 
 // ---------------------------------------------------------------------------------------
 // Command.
 
-const COMMAND_FLAGS: [(u32, &str); 5] = [
-    (CommandStatus::LAW_FAULT, "law-fault"),
-    (CommandStatus::BAD_ESTIMATE, "bad-estimate"),
-    (CommandStatus::LAW_SWAPPED, "law-swapped"),
-    (CommandStatus::SLEW_LIMITED, "slew-limited"),
-    (CommandStatus::SAFE_LAW, "safe-law"),
-];
+const COMMAND_FLAGS: [(u32, &str); 5] = flag_table!(CommandStatus:
+    LAW_FAULT, BAD_ESTIMATE, LAW_SWAPPED, SLEW_LIMITED, SAFE_LAW);
 
 /// Flags of a command.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
@@ -727,12 +715,8 @@ impl Recordable for Command {
         })
     }
 
-    fn tick(&self) -> u64 {
-        self.header.tick
-    }
-
-    fn publish_ns(&self) -> u64 {
-        self.header.publish_ns
+    fn stamp(&self) -> Stamp {
+        (&self.header).into()
     }
 }
 
@@ -880,12 +864,8 @@ impl Recordable for ServiceEvent {
         })
     }
 
-    fn tick(&self) -> u64 {
-        self.tick
-    }
-
-    fn publish_ns(&self) -> u64 {
-        self.publish_ns
+    fn stamp(&self) -> Stamp {
+        Stamp::new(self.tick, self.publish_ns)
     }
 }
 
@@ -927,6 +907,14 @@ mod tests {
             "bad-input|ekf"
         );
         assert_eq!(flag_names(1 << 31, &COMMAND_FLAGS), "bit31");
+        assert_eq!(
+            flag_names(EstimateStatus::REJECTED_NON_FINITE, &ESTIMATE_FLAGS),
+            "rejected-non-finite"
+        );
+        assert_eq!(
+            flag_names(TickStatus::SAFE_STATE, &TICK_FLAGS),
+            "safe-state"
+        );
     }
 
     #[test]

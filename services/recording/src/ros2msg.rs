@@ -11,6 +11,7 @@
 //! itself, empty for none); a unit enum is a `string` holding its serde name.
 
 use crate::cdr::CdrError;
+use crate::serde_forwarding::{deserialize_like_cdr, ElementReader, Elements, UnitVariant};
 use schemars::JsonSchema;
 use serde::de::{self, DeserializeOwned, DeserializeSeed, Visitor};
 use std::fmt::Write as _;
@@ -210,6 +211,8 @@ impl<'de> de::Deserializer<'de> for Tracer<'_> {
         Err(CdrError::Unsupported("a value of unknown type"))
     }
 
+    deserialize_like_cdr!();
+
     fn deserialize_bool<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, CdrError> {
         *self.shape = Shape::Bool;
         visitor.visit_bool(false)
@@ -226,26 +229,14 @@ impl<'de> de::Deserializer<'de> for Tracer<'_> {
     trace_int!(deserialize_f32, visit_f32, "float32", 0.0);
     trace_int!(deserialize_f64, visit_f64, "float64", 0.0);
 
-    fn deserialize_char<V: Visitor<'de>>(self, _: V) -> Result<V::Value, CdrError> {
-        Err(CdrError::Unsupported("a char"))
-    }
-
     fn deserialize_str<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, CdrError> {
         *self.shape = Shape::String;
         visitor.visit_str("")
     }
 
-    fn deserialize_string<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, CdrError> {
-        self.deserialize_str(visitor)
-    }
-
     fn deserialize_bytes<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, CdrError> {
         *self.shape = Shape::Sequence(Box::new(Shape::Int("uint8")));
         visitor.visit_bytes(&[])
-    }
-
-    fn deserialize_byte_buf<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, CdrError> {
-        self.deserialize_bytes(visitor)
     }
 
     fn deserialize_option<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, CdrError> {
@@ -260,35 +251,17 @@ impl<'de> de::Deserializer<'de> for Tracer<'_> {
         Ok(value)
     }
 
-    fn deserialize_unit<V: Visitor<'de>>(self, _: V) -> Result<V::Value, CdrError> {
-        Err(CdrError::Unsupported("a unit value"))
-    }
-
-    fn deserialize_unit_struct<V: Visitor<'de>>(
-        self,
-        _: &'static str,
-        _: V,
-    ) -> Result<V::Value, CdrError> {
-        Err(CdrError::Unsupported("a unit struct"))
-    }
-
-    fn deserialize_newtype_struct<V: Visitor<'de>>(
-        self,
-        _: &'static str,
-        visitor: V,
-    ) -> Result<V::Value, CdrError> {
-        visitor.visit_newtype_struct(self)
-    }
-
     fn deserialize_seq<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, CdrError> {
         *self.shape = Shape::Sequence(Box::new(Shape::Unknown));
         let Shape::Sequence(element) = self.shape else {
             unreachable!("just set")
         };
-        visitor.visit_seq(TraceElements {
-            first: element,
+        visitor.visit_seq(Elements {
+            reader: TraceElement {
+                first: element,
+                traced: false,
+            },
             left: 1,
-            traced: false,
         })
     }
 
@@ -301,24 +274,13 @@ impl<'de> de::Deserializer<'de> for Tracer<'_> {
         let Shape::Array(element, _) = self.shape else {
             unreachable!("just set")
         };
-        visitor.visit_seq(TraceElements {
-            first: element,
+        visitor.visit_seq(Elements {
+            reader: TraceElement {
+                first: element,
+                traced: false,
+            },
             left: len,
-            traced: false,
         })
-    }
-
-    fn deserialize_tuple_struct<V: Visitor<'de>>(
-        self,
-        _: &'static str,
-        len: usize,
-        visitor: V,
-    ) -> Result<V::Value, CdrError> {
-        self.deserialize_tuple(len, visitor)
-    }
-
-    fn deserialize_map<V: Visitor<'de>>(self, _: V) -> Result<V::Value, CdrError> {
-        Err(CdrError::Unsupported("a map"))
     }
 
     fn deserialize_struct<V: Visitor<'de>>(
@@ -347,11 +309,7 @@ impl<'de> de::Deserializer<'de> for Tracer<'_> {
             .first()
             .ok_or(CdrError::Unsupported("an enum without variants"))?;
         *self.shape = Shape::Enum(variants);
-        visitor.visit_enum(TraceVariant(first))
-    }
-
-    fn deserialize_identifier<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, CdrError> {
-        self.deserialize_str(visitor)
+        visitor.visit_enum(UnitVariant(first))
     }
 
     fn deserialize_ignored_any<V: Visitor<'de>>(self, _: V) -> Result<V::Value, CdrError> {
@@ -360,33 +318,23 @@ impl<'de> de::Deserializer<'de> for Tracer<'_> {
 }
 
 /// The elements of an array or sequence: the first is traced, the others must be alike.
-struct TraceElements<'a> {
+struct TraceElement<'a> {
     first: &'a mut Shape,
-    left: usize,
     traced: bool,
 }
 
-impl<'de> de::SeqAccess<'de> for TraceElements<'_> {
-    type Error = CdrError;
-
-    fn next_element_seed<T: DeserializeSeed<'de>>(
-        &mut self,
-        seed: T,
-    ) -> Result<Option<T::Value>, CdrError> {
-        if self.left == 0 {
-            return Ok(None);
-        }
-        self.left -= 1;
+impl<'de> ElementReader<'de> for TraceElement<'_> {
+    fn read<T: DeserializeSeed<'de>>(&mut self, seed: T) -> Result<T::Value, CdrError> {
         if !self.traced {
             self.traced = true;
-            return seed.deserialize(Tracer { shape: self.first }).map(Some);
+            return seed.deserialize(Tracer { shape: self.first });
         }
         let mut other = Shape::Unknown;
         let value = seed.deserialize(Tracer { shape: &mut other })?;
         if other != *self.first {
             return Err(CdrError::Unsupported("an array of unlike elements"));
         }
-        Ok(Some(value))
+        Ok(value)
     }
 }
 
@@ -408,41 +356,5 @@ impl<'de> de::SeqAccess<'de> for TraceFields<'_> {
         };
         self.next += 1;
         seed.deserialize(Tracer { shape }).map(Some)
-    }
-}
-
-struct TraceVariant(&'static str);
-
-impl<'de> de::EnumAccess<'de> for TraceVariant {
-    type Error = CdrError;
-    type Variant = Self;
-
-    fn variant_seed<V: DeserializeSeed<'de>>(self, seed: V) -> Result<(V::Value, Self), CdrError> {
-        let name = de::value::BorrowedStrDeserializer::<CdrError>::new(self.0);
-        Ok((seed.deserialize(name)?, self))
-    }
-}
-
-impl<'de> de::VariantAccess<'de> for TraceVariant {
-    type Error = CdrError;
-
-    fn unit_variant(self) -> Result<(), CdrError> {
-        Ok(())
-    }
-
-    fn newtype_variant_seed<T: DeserializeSeed<'de>>(self, _: T) -> Result<T::Value, CdrError> {
-        Err(CdrError::Unsupported("an enum variant with data"))
-    }
-
-    fn tuple_variant<V: Visitor<'de>>(self, _: usize, _: V) -> Result<V::Value, CdrError> {
-        Err(CdrError::Unsupported("an enum variant with data"))
-    }
-
-    fn struct_variant<V: Visitor<'de>>(
-        self,
-        _: &'static [&'static str],
-        _: V,
-    ) -> Result<V::Value, CdrError> {
-        Err(CdrError::Unsupported("an enum variant with data"))
     }
 }

@@ -19,6 +19,9 @@
 //! building its paths (a differing trace with the same paths costs that second pass and
 //! nothing else).
 
+use crate::serde_forwarding::{
+    refuse_variants_with_data, serialize_elements, serialize_names_and_newtypes,
+};
 use serde::ser::{self, Impossible, Serialize, Serializer};
 use serde_json::ser::{CompactFormatter, Formatter};
 use std::fmt;
@@ -341,6 +344,22 @@ fn push_short(out: &mut Vec<u8>, s: &[u8]) {
     out.truncate(start + n);
 }
 
+/// In the row's `Serializer`: the enum variants with data, each its compound (tagged
+/// `$tag`) under the variant's name.
+macro_rules! open_variants {
+    ($($method:ident => $tag:ident),+) => {$(
+        fn $method(
+            self,
+            _: &'static str,
+            _: u32,
+            variant: &'static str,
+            _: usize,
+        ) -> Result<Children<'a>, CellError> {
+            Ok(Children::new(self, Some(variant), $tag))
+        }
+    )+};
+}
+
 impl<'a> Serializer for &'a mut RowCells {
     type Ok = ();
     type Error = CellError;
@@ -410,21 +429,7 @@ impl<'a> Serializer for &'a mut RowCells {
     fn serialize_unit_struct(self, _: &'static str) -> Result<(), CellError> {
         self.serialize_unit()
     }
-    fn serialize_unit_variant(
-        self,
-        _: &'static str,
-        _: u32,
-        variant: &'static str,
-    ) -> Result<(), CellError> {
-        self.serialize_str(variant)
-    }
-    fn serialize_newtype_struct<T: Serialize + ?Sized>(
-        self,
-        _: &'static str,
-        value: &T,
-    ) -> Result<(), CellError> {
-        value.serialize(self)
-    }
+    serialize_names_and_newtypes!();
     fn serialize_newtype_variant<T: Serialize + ?Sized>(
         self,
         _: &'static str,
@@ -444,30 +449,16 @@ impl<'a> Serializer for &'a mut RowCells {
     fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Children<'a>, CellError> {
         Ok(Children::new(self, None, TAG_SEQ))
     }
-    fn serialize_tuple_variant(
-        self,
-        _: &'static str,
-        _: u32,
-        variant: &'static str,
-        _: usize,
-    ) -> Result<Children<'a>, CellError> {
-        Ok(Children::new(self, Some(variant), TAG_SEQ))
-    }
     fn serialize_map(self, _: Option<usize>) -> Result<Children<'a>, CellError> {
         Ok(Children::new(self, None, TAG_MAP))
     }
     fn serialize_struct(self, _: &'static str, _: usize) -> Result<Children<'a>, CellError> {
         Ok(Children::new(self, None, TAG_STRUCT))
     }
-    fn serialize_struct_variant(
-        self,
-        _: &'static str,
-        _: u32,
-        variant: &'static str,
-        _: usize,
-    ) -> Result<Children<'a>, CellError> {
-        Ok(Children::new(self, Some(variant), TAG_STRUCT))
-    }
+    open_variants!(
+        serialize_tuple_variant => TAG_SEQ,
+        serialize_struct_variant => TAG_STRUCT
+    );
 }
 
 /// The items of a sequence, the fields of a struct or the entries of a map, each a child
@@ -495,13 +486,14 @@ impl<'a> Children<'a> {
         }
     }
 
-    fn item<T: Serialize + ?Sized>(&mut self, value: &T) -> Result<(), CellError> {
+    /// An item of a sequence-like compound: a child by its index.
+    fn element<T: Serialize + ?Sized>(&mut self, value: &T) -> Result<(), CellError> {
         let index = self.index;
         self.index += 1;
         self.cells.child(Step::Index(index), value)
     }
 
-    fn end(self) -> Result<(), CellError> {
+    fn finish(self) -> Result<(), CellError> {
         self.cells.trace.push(TAG_END);
         if self.in_variant {
             self.cells.leave();
@@ -510,23 +502,7 @@ impl<'a> Children<'a> {
     }
 }
 
-/// The sequence-like compounds: each item a child by its index.
-macro_rules! items {
-    ($($compound:ident::$method:ident),*) => {$(
-        impl ser::$compound for Children<'_> {
-            type Ok = ();
-            type Error = CellError;
-            fn $method<T: Serialize + ?Sized>(&mut self, value: &T) -> Result<(), CellError> {
-                self.item(value)
-            }
-            fn end(self) -> Result<(), CellError> {
-                Children::end(self)
-            }
-        }
-    )*};
-}
-
-items!(
+serialize_elements!(Children<'_>, CellError:
     SerializeSeq::serialize_element,
     SerializeTuple::serialize_element,
     SerializeTupleStruct::serialize_field,
@@ -547,7 +523,7 @@ impl ser::SerializeMap for Children<'_> {
         result
     }
     fn end(self) -> Result<(), CellError> {
-        Children::end(self)
+        Children::finish(self)
     }
 }
 
@@ -565,7 +541,7 @@ macro_rules! fields {
                 self.cells.child(Step::Name(key), value)
             }
             fn end(self) -> Result<(), CellError> {
-                Children::end(self)
+                Children::finish(self)
             }
         }
     )*};
@@ -654,30 +630,8 @@ impl Serializer for KeyText<'_> {
     fn serialize_unit(self) -> Result<(), CellError> {
         Err(not_a_key())
     }
-    fn serialize_unit_variant(
-        self,
-        _: &'static str,
-        _: u32,
-        variant: &'static str,
-    ) -> Result<(), CellError> {
-        self.serialize_str(variant)
-    }
-    fn serialize_newtype_struct<T: Serialize + ?Sized>(
-        self,
-        _: &'static str,
-        value: &T,
-    ) -> Result<(), CellError> {
-        value.serialize(self)
-    }
-    fn serialize_newtype_variant<T: Serialize + ?Sized>(
-        self,
-        _: &'static str,
-        _: u32,
-        _: &'static str,
-        _: &T,
-    ) -> Result<(), CellError> {
-        Err(not_a_key())
-    }
+    serialize_names_and_newtypes!();
+    refuse_variants_with_data!(not_a_key());
     fn serialize_tuple_struct(
         self,
         _: &'static str,
@@ -685,29 +639,11 @@ impl Serializer for KeyText<'_> {
     ) -> Result<Self::SerializeTupleStruct, CellError> {
         Err(not_a_key())
     }
-    fn serialize_tuple_variant(
-        self,
-        _: &'static str,
-        _: u32,
-        _: &'static str,
-        _: usize,
-    ) -> Result<Self::SerializeTupleVariant, CellError> {
-        Err(not_a_key())
-    }
     fn serialize_struct(
         self,
         _: &'static str,
         _: usize,
     ) -> Result<Self::SerializeStruct, CellError> {
-        Err(not_a_key())
-    }
-    fn serialize_struct_variant(
-        self,
-        _: &'static str,
-        _: u32,
-        _: &'static str,
-        _: usize,
-    ) -> Result<Self::SerializeStructVariant, CellError> {
         Err(not_a_key())
     }
 }
