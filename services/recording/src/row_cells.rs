@@ -319,8 +319,10 @@ impl std::io::Write for ShortCopy<'_> {
     }
 }
 
-/// Appends `s` to `out`: up to 32 bytes as 32 bytes appended at once, the text copied
-/// over them as two overlapping fixed-size copies (its head and its tail), the rest cut.
+/// Appends `s` to `out`: 4 to 32 bytes as two overlapping copies of a fixed size (its
+/// head and its tail) into a 32-byte array, which is appended whole and cut to the text.
+/// The copies are array moves, not `copy_from_slice`, so that they need no call even
+/// where the optimiser does not inline (the `demo` profile made each a `memcpy` call).
 #[inline]
 fn push_short(out: &mut Vec<u8>, s: &[u8]) {
     let n = s.len();
@@ -328,20 +330,28 @@ fn push_short(out: &mut Vec<u8>, s: &[u8]) {
         out.extend_from_slice(s);
         return;
     }
-    let start = out.len();
-    out.extend_from_slice(&[0u8; 32]);
-    let room = &mut out[start..start + 32];
+    let mut room = [0u8; 32];
     if n >= 16 {
-        room[..16].copy_from_slice(&s[..16]);
-        room[n - 16..n].copy_from_slice(&s[n - 16..]);
+        put::<16>(&mut room, 0, s);
+        put::<16>(&mut room, n - 16, &s[n - 16..]);
     } else if n >= 8 {
-        room[..8].copy_from_slice(&s[..8]);
-        room[n - 8..n].copy_from_slice(&s[n - 8..]);
+        put::<8>(&mut room, 0, s);
+        put::<8>(&mut room, n - 8, &s[n - 8..]);
     } else {
-        room[..4].copy_from_slice(&s[..4]);
-        room[n - 4..n].copy_from_slice(&s[n - 4..]);
+        put::<4>(&mut room, 0, s);
+        put::<4>(&mut room, n - 4, &s[n - 4..]);
     }
+    let start = out.len();
+    out.extend_from_slice(&room);
     out.truncate(start + n);
+}
+
+/// Copies the first `N` bytes of `from` to `room[at..at + N]`, as one array move.
+#[inline(always)]
+fn put<const N: usize>(room: &mut [u8; 32], at: usize, from: &[u8]) {
+    let head: [u8; N] = from[..N].try_into().expect("N bytes");
+    let slot: &mut [u8; N] = (&mut room[at..at + N]).try_into().expect("N bytes");
+    *slot = head;
 }
 
 /// In the row's `Serializer`: the enum variants with data, each its compound (tagged
