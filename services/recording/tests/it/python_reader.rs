@@ -12,31 +12,9 @@ use common::Rng;
 use serde_json::Value;
 use skyloop_recording::{event_topic, MessageEncoding, Recordable, RecordingWriter, WriterOptions};
 use skyloop_shared_types::messages::EventSource;
-use std::path::{Path, PathBuf};
+use skyloop_test_support::installer::installed_by;
+use std::path::Path;
 use std::process::Command;
-
-fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .canonicalize()
-        .expect("the repository root")
-}
-
-/// The python of target/mcap-venv (installed if needed), or why there is none.
-fn python() -> Result<PathBuf, String> {
-    let script = repo_root().join("scripts/install-mcap-python.sh");
-    let out = Command::new(&script)
-        .output()
-        .map_err(|e| format!("cannot run {}: {e}", script.display()))?;
-    if !out.status.success() {
-        return Err(format!(
-            "{} failed: {}",
-            script.display(),
-            String::from_utf8_lossy(&out.stderr).trim()
-        ));
-    }
-    Ok(PathBuf::from(String::from_utf8_lossy(&out.stdout).trim()))
-}
 
 /// The bits of an f64 as Python prints them (`struct.pack(">d", v).hex()`).
 fn hex(v: f64) -> String {
@@ -83,7 +61,7 @@ fn compare(rust: &Value, py: &Value, path: &str) -> Result<(), String> {
 
 #[test]
 fn python_mcap_ros2_reads_every_cdr_message_field_for_field() {
-    let python = match python() {
+    let python = match installed_by("install-mcap-python.sh") {
         Ok(p) => p,
         Err(why) => {
             eprintln!("skipped: Python's mcap reader is absent ({why})");
