@@ -31,7 +31,7 @@ fn lookup(name: &str) -> Result<&'static str> {
     match embedded_configs().find(|(n, _)| *n == name) {
         Some((_, text)) => Ok(text),
         None => anyhow::bail!(
-            "no embedded configuration `{name}`; choose one of: {}, or `{IOX2_NAME}`",
+            "no embedded configuration `{name}`; choose one of: {}, {IOX2_NAME}",
             embedded_configs()
                 .map(|(n, _)| n)
                 .collect::<Vec<_>>()
@@ -67,7 +67,14 @@ mod tests {
         for (name, _) in embedded_configs() {
             assert!(e.contains(name), "{name} missing from: {e}");
         }
-        for name in ["controller", "budgets", "vehicle", "bump", "iso8608"] {
+        for name in [
+            "controller",
+            "budgets",
+            "vehicle",
+            "bump",
+            "iso8608",
+            IOX2_NAME,
+        ] {
             assert!(e.contains(name), "{e}");
         }
     }

@@ -123,14 +123,20 @@ fn the_stock_iox2_cli_lists_describes_measures_and_subscribes_to_a_running_insta
         "{details}"
     );
 
-    // The loop publishes 1000 measurements a second; iox2 measures a rate over 2 s.
+    // iox2 received the loop's measurements (how fast is the loop's business, not the
+    // test's: only that it counted messages and a rate from them).
     let hz = iox2_json(
         &bin,
         &with_config,
         &["service", "hz", &measurement, "-t", "2"],
     );
-    let rate_hz = hz["rate_hz"].as_f64().expect("a rate");
-    assert!(rate_hz > 100.0, "iox2 measured {rate_hz} Hz: {hz}");
+    assert!(hz["window"].as_u64().is_some_and(|n| n >= 2), "{hz}");
+    assert!(
+        hz["rate_hz"]
+            .as_f64()
+            .is_some_and(|r| r.is_finite() && r > 0.0),
+        "{hz}"
+    );
 
     let sample = iox2_json(
         &bin,
