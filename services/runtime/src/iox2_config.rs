@@ -10,6 +10,17 @@
 //! instance's services (docs/commands.md, "The stock iox2 CLI").
 
 use crate::ports::{instance_config, PortError};
+
+/// Why an instance's iceoryx2.toml could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum Iox2ConfigError {
+    /// The instance name is unusable, or its configuration (the IPC root) cannot be built.
+    #[error(transparent)]
+    Port(#[from] PortError),
+    /// The configuration does not serialise as TOML.
+    #[error("the iceoryx2 configuration cannot be written as TOML: {0}")]
+    Toml(#[from] toml::ser::Error),
+}
 use skyloop_shared_types::messages::ServiceNames;
 
 /// The path below its working directory where `iox2` looks for its configuration first.
@@ -17,14 +28,9 @@ pub const IOX2_LOCAL_CONFIG_FILE: &str = "config/iceoryx2.toml";
 
 /// The iceoryx2 configuration of `instance` (with the environment's IPC root) as the
 /// TOML text of an `iceoryx2.toml`.
-pub fn instance_config_toml(instance: &str) -> Result<String, PortError> {
+pub fn instance_config_toml(instance: &str) -> Result<String, Iox2ConfigError> {
     let names = ServiceNames::new(instance).map_err(PortError::InvalidInstance)?;
-    let config = instance_config(&names)?;
-    let text = toml::to_string(&config).map_err(|e| {
-        PortError::InvalidInstance(format!(
-            "the iceoryx2 configuration of `{instance}` cannot be written as TOML: {e}"
-        ))
-    })?;
+    let text = toml::to_string(&instance_config(&names)?)?;
     Ok(format!(
         "# iceoryx2 configuration of the skyloop instance `{instance}` (written by `skyloop \
          show-config iceoryx2 --instance {instance}`).\n# The stock `iox2` CLI reads it as \
@@ -54,7 +60,7 @@ mod tests {
     fn a_bad_instance_name_is_refused() {
         assert!(matches!(
             instance_config_toml("no/slash"),
-            Err(PortError::InvalidInstance(_))
+            Err(Iox2ConfigError::Port(PortError::InvalidInstance(_)))
         ));
     }
 }
