@@ -6,3 +6,4 @@ pub mod alloc_count;
 pub mod fmpy;
 pub mod fmu_fixture;
 pub mod installer;
+pub mod json_schema_judge;

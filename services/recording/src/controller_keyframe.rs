@@ -274,6 +274,7 @@ fn from_hex(hex: &str, out: &mut [u8; LAW_STATE_BYTES]) -> Result<usize, RecordE
 mod tests {
     use super::*;
     use crate::records::json_schema;
+    use skyloop_test_support::json_schema_judge::JsonSchemaJudge;
 
     fn sample() -> Box<ControllerKeyframe> {
         let mut k = Box::new(ControllerKeyframe::EMPTY);
@@ -350,10 +351,12 @@ mod tests {
     #[test]
     fn a_record_matches_its_schema() {
         let schema = json_schema::<ControllerKeyframe>();
-        let value = serde_json::to_value(sample().to_record()).unwrap();
-        let validator = jsonschema::validator_for(&schema).unwrap();
-        assert!(validator.is_valid(&value), "{value}");
         assert_eq!(schema["title"], "skyloop.ControllerKeyframe");
+        let value = serde_json::to_string(&sample().to_record()).unwrap();
+        let Some(judge) = JsonSchemaJudge::installed_or_skip("the controller keyframe") else {
+            return;
+        };
+        assert!(judge.is_valid(&schema.to_string(), &value), "{value}");
     }
 
     #[test]

@@ -10,6 +10,7 @@ use crate::common;
 
 use common::{skyloop, stderr, stdout, text, wait_for_commands, Instance, Running};
 use serde_json::Value;
+use skyloop_test_support::json_schema_judge::JsonSchemaJudge;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -39,35 +40,45 @@ fn recording(inst: &Instance, name: &str) -> PathBuf {
     inst.dir.join(name)
 }
 
-/// Reads `file` with the `mcap` crate's own reader: per topic, the message count, and
-/// checks every message against its channel's JSON Schema.
+/// Reads `file` with the `mcap` crate's own reader: per topic, the message count; and
+/// has Python's jsonschema judge every message against its channel's JSON Schema.
 fn check_with_mcap_crate(file: &Path) -> BTreeMap<String, usize> {
     let bytes = std::fs::read(file).unwrap();
     let summary = mcap::Summary::read(&bytes)
         .expect("a finished recording has a summary")
         .expect("and it is there");
-    let mut validators = BTreeMap::new();
+    let mut schemas = BTreeMap::new();
     for channel in summary.channels.values() {
         let schema = channel.schema.as_ref().expect("every channel has a schema");
         assert_eq!(schema.encoding, "jsonschema", "{}", channel.topic);
         assert_eq!(channel.message_encoding, "json", "{}", channel.topic);
-        let schema_json: Value = serde_json::from_slice(&schema.data).unwrap();
-        let validator = jsonschema::validator_for(&schema_json)
-            .unwrap_or_else(|e| panic!("{}: not a JSON Schema: {e}", channel.topic));
-        validators.insert(channel.topic.clone(), validator);
+        let schema_json: Value = serde_json::from_slice(&schema.data)
+            .unwrap_or_else(|e| panic!("{}: a schema that is not JSON: {e}", channel.topic));
+        schemas.insert(channel.topic.clone(), schema_json.to_string());
     }
-    let mut counts = BTreeMap::new();
+    let mut messages: BTreeMap<String, Vec<String>> = BTreeMap::new();
     for message in mcap::MessageStream::new(&bytes).unwrap() {
         let message = message.unwrap();
-        let topic = message.channel.topic.clone();
         let value: Value = serde_json::from_slice(&message.data).unwrap();
-        let validator = &validators[&topic];
-        if let Err(e) = validator.validate(&value) {
-            panic!("a message of {topic} does not validate against its schema: {e}");
-        }
-        *counts.entry(topic).or_insert(0) += 1;
+        messages
+            .entry(message.channel.topic.clone())
+            .or_default()
+            .push(value.to_string());
     }
-    counts
+    if let Some(judge) = JsonSchemaJudge::installed_or_skip("the recording's messages") {
+        for (topic, texts) in &messages {
+            let verdicts = judge
+                .judge(&schemas[topic], texts)
+                .unwrap_or_else(|e| panic!("{topic}: {e}"));
+            if let Some((text, Some(e))) = texts.iter().zip(&verdicts).find(|(_, v)| v.is_some()) {
+                panic!("a message of {topic} does not validate against its schema: {e}\n{text}");
+            }
+        }
+    }
+    messages
+        .into_iter()
+        .map(|(topic, texts)| (topic, texts.len()))
+        .collect()
 }
 
 #[test]

@@ -11,6 +11,7 @@ use skyloop_shared_types::messages::{
     OBSERVER_KEYFRAME_FORMAT, OBSERVER_TRIANGLE_ENTRIES,
 };
 use skyloop_shared_types::state::VehicleState;
+use skyloop_test_support::json_schema_judge::JsonSchemaJudge;
 
 /// Bits of an f64, every NaN alike (the documented loss: NaN payloads).
 fn bits(v: f64) -> u64 {
@@ -138,12 +139,11 @@ fn a_triangle_of_another_length_or_a_wrong_type_is_refused() {
         assert!(err.contains(&format!("invalid length {entries}")), "{err}");
         assert!(err.contains("2346 entries"), "{err}");
     }
-    let validator = jsonschema::validator_for(&json_schema::<ObserverKeyframe>()).unwrap();
-    assert!(validator.is_valid(&good), "a keyframe validates");
     let mut short = good.clone();
     *short.pointer_mut("/covariance/upper_row_major").unwrap() =
         serde_json::Value::from(vec![0.5; 3]);
-    assert!(!validator.is_valid(&short), "a short triangle does not");
+    let mut wrong: Vec<(String, String)> =
+        vec![("a short triangle".to_string(), short.to_string())];
     for pointer in [
         "/kalman/state/imu_bias/pitch_rate_rad_s",
         "/tick",
@@ -156,7 +156,20 @@ fn a_triangle_of_another_length_or_a_wrong_type_is_refused() {
         } else {
             serde_json::Value::from("1.5")
         };
-        assert!(!validator.is_valid(&bad), "{pointer} of a wrong type");
+        wrong.push((format!("{pointer} of a wrong type"), bad.to_string()));
+    }
+    let Some(judge) = JsonSchemaJudge::installed_or_skip("the observer keyframe") else {
+        return;
+    };
+    let schema = json_schema::<ObserverKeyframe>().to_string();
+    assert!(
+        judge.is_valid(&schema, &good.to_string()),
+        "a keyframe validates"
+    );
+    let texts: Vec<&str> = wrong.iter().map(|(_, text)| text.as_str()).collect();
+    let verdicts = judge.judge(&schema, &texts).unwrap();
+    for ((what, _), verdict) in wrong.iter().zip(&verdicts) {
+        assert!(verdict.is_some(), "{what} validates");
     }
 }
 

@@ -9,6 +9,7 @@ use skyloop_shared_types::messages::{
     Command, Estimate, Measurement, ServiceEvent, Truth, NO_TICK,
 };
 use skyloop_shared_types::state::VehicleState;
+use skyloop_test_support::json_schema_judge::JsonSchemaJudge;
 
 /// Bits of an f64, every NaN alike (the documented loss: NaN payloads).
 fn bits(v: f64) -> u64 {
@@ -223,7 +224,8 @@ fn a_text_too_long_for_its_field_is_refused_on_read() {
     assert!(Command::from_record(record).is_err());
 }
 
-fn validator<M: Recordable>() -> jsonschema::Validator {
+/// The schema of `M` as text, after checking what every schema must be.
+fn schema_text<M: Recordable>() -> String {
     let schema = json_schema::<M>();
     assert_eq!(schema["title"], M::SCHEMA);
     assert!(
@@ -231,23 +233,21 @@ fn validator<M: Recordable>() -> jsonschema::Validator {
         "{}: sub-schemas are inlined",
         M::SCHEMA
     );
-    jsonschema::validator_for(&schema).unwrap()
+    schema.to_string()
 }
 
 fn validates<M: Recordable>(mut make: impl FnMut(&mut Rng) -> M, wrong: &[&str]) {
-    let v = validator::<M>();
+    let schema = schema_text::<M>();
     let mut rng = Rng(77);
-    for _ in 0..300 {
-        let json = serde_json::to_value(make(&mut rng).to_record()).unwrap();
-        if let Err(e) = v.validate(&json) {
-            panic!("{}: {e}\n{json}", M::SCHEMA);
-        }
-    }
+    let records: Vec<String> = (0..300)
+        .map(|_| serde_json::to_string(&make(&mut rng).to_record()).unwrap())
+        .collect();
     // A string where a number goes, a number where a string goes, a missing field.
     let good = serde_json::to_value(make(&mut rng).to_record()).unwrap();
+    let mut bad: Vec<(String, String)> = Vec::new();
     for pointer in wrong {
-        let mut bad = good.clone();
-        let slot = bad
+        let mut changed = good.clone();
+        let slot = changed
             .pointer_mut(pointer)
             .unwrap_or_else(|| panic!("{pointer}"));
         *slot = if slot.is_string() {
@@ -255,16 +255,26 @@ fn validates<M: Recordable>(mut make: impl FnMut(&mut Rng) -> M, wrong: &[&str])
         } else {
             Value::from("1.5")
         };
-        assert!(
-            !v.is_valid(&bad),
-            "{}: {pointer} changed type yet validates",
-            M::SCHEMA
-        );
+        bad.push((format!("{pointer} changed type"), changed.to_string()));
     }
-    let mut bad = good.clone();
-    bad.as_object_mut().unwrap().remove("header");
     if good.get("header").is_some() {
-        assert!(!v.is_valid(&bad), "{}: no header yet validates", M::SCHEMA);
+        let mut headless = good.clone();
+        headless.as_object_mut().unwrap().remove("header");
+        bad.push(("no header".to_string(), headless.to_string()));
+    }
+    let Some(judge) = JsonSchemaJudge::installed_or_skip(M::SCHEMA) else {
+        return;
+    };
+    let verdicts = judge.judge(&schema, &records).unwrap();
+    for (record, verdict) in records.iter().zip(&verdicts) {
+        if let Some(e) = verdict {
+            panic!("{}: {e}\n{record}", M::SCHEMA);
+        }
+    }
+    let texts: Vec<&str> = bad.iter().map(|(_, text)| text.as_str()).collect();
+    let verdicts = judge.judge(&schema, &texts).unwrap();
+    for ((what, _), verdict) in bad.iter().zip(&verdicts) {
+        assert!(verdict.is_some(), "{}: {what} yet validates", M::SCHEMA);
     }
 }
 
@@ -303,7 +313,6 @@ fn every_record_validates_against_its_schema_and_a_wrong_type_does_not() {
 fn gaps_validate_against_their_schema() {
     let schema = schema_of::<Gap>(GAP_SCHEMA);
     assert_eq!(schema["title"], GAP_SCHEMA);
-    let v = jsonschema::validator_for(&schema).unwrap();
     let gap = Gap {
         topic: "/measurement".into(),
         first_tick: 10,
@@ -311,10 +320,16 @@ fn gaps_validate_against_their_schema() {
         reason: "overflow".into(),
     };
     let json = serde_json::to_value(&gap).unwrap();
-    assert!(v.is_valid(&json));
     let mut bad = json.clone();
     bad["first_tick"] = "10".into();
-    assert!(!v.is_valid(&bad));
+    let Some(judge) = JsonSchemaJudge::installed_or_skip(GAP_SCHEMA) else {
+        return;
+    };
+    let verdicts = judge
+        .judge(&schema.to_string(), &[json.to_string(), bad.to_string()])
+        .unwrap();
+    assert_eq!(verdicts[0], None, "a gap validates");
+    assert!(verdicts[1].is_some(), "a gap with a text tick does not");
 }
 
 #[test]
