@@ -1,7 +1,9 @@
 //! [`export_csv`]: one CSV table per topic, from a [`RecordingStream`].
 //!
 //! One pass over the file, in bounded memory, each record flattened straight into its
-//! table's line ([`RowCells`]) and the line written. A CSV's columns are known only once
+//! table's line ([`RowCells`]), or written there by its type's typed row writer for the
+//! per-tick records ([`TypedRows`]: the same bytes without serde's walk), and the line
+//! written. A CSV's columns are known only once
 //! every row of its topic was seen (a field that only some records have gets its column
 //! where it first appears), so a table is written under the columns known so far, into a
 //! hidden `.<table>.part` beside it; in the rare case that a later row brings a new
@@ -11,10 +13,10 @@
 //! type) is skipped and reported in the [`ReadReport`], with its topic, tick and chunk; a
 //! damaged part of the file is reported there too; every other record is exported.
 
-use crate::known_records::record_cells;
 use crate::report::ReadReport;
 use crate::row_cells::{push_quoted, RowCells};
 use crate::stream::{RecordingStream, StreamItem};
+use crate::typed_rows::TypedRows;
 use crate::write_behind::WriteBehind;
 use crate::RecordingError;
 use std::collections::HashMap;
@@ -73,6 +75,8 @@ struct Table {
     columns: Columns,
     /// The line being built and the leaf paths of the last row.
     cells: RowCells,
+    /// Whether a row is written by its record type's typed writer or flattened.
+    typed: TypedRows,
     /// The column of each leaf of `cells.shape`, in `columns` as they are now.
     positions: Vec<usize>,
     /// `positions` is 0, 1, … and covers every column: the line is written as built.
@@ -112,6 +116,16 @@ struct TableFile {
 /// no longer be read; then no table is left (an earlier export's files stay as they
 /// were).
 pub fn export_csv(stream: &mut RecordingStream, dir: &Path) -> Result<CsvExport, RecordingError> {
+    export_tables(stream, dir, false)
+}
+
+/// [`export_csv`]; with `generic_only`, every row flattened by serde as before the typed
+/// row writers (the same bytes: the tests compare the two).
+fn export_tables(
+    stream: &mut RecordingStream,
+    dir: &Path,
+    generic_only: bool,
+) -> Result<CsvExport, RecordingError> {
     std::fs::create_dir_all(dir).map_err(io_at(dir))?;
     let mut tables: Vec<Table> = Vec::new();
     let mut by_topic: HashMap<String, usize> = HashMap::new();
@@ -127,7 +141,7 @@ pub fn export_csv(stream: &mut RecordingStream, dir: &Path) -> Result<CsvExport,
                 StreamItem::Channel(c) => {
                     if !by_topic.contains_key(&c.topic) {
                         by_topic.insert(c.topic.clone(), tables.len());
-                        tables.push(Table::new(c.topic));
+                        tables.push(Table::new(c.topic, generic_only));
                     }
                     continue;
                 }
@@ -137,7 +151,7 @@ pub fn export_csv(stream: &mut RecordingStream, dir: &Path) -> Result<CsvExport,
                 Some(&i) => i,
                 None => {
                     by_topic.insert(m.topic.clone(), tables.len());
-                    tables.push(Table::new(m.topic.clone()));
+                    tables.push(Table::new(m.topic.clone(), generic_only));
                     tables.len() - 1
                 }
             };
@@ -151,7 +165,7 @@ pub fn export_csv(stream: &mut RecordingStream, dir: &Path) -> Result<CsvExport,
                 line.push(b',');
                 let _ = CompactFormatter.write_u32(line, m.sequence);
             });
-            match record_cells(&m, &mut table.cells) {
+            match table.typed.flatten(&m, &mut table.cells, table.in_order) {
                 Ok(true) => table.reshape(),
                 Ok(false) => {}
                 Err(reason) => {
@@ -204,11 +218,12 @@ fn io_at(path: &Path) -> impl Fn(std::io::Error) -> RecordingError {
 }
 
 impl Table {
-    fn new(topic: String) -> Self {
+    fn new(topic: String, generic_only: bool) -> Self {
         Self {
             topic,
             columns: Columns::default(),
             cells: RowCells::default(),
+            typed: TypedRows::new(generic_only),
             positions: Vec::new(),
             in_order: false,
             by_column: Vec::new(),
@@ -498,5 +513,93 @@ mod tests {
         assert_eq!(cells.len(), 3);
         line.clear();
         assert_eq!(read_csv_record(&mut input, &mut line).unwrap(), 0);
+    }
+
+    /// A recording in `encoding` of every per-tick record type, commands with a law
+    /// name's raw bytes now and then (new columns mid-table, so one table is rewritten),
+    /// an event and a gap; written to `path`.
+    fn random_recording(path: &Path, encoding: crate::MessageEncoding, seed: u64) {
+        use crate::random_messages::Random;
+        use crate::records::Gap;
+        use crate::writer::{RecordingWriter, WriterOptions};
+        use skyloop_shared_types::messages::{
+            EventSource, FixedText, ServiceEvent, ServiceEventKind,
+        };
+        let options = WriterOptions {
+            encoding,
+            chunk_bytes: 64 * 1024,
+            ..WriterOptions::default()
+        };
+        let mut w = RecordingWriter::create_with(path, "skyloop", options).unwrap();
+        let mut random = Random(seed);
+        for k in 0..600u64 {
+            w.write(&random.measurement(), k).unwrap();
+            w.write(&random.truth(), k).unwrap();
+            w.write(&random.estimate(), k).unwrap();
+            // Raw law-name bytes first at some tick past the first, then now and then.
+            let raw_one_in = if k < 100 { u64::MAX } else { 40 };
+            w.write(&random.command(raw_one_in), k).unwrap();
+            if k % 250 == 7 {
+                let mut event = ServiceEvent::new(ServiceEventKind::LawRefused);
+                event.tick = k;
+                event.text = FixedText::new("no, \"never\"", "text").unwrap();
+                w.write_on(&crate::event_topic(EventSource::Laws), &event, k)
+                    .unwrap();
+            }
+        }
+        w.write_gap(
+            &Gap {
+                topic: "/measurement".into(),
+                first_tick: 3,
+                last_tick: 9,
+                reason: "overflow".into(),
+            },
+            9,
+        )
+        .unwrap();
+        w.finish().unwrap();
+    }
+
+    #[test]
+    fn typed_row_writers_give_the_generic_export_byte_for_byte() {
+        let dir = std::env::temp_dir().join(format!("skyloop-typed-rows-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        for (encoding, seed) in [
+            (crate::MessageEncoding::Cdr, 11),
+            (crate::MessageEncoding::Json, 12),
+        ] {
+            let path = dir.join(format!("{encoding}.mcap"));
+            random_recording(&path, encoding, seed);
+            let export = |generic_only: bool| {
+                let out = dir.join(format!("{encoding}-{generic_only}"));
+                let mut stream = RecordingStream::open(&path).unwrap();
+                let export = export_tables(&mut stream, &out, generic_only).unwrap();
+                let tables: Vec<(String, Vec<u8>)> = export
+                    .tables
+                    .iter()
+                    .map(|t| (t.topic.clone(), std::fs::read(&t.path).unwrap()))
+                    .collect();
+                (export.report, tables, export.tables)
+            };
+            let (typed_report, typed, typed_tables) = export(false);
+            let (generic_report, generic, generic_tables) = export(true);
+            assert!(typed_report.is_clean(), "{typed_report:?}");
+            assert_eq!(typed_report, generic_report);
+            assert_eq!(typed.len(), 6, "{encoding}");
+            for ((topic, typed), (_, generic)) in typed.iter().zip(&generic) {
+                assert!(typed == generic, "{encoding}: {topic} differs");
+            }
+            for (t, g) in typed_tables.iter().zip(&generic_tables) {
+                assert_eq!(
+                    (&t.topic, t.rows, &t.columns),
+                    (&g.topic, g.rows, &g.columns)
+                );
+            }
+            // The commands' table did change its columns mid-way.
+            let command = typed_tables.iter().find(|t| t.topic == "/command").unwrap();
+            assert!(command.columns.iter().any(|c| c == "law_name_bytes.31"));
+        }
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -29,6 +29,8 @@ pub mod export;
 mod framing;
 mod known_records;
 pub mod observer_keyframe;
+#[cfg(test)]
+mod random_messages;
 pub mod reader;
 pub mod real;
 pub mod records;
@@ -40,6 +42,8 @@ mod serde_forwarding;
 pub mod stream;
 mod summary;
 pub mod tick_window;
+mod typed_cells;
+mod typed_rows;
 mod write_behind;
 pub mod writer;
 

@@ -165,6 +165,25 @@ impl RowCells {
         Ok(self.finish())
     }
 
+    /// Writes a row whose leaves are the last row's, by `cells` (which appends `,` and
+    /// the text of each leaf, as [`RowCells::flatten`] would) into [`RowCells::line`]
+    /// after the leading cells: no trace, no spans, the shape as it is. The caller knows
+    /// that the leaves are the shape's (a typed row writer, [`crate::typed_cells`]); false
+    /// when `cells` says they are not, and then the line is to be flattened again.
+    pub fn write_typed(&mut self, cells: impl FnOnce(&mut Vec<u8>) -> bool) -> bool {
+        self.line.clear();
+        self.line.extend_from_slice(&self.leading);
+        self.spans.clear();
+        cells(&mut self.line)
+    }
+
+    /// Whether `cells` writes the leaves of the line just flattened, byte for byte.
+    pub fn line_is(&self, cells: impl FnOnce(&mut Vec<u8>) -> bool) -> bool {
+        let mut line = Vec::with_capacity(self.line.len());
+        line.extend_from_slice(&self.leading);
+        cells(&mut line) && line == self.line
+    }
+
     fn begin(&mut self, with_paths: bool) {
         self.line.clear();
         self.line.extend_from_slice(&self.leading);
@@ -303,7 +322,7 @@ macro_rules! numbers {
 /// A writer into a Vec for the short texts of numbers: copies them with fixed-size moves
 /// rather than a call to `memcpy`, which at 14 million cells a minute of recording was
 /// ≈ 9 % of an export.
-struct ShortCopy<'v>(&'v mut Vec<u8>);
+pub(crate) struct ShortCopy<'v>(pub &'v mut Vec<u8>);
 
 impl std::io::Write for ShortCopy<'_> {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
