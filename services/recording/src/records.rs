@@ -123,8 +123,9 @@ pub fn schema_of<R: JsonSchema>(title: &str) -> serde_json::Value {
 // Shared parts.
 
 /// A record of plain u64 fields with the names of its message's fields: the record
-/// struct (each field documented, for its schema) and its conversions from and to the
-/// message, from the one list of fields.
+/// struct (each field documented, for its schema), its conversions from and to the
+/// message and its CSV cells ([`crate::typed_cells::TypedCells`]), from the one list of
+/// fields.
 macro_rules! u64_record {
     (
         $(#[$meta:meta])*
@@ -148,6 +149,13 @@ macro_rules! u64_record {
         impl From<$record> for $message {
             fn from(r: $record) -> Self {
                 Self { $($field: r.$field),+ }
+            }
+        }
+
+        impl crate::typed_cells::TypedCells for $record {
+            fn push_cells(&self, line: &mut Vec<u8>) -> bool {
+                $(crate::typed_cells::TypedCells::push_cells(&self.$field, line);)+
+                true
             }
         }
     };

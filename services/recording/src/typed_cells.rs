@@ -18,8 +18,8 @@
 use crate::real::Real;
 use crate::records::{
     BodyAccelerationRecord, CommandRecord, CommandStatusRecord, DampersRecord, EstimateRecord,
-    EstimateStatusRecord, HeaderRecord, MeasurementRecord, SensorsRecord, StampsRecord,
-    StateRecord, TickStatusRecord, TruthRecord, VarianceRecord,
+    EstimateStatusRecord, MeasurementRecord, SensorsRecord, StateRecord, TickStatusRecord,
+    TruthRecord, VarianceRecord,
 };
 use crate::row_cells::{push_quoted, ShortCopy};
 use serde_json::ser::{CompactFormatter, Formatter};
@@ -86,7 +86,8 @@ impl TypedCells for Option<Vec<u8>> {
 
 /// [`TypedCells`] for record structs, each field in turn: `$record { $field, … }` lists
 /// every field (the destructuring makes the compiler check that none is missing) in
-/// declaration order (which the tests check).
+/// declaration order (which the tests check). The records of plain u64 fields
+/// (`HeaderRecord`, `StampsRecord`) get theirs from `u64_record!` in [`crate::records`].
 macro_rules! typed_cells {
     ($($record:ident { $($field:ident),+ $(,)? })+) => {$(
         impl TypedCells for $record {
@@ -104,16 +105,6 @@ macro_rules! typed_cells {
 }
 
 typed_cells! {
-    HeaderRecord { tick, sim_time_ns, release_ns, input_arrival_ns, publish_ns }
-    StampsRecord {
-        release_ns,
-        plant_wake_ns,
-        measurement_publish_ns,
-        observer_input_ns,
-        estimate_publish_ns,
-        controller_input_ns,
-        command_publish_ns,
-    }
     StateRecord {
         heave_m,
         pitch_rad,
@@ -150,7 +141,7 @@ typed_cells! {
 mod tests {
     use super::*;
     use crate::random_messages::Random;
-    use crate::records::Recordable;
+    use crate::records::{HeaderRecord, Recordable};
     use crate::row_cells::RowCells;
     use serde::Serialize;
 
