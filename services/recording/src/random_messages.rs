@@ -134,7 +134,7 @@ impl Random {
     /// A command; one in `raw_one_in` has a law name whose raw bytes are kept.
     pub fn command(&mut self, raw_one_in: u64) -> Command {
         const NAMES: [&str; 5] = ["passive", "skyhook-linear", "a,b", " padded", "say \"hi\""];
-        let law_name = if self.next() % raw_one_in == 0 {
+        let law_name = if self.next().is_multiple_of(raw_one_in) {
             std::array::from_fn(|_| self.next() as u8)
         } else {
             Command::encode_law_name(NAMES[(self.next() % NAMES.len() as u64) as usize])
