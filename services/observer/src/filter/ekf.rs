@@ -1,7 +1,8 @@
 //! The extended Kalman filter: at every tick [`Ekf::predict`] moves the mean by the
 //! plant's nonlinear model and the covariance by the model linearised at the last
 //! estimate (spring packages at their tangent stiffness), and [`Ekf::update`] lets the
-//! healthy channels update both, one channel at a time. After every update the mean is
+//! healthy channels update both, one channel at a time (P written once, after the last:
+//! `deferred_update.rs`). After every update the mean is
 //! checked for finiteness and the covariance's diagonal for finite positive entries, and
 //! every `CHOLESKY_EVERY_UPDATES` updates a copy of the whole covariance for positive
 //! definiteness (Cholesky, spread over the next `CHOLESKY_SLICES` updates; see
@@ -9,11 +10,11 @@
 //! [`Ekf::step`] does both and does not allocate.
 
 use super::covariance_check::CovarianceCheck;
+use super::deferred_update::DeferredUpdates;
 use super::health::Verdict;
 use super::kalman::KalmanCore;
 use super::layout::{vehicle_variance, wheel_block, Covariance, StateVector, M, N};
 use super::linearisation::{Discretisation, SparseRow, Tangents};
-use super::update::{mirror_upper, ChannelUpdates, Stored};
 use super::width::Width;
 use super::{catch_up, FilterOutput, Predicting};
 use skyloop_shared_types::config::ObserverConfig;
@@ -29,9 +30,8 @@ pub struct Ekf {
     rows: [SparseRow; M],
     road_event_gate_sq: f64,
     check: CovarianceCheck,
-    /// Whether channel updates are fused in pairs (always, but for the test that they
-    /// equal the sequential ones).
-    fuse: bool,
+    /// The channel updates of the measurement in progress (P is written once, at its end).
+    updates: DeferredUpdates,
     /// The instructions the propagation and the update run with ([`Width::detected`]
     /// unless set; every width gives the same bits).
     width: Width,
@@ -59,7 +59,7 @@ impl Ekf {
             rows: [SparseRow::default(); M],
             road_event_gate_sq: config.road_event_gate_sigma.powi(2),
             check: CovarianceCheck::default(),
-            fuse: true,
+            updates: DeferredUpdates::default(),
             width: Width::detected(),
         })
     }
@@ -80,40 +80,30 @@ impl Ekf {
         self.p = self.core.process.initial_covariance();
     }
 
-    /// A road event at station j: the deflection innovation `nu` is beyond the gate.
-    /// Widens the variance of the wheel's position, velocity, road height and road rate
-    /// by the surprise (ν², ν/T squared), so that this and the next updates move the
-    /// wheel and its road to the sensor rather than the body. Returns whether it fired.
+    /// A road event at station j: the deflection innovation `nu` is beyond the gate of
+    /// its innovation variance `s` (its channel's `h a + r`). Widens the variance of the
+    /// wheel's position, velocity, road height and road rate by the surprise (ν², ν/T
+    /// squared), so that this and the next updates move the wheel and its road to the
+    /// sensor rather than the body. Returns whether it fired.
     #[inline(always)]
-    fn road_event(
-        &mut self,
-        j: usize,
-        nu: f64,
-        channel: usize,
-        updates: &mut ChannelUpdates,
-    ) -> bool {
-        let row = &self.rows[channel];
-        let s = {
-            let mut a = 0.0;
-            for (c, hc) in row.entries() {
-                for (r, hr) in row.entries() {
-                    // P's upper triangle (the lower one is stale during an update).
-                    a += hc * hr * updates.upper(&self.p, r.min(c), r.max(c));
-                }
-            }
-            a + self.core.sensors.variance[channel]
-        };
+    fn road_event(&mut self, j: usize, nu: f64, s: f64) -> bool {
         if nu * nu <= self.road_event_gate_sq * s {
             return false;
         }
-        updates.flush(&mut self.p);
         let rate = nu / self.core.process.structure.tick_s;
         let [z, v, r, u] = wheel_block(j);
-        self.p[(z, z)] += nu * nu;
-        self.p[(r, r)] += nu * nu;
-        self.p[(v, v)] += rate * rate;
-        self.p[(u, u)] += rate * rate;
+        self.updates.widen(z, nu * nu);
+        self.updates.widen(r, nu * nu);
+        self.updates.widen(v, rate * rate);
+        self.updates.widen(u, rate * rate);
         true
+    }
+
+    /// `P hᵀ` of channel `i`'s row for the P it sees (the earlier channels' updates
+    /// applied).
+    #[inline(always)]
+    fn times_row(&self, i: usize) -> StateVector {
+        self.updates.times_row(&self.p, &self.rows[i])
     }
 
     /// The prediction over one tick with `currents`: the mean by the nonlinear model, the
@@ -140,7 +130,11 @@ impl Ekf {
     /// to its initial value.
     pub fn update(&mut self, m: &Measurement, verdict: &Verdict) -> MeasurementUpdate {
         let width = self.width;
-        width.run(|| self.update_at_width(m, verdict))
+        // Inlined into `Width::run`'s build for the width (a closure is not by itself).
+        width.run(
+            #[inline(always)]
+            || self.update_at_width(m, verdict),
+        )
     }
 
     /// [`Ekf::update`]'s work, inlined into [`Width::run`]'s code for the width.
@@ -159,8 +153,7 @@ impl Ekf {
         let prior = self.core.x;
         let mut nis = 0.0;
         let mut dof = 0;
-        let mut stored = Stored::Whole;
-        let mut updates = ChannelUpdates::new(self.fuse);
+        self.updates.begin();
         for i in 0..M {
             if !verdict.accepts(i) {
                 continue;
@@ -168,19 +161,20 @@ impl Ekf {
             let row = &self.rows[i];
             let nu =
                 m.sensors[i] - self.core.predicted[i] - (row.dot(&self.core.x) - row.dot(&prior));
-            if i >= DEFLECTION0 && self.road_event(i - DEFLECTION0, nu, i, &mut updates) {
-                flags |= EstimateStatus::ROAD_EVENT;
-            }
             let variance = self.core.sensors.variance[i];
-            let (x, row) = (&mut self.core.x, &self.rows[i]);
-            if let Some(term) = updates.update(x, &mut self.p, stored, row, nu, variance) {
+            let mut a = self.times_row(i);
+            let mut s = row.dot(&a) + variance;
+            if i >= DEFLECTION0 && self.road_event(i - DEFLECTION0, nu, s) {
+                flags |= EstimateStatus::ROAD_EVENT;
+                a = self.times_row(i);
+                s = self.rows[i].dot(&a) + variance;
+            }
+            if let Some(term) = self.updates.update(&mut self.core.x, &a, s, nu) {
                 nis += term;
                 dof += 1;
-                stored = Stored::Upper;
             }
         }
-        updates.flush(&mut self.p);
-        mirror_upper(&mut self.p);
+        self.updates.finish(&mut self.p);
         if !self.core.x.iter().all(|v| v.is_finite()) {
             self.reset();
             flags |= EstimateStatus::COVARIANCE_RESET;
@@ -304,22 +298,6 @@ mod tests {
             road_events += usize::from(out_a.status.flags & EstimateStatus::ROAD_EVENT != 0);
         }
         road_events
-    }
-
-    /// On the bump run's measurements (road events included), the channel updates fused
-    /// in pairs give the estimate, the covariance and the NIS of the sequential ones to
-    /// the bit, at every step.
-    #[test]
-    fn fused_channel_updates_equal_the_sequential_ones_bit_for_bit() {
-        let (model, sensors, config, stream) = bump_stream();
-        let mut fused = Ekf::new(KalmanCore::new(&model, &sensors, &config).unwrap(), &config);
-        let mut sequential = Ekf::new(KalmanCore::new(&model, &sensors, &config).unwrap(), &config);
-        sequential.fuse = false;
-        let road_events = assert_same_bits(&mut fused, &mut sequential, &stream);
-        assert!(
-            road_events > 0,
-            "the run should exercise the road-event flush"
-        );
     }
 
     /// On this CPU, the AVX2 build of the propagation and the update gives the

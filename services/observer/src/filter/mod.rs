@@ -10,11 +10,13 @@
 //! disturbances and 3 biases, 68 states. Each filter predicts over the elapsed ticks
 //! (`catch_up`) and then updates with the healthy channels: the EKF in
 //! [`Ekf::predict`] and [`Ekf::update`], the fixed gain in [`FixedGain::step`]; what
-//! the two share is in `kalman.rs`, the scalar update in [`update`]. Every estimator's
+//! the two share is in `kalman.rs`, the scalar update in [`update`] (the EKF's, with P
+//! written once per measurement, in `deferred_update.rs`). Every estimator's
 //! memory goes into a keyframe and comes back from one bit for bit (`keyframe.rs`:
 //! [`Estimator::keyframe`], [`Estimator::restore`]).
 
 mod covariance_check;
+mod deferred_update;
 mod ekf;
 mod fixed_gain;
 mod health;
