@@ -13,7 +13,7 @@
 //! Schur complement and fourteen 4×4 blocks. A solve costs O(n), and `A⁻¹ P A⁻ᵀ` costs
 //! O(n²) instead of the O(n³) of dense products.
 
-use super::layout::{wheel_block, Covariance, StateVector, BIAS0, BODY, DISTURBANCE0, N, NB, NW};
+use super::layout::{wheel_block, Covariance, StateVector, BIAS0, BODY, DISTURBANCE0, N, NB};
 use super::update::mirror_upper;
 use nalgebra::{Matrix4, SMatrix, SVector, Vector4, LU, U9};
 use skyloop_model::{Evaluation, VehicleModel};
@@ -200,6 +200,39 @@ const LANES: usize = 4;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SingularDiscretisation;
 
+/// The inverse of a wheel block `A_jj = [[W, X], [0, R]]` (rows z_u, v_u, r, ṙ):
+/// `W = [[1, −T], wheel]`, `X = [[0, 0], ground]`, `R = [[road₀, −T], [0, road₁]]`, so
+/// `A_jj⁻¹ = [[W⁻¹, −W⁻¹ X R⁻¹], [0, R⁻¹]]` with the 2×2 inverses written out (a few
+/// dozen operations, where a general 4×4 inverse takes hundreds). `None` if W or R is
+/// singular.
+fn wheel_block_inverse(
+    h: f64,
+    wheel: [f64; 2],
+    ground: [f64; 2],
+    road: [f64; 2],
+) -> Option<Matrix4<f64>> {
+    let [p, q] = wheel;
+    let det = q + h * p;
+    if det == 0.0 || road[0] == 0.0 || road[1] == 0.0 {
+        return None;
+    }
+    let (inv_e, inv_f) = (1.0 / road[0], 1.0 / road[1]);
+    let r01 = h * inv_e * inv_f;
+    // Row [a, b] of W⁻¹X, times −R⁻¹.
+    let upper = |a: f64, b: f64| [-(a * inv_e), -(a * r01 + b * inv_f)];
+    let [x2, x3] = ground;
+    let [u00, u01] = upper(h * x2 / det, h * x3 / det);
+    let [u10, u11] = upper(x2 / det, x3 / det);
+    #[rustfmt::skip]
+    let inverse = Matrix4::new(
+        q / det, h / det, u00, u01,
+        -p / det, 1.0 / det, u10, u11,
+        0.0, 0.0, inv_e, r01,
+        0.0, 0.0, 0.0, inv_f,
+    );
+    Some(inverse)
+}
+
 impl Discretisation {
     /// Factors A at the tangents `t`.
     pub fn new(s: &Structure, t: &Tangents) -> Result<Self, SingularDiscretisation> {
@@ -218,6 +251,11 @@ impl Discretisation {
         let mut body_gain = [[0.0; 3]; NUM_STATIONS];
         // Σ_j A_Bj A_jj⁻¹ A_jB, subtracted from A_BB for the Schur complement.
         let mut coupling = SMatrix::<f64, NB, NB>::zeros();
+        // The road rows of every wheel block: height and rate decay.
+        let road = [
+            1.0 + h * s.road_decay_per_s,
+            1.0 + h * s.road_rate_decay_per_s,
+        ];
         for j in 0..NUM_STATIONS {
             let (k, c) = (t.stiffness_n_m[j], t.damping_n_s_m[j]);
             // k_t, c_t while the wheel is on the ground; 0 off it (unilateral contact).
@@ -232,34 +270,31 @@ impl Discretisation {
                 }
             }
             // Wheel block: rows z_u, v_u, r, ṙ.
-            #[rustfmt::skip]
-            let a_jj = Matrix4::new(
-                1.0, -h, 0.0, 0.0,
-                h * (kt + k) * inv_mu, 1.0 + h * (ct + c) * inv_mu, -h * kt * inv_mu, -h * ct * inv_mu,
-                0.0, 0.0, 1.0 + h * s.road_decay_per_s, -h,
-                0.0, 0.0, 0.0, 1.0 + h * s.road_rate_decay_per_s,
-            );
-            let inv = a_jj.try_inverse().ok_or(SingularDiscretisation)?;
-            let mut a_jb = SMatrix::<f64, NW, NB>::zeros();
+            let inv = wheel_block_inverse(
+                h,
+                [h * (kt + k) * inv_mu, 1.0 + h * (ct + c) * inv_mu],
+                [-h * kt * inv_mu, -h * ct * inv_mu],
+                road,
+            )
+            .ok_or(SingularDiscretisation)?;
             for l in 0..3 {
-                a_jb[(1, l)] = -h * k * lever[l] * inv_mu;
-                a_jb[(1, 3 + l)] = -h * c * lever[l] * inv_mu;
-            }
-            let mut a_bj = SMatrix::<f64, NB, NW>::zeros();
-            for i in 0..3 {
-                a_bj[(3 + i, 0)] = -h * s.inv_body_mass[i] * k * lever[i];
-                a_bj[(3 + i, 1)] = -h * s.inv_body_mass[i] * c * lever[i];
+                wheel_row[j][l] = -h * k * lever[l] * inv_mu;
+                wheel_row[j][3 + l] = -h * c * lever[l] * inv_mu;
             }
             wheel_inverse[j] = inv;
             wheel_column[j] = inv.column(1).into();
-            for l in 0..6 {
-                wheel_row[j][l] = a_jb[(1, l)];
-            }
             tangent[j] = [k, c];
+            // A_Bj A_jj⁻¹ A_jB has rank one: A_Bj's rows are g_i·(k, c) on (z_u, v_u)
+            // and A_jB's one row is row v_u, so it is g_i·(k, c)·A_jj⁻¹[z_u..=v_u, v_u]
+            // times that row (the dense product's nonzero terms).
+            let response = k * inv[(0, 1)] + c * inv[(1, 1)];
             for i in 0..3 {
-                body_gain[j][i] = -h * s.inv_body_mass[i] * lever[i];
+                let g = -h * s.inv_body_mass[i] * lever[i];
+                body_gain[j][i] = g;
+                for l in 0..6 {
+                    coupling[(3 + i, l)] += g * response * wheel_row[j][l];
+                }
             }
-            coupling += a_bj * (inv * a_jb);
         }
         let schur = LU::new(body - coupling);
         let Some(schur_inverse) = schur.try_inverse() else {
@@ -544,5 +579,30 @@ mod tests {
         let err = (p - expected).amax();
         assert!(err < 1e-6 * expected.amax(), "error {err:e}");
         assert_eq!(p, p.transpose());
+    }
+
+    /// The written-out inverse of a wheel block is the general 4×4 inverse's, for a
+    /// wheel on the ground and one off it (no ground coupling).
+    #[test]
+    fn the_wheel_block_inverse_equals_the_general_inverse() {
+        let h = 1e-3;
+        let road = [1.0 + h / TAU_S, 1.0 + h / TAU_U_S];
+        for (wheel, ground) in [([40.0, 3.5], [-30.0, -0.4]), ([2.0, 1.2], [0.0, 0.0])] {
+            let [p, q] = wheel;
+            let [x2, x3] = ground;
+            #[rustfmt::skip]
+            let a = Matrix4::new(
+                1.0, -h, 0.0, 0.0,
+                p, q, x2, x3,
+                0.0, 0.0, road[0], -h,
+                0.0, 0.0, 0.0, road[1],
+            );
+            let inverse = wheel_block_inverse(h, wheel, ground, road).unwrap();
+            let general = a.try_inverse().unwrap();
+            let error = (inverse - general).amax();
+            assert!(error <= 1e-13 * general.amax(), "error {error:e}");
+            assert!((a * inverse - Matrix4::identity()).amax() < 1e-13);
+        }
+        assert_eq!(wheel_block_inverse(h, [1.0, -h], [0.0, 0.0], road), None);
     }
 }
