@@ -80,21 +80,43 @@ impl BinghamDamper {
     /// Force and slope at `current_a` and relative velocity `velocity_m_s`, Eq. (2) with the
     /// smooth sign.
     pub fn response(&self, current_a: f64, velocity_m_s: f64) -> DamperResponse {
+        let (s, ds) = smooth_sign(velocity_m_s, self.smoothing_m_s);
+        self.response_at_sign(current_a, velocity_m_s, s, ds)
+    }
+
+    /// [`BinghamDamper::response`] from the smooth sign `tanh(v/ε)` and its slope
+    /// `d tanh(v/ε)/dv` (1/(m/s)) computed beforehand, e.g. in a batch
+    /// ([`crate::smooth::smooth_signs`]); bit for bit the same.
+    #[inline(always)]
+    pub fn response_at_sign(
+        &self,
+        current_a: f64,
+        velocity_m_s: f64,
+        sign: f64,
+        sign_slope_s_m: f64,
+    ) -> DamperResponse {
         let fa = self.coulomb_force_n(current_a);
         let fc = self.viscous_coefficient_n_s_m(current_a);
-        let (s, ds) = smooth_sign(velocity_m_s, self.smoothing_m_s);
         DamperResponse {
-            force_n: fa * s + fc * velocity_m_s,
-            damping_n_s_m: fa * ds + fc,
+            force_n: fa * sign + fc * velocity_m_s,
+            damping_n_s_m: fa * sign_slope_s_m + fc,
         }
     }
 
     /// The force alone of [`BinghamDamper::response`], bit for bit, N (Eq. 2).
     #[inline]
     pub fn force_n(&self, current_a: f64, velocity_m_s: f64) -> f64 {
+        let s = smooth_sign_only(velocity_m_s, self.smoothing_m_s);
+        self.force_at_sign_n(current_a, velocity_m_s, s)
+    }
+
+    /// [`BinghamDamper::force_n`] from the smooth sign `tanh(v/ε)` computed beforehand,
+    /// bit for bit the same, N (Eq. 2).
+    #[inline(always)]
+    pub fn force_at_sign_n(&self, current_a: f64, velocity_m_s: f64, sign: f64) -> f64 {
         let fa = self.coulomb_force_n(current_a);
         let fc = self.viscous_coefficient_n_s_m(current_a);
-        fa * smooth_sign_only(velocity_m_s, self.smoothing_m_s) + fc * velocity_m_s
+        fa * sign + fc * velocity_m_s
     }
 
     /// Eq. (2) with the exact sign, N: the model the inverse inverts.

@@ -4,7 +4,9 @@
 //! share this code, so the same inputs give the same bits everywhere.
 //!
 //! Layers, bottom up; a module imports only from the layers below it:
-//! - leaves: [`smooth`] (the smooth sign), [`random`] (the seeded generator), [`digest`]
+//! - leaves: [`deterministic_exp`] (an `exp` with the same bits on every CPU), then
+//!   [`smooth`] (the smooth sign); [`width`] (the arithmetic's width, chosen at run
+//!   time); [`random`] (the seeded generator), [`digest`]
 //!   (the trajectory digest), [`command_policy`] (the plant's handling of missed commands);
 //! - [`spring`], [`damper`] and [`kinematics`]: element models and the sign conventions of
 //!   docs/design.md §3;
@@ -25,6 +27,7 @@
 pub mod checks;
 pub mod command_policy;
 pub mod damper;
+pub mod deterministic_exp;
 pub mod digest;
 pub mod integrator;
 pub mod kinematics;
@@ -41,6 +44,8 @@ pub mod spring;
 pub mod sweep;
 pub mod tick_sample;
 pub mod vehicle;
+#[allow(unsafe_code)]
+pub mod width;
 
 pub use laws::{ControlLaw, LawKind, LawParams};
 pub use plant::Plant;

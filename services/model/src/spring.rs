@@ -48,6 +48,7 @@ impl SpiralSpring {
     }
 
     /// The elastic part `p1 z⁵ + p2 z³ + p3 z`, N (Eq. 1 without friction).
+    #[inline(always)]
     pub fn elastic_force_n(&self, deflection_m: f64) -> f64 {
         let z = deflection_m;
         let z2 = z * z;
@@ -55,6 +56,7 @@ impl SpiralSpring {
     }
 
     /// The elastic tangent `5 p1 z⁴ + 3 p2 z² + p3`, N/m.
+    #[inline(always)]
     pub fn elastic_stiffness_n_m(&self, deflection_m: f64) -> f64 {
         let z2 = deflection_m * deflection_m;
         (5.0 * self.p1_n_m5 * z2 + 3.0 * self.p2_n_m3) * z2 + self.p3_n_m
@@ -69,13 +71,26 @@ impl SpiralSpring {
     /// Force and derivatives at deflection z and deflection rate ż (Eqs. 1 and 20).
     pub fn response(&self, deflection_m: f64, deflection_rate_m_s: f64) -> SpringResponse {
         let (s, ds) = smooth_sign(deflection_rate_m_s, self.smoothing_m_s);
+        self.response_at_sign(deflection_m, s, ds)
+    }
+
+    /// [`SpiralSpring::response`] from the smooth sign `tanh(ż/ε)` and its slope
+    /// `d tanh(ż/ε)/dż` (1/(m/s)) computed beforehand, e.g. in a batch
+    /// ([`crate::smooth::smooth_signs`]); bit for bit the same.
+    #[inline(always)]
+    pub fn response_at_sign(
+        &self,
+        deflection_m: f64,
+        sign: f64,
+        sign_slope_s_m: f64,
+    ) -> SpringResponse {
         let friction_scale = self.friction_n_m * deflection_m.abs();
         SpringResponse {
-            force_n: self.elastic_force_n(deflection_m) + s * friction_scale,
+            force_n: self.elastic_force_n(deflection_m) + sign * friction_scale,
             // Eq. (20), with d|z|/dz = sign(z).
             stiffness_n_m: self.elastic_stiffness_n_m(deflection_m)
-                + s * self.friction_n_m * deflection_m.signum(),
-            damping_n_s_m: ds * friction_scale,
+                + sign * self.friction_n_m * deflection_m.signum(),
+            damping_n_s_m: sign_slope_s_m * friction_scale,
         }
     }
 
@@ -83,7 +98,14 @@ impl SpiralSpring {
     #[inline]
     pub fn force_n(&self, deflection_m: f64, deflection_rate_m_s: f64) -> f64 {
         let s = smooth_sign_only(deflection_rate_m_s, self.smoothing_m_s);
-        self.elastic_force_n(deflection_m) + s * (self.friction_n_m * deflection_m.abs())
+        self.force_at_sign_n(deflection_m, s)
+    }
+
+    /// [`SpiralSpring::force_n`] from the smooth sign `tanh(ż/ε)` computed beforehand,
+    /// bit for bit the same, N (Eq. 1).
+    #[inline(always)]
+    pub fn force_at_sign_n(&self, deflection_m: f64, sign: f64) -> f64 {
+        self.elastic_force_n(deflection_m) + sign * (self.friction_n_m * deflection_m.abs())
     }
 
     /// Tangent stiffness ∂F_s/∂z_w at the present deflection and rate, Eq. (20), N/m.

@@ -13,7 +13,9 @@
 
 use crate::damper::BinghamDamper;
 use crate::kinematics::StationGeometry;
+use crate::smooth::smooth_signs;
 use crate::spring::SpiralSpring;
+use crate::width::Width;
 use nalgebra::{Matrix3, Vector3};
 use skyloop_shared_types::config::{
     cut_long_runs, embedded, short_number, GroundContact, Loaded, VehicleConfig,
@@ -227,7 +229,13 @@ pub struct VehicleModel {
     pub ground_contact: GroundContact,
     /// g, m/s².
     pub gravity_m_s2: f64,
+    /// The instructions [`VehicleModel::evaluate`] runs with.
+    width: Width,
 }
+
+/// The smooth signs of one evaluation: a package's friction on each of the 14 stations,
+/// then each of the 4 dampers' Coulomb term.
+const SMOOTH_LANES: usize = NUM_STATIONS + NUM_DAMPERS;
 
 impl VehicleModel {
     /// The model of the vehicle configuration at `path`, or of the embedded default. An
@@ -275,6 +283,7 @@ impl VehicleModel {
             ground_damping_n_s_m: config.wheel.ground_damping_n_s_m,
             ground_contact: config.wheel.ground_contact,
             gravity_m_s2: config.gravity_m_s2,
+            width: Width::detected(),
         };
         if let Err(reason) = model.solve_static_equilibrium() {
             return Err(ModelError::NoEquilibrium {
@@ -375,7 +384,8 @@ impl VehicleModel {
         currents: &DamperCurrents,
         out: &mut Evaluation,
     ) {
-        self.equations_of_motion::<true>(state, road, currents, out);
+        self.width
+            .run(|| self.equations_of_motion::<true>(state, road, currents, out));
     }
 
     /// The accelerations alone of [`VehicleModel::evaluate`], bit for bit the same: fills
@@ -388,7 +398,20 @@ impl VehicleModel {
         currents: &DamperCurrents,
         out: &mut Evaluation,
     ) {
-        self.equations_of_motion::<false>(state, road, currents, out);
+        self.width
+            .run(|| self.equations_of_motion::<false>(state, road, currents, out));
+    }
+
+    /// The width the equations of motion run at ([`Width::detected`] unless set; every
+    /// width gives the same bits).
+    pub fn width(&self) -> Width {
+        self.width
+    }
+
+    /// Runs the equations of motion at `width` (one the CPU lacks runs at the
+    /// baseline); the results are the same to the bit.
+    pub fn set_width(&mut self, width: Width) {
+        self.width = width;
     }
 
     /// The stations' elements (the 14 packages, then the 4 dampers on their stations),
@@ -404,35 +427,61 @@ impl VehicleModel {
         out: &mut Evaluation,
     ) {
         let geo = &self.geometry;
+        // The smooth signs' lanes: the 14 packages' deflection rates, then the 4
+        // dampers' velocities, computed in one batch (four lanes an instruction at AVX2).
+        let mut deflection_m = [0.0; NUM_STATIONS];
+        let mut smooth_velocity_m_s = [0.0; SMOOTH_LANES];
+        for j in 0..NUM_STATIONS {
+            deflection_m[j] = geo.deflection_m(state, j, self.static_deflection_m[j]);
+            smooth_velocity_m_s[j] = geo.deflection_rate_m_s(state, j);
+        }
+        for (slot, &j) in DAMPER_STATIONS.iter().enumerate() {
+            smooth_velocity_m_s[NUM_STATIONS + slot] = -smooth_velocity_m_s[j];
+        }
+        let mut smoothing_m_s = [self.spring.smoothing_m_s; SMOOTH_LANES];
+        smoothing_m_s[NUM_STATIONS..].fill(self.damper.smoothing_m_s);
+        let mut sign = [0.0; SMOOTH_LANES];
+        let mut sign_slope_s_m = [0.0; SMOOTH_LANES];
+        smooth_signs(
+            &smooth_velocity_m_s,
+            &smoothing_m_s,
+            &mut sign,
+            FULL.then_some(&mut sign_slope_s_m),
+        );
         // Element force pushing body up and wheel down: spring minus damper (Eqs. 1, 2).
         let mut element_force_n = [0.0; NUM_STATIONS];
-        let mut deflection_rate_m_s = [0.0; NUM_STATIONS];
         for j in 0..NUM_STATIONS {
-            let deflection = geo.deflection_m(state, j, self.static_deflection_m[j]);
-            let rate = geo.deflection_rate_m_s(state, j);
-            deflection_rate_m_s[j] = rate;
+            let deflection = deflection_m[j];
             if FULL {
-                let spring = self.spring.response(deflection, rate);
+                let spring = self
+                    .spring
+                    .response_at_sign(deflection, sign[j], sign_slope_s_m[j]);
                 element_force_n[j] = spring.force_n;
                 out.spring_force_n[j] = spring.force_n;
                 out.spring_deflection_m[j] = deflection;
                 out.station_stiffness_n_m[j] = spring.stiffness_n_m;
                 out.station_damping_n_s_m[j] = spring.damping_n_s_m;
             } else {
-                element_force_n[j] = self.spring.force_n(deflection, rate);
+                element_force_n[j] = self.spring.force_at_sign_n(deflection, sign[j]);
             }
         }
         for (slot, &j) in DAMPER_STATIONS.iter().enumerate() {
-            let velocity = -deflection_rate_m_s[j];
+            let lane = NUM_STATIONS + slot;
+            let velocity = smooth_velocity_m_s[lane];
             let current_a = currents.current_a[slot];
             if FULL {
-                let d = self.damper.response(current_a, velocity);
+                let d = self.damper.response_at_sign(
+                    current_a,
+                    velocity,
+                    sign[lane],
+                    sign_slope_s_m[lane],
+                );
                 element_force_n[j] -= d.force_n;
                 out.station_damping_n_s_m[j] += d.damping_n_s_m;
                 out.damper_force_n[slot] = d.force_n;
                 out.damper_velocity_m_s[slot] = velocity;
             } else {
-                element_force_n[j] -= self.damper.force_n(current_a, velocity);
+                element_force_n[j] -= self.damper.force_at_sign_n(current_a, velocity, sign[lane]);
             }
         }
         let unilateral = self.ground_contact == GroundContact::Unilateral;

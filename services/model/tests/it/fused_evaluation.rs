@@ -10,7 +10,7 @@ use skyloop_model::integrator::RoadSource;
 use skyloop_model::random::SplitMix64;
 use skyloop_model::{Evaluation, RoadInput, VehicleModel};
 use skyloop_shared_types::state::{DamperCurrents, VehicleState, HEAVE, WHEEL0};
-use skyloop_shared_types::stations::{damper_at_station, NUM_DOF, NUM_STATIONS};
+use skyloop_shared_types::stations::{damper_at_station, NUM_STATIONS};
 
 /// The station-by-station evaluation as it was before the one-pass evaluation: spring,
 /// damper where there is one, ground, body, each station in turn (Eqs. 1, 2).
@@ -60,17 +60,6 @@ fn per_station(
     out
 }
 
-/// A state with positions up to ±5 cm (rad at 1 m) and velocities whose deflection rates
-/// fall anywhere from deep in the friction's stick band to well into slip.
-fn random_state(rng: &mut SplitMix64, velocity_scale_m_s: f64) -> VehicleState {
-    let mut s = VehicleState::AT_REST;
-    for i in 0..NUM_DOF {
-        s.position[i] = 0.05 * (2.0 * rng.next_unit() - 1.0);
-        s.velocity[i] = velocity_scale_m_s * (2.0 * rng.next_unit() - 1.0);
-    }
-    s
-}
-
 #[test]
 fn one_pass_evaluation_equals_the_station_by_station_evaluation_bit_for_bit() {
     let model = common::reference_model();
@@ -84,7 +73,7 @@ fn one_pass_evaluation_equals_the_station_by_station_evaluation_bit_for_bit() {
     for road_source in &roads {
         for k in 0..2000 {
             let velocity_scale = eps * [0.5, 3.0, 100.0][k % 3];
-            let state = random_state(&mut rng, velocity_scale);
+            let state = common::random_state(&mut rng, velocity_scale);
             let mut road = RoadInput::default();
             road_source.road_at(0.5 + 1e-4 * k as f64, &mut road);
             let currents = DamperCurrents {

@@ -24,3 +24,4 @@ mod skyhook_closed_form;
 mod static_equilibrium;
 mod transmissibility_physics;
 mod unilateral_contact;
+mod width_bit_for_bit;

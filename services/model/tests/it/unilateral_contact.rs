@@ -183,8 +183,12 @@ fn the_static_equilibrium_does_not_depend_on_the_contact_model() {
     assert_eq!(flat.metrics.lift_off_events_total, 0);
 }
 
-/// The bilateral default's digests before unilateral contact existed (main at 729db2a,
-/// `simulate` with the law reading the true state; each scenario cut to 3 s).
+/// The bilateral default's digests (`simulate` with the law reading the true state; each
+/// scenario cut to 3 s). Unchanged from before unilateral contact existed (main at
+/// 729db2a) until the smooth sign's `exp` became our own (2026-12-24), which differs
+/// from libm's in the last bit at ≈ 10 % of the arguments
+/// (`deterministic_exp`'s tests): then 67615ca8…, fb27ae44…, d5af5507… replaced
+/// e86bd764…, cec23586…, db13655c….
 #[test]
 fn the_bilateral_default_keeps_its_digests() {
     let model = common::reference_model();
@@ -198,17 +202,17 @@ fn the_bilateral_default_keeps_its_digests() {
         (
             cut("bump"),
             LawKind::Passive,
-            "e86bd764532f4239ed54686e9586540549e0661ec252535e378bb2c78726b359",
+            "67615ca81c49ea638fe6428905bdeb45741cb340ddeb8d00d29f10e24560300b",
         ),
         (
             cut("bump"),
             LawKind::SkyhookNonlinear,
-            "cec23586bd17ac5cf98320bbdde51f9dad01dc16b90b844a3308c349ec7af0ef",
+            "fb27ae445c6d3109217d08e0eb96770d66b1e4acd9ad81bd2f9000a62430fc5a",
         ),
         (
             cut("iso8608"),
             LawKind::HybridSkyhookGroundhook,
-            "db13655ca9480406af6413f95fd844623ad23897a3b877a3d3e4f2c4b296e39d",
+            "d5af5507fb9fd7d430df377690cef79272f73d0f311221fbe2f18dba93d39b52",
         ),
     ] {
         assert_eq!(
