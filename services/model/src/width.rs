@@ -52,10 +52,11 @@ impl Width {
         }
     }
 
-    /// `work()` compiled for this width (`work` and all it inlines), or for the baseline
-    /// when this CPU lacks the width's instructions.
+    /// `work()` compiled for this width (`work` and all it inlines, also from another
+    /// crate: the observer's EKF runs its propagation and update through it), or for the
+    /// baseline when this CPU lacks the width's instructions.
     #[inline(always)]
-    pub(crate) fn run<R>(self, work: impl FnOnce() -> R) -> R {
+    pub fn run<R>(self, work: impl FnOnce() -> R) -> R {
         match self {
             // SAFETY: the CPU has AVX2: `runs_here` just asked it.
             #[cfg(target_arch = "x86_64")]

@@ -12,8 +12,8 @@
 //! filter's arithmetic at WIDTH (`baseline` or `avx2`; by default the widest the CPU
 //! has, as the filter chooses).
 
+use skyloop_model::width::Width;
 use skyloop_model::VehicleModel;
-use skyloop_observer::filter::Width;
 use skyloop_observer::recorded::{closed_loop_measurements, percentile_us};
 use skyloop_observer::Estimator;
 use skyloop_runtime::clock::{now_ns, thread_cpu_ns};
@@ -59,8 +59,11 @@ fn main() {
     }
     let width = match args.get(2).map(String::as_str) {
         None => Width::detected(),
-        Some("baseline") => Width::BASELINE,
-        Some("avx2") => Width::avx2().expect("this CPU has no AVX2"),
+        Some("baseline") => Width::Baseline,
+        Some("avx2") => {
+            assert!(Width::Avx2.runs_here(), "this CPU has no AVX2");
+            Width::Avx2
+        }
         Some(other) => panic!("WIDTH is baseline or avx2, not {other}"),
     };
     let model = VehicleModel::new(&embedded::vehicle()).expect("vehicle");

@@ -15,7 +15,7 @@
 //! `update.rs`'s channel-by-channel rewriting (tested against it).
 //!
 //! Every loop is over independent lanes (entries of a 68-vector or of a column of P)
-//! with the operations of each lane in a fixed order, so that [`super::width::Width`]'s
+//! with the operations of each lane in a fixed order, so that [`skyloop_model::width::Width`]'s
 //! two builds give the same bits.
 
 use super::layout::{Covariance, StateVector, M, N};

@@ -15,8 +15,8 @@ use super::health::Verdict;
 use super::kalman::KalmanCore;
 use super::layout::{vehicle_variance, wheel_block, Covariance, StateVector, M, N};
 use super::linearisation::{Discretisation, SparseRow, Tangents};
-use super::width::Width;
 use super::{catch_up, FilterOutput, Predicting};
+use skyloop_model::width::Width;
 use skyloop_shared_types::config::ObserverConfig;
 use skyloop_shared_types::messages::{
     CovarianceKeyframe, EstimateStatus, KalmanKeyframe, Measurement, ObserverKeyframe, DEFLECTION0,
@@ -305,16 +305,17 @@ mod tests {
     /// bump run (with its road events and a Cholesky check on the cadence).
     #[test]
     fn the_avx2_arithmetic_equals_the_baseline_bit_for_bit() {
-        let Some(avx2) = Width::avx2() else {
+        let avx2 = Width::Avx2;
+        if !avx2.runs_here() {
             eprintln!("this CPU has no AVX2: only the baseline arithmetic runs here");
             return;
-        };
+        }
         let (model, sensors, config, stream) = bump_stream();
         let mut wide = Ekf::new(KalmanCore::new(&model, &sensors, &config).unwrap(), &config);
         wide.set_width(avx2);
         let mut baseline = Ekf::new(KalmanCore::new(&model, &sensors, &config).unwrap(), &config);
-        baseline.set_width(Width::BASELINE);
-        assert_eq!((wide.width(), baseline.width()), (avx2, Width::BASELINE));
+        baseline.set_width(Width::Baseline);
+        assert_eq!((wide.width(), baseline.width()), (avx2, Width::Baseline));
         let road_events = assert_same_bits(&mut wide, &mut baseline, &stream);
         assert!(road_events > 0, "the run should exercise the road events");
         assert!(stream.len() > 2 * super::super::covariance_check::CHOLESKY_EVERY_UPDATES as usize);

@@ -27,15 +27,15 @@ pub mod linearisation;
 mod measurement;
 mod process;
 pub mod update;
-#[allow(unsafe_code)]
-mod width;
 
 pub use ekf::{Ekf, MeasurementUpdate};
 pub use fixed_gain::{FixedGain, GainNotConverged};
 pub use health::{ChannelHealth, Verdict};
 pub use keyframe::KeyframeError;
 pub use measurement::SensorModel;
-pub use width::Width;
+/// The width the EKF's propagation and update run at: the model's run-time choice (one
+/// module with the workspace's `unsafe`, for the plant and the filter alike).
+pub use skyloop_model::width::Width;
 
 use kalman::KalmanCore;
 use skyloop_model::VehicleModel;
