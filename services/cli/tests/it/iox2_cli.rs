@@ -86,12 +86,26 @@ fn the_stock_iox2_cli_lists_describes_measures_and_subscribes_to_a_running_insta
     std::fs::create_dir_all(&without_config).unwrap();
 
     let measurement = format!("{}/measurement", inst.name);
-    let list = iox2_json(&bin, &with_config, &["service", "list"]);
-    let pubsub = service_names(&list, "PublishSubscribe");
-    for leaf in ["measurement", "estimate", "command", "truth", "stats/plant"] {
-        let name = format!("{}/{leaf}", inst.name);
-        assert!(pubsub.contains(&name), "{name} not in {list}");
-    }
+    // Commands flow before every service of the loop exists (the statistics publishers
+    // open theirs on their own threads): ask again until all are listed, or 20 s.
+    let expected: Vec<String> = ["measurement", "estimate", "command", "truth", "stats/plant"]
+        .iter()
+        .map(|leaf| format!("{}/{leaf}", inst.name))
+        .collect();
+    let asked = std::time::Instant::now();
+    let list = loop {
+        let list = iox2_json(&bin, &with_config, &["service", "list"]);
+        let pubsub = service_names(&list, "PublishSubscribe");
+        let missing: Vec<&String> = expected.iter().filter(|n| !pubsub.contains(n)).collect();
+        if missing.is_empty() {
+            break list;
+        }
+        assert!(
+            asked.elapsed() < std::time::Duration::from_secs(20),
+            "{missing:?} not in {list}"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    };
     assert!(
         service_names(&list, "Event").contains(&format!("{measurement}/event")),
         "{list}"

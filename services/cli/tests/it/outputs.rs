@@ -216,8 +216,13 @@ fn run_prefixes_each_childs_lines_with_its_name_on_stderr_and_never_mixes_two() 
         match PREFIXED.iter().find(|(p, _)| line.starts_with(p)) {
             Some((prefix, service)) => {
                 let rest = &line[prefix.len()..];
-                // A whole tracing line (it starts with its time stamp), of one service.
-                assert!(rest.starts_with(|c: char| c.is_ascii_digit()), "{line:?}");
+                // A whole line of one service: a tracing line (it starts with its time
+                // stamp), or one of iceoryx2's own log entries, which its console logger
+                // writes as two lines, `N [W] origin` and `| message`.
+                assert!(
+                    rest.starts_with(|c: char| c.is_ascii_digit()) || rest.starts_with("| "),
+                    "{line:?}"
+                );
                 assert!(!rest.contains('│'), "two lines in one: {line:?}");
                 for (_, other) in PREFIXED.iter().filter(|(_, s)| s != service) {
                     assert!(!rest.contains(other), "{line:?}");
