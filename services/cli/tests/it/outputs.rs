@@ -212,19 +212,28 @@ fn run_prefixes_each_childs_lines_with_its_name_on_stderr_and_never_mixes_two() 
             "{started}"
         );
     }
+    // Per service: whether its last line was the first line of one of iceoryx2's own log
+    // entries, which its console logger writes as two lines, `N [W] origin` and
+    // `| message` (the second is whole only right after the first, of the same service).
+    let mut iceoryx2_entry_open = [false; PREFIXED.len()];
     for line in err.lines() {
-        match PREFIXED.iter().find(|(p, _)| line.starts_with(p)) {
-            Some((prefix, service)) => {
+        match PREFIXED.iter().position(|(p, _)| line.starts_with(p)) {
+            Some(index) => {
+                let (prefix, service) = PREFIXED[index];
                 let rest = &line[prefix.len()..];
-                // A whole line of one service: a tracing line (it starts with its time
-                // stamp), or one of iceoryx2's own log entries, which its console logger
-                // writes as two lines, `N [W] origin` and `| message`.
-                assert!(
-                    rest.starts_with(|c: char| c.is_ascii_digit()) || rest.starts_with("| "),
-                    "{line:?}"
-                );
+                let continues_entry = std::mem::take(&mut iceoryx2_entry_open[index]);
+                if rest.starts_with("| ") {
+                    assert!(continues_entry, "a torn line: {line:?}");
+                } else {
+                    // A whole tracing line (it starts with its time stamp), or the first
+                    // line of an iceoryx2 entry (its counter, then its level).
+                    assert!(rest.starts_with(|c: char| c.is_ascii_digit()), "{line:?}");
+                    iceoryx2_entry_open[index] = rest
+                        .split_once(' ')
+                        .is_some_and(|(_, after)| is_iceoryx2_level(after));
+                }
                 assert!(!rest.contains('│'), "two lines in one: {line:?}");
-                for (_, other) in PREFIXED.iter().filter(|(_, s)| s != service) {
+                for (_, other) in PREFIXED.iter().filter(|(_, s)| *s != service) {
                     assert!(!rest.contains(other), "{line:?}");
                 }
             }
@@ -235,6 +244,13 @@ fn run_prefixes_each_childs_lines_with_its_name_on_stderr_and_never_mixes_two() 
             ),
         }
     }
+}
+
+/// Whether `text` starts with an iceoryx2 console log level, `[T]` … `[F]` and a space.
+fn is_iceoryx2_level(text: &str) -> bool {
+    ["[T] ", "[D] ", "[I] ", "[W] ", "[E] ", "[F] "]
+        .iter()
+        .any(|level| text.starts_with(level))
 }
 
 #[test]
